@@ -1,0 +1,1 @@
+"""MuJoCo simulation, sensors, IK, planner plumbing, logging, CLI and scenario loading."""

@@ -1,0 +1,162 @@
+"""The ``pushsim`` command line: one small function per subcommand.
+
+Exit codes (DESIGN.md): 0 ran and every ``[expect]`` entry held; 1 ran but an
+expectation failed; 2 bad input (message names file, field and problem; no
+traceback; nothing written); 3 the requested part is not built yet.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+from rich.console import Console
+from rich.table import Table
+from rich.text import Text
+
+from sim.model import REPO_ROOT, ModelNotFoundError, model_info
+from sim.scenario import Scenario, ScenarioError, load_scenario
+
+EXIT_OK, EXIT_EXPECTATION, EXIT_BAD_INPUT, EXIT_NOT_BUILT = 0, 1, 2, 3
+DEFAULT_SCENARIO = REPO_ROOT / "scenarios" / "paper_fig7.toml"
+
+_err = Console(stderr=True, highlight=False)
+_out = Console(highlight=False)
+
+
+class BadInput(Exception):
+    """Raised by a subcommand for input it refuses; printed without traceback, exit 2."""
+
+    def __init__(self, messages: Sequence[str]):
+        super().__init__("\n".join(messages))
+        self.messages = list(messages)
+
+
+def _load(path: str | Path) -> Scenario:
+    try:
+        return load_scenario(path)
+    except ScenarioError as exc:
+        raise BadInput(exc.messages) from None
+
+
+def cmd_check(args: argparse.Namespace) -> int:
+    """Validate scenario files; report every bad one, not only the first."""
+    problems: list[str] = []
+    for path in args.scenarios:
+        try:
+            s = load_scenario(path)
+        except ScenarioError as exc:
+            problems += exc.messages
+            continue
+        steps = "walks to the end" if s.gait.steps is None else f"{s.gait.steps} steps"
+        _out.print(f"ok  {path}  ({s.name}: {s.duration:g} s, {steps}, {len(s.push)} pushes)")
+    if problems:
+        raise BadInput(problems)
+    return EXIT_OK
+
+
+def cmd_model_info(args: argparse.Namespace) -> int:
+    """Print the robot's DoF, mass, height, CoM, sensors and actuators."""
+    info = model_info()
+    if args.json:
+        print(json.dumps({
+            "actuated_dof": info.n_actuated, "mass": info.mass, "height": info.height,
+            "com": info.com.tolist(), "ankle_midpoint": info.ankle_midpoint.tolist(),
+            "joints": info.joints, "actuators": info.actuators,
+            "sensors": [{"name": n, "type": t, "dim": d} for n, t, d in info.sensors],
+        }, indent=2))
+        return EXIT_OK
+    from sim.model import load_model
+
+    model = load_model()
+    facts = Table(title="E2-DR-class humanoid, home pose", show_header=False)
+    facts.add_row("actuated DoF", f"{info.n_actuated} (+ 6 floating base)")
+    facts.add_row("total mass", f"{info.mass:.2f} kg")
+    facts.add_row("standing height", f"{info.height:.3f} m")
+    facts.add_row("CoM (world)", "  ".join(f"{c:+.4f}" for c in info.com) + " m")
+    facts.add_row("CoM ahead of ankle midpoint", f"{info.com[0] - info.ankle_midpoint[0]:+.4f} m")
+    _out.print(facts)
+    acts = Table(title="Joints and position actuators (actuator named like its joint)",
+                 caption="range [rad], kp [N·m/rad], kv [N·m·s/rad], torque limit [N·m], "
+                 "armature [kg·m²]")
+    for col in ("#", "joint", "range", "kp", "kv", "torque", "armature"):
+        acts.add_column(col, justify="left" if col == "joint" else "right", no_wrap=True)
+    for i in range(model.nu):
+        j = model.actuator_trnid[i, 0]
+        lo, hi = model.jnt_range[j]
+        acts.add_row(str(i), model.joint(j).name, f"{lo:+.2f}..{hi:+.2f}",
+                     f"{model.actuator_gainprm[i, 0]:g}", f"{-model.actuator_biasprm[i, 2]:g}",
+                     f"{model.actuator_forcerange[i, 1]:g}",
+                     f"{model.dof_armature[model.jnt_dofadr[j]]:g}")
+    _out.print(acts)
+    sens = Table(title="Sensors")
+    for col in ("name", "type", "dim"):
+        sens.add_column(col)
+    for name, kind, dim in info.sensors:
+        if not name.endswith(("_pos", "_vel")):
+            sens.add_row(name, kind, str(dim))
+    n_enc = sum(name.endswith(("_pos", "_vel")) for name, _, _ in info.sensors)
+    sens.add_row(f"<joint>_pos, <joint>_vel ({n_enc})", "jointpos, jointvel", "1 each")
+    _out.print(sens)
+    return EXIT_OK
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    """Run a scenario (skeleton until the planner and whole-body issues land)."""
+    path = Path(args.scenario) if args.scenario else DEFAULT_SCENARIO
+    scenario = _load(path)
+    _err.print(
+        f"[bold]pushsim run[/bold]: scenario {scenario.name!r} is valid, but running is not "
+        "built yet.\n"
+        "  not built: planner (DCM closed forms, ZMP/footstep QP) — issue #3\n"
+        "  not built: two-LIP error model (--model lip) — issue #3\n"
+        "  not built: whole-body MuJoCo loop, IK, Rerun log (--model mujoco) — issue #4\n"
+        "Nothing was written."
+    )
+    return EXIT_NOT_BUILT
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="pushsim",
+        description="Humanoid push recovery: simultaneous ZMP/footstep optimization on the "
+        "analytical DCM (Kamioka et al. 2018), E2-DR-class robot in MuJoCo.",
+    )
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    p = sub.add_parser("check", help="validate scenario files")
+    p.add_argument("scenarios", nargs="+", metavar="SCENARIO")
+    p.set_defaults(func=cmd_check)
+
+    p = sub.add_parser("model-info", help="DoF, mass, height, CoM, sensors, actuators")
+    p.add_argument("--json", action="store_true", help="machine-readable output")
+    p.set_defaults(func=cmd_model_info)
+
+    p = sub.add_parser("run", help="run a scenario (default: scenarios/paper_fig7.toml)")
+    p.add_argument("scenario", nargs="?", metavar="SCENARIO")
+    p.add_argument("--out", metavar="DIR", help="output folder (default runs/<scenario name>/)")
+    p.add_argument("--model", choices=("mujoco", "lip"), default="mujoco",
+                   help="whole-body MuJoCo robot or the paper's two-LIP error model")
+    p.add_argument("--no-log", action="store_true", help="do not write run.rrd")
+    p.set_defaults(func=cmd_run)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return int(args.func(args))
+    except BadInput as exc:
+        for line in exc.messages:
+            _err.print(Text.assemble(("error", "bold red"), f": {line}"), soft_wrap=True)
+        return EXIT_BAD_INPUT
+    except ModelNotFoundError as exc:
+        _err.print(Text.assemble(("error", "bold red"), f": {exc}"), soft_wrap=True)
+        return EXIT_BAD_INPUT
+
+
+if __name__ == "__main__":
+    sys.exit(main())

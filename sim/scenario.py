@@ -1,0 +1,350 @@
+"""Scenario files: TOML -> typed, validated, immutable configuration.
+
+The contract (field names and units) is DESIGN.md's "Scenario TOML". Every
+field except ``name`` and ``duration`` has a default. Bad input raises
+:class:`ScenarioError`, whose lines each name the file, the field and the
+problem, e.g. ``bad.toml: push[0].impulse: must be > 0 (got -3.0)``.
+
+Gait clock: step ``k`` occupies ``[start + k*step_time, start + (k+1)*step_time)``,
+double support first, then single support while the other foot swings; step 0
+swings ``first_swing`` and the feet alternate.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from collections.abc import Iterable
+from pathlib import Path
+from typing import Annotated, Any, Literal, Self
+
+from pydantic import (
+    BaseModel,
+    BeforeValidator,
+    ConfigDict,
+    Field,
+    ValidationError,
+    ValidationInfo,
+    field_validator,
+    model_validator,
+)
+
+Response = Literal["none", "zmp", "footstep"]
+Side = Literal["left", "right"]
+
+
+def _list_to_tuple(value: Any) -> Any:
+    """TOML arrays arrive as lists; the frozen config stores tuples."""
+    return tuple(value) if isinstance(value, list) else value
+
+
+def _vec3(value: Any) -> Any:
+    if isinstance(value, list | tuple) and len(value) != 3:
+        raise ValueError(f"must have 3 components [x, y, z] (got {list(value)})")
+    return _list_to_tuple(value)
+
+
+Vec3 = Annotated[tuple[float, float, float], BeforeValidator(_vec3)]
+PositiveFloat = Annotated[float, Field(gt=0.0)]
+
+
+class _Frozen(BaseModel):
+    model_config = ConfigDict(strict=True, extra="forbid", frozen=True)
+
+
+class Command(_Frozen):
+    """Walking command, held from ``t`` until the next command.
+
+    Attributes:
+        t: Time the command takes effect [s].
+        vx: Forward velocity [m/s].
+        vy: Lateral velocity [m/s], positive to the left.
+        yaw_rate: Turning rate [rad/s], positive counter-clockwise.
+    """
+
+    t: Annotated[float, Field(ge=0.0)] = 0.0
+    vx: float = 0.0
+    vy: float = 0.0
+    yaw_rate: float = 0.0
+
+
+class Gait(_Frozen):
+    """Step timing and commands (DESIGN.md, gait clock).
+
+    Attributes:
+        start: Time the first step begins [s]; the robot stands before it.
+        step_time: Duration of one step, double plus single support [s].
+        double_support_time: Double-support part of each step [s].
+        first_swing: Foot that swings in step 0.
+        steps: Number of steps to take, then stand; None walks to the end of the run.
+        commands: Piecewise-constant velocity commands in time order.
+    """
+
+    start: Annotated[float, Field(ge=0.0)] = 1.0
+    step_time: PositiveFloat = 0.75
+    double_support_time: PositiveFloat = 0.25
+    first_swing: Side = "left"
+    steps: Annotated[int, Field(ge=0)] | None = None
+    commands: Annotated[tuple[Command, ...], BeforeValidator(_list_to_tuple)] = (Command(),)
+
+    @model_validator(mode="after")
+    def _check(self) -> Self:
+        if self.double_support_time >= self.step_time:
+            raise ValueError(
+                f"@double_support_time: must be shorter than step_time = {self.step_time:g} "
+                f"(got {self.double_support_time:g})"
+            )
+        times = [c.t for c in self.commands]
+        for i in range(1, len(times)):
+            if times[i] <= times[i - 1]:
+                raise ValueError(
+                    f"@commands[{i}].t: commands must be in increasing time order "
+                    f"(got {times[i]:g} after {times[i - 1]:g})"
+                )
+        return self
+
+    @property
+    def single_support_time(self) -> float:
+        """Single-support (swing) part of each step [s]."""
+        return self.step_time - self.double_support_time
+
+    def step_start(self, k: int) -> float:
+        """Start time of step ``k`` [s]."""
+        return self.start + k * self.step_time
+
+    def swing_side(self, k: int) -> Side:
+        """Foot that swings in step ``k``."""
+        other: Side = "right" if self.first_swing == "left" else "left"
+        return self.first_swing if k % 2 == 0 else other
+
+    def command_at(self, t: float) -> Command:
+        """Command in force at time ``t`` (zero velocity before the first one)."""
+        active = Command()
+        for c in self.commands:
+            if c.t <= t:
+                active = c
+        return active
+
+
+class PlannerOptions(_Frozen):
+    """Options of the ZMP/footstep QP (paper section IV).
+
+    Attributes:
+        footstep_optimization: False re-plans the ZMP only (footsteps fixed).
+        degree: Degree n of each ZMP polynomial piece (13); the paper uses 9.
+        pieces_per_step: Polynomial pieces per step (the paper: 2, DS and SS).
+        horizon_steps: Steps planned after the current phase.
+        mu: l2 weight on footstep change (35) [1/m²], relative to the ZMP smoothness cost.
+        epsilon: l1 weight on footstep change (35) [1/m]; makes small pushes change no step.
+        solver: QP backend.
+    """
+
+    footstep_optimization: bool = True
+    degree: Annotated[int, Field(ge=3, le=9)] = 9
+    pieces_per_step: Annotated[int, Field(ge=2, le=4)] = 2
+    horizon_steps: Annotated[int, Field(ge=1, le=6)] = 2
+    mu: PositiveFloat = 1.0e3
+    epsilon: Annotated[float, Field(ge=0.0)] = 1.0e1
+    solver: Literal["osqp", "daqp"] = "osqp"
+
+
+class Push(_Frozen):
+    """An external force with a half-sine profile, applied at a body's CoM.
+
+    Give either ``impulse`` or ``peak_force``; the other follows from
+    ``impulse = 2 * peak_force * duration / pi``.
+
+    Attributes:
+        t: Start of the force profile [s].
+        impulse: Integral of the force [N·s].
+        peak_force: Peak of the half sine [N].
+        duration: Length of the profile [s].
+        direction: World-frame direction, normalised by the loader.
+        body: Robot body the force acts on.
+    """
+
+    t: Annotated[float, Field(ge=0.0)]
+    impulse: PositiveFloat | None = None
+    peak_force: PositiveFloat | None = None
+    duration: PositiveFloat = 0.05
+    direction: Vec3 = (1.0, 0.0, 0.0)
+    body: str = "torso"
+
+    @field_validator("direction")
+    @classmethod
+    def _normalise(cls, v: tuple[float, float, float]) -> tuple[float, float, float]:
+        n = math.sqrt(sum(c * c for c in v))
+        if not n > 1e-9 or not math.isfinite(n):
+            raise ValueError(f"must be a non-zero, finite vector (got {list(v)})")
+        return (v[0] / n, v[1] / n, v[2] / n)
+
+    @field_validator("body")
+    @classmethod
+    def _known_body(cls, v: str, info: ValidationInfo) -> str:
+        bodies = (info.context or {}).get("bodies")
+        if bodies is not None and v not in bodies:
+            raise ValueError(f"unknown body {v!r}; the robot has: {', '.join(sorted(bodies))}")
+        return v
+
+    @model_validator(mode="before")
+    @classmethod
+    def _one_magnitude(cls, data: Any) -> Any:
+        if isinstance(data, dict):
+            given = [k for k in ("impulse", "peak_force") if data.get(k) is not None]
+            if len(given) != 1:
+                raise ValueError("give exactly one of impulse [N*s] or peak_force [N]"
+                                 + (" (got both)" if len(given) == 2 else " (got neither)"))
+        return data
+
+    @property
+    def magnitude(self) -> float:
+        """Impulse [N·s] whichever way the push was given."""
+        if self.impulse is not None:
+            return self.impulse
+        assert self.peak_force is not None
+        return 2.0 * self.peak_force * self.duration / math.pi
+
+    @property
+    def peak(self) -> float:
+        """Peak force [N] of the half sine."""
+        return self.magnitude * math.pi / (2.0 * self.duration)
+
+    def force(self, t: float) -> tuple[float, float, float]:
+        """World-frame force [N] at time ``t``."""
+        s = (t - self.t) / self.duration
+        f = self.peak * math.sin(math.pi * s) if 0.0 <= s <= 1.0 else 0.0
+        return (f * self.direction[0], f * self.direction[1], f * self.direction[2])
+
+
+class Expect(_Frozen):
+    """What a run must show to pass (exit 0); each entry optional.
+
+    Attributes:
+        fall: Whether the robot must (True) or must not (False) fall.
+        responses: Per push, in order: "none", "zmp" or "footstep".
+    """
+
+    fall: bool | None = None
+    responses: Annotated[tuple[Response, ...], BeforeValidator(_list_to_tuple)] | None = None
+
+
+class Scenario(_Frozen):
+    """A validated scenario (DESIGN.md, "Scenario TOML")."""
+
+    name: Annotated[str, Field(pattern=r"^[a-z0-9_-]+$")]
+    description: str = ""
+    duration: PositiveFloat
+    seed: Annotated[int, Field(ge=0)] = 0
+    gait: Gait = Gait()
+    planner: PlannerOptions = PlannerOptions()
+    push: Annotated[tuple[Push, ...], BeforeValidator(_list_to_tuple)] = ()
+    expect: Expect = Expect()
+
+    @model_validator(mode="after")
+    def _check(self) -> Self:
+        for i, p in enumerate(self.push):
+            if p.t + p.duration > self.duration:
+                raise ValueError(
+                    f"@push[{i}].t: the push must end within the run: it ends at "
+                    f"{p.t + p.duration:g} s, duration = {self.duration:g} s"
+                )
+        g = self.gait
+        if g.steps is not None and g.step_start(g.steps) > self.duration + 1e-9:
+            raise ValueError(
+                f"@gait.steps: {g.steps} steps end at {g.step_start(g.steps):g} s, after the "
+                f"run (duration = {self.duration:g} s)"
+            )
+        if self.expect.responses is not None and len(self.expect.responses) != len(self.push):
+            raise ValueError(
+                f"@expect.responses: needs one entry per push ({len(self.push)}), "
+                f"got {len(self.expect.responses)}"
+            )
+        return self
+
+
+class ScenarioError(ValueError):
+    """A scenario file that cannot be used; ``messages`` has one line per problem."""
+
+    def __init__(self, messages: list[str]):
+        super().__init__("\n".join(messages))
+        self.messages = messages
+
+
+def _loc(loc: Iterable[int | str]) -> str:
+    out = ""
+    for part in loc:
+        if isinstance(part, int):
+            out += f"[{part}]"
+        elif not part.startswith("function-") and part not in ("tagged-union",):
+            out += f".{part}" if out else part
+    return out
+
+
+def _message(err: dict[str, Any]) -> str:
+    msg = str(err["msg"]).removeprefix("Value error, ")
+    msg = msg.replace("Input should be greater than", "must be >")
+    msg = msg.replace("Input should be less than", "must be <")
+    msg = msg.replace("Input should be", "must be")
+    msg = msg.replace("String should match pattern", "must match")
+    if err["type"] == "extra_forbidden":
+        msg = "unknown key"
+    if err["type"] == "missing":
+        return "required field is missing"
+    if err["type"] not in ("value_error", "assertion_error") and "input" in err:
+        msg += f" (got {err['input']!r})"
+    return msg
+
+
+def parse_scenario(data: dict[str, Any], source: str,
+                   bodies: Iterable[str] | None = None) -> Scenario:
+    """Validate already-parsed TOML data.
+
+    Args:
+        data: The TOML document as a dict.
+        source: File name used in error messages.
+        bodies: Body names a push may name; None skips that check.
+
+    Returns:
+        The frozen scenario.
+
+    Raises:
+        ScenarioError: One message per problem, each naming ``source`` and the field.
+    """
+    context = {"bodies": frozenset(bodies) if bodies is not None else None}
+    try:
+        return Scenario.model_validate(data, context=context)
+    except ValidationError as exc:
+        lines = []
+        for err in exc.errors():
+            where, msg = _loc(err["loc"]), _message(err)
+            if msg.startswith("@"):  # a cross-field check naming its own field
+                field, msg = msg[1:].split(": ", 1)
+                where = f"{where}.{field}" if where else field
+            lines.append(f"{source}: {where or '(top level)'}: {msg}")
+        raise ScenarioError(lines) from None
+
+
+def load_scenario(path: str | Path, bodies: Iterable[str] | None = None) -> Scenario:
+    """Read and validate a scenario TOML file.
+
+    Args:
+        path: The file.
+        bodies: Body names a push may name (by default the robot's bodies).
+
+    Raises:
+        ScenarioError: Unreadable file, TOML syntax error or invalid content.
+    """
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ScenarioError([f"{path}: cannot read file: {exc.strerror or exc}"]) from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError([f"{path}: TOML syntax error: {exc}"]) from None
+    if bodies is None:
+        from sim.model import robot_body_names  # imports mujoco; only when needed
+
+        bodies = robot_body_names()
+    return parse_scenario(data, str(path), bodies)
