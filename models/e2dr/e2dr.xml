@@ -112,6 +112,7 @@
           <body name="head" pos="0 0 0.47">
             <inertial pos="0.02 0 0.13" mass="3" diaginertia="0.0225 0.0244 0.0181" />
             <joint name="head_pitch" axis="0 1 0" range="-0.8 0.8" armature="0.01" />
+            <geom class="visual" type="cylinder" size="0.045 0.05" pos="0 0 -0.02" material="dark" />
             <geom class="visual" type="box" size="0.1 0.09 0.12" pos="0.02 0 0.13" />
             <geom class="collision" type="box" size="0.1 0.09 0.12" pos="0.02 0 0.13" />
             <geom class="visual" type="box" size="0.01 0.07 0.03" pos="0.12 0 0.16" material="dark" />

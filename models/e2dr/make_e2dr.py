@@ -273,6 +273,7 @@ def build_tree() -> tuple[ET.Element, list[tuple[str, str]]]:
     joints.append(("torso_pitch", "torso_pitch"))
     head = add_body(torso, "head", (0, 0, NECK_Z), HEAD_SEG)
     add_joint(head, "head_pitch", "head_pitch", "y", 1.0)
+    geom(head, "visual", type="cylinder", size="0.045 0.05", pos="0 0 -0.02", material="dark")
     half = [h / 2 for h in HEAD]
     geom(head, "visual", type="box", size=fmt(*half), pos=fmt(0.02, 0, HEAD_CZ))
     geom(head, "collision", type="box", size=fmt(*half), pos=fmt(0.02, 0, HEAD_CZ))

@@ -6,7 +6,7 @@
   <visual>
     <headlight diffuse="0.6 0.6 0.6" ambient="0.3 0.3 0.3" specular="0 0 0"/>
     <rgba haze="0.15 0.25 0.35 1"/>
-    <global azimuth="150" elevation="-15"/>
+    <global azimuth="150" elevation="-15" offwidth="1280" offheight="960"/>
   </visual>
 
   <asset>
