@@ -1,0 +1,54 @@
+"""The ``pushsim`` command line: model-info, the run skeleton, the README's commands."""
+
+from __future__ import annotations
+
+import json
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from sim.cli import main
+from sim.model import REPO_ROOT
+
+
+def test_model_info_table(capsys):
+    assert main(["model-info"]) == 0
+    out = capsys.readouterr().out
+    assert "33 (+ 6 floating base)" in out
+    mass = float(re.search(r"total mass\s*│\s*([\d.]+) kg", out).group(1))
+    height = float(re.search(r"standing height\s*│\s*([\d.]+) m", out).group(1))
+    assert mass == pytest.approx(85.0, rel=0.01) and height == pytest.approx(1.68, abs=0.02)
+    for name in ("left_knee", "right_gripper", "imu_quat", "left_foot_torque"):
+        assert name in out
+
+
+def test_model_info_json(capsys):
+    assert main(["model-info", "--json"]) == 0
+    info = json.loads(capsys.readouterr().out)
+    assert info["actuated_dof"] == 33 and len(info["joints"]) == 33
+    assert info["joints"] == info["actuators"]
+
+
+def test_run_skeleton_says_what_is_missing(tmp_path, capsys):
+    out = tmp_path / "out"
+    code = main(["run", str(REPO_ROOT / "scenarios" / "stand.toml"), "--out", str(out)])
+    assert code == 3
+    assert "not built" in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_readme_test_command_is_what_ci_runs():
+    """.ci/run runs exactly the README's test command."""
+    readme = (REPO_ROOT / "README.md").read_text()
+    ci = (REPO_ROOT / ".ci" / "run").read_text()
+    command = re.search(r"^TEST_COMMAND='(.+)'$", ci, re.M).group(1)
+    assert command in readme
+
+
+def test_console_script_installed():
+    script = Path(sys.executable).parent / "pushsim"
+    res = subprocess.run([str(script), "--help"], capture_output=True, text=True)
+    assert res.returncode == 0 and "model-info" in res.stdout

@@ -1,0 +1,145 @@
+"""Scenario files: every shipped one is accepted, every malformed one refused (issue #2)."""
+
+from __future__ import annotations
+
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sim.cli import main
+from sim.model import REPO_ROOT
+from sim.scenario import ScenarioError, load_scenario
+
+SCENARIOS = sorted((REPO_ROOT / "scenarios").glob("*.toml"))
+HEAD = 'name = "bad"\nduration = 36.0\n'
+PUSH = '[[push]]\nt = 12.0\nimpulse = 16.5\n'
+
+# (id, file text, field named in the message, words of the problem)
+BAD = [
+    ("toml_syntax", 'name = "bad"\nduration = \n', "TOML syntax error", "line 2"),
+    ("unknown_top_key", HEAD + "durration = 3.0\n", "durration", "unknown key"),
+    ("unknown_nested_key", HEAD + "[gait]\nstep_tme = 0.7\n", "gait.step_tme", "unknown key"),
+    ("missing_name", "duration = 3.0\n", "name", "required"),
+    ("bad_name", 'name = "Bad Name"\nduration = 3.0\n', "name", "must match"),
+    ("type_duration", 'name = "bad"\nduration = "ten"\n', "duration", "valid number"),
+    ("type_bool", HEAD + '[planner]\nfootstep_optimization = "yes"\n',
+     "planner.footstep_optimization", "valid boolean"),
+    ("type_side", HEAD + "[gait]\nfirst_swing = 3\n", "gait.first_swing", "'left' or 'right'"),
+    ("zero_duration", 'name = "bad"\nduration = 0.0\n', "duration", "must be > 0"),
+    ("negative_step_time", HEAD + "[gait]\nstep_time = -0.5\n", "gait.step_time",
+     "must be > 0"),
+    ("zero_ds", HEAD + "[gait]\ndouble_support_time = 0.0\n", "gait.double_support_time",
+     "must be > 0"),
+    ("ds_not_shorter", HEAD + "[gait]\nstep_time = 0.5\ndouble_support_time = 0.5\n",
+     "gait.double_support_time", "shorter than step_time"),
+    ("negative_impulse", HEAD + "[[push]]\nt = 12.0\nimpulse = -3.0\n", "push[0].impulse",
+     "must be > 0"),
+    ("zero_push_duration", HEAD + PUSH + "duration = 0.0\n", "push[0].duration", "must be > 0"),
+    ("zero_direction", HEAD + PUSH + "direction = [0.0, 0.0, 0.0]\n", "push[0].direction",
+     "non-zero"),
+    ("short_direction", HEAD + PUSH + "direction = [1.0, 0.0]\n", "push[0].direction",
+     "3 components"),
+    ("unknown_body", HEAD + PUSH + 'body = "tail"\n', "push[0].body", "unknown body 'tail'"),
+    ("push_after_run", HEAD + "[[push]]\nt = 40.0\nimpulse = 5.0\n", "push[0].t",
+     "within the run"),
+    ("push_overlaps_end", HEAD + "[[push]]\nt = 35.99\nimpulse = 5.0\n", "push[0].t",
+     "within the run"),
+    ("no_magnitude", HEAD + "[[push]]\nt = 12.0\n", "push[0]", "exactly one of"),
+    ("both_magnitudes", HEAD + PUSH + "peak_force = 500.0\n", "push[0]", "got both"),
+    ("commands_order", HEAD + "[gait]\ncommands = [{ t = 2.0, vx = 0.1 }, { t = 1.0 }]\n",
+     "gait.commands[1].t", "increasing time order"),
+    ("steps_after_run", HEAD + "[gait]\nsteps = 60\n", "gait.steps", "after the run"),
+    ("responses_count", HEAD + PUSH + '[expect]\nresponses = ["zmp", "none"]\n',
+     "expect.responses", "one entry per push"),
+    ("unknown_response", HEAD + PUSH + '[expect]\nresponses = ["maybe"]\n',
+     "expect.responses[0]", "'none', 'zmp' or 'footstep'"),
+]
+
+
+@pytest.mark.parametrize("path", SCENARIOS, ids=[p.stem for p in SCENARIOS])
+def test_shipped_scenarios_are_valid(path):
+    scenario = load_scenario(path)
+    assert scenario.name == path.stem
+
+
+def test_walk_in_place_is_the_papers_gait():
+    s = load_scenario(REPO_ROOT / "scenarios" / "walk_in_place.toml")
+    assert (s.gait.steps, s.gait.step_time, s.gait.double_support_time) == (44, 0.75, 0.25)
+    assert s.gait.step_start(44) <= s.duration
+    assert not s.push and s.expect.fall is False
+
+
+@pytest.mark.parametrize(("case", "text", "field", "problem"), BAD, ids=[b[0] for b in BAD])
+def test_bad_input_refused(tmp_path, capsys, case, text, field, problem):
+    path = tmp_path / f"{case}.toml"
+    path.write_text(text)
+    with pytest.raises(ScenarioError) as err:
+        load_scenario(path)
+    line = next((m for m in err.value.messages if field in m), None)
+    assert line is not None, err.value.messages
+    assert line.startswith(f"{path}: ") and problem in line, line
+    out = tmp_path / "out"
+    assert main(["check", str(path)]) == 2
+    assert main(["run", str(path), "--out", str(out)]) == 2
+    stderr = capsys.readouterr().err
+    assert field in stderr and problem in stderr and "Traceback" not in stderr
+    assert not out.exists()  # nothing written
+
+
+def test_check_reports_every_bad_file(tmp_path, capsys):
+    a, b = tmp_path / "a.toml", tmp_path / "b.toml"
+    a.write_text('name = "a"\nduration = -1.0\n')
+    b.write_text('name = "b"\nduration = 1.0\nfoo = 1\n')
+    assert main(["check", str(a), str(SCENARIOS[0]), str(b)]) == 2
+    cap = capsys.readouterr()
+    assert f"{a}: duration" in cap.err and f"{b}: foo" in cap.err and "ok" in cap.out
+
+
+def test_missing_file(tmp_path, capsys):
+    assert main(["check", str(tmp_path / "nope.toml")]) == 2
+    assert "cannot read file" in capsys.readouterr().err
+
+
+def test_cli_bad_input_has_no_traceback(tmp_path):
+    path = tmp_path / "bad.toml"
+    path.write_text(HEAD + "[[push]]\nt = 12.0\nimpulse = -1.0\n")
+    res = subprocess.run([sys.executable, "-m", "sim.cli", "check", str(path)],
+                         capture_output=True, text=True, cwd=REPO_ROOT)
+    assert res.returncode == 2
+    assert "push[0].impulse" in res.stderr and "Traceback" not in res.stderr
+
+
+def test_config_is_immutable():
+    s = load_scenario(SCENARIOS[0])
+    with pytest.raises(Exception):  # pydantic's frozen-instance error
+        s.duration = 1.0  # type: ignore[misc]
+
+
+def test_push_profile_integrates_to_impulse(tmp_path):
+    """Half-sine force: numerical integral equals the stated impulse; peak_force converts."""
+    path = tmp_path / "p.toml"
+    path.write_text(HEAD + "[[push]]\nt = 2.0\nimpulse = 16.5\nduration = 0.03\n"
+                    "direction = [3.0, 4.0, 0.0]\n[[push]]\nt = 5.0\npeak_force = 600.0\n")
+    s = load_scenario(path)
+    p = s.push[0]
+    assert p.direction == pytest.approx((0.6, 0.8, 0.0))
+    t = np.linspace(p.t - 0.01, p.t + p.duration + 0.01, 200001)
+    f = np.array([p.force(ti) for ti in t])
+    integral = np.trapezoid(f, t, axis=0)
+    np.testing.assert_allclose(np.linalg.norm(integral), 16.5, rtol=1e-6)
+    q = s.push[1]
+    assert q.magnitude == pytest.approx(2 * 600.0 * 0.05 / math.pi)
+    assert q.peak == pytest.approx(600.0)
+
+
+def test_gait_clock():
+    s = load_scenario(REPO_ROOT / "scenarios" / "walk_in_place.toml")
+    g = s.gait
+    assert g.step_start(0) == 1.0 and g.step_start(1) == 1.75
+    assert g.step_start(2) + g.double_support_time == pytest.approx(1.25 + 0.75 * 2)
+    assert [g.swing_side(k) for k in range(3)] == ["left", "right", "left"]
+    assert g.command_at(0.5).vx == 0.0
