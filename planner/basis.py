@@ -1,0 +1,79 @@
+"""Relative-time polynomial pieces (13): evaluation rows, smoothness H-bar (25), Bernstein map.
+
+The paper parameterizes each ZMP piece by monomial coefficients ``w_j`` of the
+relative time ``t' = (t - t_i) / T_i in [0, 1]``. Degree 9 monomials on [0, 1]
+make a badly conditioned QP, so the solver works on Bernstein control points
+``c`` with the exact change of variables ``w = M c`` (:func:`bernstein_to_monomial`);
+every constraint and cost is still written in the paper's ``w`` and mapped
+through ``M``. Bernstein control points also bound the piece: the polynomial
+lies in the convex hull of its control points.
+"""
+
+from __future__ import annotations
+
+import math
+from functools import cache
+
+import numpy as np
+import numpy.typing as npt
+
+
+def time_row(degree: int, tau: float, order: int = 0, duration: float = 1.0) -> np.ndarray:
+    """Row r with ``d^order p / dt^order (tau) = r . w`` for one piece, tau = t' in [0, 1].
+
+    Rows of (21)-(24): order 0 gives ``[1, t', ..., t'^n]``, order 1 and 2 the
+    velocity and acceleration rows with their ``1/T`` and ``1/T^2`` factors.
+
+    Args:
+        degree: Polynomial degree n.
+        tau: Relative time t'.
+        order: Derivative order (0, 1, 2, ...).
+        duration: Piece duration T [s].
+
+    Returns:
+        Array of shape (degree + 1,).
+    """
+    row = np.zeros(degree + 1)
+    for j in range(order, degree + 1):
+        row[j] = math.perm(j, order) * tau ** (j - order)
+    return row / duration**order
+
+
+@cache
+def h_bar(degree: int) -> np.ndarray:
+    """H-bar of (25): ``int_0^1 (d^2/dt'^2 sum_j w_j t'^j)^2 dt' = w^T H-bar w``.
+
+    :math:`\\bar H_{r,c} = r(r-1)c(c-1)/(r+c-3)` for r, c >= 2, else 0. A piece of
+    duration T contributes ``w^T H-bar w / T^3`` to the integral of the squared
+    ZMP acceleration [m²/s³].
+    """
+    h = np.zeros((degree + 1, degree + 1))
+    for r in range(2, degree + 1):
+        for c in range(2, degree + 1):
+            h[r, c] = r * (r - 1) * c * (c - 1) / (r + c - 3)
+    h.setflags(write=False)
+    return h
+
+
+@cache
+def bernstein_to_monomial(degree: int) -> np.ndarray:
+    """M with ``w = M c``: Bernstein control points c -> monomial coefficients w on [0, 1].
+
+    :math:`M_{jk} = \\binom{n}{k}\\binom{n-k}{j-k}(-1)^{j-k}` for j >= k.
+    """
+    n = degree
+    m = np.zeros((n + 1, n + 1))
+    for k in range(n + 1):
+        for j in range(k, n + 1):
+            m[j, k] = math.comb(n, k) * math.comb(n - k, j - k) * (-1) ** (j - k)
+    m.setflags(write=False)
+    return m
+
+
+def evaluate(w: npt.ArrayLike, tau: npt.ArrayLike, order: int = 0,
+             duration: float = 1.0) -> np.ndarray:
+    """Evaluate one piece (monomial coefficients ``w``) or its derivative at relative times."""
+    w = np.asarray(w, dtype=float)
+    tau = np.atleast_1d(np.asarray(tau, dtype=float))
+    rows = np.array([time_row(len(w) - 1, t, order, duration) for t in tau])
+    return rows @ w

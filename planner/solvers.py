@@ -1,0 +1,122 @@
+"""QP solver backends behind one interface (qpsolvers' shape: a Solution that says if it found).
+
+OSQP is the default: set up once per problem structure, then updated (P, A values, q, l, u)
+and warm-started; polishing gives the exact active set, so an unused footstep change is
+exactly zero. DAQP (a dual active-set solver, installed with mink) is offered for
+comparison. The status is read at every solve; a solve that is not "solved" is reported
+as not found, with the solver's own status text, for the caller's documented fallback.
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+from typing import NamedTuple, Protocol
+
+import numpy as np
+from scipy import sparse
+
+from planner.qp import Matrices
+
+
+class Solution(NamedTuple):
+    """Result of one QP solve."""
+
+    found: bool
+    z: np.ndarray | None
+    status: str
+    iterations: int
+    solve_ms: float  # [ms] wall time inside the solver call(s)
+
+
+class Backend(Protocol):
+    name: str
+
+    def solve(self, mats: Matrices, key: object, pattern: tuple[np.ndarray, np.ndarray]
+              ) -> Solution: ...
+
+
+def _csc(dense: np.ndarray, mask: np.ndarray) -> sparse.csc_matrix:
+    """CSC matrix holding ``dense`` on ``mask`` (explicit zeros kept, pattern fixed)."""
+    rows, cols = np.nonzero(mask.T)  # column-major order: (col, row) pairs
+    cols, rows = rows, cols
+    indptr = np.concatenate([[0], np.cumsum(np.bincount(cols, minlength=mask.shape[1]))])
+    return sparse.csc_matrix((dense[rows, cols], rows, indptr), shape=mask.shape)
+
+
+def _values(dense: np.ndarray, mask: np.ndarray) -> np.ndarray:
+    rows, cols = np.nonzero(mask.T)
+    return dense[cols, rows]
+
+
+class OsqpBackend:
+    """OSQP with a fixed sparsity pattern per structure, warm-started between re-plans."""
+
+    name = "osqp"
+
+    def __init__(self, eps: float = 1e-7, max_iter: int = 4000, polish: bool = True):
+        self._settings = dict(eps_abs=eps, eps_rel=eps, max_iter=max_iter, polishing=polish,
+                              verbose=False, warm_starting=True, adaptive_rho=True)
+        self._solver = None
+        self._key: object = None
+        self._mask: tuple[np.ndarray, np.ndarray] | None = None
+
+    def solve(self, mats: Matrices, key: object, pattern: tuple[np.ndarray, np.ndarray]
+              ) -> Solution:
+        import osqp
+
+        upper = np.triu(mats.P)
+        if key != self._key:
+            self._solver = osqp.OSQP()
+            self._mask = pattern
+            self._solver.setup(_csc(upper, pattern[0]), mats.q, _csc(mats.A, pattern[1]),
+                               mats.l, mats.u, **self._settings)
+            self._key = key
+        else:
+            assert self._mask is not None and self._solver is not None
+            self._solver.update(q=mats.q, l=mats.l, u=mats.u,
+                                Px=_values(upper, self._mask[0]),
+                                Ax=_values(mats.A, self._mask[1]))
+        t0 = time.perf_counter()
+        res = self._solver.solve()
+        ms = 1e3 * (time.perf_counter() - t0)
+        found = res.info.status_val == osqp.SolverStatus.OSQP_SOLVED
+        if not found:
+            warnings.warn(f"OSQP did not solve the QP: {res.info.status}", stacklevel=2)
+        return Solution(found, np.array(res.x) if found else None, str(res.info.status),
+                        int(res.info.iter), ms)
+
+
+class DaqpBackend:
+    """DAQP on the dense problem (no structure to keep)."""
+
+    name = "daqp"
+
+    def solve(self, mats: Matrices, key: object, pattern: tuple[np.ndarray, np.ndarray]
+              ) -> Solution:
+        import daqp
+        from ctypes import c_int
+
+        del key, pattern
+        big = 1e20
+        lower = np.where(np.isfinite(mats.l), mats.l, -big)
+        upper = np.where(np.isfinite(mats.u), mats.u, big)
+        sense = np.where(lower == upper, 5, 0).astype(c_int)  # 5: equality (immutable)
+        t0 = time.perf_counter()
+        x, _, exitflag, info = daqp.solve(mats.P + 1e-9 * np.eye(len(mats.q)), mats.q,
+                                          mats.A, upper, lower, sense)
+        ms = 1e3 * (time.perf_counter() - t0)
+        found = exitflag >= 1
+        if not found:
+            warnings.warn(f"DAQP did not solve the QP: exit flag {exitflag}", stacklevel=2)
+        return Solution(found, np.array(x) if found else None, f"exitflag {exitflag}",
+                        int(info.get("iterations", 0)), ms)
+
+
+def make_backend(name: str) -> Backend:
+    """Backend by name: "osqp" (default) or "daqp"."""
+    if name == "osqp":
+        return OsqpBackend()
+    if name == "daqp":
+        return DaqpBackend()
+    raise ValueError(f"unknown QP solver {name!r} (choose osqp or daqp)")

@@ -1,0 +1,87 @@
+"""Support regions as half-planes ``A p <= d`` (19): one foot, or the hull of two.
+
+A foot is its ankle-point position and yaw; its sole rectangle about that point
+is ``x in [back, front]``, ``y in [-half_width, half_width]`` in the foot frame
+(DESIGN.md: back 0.08 m, front 0.14 m, half width 0.06 m for E2-DR).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+import numpy.typing as npt
+
+
+class Foot(NamedTuple):
+    """A footstep: ankle point on the ground [m] and yaw [rad]."""
+
+    x: float
+    y: float
+    yaw: float = 0.0
+
+    @property
+    def xy(self) -> np.ndarray:
+        return np.array([self.x, self.y])
+
+
+class Sole(NamedTuple):
+    """Sole rectangle about the ankle point, foot frame [m]; ``margin`` shrinks it."""
+
+    back: float = 0.08
+    front: float = 0.14
+    half_width: float = 0.06
+    margin: float = 0.0
+
+
+class HalfPlanes(NamedTuple):
+    """``A @ p <= d`` for 2-D points p."""
+
+    A: np.ndarray  # (m, 2)
+    d: np.ndarray  # (m,)
+
+    def contains(self, p: npt.ArrayLike, tol: float = 1e-9) -> np.ndarray:
+        p = np.atleast_2d(p)
+        return np.all(p @ self.A.T <= self.d + tol, axis=-1)
+
+    def violation(self, p: npt.ArrayLike) -> np.ndarray:
+        """Largest ``A p - d`` per point [m] (<= 0 inside)."""
+        return np.max(np.atleast_2d(p) @ self.A.T - self.d, axis=-1)
+
+
+def corners(foot: Foot, sole: Sole) -> np.ndarray:
+    """World-frame corners (4, 2) of a foot's (shrunk) sole, counter-clockwise."""
+    b, f, h = sole.back - sole.margin, sole.front - sole.margin, sole.half_width - sole.margin
+    local = np.array([[-b, -h], [f, -h], [f, h], [-b, h]])
+    c, s = math.cos(foot.yaw), math.sin(foot.yaw)
+    return local @ np.array([[c, s], [-s, c]]) + foot.xy
+
+
+def hull(points: npt.ArrayLike) -> HalfPlanes:
+    """Half-planes of the convex hull of 2-D points (monotone chain, no degenerate edges)."""
+    pts = sorted({(round(float(x), 12), round(float(y), 12)) for x, y in np.asarray(points)})
+
+    def cross(o, a, b) -> float:
+        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+
+    lower: list[tuple[float, float]] = []
+    upper: list[tuple[float, float]] = []
+    for p in pts:
+        while len(lower) >= 2 and cross(lower[-2], lower[-1], p) <= 1e-15:
+            lower.pop()
+        lower.append(p)
+    for p in reversed(pts):
+        while len(upper) >= 2 and cross(upper[-2], upper[-1], p) <= 1e-15:
+            upper.pop()
+        upper.append(p)
+    ring = np.array(lower[:-1] + upper[:-1])  # counter-clockwise
+    edges = np.roll(ring, -1, axis=0) - ring
+    normals = np.stack([edges[:, 1], -edges[:, 0]], axis=1)  # outward for CCW
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    return HalfPlanes(normals, np.einsum("ij,ij->i", normals, ring))
+
+
+def region(feet: tuple[Foot, ...], sole: Sole) -> HalfPlanes:
+    """Support region of one foot (single support) or the hull of two (double support)."""
+    return hull(np.concatenate([corners(f, sole) for f in feet]))
