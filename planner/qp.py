@@ -19,7 +19,10 @@ What mu and epsilon trade against: H integrates the squared ZMP acceleration
 [m²/s³]. By the l1 term, a footstep moves only once moving it saves more than
 ``epsilon`` of smoothness cost per metre of change — so small pushes change no
 footstep at all; ``mu`` then prices large changes quadratically (mu = 1e3: a
-0.1 m change costs 5 on top of the l1 part).
+0.1 m change costs 5 on top of the l1 part). Measured on the walking-in-place
+horizon (tests/test_qp.py): with epsilon = 1e1 (DESIGN.md's first guess) the
+smoothness term alone pulls the landing 2 cm inward with no push at all, so the
+default is epsilon = 1e3, with which no footstep moves below ~20 N·s.
 """
 
 from __future__ import annotations
@@ -35,6 +38,7 @@ from planner.dcm import a_cyc
 from planner.support import HalfPlanes
 
 S = np.array([[1.0, 0.0, -1.0, 0.0], [0.0, 1.0, 0.0, -1.0]])  # (28): Delta = S w_f
+W_F_ZERO = 1e-9  # [m] footstep-change components below this are the active bound w_f = 0
 MAX_EDGES = 8  # support rows per control point, padded so the sparsity pattern never changes
 
 
@@ -110,7 +114,7 @@ class Problem(NamedTuple):
     xi_p_virt: np.ndarray
     landing: Landing | None
     mu: float = 1.0e3
-    epsilon: float = 1.0e1
+    epsilon: float = 1.0e3
 
 
 class Matrices(NamedTuple):
@@ -244,7 +248,9 @@ def unpack(z: npt.ArrayLike, problem: Problem) -> tuple[np.ndarray, np.ndarray]:
     n_p = len(problem.pieces)
     c = z[: 2 * n_p * n1].reshape(2, n_p, n1)
     w = c @ bernstein_to_monomial(problem.degree).T
-    return w, S @ z[2 * n_p * n1:]
+    w_f = z[2 * n_p * n1:].copy()
+    w_f[w_f < W_F_ZERO] = 0.0  # bound w_f >= 0 active to solver precision: exactly zero
+    return w, S @ w_f
 
 
 def structural_pattern(problem: Problem) -> tuple[np.ndarray, np.ndarray]:

@@ -78,7 +78,7 @@ class OsqpBackend:
                                 Px=_values(upper, self._mask[0]),
                                 Ax=_values(mats.A, self._mask[1]))
         t0 = time.perf_counter()
-        res = self._solver.solve()
+        res = self._solver.solve(raise_error=False)
         ms = 1e3 * (time.perf_counter() - t0)
         found = res.info.status_val == osqp.SolverStatus.OSQP_SOLVED
         if not found:

@@ -135,7 +135,8 @@ class PlannerOptions(_Frozen):
         pieces_per_step: Polynomial pieces per step (the paper: 2, DS and SS).
         horizon_steps: Steps planned after the current phase.
         mu: l2 weight on footstep change (35) [1/m²], relative to the ZMP smoothness cost.
-        epsilon: l1 weight on footstep change (35) [1/m]; makes small pushes change no step.
+        epsilon: l1 weight on footstep change (35) [1/m]; makes small pushes change no step
+            (1e1 lets the smoothness cost move feet with no push at all; see planner.qp).
         solver: QP backend.
     """
 
@@ -144,7 +145,7 @@ class PlannerOptions(_Frozen):
     pieces_per_step: Annotated[int, Field(ge=2, le=4)] = 2
     horizon_steps: Annotated[int, Field(ge=1, le=6)] = 2
     mu: PositiveFloat = 1.0e3
-    epsilon: Annotated[float, Field(ge=0.0)] = 1.0e1
+    epsilon: Annotated[float, Field(ge=0.0)] = 1.0e3
     solver: Literal["osqp", "daqp"] = "osqp"
 
 

@@ -1,0 +1,141 @@
+"""The ZMP/footstep QP (35) on a walking-in-place horizon: constraints hold densely,
+no push -> footstep change exactly zero, large push -> the footstep moves."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from planner.basis import evaluate
+from planner.cyclic import in_place_xi, tail_xi
+from planner.qp import (
+    Landing,
+    Piece,
+    Pin,
+    Problem,
+    assemble,
+    structural_pattern,
+    structure_key,
+    unpack,
+)
+from planner.solvers import make_backend
+from planner.support import Foot, Sole, region
+
+OMEGA = math.sqrt(9.81 / 0.87)
+T_SS, T_DS = 0.5, 0.25
+LEFT, RIGHT = Foot(0.0, 0.09), Foot(0.0, -0.09)
+SOLE = Sole()
+MASS = 85.0
+
+
+def in_place_problem(dxi=(0.0, 0.0), degree=9, footsteps=True, remaining=T_SS, **kw) -> Problem:
+    """SS on the right foot (left swinging) with ``remaining`` s left, then two steps."""
+    r, l = RIGHT, LEFT
+    pieces = (
+        Piece(remaining, region((r,), SOLE), 0.0),
+        Piece(T_DS, region((r, l), SOLE), "ramp"),
+        Piece(T_SS, region((l,), SOLE), 1.0),
+        Piece(T_DS, region((l, r), SOLE), 1.0),
+        Piece(T_SS, region((r,), SOLE), 1.0),
+    )
+    pins = (Pin(2, 0.0, l.xy, True), Pin(4, 0.0, r.xy, True), Pin(4, 1.0, r.xy, True))
+    # Nominal DCM now: the bounded solution under the nominal ZMP from now on.
+    xi_end = in_place_xi(l.xy, r.xy, T_SS, T_DS, OMEGA)
+    nominal = [(remaining, r.xy, r.xy), (T_DS, r.xy, l.xy), (T_SS, l.xy, l.xy),
+               (T_DS, l.xy, r.xy), (T_SS, r.xy, r.xy)]
+    t_h = remaining + 2 * (T_SS + T_DS)
+    xi0 = tail_xi(nominal, OMEGA) - math.exp(-OMEGA * t_h) * r.xy + math.exp(-OMEGA * t_h) * xi_end
+    landing = Landing(l.xy, r.xy, 0.0, 1.0) if footsteps else None
+    return Problem(OMEGA, degree, pieces, pins,
+                   p0=np.array([r.xy, [0, 0], [0, 0]], dtype=float),
+                   xi0=xi0 + np.asarray(dxi), xi_target=xi_end, tail_shift=np.ones(2),
+                   xi_p_virt=np.zeros(2), landing=landing, **kw)
+
+
+def solve(problem: Problem, solver="osqp"):
+    backend = make_backend(solver)
+    sol = backend.solve(assemble(problem), structure_key(problem), structural_pattern(problem))
+    assert sol.found, sol.status
+    return (*unpack(sol.z, problem), sol)
+
+
+def dense_check(problem: Problem, w, delta, n=200):
+    """Every constraint at n samples per piece (not only where the QP placed its rows)."""
+    tau = np.linspace(0, 1, n)
+    worst = -np.inf
+    for i, pc in enumerate(problem.pieces):
+        p = np.stack([evaluate(w[a, i], tau) for a in range(2)], axis=1)
+        g = tau[:, None] if pc.shift == "ramp" else float(pc.shift)
+        shifted = p - g * delta
+        worst = max(worst, float(np.max(pc.region.violation(shifted))))
+        if i:  # continuity of position, velocity, acceleration
+            for order in range(3):
+                prev = [evaluate(w[a, i - 1], 1.0, order, problem.pieces[i - 1].duration)[0]
+                        for a in range(2)]
+                cur = [evaluate(w[a, i], 0.0, order, pc.duration)[0] for a in range(2)]
+                np.testing.assert_allclose(prev, cur, atol=1e-6 * 10**order)
+    for pin in problem.pins:
+        p = [evaluate(w[a, pin.piece], pin.tau)[0] for a in range(2)]
+        np.testing.assert_allclose(p, pin.point + (delta if pin.shifted else 0), atol=1e-6)
+    return worst
+
+
+def xi_end_of(problem, w):
+    """Integrate the DCM through the planned ZMP by fine steps (independent of a_cyc)."""
+    xi = problem.xi0.copy()
+    for i, pc in enumerate(problem.pieces):
+        n = 2000
+        dt = pc.duration / n
+        for k in range(n):
+            tau = (k + 0.5) / n
+            p = np.array([evaluate(w[a, i], tau)[0] for a in range(2)])
+            xi = p + (xi - p) * math.exp(OMEGA * dt)
+    return xi
+
+
+def test_no_push_no_footstep_change_and_inside():
+    prob = in_place_problem()
+    w, delta, sol = solve(prob)
+    assert np.all(delta == 0.0), delta  # exactly zero, by the l1 term
+    assert dense_check(prob, w, delta) <= 1e-7
+    target = prob.xi_target + prob.tail_shift * delta
+    np.testing.assert_allclose(xi_end_of(prob, w), target, atol=2e-4)
+
+
+def test_medium_push_moves_zmp_only():
+    dxi = np.array([0.5 / MASS / OMEGA * 10, 0.0])  # 5 N*s forward
+    prob = in_place_problem(dxi)
+    w, delta, _ = solve(prob)
+    base_w, _, _ = solve(in_place_problem())
+    assert np.all(delta == 0.0)
+    assert np.max(np.abs(w - base_w)) > 1e-3
+    assert dense_check(prob, w, delta) <= 1e-7
+
+
+def test_large_push_changes_footstep():
+    dxi = np.array([30.0 / MASS / OMEGA, 0.0])  # 30 N*s forward at the start of SS
+    prob = in_place_problem(dxi)
+    w, delta, _ = solve(prob)
+    assert delta[0] > 0.05 and abs(delta[1]) < 0.05
+    assert dense_check(prob, w, delta) <= 1e-6
+    target = prob.xi_target + prob.tail_shift * delta
+    np.testing.assert_allclose(xi_end_of(prob, w), target, atol=2e-3)
+
+
+def test_footsteps_off_is_infeasible_for_large_push():
+    dxi = np.array([60.0 / MASS / OMEGA, 0.0])
+    prob = in_place_problem(dxi, footsteps=False)
+    backend = make_backend("osqp")
+    with pytest.warns(UserWarning, match="OSQP did not solve"):
+        sol = backend.solve(assemble(prob), structure_key(prob), structural_pattern(prob))
+    assert not sol.found and sol.z is None
+
+
+def test_daqp_agrees_with_osqp():
+    dxi = np.array([30.0 / MASS / OMEGA, 0.02])
+    prob = in_place_problem(dxi)
+    w1, d1, _ = solve(prob, "osqp")
+    w2, d2, _ = solve(prob, "daqp")
+    np.testing.assert_allclose(d1, d2, atol=1e-4)
