@@ -94,8 +94,9 @@ class DaqpBackend:
 
     def solve(self, mats: Matrices, key: object, pattern: tuple[np.ndarray, np.ndarray]
               ) -> Solution:
-        import daqp
         from ctypes import c_int
+
+        import daqp
 
         del key, pattern
         big = 1e20

@@ -5,7 +5,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import pytest
 from scipy.integrate import quad
 
 from planner.cyclic import in_place_xi, segment_xi, tail_xi

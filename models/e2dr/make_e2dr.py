@@ -304,7 +304,8 @@ def build_tree() -> tuple[ET.Element, list[tuple[str, str]]]:
 
 def leg_angles(dx: float, dz: float) -> tuple[float, float, float]:
     """Hip pitch, knee, ankle pitch [rad] that put the ankle at (-dx, -dz) from the hip
-    with the foot flat (planar two-link inverse kinematics)."""
+    with the foot flat (planar two-link inverse kinematics).
+    """
     d2 = dx * dx + dz * dz
     knee = math.acos((d2 - THIGH**2 - SHANK**2) / (2 * THIGH * SHANK))
     hip = math.atan2(dx, dz) - math.atan2(SHANK * math.sin(knee), THIGH + SHANK * math.cos(knee))
@@ -318,7 +319,7 @@ def head_top(root: ET.Element) -> float:
 
 
 def solve_home(root: ET.Element, joints: list[tuple[str, str]]) -> tuple[np.ndarray, np.ndarray]:
-    """qpos and ctrl of the home keyframe (see module docstring)."""
+    """Qpos and ctrl of the home keyframe (see module docstring)."""
     model = mujoco.MjModel.from_xml_string(ET.tostring(root, encoding="unicode"))
     data = mujoco.MjData(model)
     z_pelvis = HEIGHT - head_top(root)

@@ -1,6 +1,6 @@
 """Render ``e2dr.png`` (home pose, front three-quarter view) headless with EGL.
 
-    MUJOCO_GL=egl python models/e2dr/render.py
+MUJOCO_GL=egl python models/e2dr/render.py
 """
 
 from __future__ import annotations
