@@ -107,10 +107,12 @@ def cmd_model_info(args: argparse.Namespace) -> int:
 def cmd_run(args: argparse.Namespace) -> int:
     """Run a scenario (skeleton until the planner and whole-body issues land)."""
     path = Path(args.scenario) if args.scenario else DEFAULT_SCENARIO
-    scenario = _load(path)
+    if args.scenario is None and not path.is_file():
+        label = f"the default scenario {path.name} is not written yet (issue #5), and running"
+    else:
+        label = f"scenario {_load(path).name!r} is valid, but running"
     _err.print(
-        f"[bold]pushsim run[/bold]: scenario {scenario.name!r} is valid, but running is not "
-        "built yet.\n"
+        f"[bold]pushsim run[/bold]: {label} is not built yet.\n"
         "  not built: planner (DCM closed forms, ZMP/footstep QP) — issue #3\n"
         "  not built: two-LIP error model (--model lip) — issue #3\n"
         "  not built: whole-body MuJoCo loop, IK, Rerun log (--model mujoco) — issue #4\n"
