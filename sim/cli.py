@@ -113,7 +113,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         label = f"scenario {_load(path).name!r} is valid, but running"
     _err.print(
         f"[bold]pushsim run[/bold]: {label} is not built yet.\n"
-        "  not built: planner (DCM closed forms, ZMP/footstep QP) — issue #3\n"
+        "  not built: re-planning loop around the QP core in planner/ — issue #3\n"
         "  not built: two-LIP error model (--model lip) — issue #3\n"
         "  not built: whole-body MuJoCo loop, IK, Rerun log (--model mujoco) — issue #4\n"
         "Nothing was written."
