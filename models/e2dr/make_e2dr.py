@@ -312,9 +312,8 @@ def leg_angles(dx: float, dz: float) -> tuple[float, float, float]:
     return hip, knee, -(hip + knee)
 
 
-def head_top(root: ET.Element) -> float:
+def head_top() -> float:
     """Height of the top of the head box above the pelvis origin, torso upright [m]."""
-    del root
     return WAIST_Z + NECK_Z + HEAD_CZ + HEAD[2] / 2
 
 
@@ -322,7 +321,7 @@ def solve_home(root: ET.Element, joints: list[tuple[str, str]]) -> tuple[np.ndar
     """Qpos and ctrl of the home keyframe (see module docstring)."""
     model = mujoco.MjModel.from_xml_string(ET.tostring(root, encoding="unicode"))
     data = mujoco.MjData(model)
-    z_pelvis = HEIGHT - head_top(root)
+    z_pelvis = HEIGHT - head_top()
     names = [n for n, _ in joints]
 
     def pose(dx: float) -> np.ndarray:
