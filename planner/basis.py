@@ -77,3 +77,29 @@ def evaluate(w: npt.ArrayLike, tau: npt.ArrayLike, order: int = 0,
     tau = np.atleast_1d(np.asarray(tau, dtype=float))
     rows = np.array([time_row(len(w) - 1, t, order, duration) for t in tau])
     return rows @ w
+
+
+@cache
+def subdivision(degree: int, start: float, stop: float) -> np.ndarray:
+    """B with ``c' = B c``: Bernstein control points of a piece restricted to [start, stop].
+
+    The restriction ``q(s) = p(start + (stop - start) s)``, s in [0, 1], is again a
+    polynomial of the same degree; its control points hug the curve more tightly
+    than the piece's own, so support rows on them are less conservative while
+    still holding between samples. Computed by two de Casteljau splits (at
+    ``stop``, keeping the left part, then at ``start / stop``, keeping the right
+    part): non-negative weights, exact zeros where a point does not depend on c_i.
+    """
+    n = degree
+    left = np.zeros((n + 1, n + 1))  # control points of p on [0, stop]
+    for k in range(n + 1):
+        for i in range(k + 1):
+            left[k, i] = math.comb(k, i) * stop**i * (1.0 - stop) ** (k - i)
+    s = start / stop if stop > 0 else 0.0
+    right = np.zeros((n + 1, n + 1))  # right part of a split at s
+    for k in range(n + 1):
+        for i in range(k, n + 1):
+            right[k, i] = math.comb(n - k, i - k) * s ** (i - k) * (1.0 - s) ** (n - i)
+    b = right @ left
+    b.setflags(write=False)
+    return b

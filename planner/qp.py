@@ -28,18 +28,19 @@ default is epsilon = 1e3, with which no footstep moves below ~20 N·s.
 from __future__ import annotations
 
 import math
+from functools import cache
 from typing import Literal, NamedTuple
 
 import numpy as np
 import numpy.typing as npt
 
-from planner.basis import bernstein_to_monomial, h_bar, time_row
+from planner.basis import bernstein_to_monomial, h_bar, subdivision, time_row
 from planner.dcm import a_cyc
 from planner.support import HalfPlanes
 
+Shift = float | Literal["ramp"] | tuple[float, float]
 S = np.array([[1.0, 0.0, -1.0, 0.0], [0.0, 1.0, 0.0, -1.0]])  # (28): Delta = S w_f
 W_F_ZERO = 1e-9  # [m] footstep-change components below this are the active bound w_f = 0
-MAX_EDGES = 8  # support rows per control point, padded so the sparsity pattern never changes
 
 
 class Piece(NamedTuple):
@@ -49,21 +50,23 @@ class Piece(NamedTuple):
         duration: T_i [s].
         region: Support half-planes for the nominal footsteps.
         shift: How the region moves with the landing change Delta: 0 not at all,
-            1 rigidly (32), "ramp" by t' * Delta over the piece (33).
+            1 rigidly (32), "ramp" by t' * Delta over the piece (33); a pair
+            (g0, g1) moves it by (g0 + (g1 - g0) t') Delta (the final DS/stand
+            after a moved last step: (0, 0.5) and 0.5, the same approximation).
     """
 
     duration: float
     region: HalfPlanes
-    shift: float | Literal["ramp"] = 0.0
+    shift: Shift = 0.0
 
 
 class Pin(NamedTuple):
-    """Desired ZMP position (24), moved by Delta if ``shifted`` (34)."""
+    """Desired ZMP position (24), moved by ``shift * Delta`` (34) (1: on the moved foot)."""
 
     piece: int
     tau: float
     point: np.ndarray
-    shifted: bool = False
+    shift: float = 0.0
 
 
 class Landing(NamedTuple):
@@ -101,6 +104,8 @@ class Problem(NamedTuple):
         landing: The changeable landing, or None (footsteps fixed).
         mu: l2 weight of (35).
         epsilon: l1 weight of (35).
+        subdivisions: Sub-intervals per piece whose Bernstein control points carry
+            the support rows (1: the piece's own control points; more: tighter).
     """
 
     omega: float
@@ -115,6 +120,7 @@ class Problem(NamedTuple):
     landing: Landing | None
     mu: float = 1.0e3
     epsilon: float = 1.0e3
+    subdivisions: int = 2
 
 
 class Matrices(NamedTuple):
@@ -126,11 +132,16 @@ class Matrices(NamedTuple):
     l: np.ndarray
     u: np.ndarray
     n_coef: int  # coefficients per axis (pieces * (degree + 1))
+    n_eq_axis: int = 0  # equality rows per axis, the first 3 * pieces of them the chain (21)-(23)
+    expand: tuple[np.ndarray, np.ndarray] | None = None  # z_full = E @ z + e (see reduce)
+    consistent: bool = True  # False: a row without variables is violated (see reduce)
 
 
-def structure_key(problem: Problem) -> tuple[int, int, int]:
-    """What fixes the sparsity pattern: pieces, degree, number of pins."""
-    return (len(problem.pieces), problem.degree, len(problem.pins))
+def structure_key(problem: Problem) -> tuple:
+    """What fixes the sparsity pattern: degree, subdivisions, where the pins are, edges per piece."""
+    return (problem.degree, problem.subdivisions,
+            tuple((pin.piece, pin.tau) for pin in problem.pins),
+            tuple(len(pc.region.d) for pc in problem.pieces))
 
 
 def _landing_rows(landing: Landing | None) -> tuple[np.ndarray, np.ndarray]:
@@ -155,69 +166,96 @@ def _landing_rows(landing: Landing | None) -> tuple[np.ndarray, np.ndarray]:
     return g, h
 
 
-def assemble(problem: Problem) -> Matrices:
-    """Build the QP of (35) for one re-plan (dense; the pattern depends only on the structure)."""
-    n1 = problem.degree + 1
+@cache
+def _constants(degree: int, subdivisions: int) -> dict[str, np.ndarray]:
+    """Structure-only blocks, in Bernstein control points (rows times M)."""
+    m_b = bernstein_to_monomial(degree)
+    n1 = degree + 1
+    ends = {(tau, order): time_row(degree, tau, order) @ m_b
+            for tau in (0.0, 1.0) for order in range(3)}
+    sub = np.vstack([subdivision(degree, s / subdivisions, (s + 1) / subdivisions)
+                     for s in range(subdivisions)])
+    t_ctrl = np.concatenate([(s + np.arange(n1) / degree) / subdivisions
+                             for s in range(subdivisions)])  # t' of each control point
+    return {"M": m_b, "ends": ends, "sub": sub, "t_ctrl": t_ctrl,
+            "H": m_b.T @ (2.0 * h_bar(degree)) @ m_b}
+
+
+def _shift_pair(shift: Shift) -> tuple[float, float]:
+    if shift == "ramp":
+        return 0.0, 1.0
+    if isinstance(shift, tuple):
+        return float(shift[0]), float(shift[1])
+    return float(shift), float(shift)
+
+
+def assemble(problem: Problem, relax: float | None = None) -> Matrices:
+    """Build the QP of (35) for one re-plan (dense; the pattern depends only on the structure).
+
+    Args:
+        problem: The re-plan.
+        relax: None for the paper's QP. A weight rho [1/m²] turns the cyclic criterion
+            (31) into the penalty ``rho |xi(t_e+1) - xi_target|²`` (the fallback when the
+            QP is infeasible: the best recovery the support and step limits allow).
+    """
+    deg = problem.degree
+    n1 = deg + 1
     n_p = len(problem.pieces)
     nc = n_p * n1
     nz = 2 * nc + 4
-    m_b = bernstein_to_monomial(problem.degree)
-    big_m = np.kron(np.eye(2 * n_p), m_b)  # w = big_m @ c for both axes
+    k = _constants(deg, problem.subdivisions)
+    m_b = k["M"]
     durations = np.array([pc.duration for pc in problem.pieces])
-    t_end = float(durations.sum())
-    decay = math.exp(-problem.omega * t_end)
-
-    def w_cols(axis: int, piece: int) -> slice:
-        return slice(axis * nc + piece * n1, axis * nc + (piece + 1) * n1)
-
-    eq_rows, eq_rhs = [], []  # rows over [w_x, w_y, w_f]
-
-    def eq(row: np.ndarray, rhs: float) -> None:
-        eq_rows.append(row)
-        eq_rhs.append(rhs)
-
+    decay = math.exp(-problem.omega * float(durations.sum()))
+    n_eq_axis = 3 + 3 * (n_p - 1) + len(problem.pins) + (relax is None)
+    a_eq = np.zeros((2 * n_eq_axis, nz))
+    b_eq = np.zeros(2 * n_eq_axis)
+    relaxed = []
+    cyc = a_cyc(deg, durations, problem.omega).reshape(n_p, n1) @ m_b  # (16) in c
     for axis in range(2):
+        r0 = axis * n_eq_axis
+        off = axis * nc
         for order in range(3):  # initial ZMP state
-            r = np.zeros(nz)
-            r[w_cols(axis, 0)] = time_row(problem.degree, 0.0, order, durations[0])
-            eq(r, problem.p0[order, axis])
+            a_eq[r0 + order, off:off + n1] = k["ends"][0.0, order] / durations[0] ** order
+            b_eq[r0 + order] = problem.p0[order, axis]
+        row = r0 + 3
         for i in range(1, n_p):  # continuity (21)-(23)
             for order in range(3):
-                r = np.zeros(nz)
-                r[w_cols(axis, i - 1)] = time_row(problem.degree, 1.0, order, durations[i - 1])
-                r[w_cols(axis, i)] = -time_row(problem.degree, 0.0, order, durations[i])
-                eq(r, 0.0)
+                c0 = off + (i - 1) * n1
+                a_eq[row, c0:c0 + n1] = k["ends"][1.0, order] / durations[i - 1] ** order
+                a_eq[row, c0 + n1:c0 + 2 * n1] = -k["ends"][0.0, order] / durations[i] ** order
+                row += 1
         for pin in problem.pins:  # desired positions (24), (34)
-            r = np.zeros(nz)
-            r[w_cols(axis, pin.piece)] = time_row(problem.degree, pin.tau)
-            if pin.shifted:
-                r[2 * nc:] = -S[axis]
-            eq(r, float(pin.point[axis]))
-        r = np.zeros(nz)  # cyclic criterion (31) with (29) and (38)
-        r[axis * nc:(axis + 1) * nc] = a_cyc(problem.degree, durations, problem.omega)
-        r[2 * nc:] = -decay * problem.tail_shift[axis] * S[axis]
-        eq(r, -problem.xi0[axis] + decay * problem.xi_target[axis] - problem.xi_p_virt[axis])
+            c0 = off + pin.piece * n1
+            a_eq[row, c0:c0 + n1] = time_row(deg, pin.tau) @ m_b
+            a_eq[row, 2 * nc:] = -pin.shift * S[axis]
+            b_eq[row] = pin.point[axis]
+            row += 1
+        cyc_row = np.zeros(nz)  # cyclic criterion (31) with (29) and (38)
+        cyc_row[off:off + nc] = cyc.ravel()
+        cyc_row[2 * nc:] = -decay * problem.tail_shift[axis] * S[axis]
+        cyc_rhs = -problem.xi0[axis] + decay * problem.xi_target[axis] - problem.xi_p_virt[axis]
+        if relax is None:
+            a_eq[row], b_eq[row] = cyc_row, cyc_rhs
+        else:
+            relaxed.append((cyc_row, cyc_rhs))
 
-    a_eq = np.array(eq_rows)
-    a_eq[:, : 2 * nc] = a_eq[:, : 2 * nc] @ big_m  # to solver variables c
-    b_eq = np.array(eq_rhs)
-
-    # Support (20), (32), (33) on control points, padded to MAX_EDGES rows each.
-    a_in = np.zeros((nc * MAX_EDGES, nz))
-    u_in = np.full(nc * MAX_EDGES, 1e6)
+    # Support (20), (32), (33) on the control points of each piece's sub-intervals.
+    blocks, bounds = [], []
+    t_ctrl = k["t_ctrl"]
     for i, pc in enumerate(problem.pieces):
-        m = len(pc.region.d)
-        if m > MAX_EDGES:
-            raise ValueError(f"support region of piece {i} has {m} edges (max {MAX_EDGES})")
-        for k in range(n1):
-            g = k / problem.degree if pc.shift == "ramp" else float(pc.shift)
-            for e in range(m):
-                row = (i * n1 + k) * MAX_EDGES + e
-                a = pc.region.A[e]
-                a_in[row, i * n1 + k] = a[0]
-                a_in[row, nc + i * n1 + k] = a[1]
-                a_in[row, 2 * nc:] = -g * (a @ S)
-                u_in[row] = pc.region.d[e]
+        g0, g1 = _shift_pair(pc.shift)
+        g = g0 + (g1 - g0) * t_ctrl  # region shift at each control point (linear in t')
+        a_reg, d_reg = pc.region.A, pc.region.d
+        m, n_ctrl = len(d_reg), len(t_ctrl)
+        blk = np.zeros((m, n_ctrl, nz))
+        blk[:, :, i * n1:(i + 1) * n1] = a_reg[:, 0, None, None] * k["sub"][None]
+        blk[:, :, nc + i * n1:nc + (i + 1) * n1] = a_reg[:, 1, None, None] * k["sub"][None]
+        blk[:, :, 2 * nc:] = -g[None, :, None] * (a_reg @ S)[:, None, :]
+        blocks.append(blk.reshape(m * n_ctrl, nz))
+        bounds.append(np.repeat(d_reg, n_ctrl))
+    a_in = np.vstack(blocks)
+    u_in = np.concatenate(bounds)
     g_land, h_land = _landing_rows(problem.landing)
     a_land = np.zeros((len(h_land), nz))
     a_land[:, 2 * nc:] = g_land
@@ -232,18 +270,91 @@ def assemble(problem: Problem) -> Matrices:
     p = np.zeros((nz, nz))
     for axis in range(2):
         for i, T in enumerate(durations):
-            block = m_b.T @ (2.0 * h_bar(problem.degree) / T**3) @ m_b
-            cols = w_cols(axis, i)
-            p[cols, cols] = block
+            c0 = axis * nc + i * n1
+            p[c0:c0 + n1, c0:c0 + n1] = k["H"] / T**3
     p[2 * nc:, 2 * nc:] = problem.mu * np.eye(4)
     q = np.zeros(nz)
     q[2 * nc:] = problem.epsilon
-    return Matrices(p, q, a, lower, upper, nc)
+    if relax is not None:  # rho |(a z - b) / decay|^2, in metres of DCM at the horizon end
+        for row, rhs in relaxed:
+            p += (2.0 * relax / decay**2) * np.outer(row, row)
+            q -= (2.0 * relax / decay**2) * rhs * row
+    return Matrices(p, q, a, lower, upper, nc, n_eq_axis)
 
 
-def unpack(z: npt.ArrayLike, problem: Problem) -> tuple[np.ndarray, np.ndarray]:
-    """Solver vector -> (w of shape (2, pieces, degree+1), Delta of shape (2,))."""
+def reduce(mats: Matrices, problem: Problem) -> Matrices:
+    """Eliminate the initial-state and continuity rows (21)-(23) exactly.
+
+    In Bernstein form those rows fix the first three control points of every piece
+    from the end state (position, velocity, acceleration) of the piece before, or
+    from the initial ZMP state: ``c_0 = p``, ``c_1 = c_0 + v T / n``,
+    ``c_2 = a T² / (n (n-1)) + 2 c_1 - c_0``. So ``z = E y + e`` with y the other
+    control points and w_f, and the QP in y keeps only the pins and the cyclic
+    criterion as equalities: same optimum, same constraints, but ADMM (OSQP) no
+    longer balances three equalities per junction. Rows left with no variable
+    (the first control points of the first piece) are checked here and kept as
+    the harmless ``l <= 0 <= u`` (a fixed sparsity pattern needs them).
+    """
+    n = problem.degree
+    n1 = n + 1
+    n_p = len(problem.pieces)
+    nc = n_p * n1
+    nz = 2 * nc + 4
+    dep = np.array([axis * nc + i * n1 + j for axis in range(2) for i in range(n_p)
+                    for j in range(3)])
+    free = np.setdiff1d(np.arange(nz), dep)
+    e_mat = np.zeros((nz, len(free)))
+    e_mat[free, np.arange(len(free))] = 1.0
+    e_vec = np.zeros(nz)
+    durations = [pc.duration for pc in problem.pieces]
+    for axis in range(2):
+        base = axis * nc
+        for i in range(n_p):
+            c = base + i * n1
+            T = durations[i]
+            if i == 0:
+                pos_r, vel_r, acc_r = (np.zeros(len(free)),) * 3
+                pos_c, vel_c, acc_c = problem.p0[:, axis]
+            else:
+                q = c - n1  # previous piece
+                T0 = durations[i - 1]
+                pos_r, pos_c = e_mat[q + n], e_vec[q + n]
+                vel_r = n * (e_mat[q + n] - e_mat[q + n - 1]) / T0
+                vel_c = n * (e_vec[q + n] - e_vec[q + n - 1]) / T0
+                acc_r = n * (n - 1) * (e_mat[q + n] - 2 * e_mat[q + n - 1] + e_mat[q + n - 2]) / T0**2
+                acc_c = n * (n - 1) * (e_vec[q + n] - 2 * e_vec[q + n - 1] + e_vec[q + n - 2]) / T0**2
+            e_mat[c], e_vec[c] = pos_r, pos_c
+            e_mat[c + 1], e_vec[c + 1] = pos_r + vel_r * T / n, pos_c + vel_c * T / n
+            k2 = T**2 / (n * (n - 1))
+            e_mat[c + 2] = acc_r * k2 + 2 * e_mat[c + 1] - e_mat[c]
+            e_vec[c + 2] = acc_c * k2 + 2 * e_vec[c + 1] - e_vec[c]
+    chain = np.concatenate([axis * mats.n_eq_axis + np.arange(3 * n_p) for axis in range(2)])
+    keep = np.setdiff1d(np.arange(len(mats.l)), chain)
+    a_k = mats.A[keep]
+    a_red = a_k @ e_mat
+    shift = a_k @ e_vec
+    lower, upper = mats.l[keep] - shift, mats.u[keep] - shift
+    empty = ~np.any(a_red, axis=1)
+    # The ZMP state now may violate a row with no variable left: infeasible whatever
+    # the solver does, which the caller learns from ``consistent``.
+    consistent = not (np.any(lower[empty] > 1e-9) or np.any(upper[empty] < -1e-9))
+    lower[empty] = np.minimum(lower[empty], 0.0)
+    upper[empty] = np.maximum(upper[empty], 0.0)
+    return Matrices(P=e_mat.T @ mats.P @ e_mat, q=e_mat.T @ (mats.q + mats.P @ e_vec),
+                    A=a_red, l=lower, u=upper, n_coef=mats.n_coef,
+                    n_eq_axis=mats.n_eq_axis - 3 * n_p, expand=(e_mat, e_vec),
+                    consistent=consistent)
+
+
+def unpack(z: npt.ArrayLike, problem: Problem, mats: Matrices | None = None
+           ) -> tuple[np.ndarray, np.ndarray]:
+    """Solver vector -> (w of shape (2, pieces, degree+1), Delta of shape (2,)).
+
+    Pass the (reduced) ``mats`` the solver saw to map its variables back first.
+    """
     z = np.asarray(z)
+    if mats is not None and mats.expand is not None:
+        z = mats.expand[0] @ z + mats.expand[1]
     n1 = problem.degree + 1
     n_p = len(problem.pieces)
     c = z[: 2 * n_p * n1].reshape(2, n_p, n1)
@@ -253,20 +364,24 @@ def unpack(z: npt.ArrayLike, problem: Problem) -> tuple[np.ndarray, np.ndarray]:
     return w, S @ w_f
 
 
-def structural_pattern(problem: Problem) -> tuple[np.ndarray, np.ndarray]:
+def structural_pattern(problem: Problem, relax: float | None = None
+                       ) -> tuple[np.ndarray, np.ndarray]:
     """Masks of every entry of P (upper triangle) and A that can be non-zero for this structure.
 
-    Computed by assembling a probe problem of the same structure in which every
-    optional term is active (full regions, shifted pins and regions, a landing), so
-    that OSQP can be set up once and then only updated.
+    Computed from a probe problem of the same structure in which every optional
+    term is active (random regions and durations, shifted pins and regions, a
+    landing), so that OSQP can be set up once and then only updated.
     """
     rng = np.random.default_rng(0)
-    full = HalfPlanes(rng.uniform(0.5, 1.0, (MAX_EDGES, 2)), np.ones(MAX_EDGES))
     probe = problem._replace(
-        pieces=tuple(pc._replace(region=full, shift=0.5) for pc in problem.pieces),
-        pins=tuple(pin._replace(shifted=True) for pin in problem.pins),
+        pieces=tuple(pc._replace(duration=rng.uniform(0.2, 0.6),
+                                 region=HalfPlanes(rng.uniform(0.5, 1.0, pc.region.A.shape),
+                                                   np.ones(len(pc.region.d))),
+                                 shift=(rng.uniform(0.1, 0.4), rng.uniform(0.6, 0.9)))
+                     for pc in problem.pieces),
+        pins=tuple(pin._replace(shift=1.0) for pin in problem.pins),
         tail_shift=np.ones(2),
         landing=Landing(np.array([0.0, 0.2]), np.zeros(2), 0.1, 1.0),
     )
-    mats = assemble(probe)
+    mats = reduce(assemble(probe, relax), probe)
     return np.triu(mats.P) != 0, mats.A != 0

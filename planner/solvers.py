@@ -1,6 +1,7 @@
 """QP solver backends behind one interface (qpsolvers' shape: a Solution that says if it found).
 
-OSQP is the default: set up once per problem structure, then updated (P, A values, q, l, u)
+OSQP is the default: set up once per problem structure (one solver kept per structure:
+the horizon alternates between a few), then updated (P, A values, q, l, u)
 and warm-started; polishing gives the exact active set, so an unused footstep change is
 exactly zero. DAQP (a dual active-set solver, installed with mink) is offered for
 comparison. The status is read at every solve; a solve that is not "solved" is reported
@@ -54,31 +55,27 @@ class OsqpBackend:
 
     name = "osqp"
 
-    def __init__(self, eps: float = 1e-7, max_iter: int = 4000, polish: bool = True):
+    def __init__(self, eps: float = 1e-6, max_iter: int = 4000, polish: bool = True):
         self._settings = dict(eps_abs=eps, eps_rel=eps, max_iter=max_iter, polishing=polish,
                               verbose=False, warm_starting=True, adaptive_rho=True)
-        self._solver = None
-        self._key: object = None
-        self._mask: tuple[np.ndarray, np.ndarray] | None = None
+        self._solvers: dict[object, tuple[object, tuple[np.ndarray, np.ndarray]]] = {}
 
     def solve(self, mats: Matrices, key: object, pattern: tuple[np.ndarray, np.ndarray]
               ) -> Solution:
         import osqp
 
         upper = np.triu(mats.P)
-        if key != self._key:
-            self._solver = osqp.OSQP()
-            self._mask = pattern
-            self._solver.setup(_csc(upper, pattern[0]), mats.q, _csc(mats.A, pattern[1]),
-                               mats.l, mats.u, **self._settings)
-            self._key = key
+        if key not in self._solvers:  # one solver per structure, kept for its warm start
+            solver = osqp.OSQP()
+            solver.setup(_csc(upper, pattern[0]), mats.q, _csc(mats.A, pattern[1]),
+                         mats.l, mats.u, **self._settings)
+            self._solvers[key] = (solver, pattern)
         else:
-            assert self._mask is not None and self._solver is not None
-            self._solver.update(q=mats.q, l=mats.l, u=mats.u,
-                                Px=_values(upper, self._mask[0]),
-                                Ax=_values(mats.A, self._mask[1]))
+            solver, mask = self._solvers[key]
+            solver.update(q=mats.q, l=mats.l, u=mats.u, Px=_values(upper, mask[0]),
+                          Ax=_values(mats.A, mask[1]))
         t0 = time.perf_counter()
-        res = self._solver.solve(raise_error=False)
+        res = solver.solve(raise_error=False)
         ms = 1e3 * (time.perf_counter() - t0)
         found = res.info.status_val == osqp.SolverStatus.OSQP_SOLVED
         if not found:

@@ -60,6 +60,15 @@ def corners(foot: Foot, sole: Sole) -> np.ndarray:
 
 def hull(points: npt.ArrayLike) -> HalfPlanes:
     """Half-planes of the convex hull of 2-D points (monotone chain, no degenerate edges)."""
+    ring = hull_vertices(points)
+    edges = np.roll(ring, -1, axis=0) - ring
+    normals = np.stack([edges[:, 1], -edges[:, 0]], axis=1)  # outward for CCW
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    return HalfPlanes(normals, np.einsum("ij,ij->i", normals, ring))
+
+
+def hull_vertices(points: npt.ArrayLike) -> np.ndarray:
+    """Counter-clockwise vertices (k, 2) of the convex hull of 2-D points."""
     pts = sorted({(round(float(x), 12), round(float(y), 12)) for x, y in np.asarray(points)})
 
     def cross(o, a, b) -> float:
@@ -75,13 +84,31 @@ def hull(points: npt.ArrayLike) -> HalfPlanes:
         while len(upper) >= 2 and cross(upper[-2], upper[-1], p) <= 1e-15:
             upper.pop()
         upper.append(p)
-    ring = np.array(lower[:-1] + upper[:-1])  # counter-clockwise
-    edges = np.roll(ring, -1, axis=0) - ring
-    normals = np.stack([edges[:, 1], -edges[:, 0]], axis=1)  # outward for CCW
-    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
-    return HalfPlanes(normals, np.einsum("ij,ij->i", normals, ring))
+    return np.array(lower[:-1] + upper[:-1])  # counter-clockwise
 
 
 def region(feet: tuple[Foot, ...], sole: Sole) -> HalfPlanes:
     """Support region of one foot (single support) or the hull of two (double support)."""
     return hull(np.concatenate([corners(f, sole) for f in feet]))
+
+
+def polygon(feet: tuple[Foot, ...], sole: Sole) -> np.ndarray:
+    """Support polygon vertices (CCW) of one foot or of two."""
+    return hull_vertices(np.concatenate([corners(f, sole) for f in feet]))
+
+
+def project(p: npt.ArrayLike, vertices: np.ndarray) -> np.ndarray:
+    """Closest point of the convex polygon ``vertices`` (CCW) to p (p itself if inside)."""
+    p = np.asarray(p, dtype=float)
+    edges = np.roll(vertices, -1, axis=0) - vertices
+    rel = p - vertices
+    if np.all(edges[:, 0] * rel[:, 1] - edges[:, 1] * rel[:, 0] >= 0.0):
+        return p.copy()
+    s = np.clip(np.einsum("ij,ij->i", rel, edges) / np.einsum("ij,ij->i", edges, edges), 0, 1)
+    candidates = vertices + s[:, None] * edges
+    return candidates[np.argmin(np.sum((candidates - p) ** 2, axis=1))]
+
+
+def distance_outside(p: npt.ArrayLike, vertices: np.ndarray) -> float:
+    """Distance [m] from p to the polygon (0 inside)."""
+    return float(np.linalg.norm(project(p, vertices) - np.asarray(p, float)))

@@ -15,7 +15,9 @@ from planner.qp import (
     Piece,
     Pin,
     Problem,
+    _shift_pair,
     assemble,
+    reduce,
     structural_pattern,
     structure_key,
     unpack,
@@ -40,7 +42,7 @@ def in_place_problem(dxi=(0.0, 0.0), degree=9, footsteps=True, remaining=T_SS, *
         Piece(T_DS, region((l, r), SOLE), 1.0),
         Piece(T_SS, region((r,), SOLE), 1.0),
     )
-    pins = (Pin(2, 0.0, l.xy, True), Pin(4, 0.0, r.xy, True), Pin(4, 1.0, r.xy, True))
+    pins = (Pin(2, 0.0, l.xy, 1.0), Pin(4, 0.0, r.xy, 1.0), Pin(4, 1.0, r.xy, 1.0))
     # Nominal DCM now: the bounded solution under the nominal ZMP from now on.
     xi_end = in_place_xi(l.xy, r.xy, T_SS, T_DS, OMEGA)
     nominal = [(remaining, r.xy, r.xy), (T_DS, r.xy, l.xy), (T_SS, l.xy, l.xy),
@@ -56,9 +58,10 @@ def in_place_problem(dxi=(0.0, 0.0), degree=9, footsteps=True, remaining=T_SS, *
 
 def solve(problem: Problem, solver="osqp"):
     backend = make_backend(solver)
-    sol = backend.solve(assemble(problem), structure_key(problem), structural_pattern(problem))
+    mats = reduce(assemble(problem), problem)
+    sol = backend.solve(mats, structure_key(problem), structural_pattern(problem))
     assert sol.found, sol.status
-    return (*unpack(sol.z, problem), sol)
+    return (*unpack(sol.z, problem, mats), sol)
 
 
 def dense_check(problem: Problem, w, delta, n=200):
@@ -67,7 +70,8 @@ def dense_check(problem: Problem, w, delta, n=200):
     worst = -np.inf
     for i, pc in enumerate(problem.pieces):
         p = np.stack([evaluate(w[a, i], tau) for a in range(2)], axis=1)
-        g = tau[:, None] if pc.shift == "ramp" else float(pc.shift)
+        g0, g1 = _shift_pair(pc.shift)
+        g = (g0 + (g1 - g0) * tau)[:, None]
         shifted = p - g * delta
         worst = max(worst, float(np.max(pc.region.violation(shifted))))
         if i:  # continuity of position, velocity, acceleration
@@ -78,7 +82,7 @@ def dense_check(problem: Problem, w, delta, n=200):
                 np.testing.assert_allclose(prev, cur, atol=1e-6 * 10**order)
     for pin in problem.pins:
         p = [evaluate(w[a, pin.piece], pin.tau)[0] for a in range(2)]
-        np.testing.assert_allclose(p, pin.point + (delta if pin.shifted else 0), atol=1e-6)
+        np.testing.assert_allclose(p, pin.point + pin.shift * delta, atol=1e-6)
     return worst
 
 
@@ -129,7 +133,8 @@ def test_footsteps_off_is_infeasible_for_large_push():
     prob = in_place_problem(dxi, footsteps=False)
     backend = make_backend("osqp")
     with pytest.warns(UserWarning, match="OSQP did not solve"):
-        sol = backend.solve(assemble(prob), structure_key(prob), structural_pattern(prob))
+        sol = backend.solve(reduce(assemble(prob), prob), structure_key(prob),
+                            structural_pattern(prob))
     assert not sol.found and sol.z is None
 
 

@@ -1,0 +1,358 @@
+"""One re-plan: gait clock + footsteps -> horizon -> QP (35) -> a plan, with fallbacks.
+
+The planner is a pure function of its :class:`Request` (plus the solver's warm
+start), so it can run in its own process, be restarted, and replay bit for bit.
+
+Horizon (paper section IV): the rest of the current phase plus
+``horizon_steps`` steps, ``pieces_per_step`` polynomial pieces per step (DS and
+SS by default). Desired positions (24): the ZMP at the stance ankle at every
+single-support start and at the horizon end. After the horizon the nominal
+gait goes on (:mod:`planner.cyclic`): its DCM gives ``xi_target``.
+
+The changeable footstep is the first landing in the horizon that is not frozen
+(a swing foot within ``freeze`` seconds of touch-down keeps its landing). Every
+later footstep is re-based on it by the heuristic, so it moves with it: regions
+and pins on it and on later feet shift by Delta, the DS onto it ramps (33).
+
+Failure handling, in order (each counted by the caller from ``Plan.status``):
+"solved" — the paper's QP; "relaxed" — the QP was infeasible or unsolved, so
+the cyclic criterion became a heavy penalty (rho = 1e6 per m² of DCM error at
+the horizon end): the best recovery the support regions and step limits allow;
+"failed" — that too failed: the caller keeps the plan in force.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+import warnings
+from typing import NamedTuple
+
+import numpy as np
+import numpy.typing as npt
+
+from planner.basis import time_row
+from planner.cyclic import tail_xi
+from planner.gait import Phase, Timing, stand_point
+from planner.qp import (
+    Landing,
+    Piece,
+    Pin,
+    Problem,
+    Shift,
+    assemble,
+    reduce,
+    structural_pattern,
+    structure_key,
+    unpack,
+)
+from planner.solvers import Backend, make_backend
+from planner.support import Foot, HalfPlanes, Sole, region
+
+RELAX_RHO = 1.0e6  # [1/m²] weight of the relaxed cyclic criterion (fallback 1)
+TAIL_TIME = 8.0  # [s] nominal tail summed for xi_target; e^(-omega * 8) < 1e-11
+MIN_REMAINING = 0.03  # [s] no re-plan closer than this to a phase change (piece too short)
+
+
+class Options(NamedTuple):
+    """Planner settings (the scenario's [planner] table plus robot geometry)."""
+
+    omega: float
+    footstep_optimization: bool = True
+    degree: int = 9
+    pieces_per_step: int = 2
+    horizon_steps: int = 2
+    mu: float = 1.0e3
+    epsilon: float = 1.0e3
+    solver: str = "osqp"
+    subdivisions: int = 2
+    freeze: float = 0.05  # [s] landing fixed this close to touch-down
+    sole: Sole = Sole()
+    max_reach: float = 0.4
+    min_lateral: float = 0.16
+
+
+class Request(NamedTuple):
+    """What the controller sends for a re-plan.
+
+    Attributes:
+        t: Time now [s].
+        xi: DCM of the desired model now [m], (2,).
+        p0: ZMP reference now: position, velocity, acceleration, (3, 2).
+        left, right: Where the feet are (the last landings) [m, rad].
+        swing_landing: Landing in force for the foot swinging now (used once frozen).
+        virt: Virtual ZMP now [m], (2,), and ``virt_rate`` its predicted decay [1/s] (38).
+    """
+
+    t: float
+    xi: np.ndarray
+    p0: np.ndarray
+    left: Foot
+    right: Foot
+    swing_landing: Foot | None = None
+    virt: np.ndarray = np.zeros(2)
+    virt_rate: float = 0.0
+
+
+class Footstep(NamedTuple):
+    """A planned landing: step index, side (+1 left), where (after the change), when [s]."""
+
+    step: int
+    side: int
+    foot: Foot
+    t_land: float
+
+
+class Plan(NamedTuple):
+    """A re-plan's result: ZMP pieces from ``t0`` and the footsteps in the horizon."""
+
+    t0: float
+    durations: np.ndarray
+    w: np.ndarray  # (2, pieces, degree + 1), monomial coefficients of (13)
+    footsteps: tuple[Footstep, ...]
+    delta: np.ndarray  # (2,) footstep change of the changeable landing [m]
+    changed_step: int | None
+    status: str  # "solved" | "relaxed" | "failed"
+    solver_status: str
+    solve_ms: float
+    iterations: int
+    cycle_ms: float
+
+    def zmp(self, t: float, order: int = 0) -> np.ndarray:
+        """ZMP reference (or its derivative) at time t [m, m/s, m/s²]; held after the horizon."""
+        s = t - self.t0
+        ends = np.cumsum(self.durations)
+        i = int(np.searchsorted(ends, s, side="right"))
+        if i >= len(self.durations):
+            i, tau = len(self.durations) - 1, 1.0
+            if order:
+                return np.zeros(2)
+        else:
+            start = ends[i] - self.durations[i]
+            tau = max(0.0, (s - start) / self.durations[i])
+        row = time_row(self.w.shape[2] - 1, tau, order, self.durations[i])
+        return self.w[:, i] @ row
+
+    def state(self, t: float) -> np.ndarray:
+        """ZMP position, velocity, acceleration at t, (3, 2): the next plan's initial state."""
+        return np.stack([self.zmp(t, k) for k in range(3)])
+
+    def landing(self, step: int) -> Foot | None:
+        for f in self.footsteps:
+            if f.step == step:
+                return f.foot
+        return None
+
+
+class _Built(NamedTuple):
+    problem: Problem
+    footsteps: tuple[Footstep, ...]  # nominal landings in the horizon
+    changeable: int | None  # step whose landing may change (None: footsteps fixed)
+
+
+def _split(phase: Phase, t: float, n: int) -> list[tuple[float, float]]:
+    t0 = max(t, phase.t0)
+    return [(t0 + (phase.t1 - t0) * k / n, t0 + (phase.t1 - t0) * (k + 1) / n) for k in range(n)]
+
+
+class Planner:
+    """Re-plans on request; keeps only the solver (warm start) between calls."""
+
+    def __init__(self, timing: Timing, options: Options):
+        self.timing = timing
+        self.options = options
+        self._backend: Backend = make_backend(options.solver)
+        self._relaxed: Backend = make_backend(options.solver)
+        self._patterns: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
+
+    @property
+    def solver_name(self) -> str:
+        return self._backend.name
+
+    def due(self, t: float) -> bool:
+        """Whether a re-plan at t has a first piece long enough (see MIN_REMAINING)."""
+        return self.timing.phase_at(t).t1 - t >= MIN_REMAINING
+
+    # --- horizon ---------------------------------------------------------------------
+
+    def build(self, req: Request) -> _Built:
+        """The QP for one re-plan (exposed for tests and the benchmark)."""
+        tm, op = self.timing, self.options
+        feet = {1: req.left, -1: req.right}
+        coef = {1: 0.0, -1: 0.0}  # how much each foot moves with Delta
+        current = tm.phase_at(req.t)
+        j = self._changeable(current, req.t)
+        n_ds, n_ss = op.pieces_per_step // 2, op.pieces_per_step - op.pieces_per_step // 2
+        pieces: list[Piece] = []
+        pins: list[Pin] = []
+        steps: list[Footstep] = []
+        landing: Landing | None = None
+        phase: Phase | None = current
+        count = 0
+        last_point = np.zeros(2)
+        last_shift = 0.0
+        while phase is not None and count <= 2 * op.horizon_steps:
+            if phase.kind == "stand" and phase.t1 == math.inf:
+                spans = [(max(req.t, phase.t0), max(req.t, phase.t0) + tm.step_time)]
+            else:
+                spans = _split(phase, req.t, n_ss if phase.kind == "ss" else n_ds)
+            reg, shift, point, pshift = self._support(phase, feet, coef)
+            for k, (a, b) in enumerate(spans):
+                if phase.kind == "ds" and isinstance(shift, tuple):
+                    g0, g1 = shift
+                    sub = (g0 + (g1 - g0) * k / len(spans), g0 + (g1 - g0) * (k + 1) / len(spans))
+                    pieces.append(Piece(b - a, reg, sub))
+                else:
+                    pieces.append(Piece(b - a, reg, shift))
+            if phase.kind in ("ss", "stand") and phase.t0 > req.t + 1e-9:
+                pins.append(Pin(len(pieces) - len(spans), 0.0, point, pshift))
+            last_point, last_shift = point, pshift
+            if phase.kind == "ss":  # the swing foot lands at the end of this phase
+                side = tm.swing(phase.step)
+                stance = feet[-side]
+                nom = tm.landing(phase.step, stance)
+                frozen = phase.step != j and phase.t0 < req.t and req.swing_landing is not None
+                foot = req.swing_landing if frozen else nom
+                steps.append(Footstep(phase.step, side, foot, phase.t1))
+                if phase.step == j:
+                    landing = Landing(foot.xy, stance.xy, stance.yaw, float(side),
+                                      op.max_reach, op.min_lateral)
+                feet[side] = foot
+                coef[side] = 1.0 if phase.step == j else coef[-side]
+            if phase.t1 == math.inf:
+                phase = None
+                break
+            phase = tm.next_phase(phase)
+            count += 1
+        pins.append(Pin(len(pieces) - 1, 1.0, last_point, last_shift))
+        pins = _dedupe(pins)
+        xi_target, tail_shift = self._tail(phase, feet, coef, last_point, last_shift)
+        t_h = sum(pc.duration for pc in pieces)
+        virt_xi = _virtual_xi(req.virt, req.virt_rate, t_h, op.omega)
+        problem = Problem(op.omega, op.degree, tuple(pieces), tuple(pins), np.asarray(req.p0),
+                          np.asarray(req.xi, float), xi_target, tail_shift, virt_xi,
+                          landing if op.footstep_optimization else None, op.mu, op.epsilon,
+                          op.subdivisions)
+        return _Built(problem, tuple(steps), j if problem.landing is not None else None)
+
+    def _changeable(self, current: Phase, t: float) -> int | None:
+        if not self.options.footstep_optimization:
+            return None
+        tm = self.timing
+        k = current.step if current.kind in ("ds", "ss") else current.step + 1
+        if current.kind == "stand" and current.step >= 0:
+            return None
+        if current.kind == "ss" and current.t1 - t < self.options.freeze:
+            k += 1
+        if tm.steps is not None and k >= tm.steps:
+            return None
+        return k
+
+    def _support(self, phase: Phase, feet: dict[int, Foot], coef: dict[int, float]
+                 ) -> tuple[HalfPlanes, Shift, np.ndarray, float]:
+        """Region, its shift with Delta, the nominal ZMP point at its end and that point's shift."""
+        sole = self.options.sole
+        if phase.kind == "ss":
+            s = phase.stance
+            return region((feet[s],), sole), coef[s], feet[s].xy, coef[s]
+        both = region((feet[1], feet[-1]), sole)
+        if phase.kind == "stand":
+            mid = 0.5 * (coef[1] + coef[-1])
+            return both, mid, stand_point(feet[1], feet[-1]), mid
+        if phase.stance == 0:  # final DS: onto the middle
+            s = self.timing.swing(phase.step - 1)  # the foot that landed last
+            mid = 0.5 * (coef[1] + coef[-1])
+            shift: Shift = (coef[-s], mid) if coef[1] != coef[-1] else mid
+            return both, shift, stand_point(feet[1], feet[-1]), mid
+        s = phase.stance
+        shift = (coef[-s], coef[s]) if coef[1] != coef[-1] else coef[s]
+        return both, shift, feet[s].xy, coef[s]
+
+    def _tail(self, phase: Phase | None, feet: dict[int, Foot], coef: dict[int, float],
+              point: np.ndarray, shift: float) -> tuple[np.ndarray, np.ndarray]:
+        """xi_target and d xi_target / d Delta from the nominal gait after the horizon."""
+        tm = self.timing
+        feet = dict(feet)
+        coef = dict(coef)
+        segs, dsegs = [], []
+        t = 0.0
+        while phase is not None and t < TAIL_TIME:
+            if phase.t1 == math.inf:
+                break
+            duration = phase.t1 - phase.t0
+            if phase.kind == "ss":
+                end, dend = feet[phase.stance].xy, coef[phase.stance]
+                side = tm.swing(phase.step)
+                feet[side] = tm.landing(phase.step, feet[-side])
+                coef[side] = coef[-side]
+            elif phase.stance == 0:
+                end, dend = stand_point(feet[1], feet[-1]), 0.5 * (coef[1] + coef[-1])
+            else:
+                end, dend = feet[phase.stance].xy, coef[phase.stance]
+            segs.append((duration, point, end))
+            dsegs.append((duration, np.full(2, shift), np.full(2, dend)))
+            point, shift = end, dend
+            t += duration
+            phase = tm.next_phase(phase)
+        omega = self.options.omega
+        if not segs:  # standing for good: the ZMP stays where the horizon ends
+            return np.asarray(point, float), np.full(2, shift)
+        return tail_xi(segs, omega), tail_xi(dsegs, omega)
+
+    # --- solve -----------------------------------------------------------------------
+
+    def plan(self, req: Request) -> Plan:
+        """Build, solve (with the fallbacks of the module docstring) and package a plan."""
+        t_start = time.perf_counter()
+        built = self.build(req)
+        prob = built.problem
+        key = structure_key(prob)
+        status = "solved"
+        sol, mats = self._solve(prob, key, None)
+        if not sol.found:
+            status = "relaxed"
+            sol, mats = self._solve(prob, key, RELAX_RHO)
+        solve_ms = sol.solve_ms
+        iters = sol.iterations
+        if not sol.found:
+            status = "failed"
+            w = np.zeros((2, len(prob.pieces), prob.degree + 1))
+            delta = np.zeros(2)
+        else:
+            w, delta = unpack(sol.z, prob, mats)
+        j = built.changeable
+        steps = tuple(f._replace(foot=Foot(f.foot.x + delta[0], f.foot.y + delta[1], f.foot.yaw))
+                      if j is not None and f.step >= j else f for f in built.footsteps)
+        durations = np.array([pc.duration for pc in prob.pieces])
+        cycle_ms = 1e3 * (time.perf_counter() - t_start)
+        return Plan(req.t, durations, w, steps, delta, j, status, sol.status, solve_ms,
+                    iters, cycle_ms)
+
+    def _solve(self, prob: Problem, key: tuple, relax: float | None):
+        backend = self._backend if relax is None else self._relaxed
+        pkey = (key, relax)
+        if pkey not in self._patterns:
+            self._patterns[pkey] = structural_pattern(prob, relax)
+        mats = reduce(assemble(prob, relax), prob)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # the status is returned and counted instead
+            return backend.solve(mats, pkey, self._patterns[pkey]), mats
+
+
+def _dedupe(pins: list[Pin]) -> list[Pin]:
+    out: list[Pin] = []
+    for p in pins:
+        if not any(q.piece == p.piece and q.tau == p.tau for q in out):
+            out.append(p)
+    return out
+
+
+def _virtual_xi(virt: npt.ArrayLike, rate: float, horizon: float, omega: float) -> np.ndarray:
+    """Input-dependent DCM (6) at the horizon end of the predicted virtual ZMP (38).
+
+    Prediction: the virtual ZMP decays like the error DCM it stands in for,
+    ``virt(s) = virt(0) exp(-rate s)``, so
+    ``xi_virt = -omega/(omega + rate) (1 - exp(-(omega + rate) T)) virt(0)``.
+    """
+    k = omega + rate
+    return -omega / k * (1.0 - math.exp(-k * horizon)) * np.asarray(virt, float)

@@ -1,0 +1,161 @@
+"""The paper's Fig. 5 error model: a desired LIP driven by the planner, an actual LIP pushed.
+
+Per 1 ms tick: the ZMP reference ``p_ref`` of the plan in force; the
+stabilizer (36) on ``Delta x = x_des - x_act``; the modified ZMP saturated to
+the support polygon drives the actual LIP (85 kg, pushes as force / mass on
+its CoM); ``p_ref + Delta p_virt`` (37) drives the desired LIP. The planner
+re-plans every 10 ms and at every phase change from the desired LIP's DCM,
+the plan's ZMP state and the virtual ZMP (38). A swing foot lands where the
+plan in force puts it.
+
+Fall criterion: the actual LIP's DCM is further than ``max_reach + sole
+front`` (0.4 + 0.14 m) from the support polygon: no step within the reach can
+put a sole under it, and outside the polygon it only diverges. Checked every
+tick; the run stops there with ``fell``.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from typing import NamedTuple
+
+import numpy as np
+
+from planner.gait import LEFT, RIGHT, Command, Phase, Timing
+from planner.planner import Options, Plan, Planner, Request
+from planner.support import Foot, distance_outside, polygon
+from sim.scenario import Scenario
+from stabilizer.laws import Gains, LipState, lip_step, stabilize
+
+G = 9.81
+DT = 0.001  # [s] physics tick
+REPLAN_EVERY = 10  # ticks between re-plans (10 ms)
+HALF_WIDTH = 0.09  # [m] feet at y = +-0.09 when standing
+
+
+class LipParams(NamedTuple):
+    """The LIP's physical parameters (the robot's: 85 kg, CoM height 0.871 m)."""
+
+    mass: float = 85.0
+    height: float = 0.871
+
+    @property
+    def omega(self) -> float:
+        return math.sqrt(G / self.height)
+
+
+def timing_of(scenario: Scenario) -> Timing:
+    g = scenario.gait
+    return Timing(g.start, g.step_time, g.double_support_time,
+                  LEFT if g.first_swing == "left" else RIGHT, g.steps,
+                  commands=tuple(Command(c.t, c.vx, c.vy, c.yaw_rate) for c in g.commands))
+
+
+def options_of(scenario: Scenario, omega: float, **overrides) -> Options:
+    p = scenario.planner
+    return Options(omega, p.footstep_optimization, p.degree, p.pieces_per_step,
+                   p.horizon_steps, p.mu, p.epsilon, p.solver)._replace(**overrides)
+
+
+class Trace(NamedTuple):
+    """Per-tick and per-re-plan records of a run (arrays; what figures and summaries read)."""
+
+    t: np.ndarray  # (N,)
+    force: np.ndarray  # (N, 3) push force [N]
+    p_ref: np.ndarray  # (N, 2) ZMP reference of the plan in force
+    p_mod: np.ndarray  # (N, 2) modified ZMP, saturated (actual LIP's ZMP)
+    virt: np.ndarray  # (N, 2) virtual ZMP (37)
+    dx: np.ndarray  # (N, 2) Delta x = x_des - x_act
+    xi_act: np.ndarray  # (N, 2)
+    xi_des: np.ndarray  # (N, 2)
+    feet: np.ndarray  # (N, 2, 2) left/right ankle points
+    delta: np.ndarray  # (N, 2) footstep change of the plan in force
+    replans: list  # [(t, status, solve_ms, cycle_ms, iterations)]
+    plans: list  # [(t, Plan)]: every accepted plan (for responses)
+
+
+class RunResult(NamedTuple):
+    trace: Trace
+    fell: bool
+    fall_time: float | None
+    steps_taken: int
+    wall_time: float
+    solver: str
+
+
+def run_lip(scenario: Scenario, params: LipParams = LipParams(),
+            options: dict | None = None, pushes=None,
+            progress: Callable[[float], None] | None = None) -> RunResult:
+    """Run a scenario on the two-LIP model; ``pushes`` overrides the scenario's."""
+    wall0 = time.perf_counter()
+    omega = params.omega
+    timing = timing_of(scenario)
+    opts = options_of(scenario, omega, **(options or {}))
+    planner = Planner(timing, opts)
+    gains = Gains.from_poles(omega)
+    sole = opts.sole
+    pushes = scenario.push if pushes is None else pushes
+    feet = {LEFT: Foot(0.0, HALF_WIDTH), RIGHT: Foot(0.0, -HALF_WIDTH)}
+    mid = np.zeros(2)
+    act = LipState(mid.copy(), np.zeros(2))
+    des = LipState(mid.copy(), np.zeros(2))
+    n = int(round(scenario.duration / DT))
+    rec = {k: np.zeros((n, 2)) for k in ("p_ref", "p_mod", "virt", "dx", "xi_act", "xi_des",
+                                         "delta")}
+    force_rec = np.zeros((n, 3))
+    feet_rec = np.zeros((n, 2, 2))
+    replans: list = []
+    plans: list = []
+    plan: Plan | None = None
+    virt = np.zeros(2)
+    phase: Phase = timing.phase_at(0.0)
+    fell, fall_time, steps_taken = False, None, 0
+    last = n
+    for k in range(n):
+        t = k * DT
+        now = timing.phase_at(t)
+        if now != phase:  # phase change: a swing foot lands at the end of single support
+            if phase.kind == "ss":
+                side = timing.swing(phase.step)
+                landed = plan.landing(phase.step) if plan is not None else None
+                feet[side] = landed if landed is not None else timing.landing(
+                    phase.step, feet[-side])
+                steps_taken += 1
+            phase = now
+        if (plan is None or k % REPLAN_EVERY == 0 or plan.t0 < phase.t0) and planner.due(t):
+            p0 = plan.state(t) if plan is not None else np.array([mid, [0, 0], [0, 0]])
+            swing = plan.landing(phase.step) if plan is not None and phase.kind == "ss" else None
+            new = planner.plan(Request(t, des.dcm(omega), p0, feet[LEFT], feet[RIGHT], swing,
+                                       virt, gains.alpha))
+            replans.append((t, new.status, new.solve_ms, new.cycle_ms, new.iterations))
+            if new.status != "failed" or plan is None:
+                plan = new
+                plans.append((t, new))
+        assert plan is not None
+        p_ref = plan.zmp(t)
+        support = (feet[phase.stance],) if phase.kind == "ss" else (feet[LEFT], feet[RIGHT])
+        poly = polygon(support, sole)
+        out = stabilize(gains, des.x - act.x, des.v - act.v, p_ref, poly)
+        virt = out.virt
+        f = np.sum([p.force(t) for p in pushes], axis=0) if pushes else np.zeros(3)
+        rec["p_ref"][k], rec["p_mod"][k], rec["virt"][k] = p_ref, out.modified, out.virt
+        rec["dx"][k] = des.x - act.x
+        rec["xi_act"][k], rec["xi_des"][k] = act.dcm(omega), des.dcm(omega)
+        rec["delta"][k] = plan.delta
+        force_rec[k] = f
+        feet_rec[k] = [feet[LEFT].xy, feet[RIGHT].xy]
+        if distance_outside(act.dcm(omega), poly) > opts.max_reach + sole.front:
+            fell, fall_time, last = True, t, k + 1
+            break
+        act = lip_step(act, out.modified, DT, omega, f[:2] / params.mass)
+        des = lip_step(des, p_ref + out.virt, DT, omega)
+        if progress is not None and k % 100 == 0:
+            progress(t)
+    trace = Trace(np.arange(last) * DT, force_rec[:last],
+                  *(rec[key][:last] for key in ("p_ref", "p_mod", "virt", "dx", "xi_act",
+                                                 "xi_des")),
+                  feet_rec[:last], rec["delta"][:last], replans, plans)
+    return RunResult(trace, fell, fall_time, steps_taken, time.perf_counter() - wall0,
+                     planner.solver_name)

@@ -1,0 +1,102 @@
+"""Inclination-error controller (36) and model-ZMP (virtual ZMP) controller (37), (38).
+
+Paper section V. The upper-body inclination estimated by the IMU is treated as
+a horizontal CoM displacement of the inverted pendulum (its Fig. 4), so the
+state error is ``Delta x = x_des - x_act`` of the two LIPs of its Fig. 5.
+
+Gains by pole placement. With ``e = x_act - x_des`` and the actual ZMP moved by
+``Delta p`` the error obeys ``e'' = omega² (e - Delta p)``. The law (36),
+``Delta p_stab = -k_x Delta x - k_v Delta x'``, closes it to
+``s² + omega² k_v s + omega² (k_x - 1) = 0``. Poles at ``-omega`` (the paper's
+choice, after Sugihara: the CoM error then follows its DCM error with the
+pendulum's own time constant) and ``-alpha`` give
+
+    k_x = 1 + alpha / omega,   k_v = (omega + alpha) / omega².
+
+Equivalently ``Delta p_stab = (1 + alpha/omega) * (DCM error)``: alpha is the
+rate at which the DCM error decays. Default ``alpha = omega``: a critically
+damped double pole — the error DCM halves in ln 2 / omega = 0.2 s, fast enough
+to settle within one step (0.75 s), while a faster pole would demand more ZMP
+than the sole offers for every push and hand more of each push to the virtual
+ZMP (saturation) and, on the robot, amplify IMU noise.
+
+Saturation and the virtual ZMP (37). The modified ZMP ``p_ref + Delta p_stab``
+is projected onto the support polygon (shrunk by a margin); what the feet
+cannot realize, ``Delta p_virt = -(Delta p_stab - Delta p_lim)``, is applied to
+the desired model instead, moving the desired CoM toward the actual one. With
+it the error dynamics stay exactly linear (the saturated part is made up by
+the desired model), so the error DCM decays at alpha whatever saturates —
+which is the prediction the planner uses for (38): ``virt(s) = virt(0) e^(-alpha s)``.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+import numpy.typing as npt
+
+from planner.support import project
+
+
+class Gains(NamedTuple):
+    """Gains of (36): k_x [-], k_v [s], and the second pole alpha [1/s]."""
+
+    k_x: float
+    k_v: float
+    alpha: float
+
+    @classmethod
+    def from_poles(cls, omega: float, alpha: float | None = None) -> Gains:
+        """Poles at -omega and -alpha (default alpha = omega)."""
+        a = omega if alpha is None else alpha
+        if not a > 0:
+            raise ValueError(f"the second pole must be stable, alpha > 0 (got {a})")
+        return cls(1.0 + a / omega, (omega + a) / omega**2, a)
+
+
+class Output(NamedTuple):
+    """One stabilizer tick (world frame, [m])."""
+
+    stab: np.ndarray  # Delta p_stab (36)
+    lim: np.ndarray  # Delta p_lim: the part the support polygon allows
+    virt: np.ndarray  # Delta p_virt (37)
+    modified: np.ndarray  # p_ref + Delta p_lim: the ZMP the feet must realize
+
+
+def stabilize(gains: Gains, dx: npt.ArrayLike, dv: npt.ArrayLike, p_ref: npt.ArrayLike,
+              polygon: np.ndarray) -> Output:
+    """(36) then saturation then (37).
+
+    Args:
+        gains: Gains of (36).
+        dx: Delta x = x_des - x_act [m], (2,).
+        dv: Its rate [m/s], (2,).
+        p_ref: ZMP reference of the plan [m], (2,).
+        polygon: Support polygon the modified ZMP must stay in (CCW vertices).
+    """
+    stab = -gains.k_x * np.asarray(dx, float) - gains.k_v * np.asarray(dv, float)
+    p_ref = np.asarray(p_ref, float)
+    modified = project(p_ref + stab, polygon)
+    lim = modified - p_ref
+    return Output(stab, lim, -(stab - lim), modified)
+
+
+class LipState(NamedTuple):
+    """CoM position and velocity of a LIP [m, m/s], (2,) each."""
+
+    x: np.ndarray
+    v: np.ndarray
+
+    def dcm(self, omega: float) -> np.ndarray:
+        return self.x + self.v / omega
+
+
+def lip_step(state: LipState, zmp: npt.ArrayLike, dt: float, omega: float,
+             accel: npt.ArrayLike = (0.0, 0.0)) -> LipState:
+    """Exact LIP step ``x'' = omega² (x - p) + a`` with p and a held over dt (zero-order hold)."""
+    p = np.asarray(zmp, float) - np.asarray(accel, float) / omega**2
+    c, s = math.cosh(omega * dt), math.sinh(omega * dt)
+    e = state.x - p
+    return LipState(p + c * e + s * state.v / omega, omega * s * e + c * state.v)
