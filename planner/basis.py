@@ -80,6 +80,12 @@ def evaluate(w: npt.ArrayLike, tau: npt.ArrayLike, order: int = 0,
 
 
 @cache
+def _binomials(n: int) -> np.ndarray:
+    out = np.array([[math.comb(i, j) for j in range(n + 1)] for i in range(n + 1)], float)
+    out.setflags(write=False)
+    return out
+
+
 def subdivision(degree: int, start: float, stop: float) -> np.ndarray:
     """B with ``c' = B c``: Bernstein control points of a piece restricted to [start, stop].
 
@@ -91,15 +97,20 @@ def subdivision(degree: int, start: float, stop: float) -> np.ndarray:
     part): non-negative weights, exact zeros where a point does not depend on c_i.
     """
     n = degree
-    left = np.zeros((n + 1, n + 1))  # control points of p on [0, stop]
-    for k in range(n + 1):
-        for i in range(k + 1):
-            left[k, i] = math.comb(k, i) * stop**i * (1.0 - stop) ** (k - i)
+    cb = _binomials(n)
+    k = np.arange(n + 1)[:, None]
+    i = np.arange(n + 1)[None, :]
+    if stop == 1.0:
+        left = np.eye(n + 1)
+        s = start
+        up = i >= k
+        comb = cb[(n - k).repeat(n + 1, 1), np.where(up, i - k, 0)]
+        return np.where(up, comb * s ** np.where(up, i - k, 0) * (1.0 - s) ** (n - i), 0.0)
+    low = i <= k  # left part of a split at ``stop``: c'_k = sum_i C(k,i) b^i (1-b)^(k-i) c_i
+    left = np.where(low, cb * stop ** np.where(low, i, 0) * (1.0 - stop) ** np.where(low, k - i, 0),
+                    0.0)
     s = start / stop if stop > 0 else 0.0
-    right = np.zeros((n + 1, n + 1))  # right part of a split at s
-    for k in range(n + 1):
-        for i in range(k, n + 1):
-            right[k, i] = math.comb(n - k, i - k) * s ** (i - k) * (1.0 - s) ** (n - i)
-    b = right @ left
-    b.setflags(write=False)
-    return b
+    up = i >= k  # right part of a split at s: c''_k = sum_i C(n-k, i-k) s^(i-k) (1-s)^(n-i) c'_i
+    comb = cb[(n - k).repeat(n + 1, 1), np.where(up, i - k, 0)]
+    right = np.where(up, comb * s ** np.where(up, i - k, 0) * (1.0 - s) ** (n - i), 0.0)
+    return right @ left

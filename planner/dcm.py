@@ -21,13 +21,14 @@ conditioned.
 from __future__ import annotations
 
 import math
-from functools import cache
+from functools import cache, lru_cache
 
 import numpy as np
 import numpy.typing as npt
 from scipy.special import gammainc
 
 MAX_DEGREE = 9  # the Z-transform table below goes to degree 9 (the paper's choice)
+_FACT = np.array([math.factorial(k) for k in range(MAX_DEGREE + 1)], dtype=float)
 
 
 def xi_mon_eq9(j: int, t: float, omega: float) -> float:
@@ -70,6 +71,7 @@ def xi_mon(j: int, t: npt.ArrayLike, omega: float) -> np.ndarray:
     return -math.factorial(j) * omega ** (-j) * gammainc(j + 1, omega * t)
 
 
+@lru_cache(maxsize=1024)
 def xi_mon_relative(degree: int, duration: float, omega: float) -> np.ndarray:
     """``T^-j xi_mon_j(T)`` for j = 0..degree: one relative-time piece, eq. (14)'s factor.
 
@@ -88,8 +90,9 @@ def xi_mon_relative(degree: int, duration: float, omega: float) -> np.ndarray:
     j = np.arange(degree + 1)
     # -omega T^-j * int_0^T e^{-omega s} s^j ds = -a * int_0^1 e^{-a u} u^j du
     #                                          = -gamma(j+1) P(j+1, a) / a^j
-    fact = np.array([math.factorial(k) for k in j], dtype=float)
-    return -fact * gammainc(j + 1, a) / a**j
+    out = -_FACT[: degree + 1] * gammainc(j + 1, a) / a**j
+    out.setflags(write=False)  # cached: shared between calls
+    return out
 
 
 def xi_poly(w: npt.ArrayLike, t: npt.ArrayLike, omega: float) -> np.ndarray:

@@ -31,7 +31,7 @@ from typing import NamedTuple
 import numpy as np
 import numpy.typing as npt
 
-from planner.basis import time_row
+from planner.basis import subdivision, time_row
 from planner.cyclic import tail_xi
 from planner.gait import Phase, Timing, stand_point
 from planner.qp import (
@@ -41,12 +41,13 @@ from planner.qp import (
     Problem,
     Shift,
     assemble,
+    free_index,
     reduce,
     structural_pattern,
     structure_key,
     unpack,
 )
-from planner.solvers import Backend, make_backend
+from planner.solvers import Backend, Solution, make_backend
 from planner.support import Foot, HalfPlanes, Sole, region
 
 RELAX_RHO = 1.0e6  # [1/m²] weight of the relaxed cyclic criterion (fallback 1)
@@ -148,6 +149,7 @@ class _Built(NamedTuple):
     problem: Problem
     footsteps: tuple[Footstep, ...]  # nominal landings in the horizon
     changeable: int | None  # step whose landing may change (None: footsteps fixed)
+    static_key: tuple  # equal keys: same regions, shifts, pins and step limits
 
 
 def _split(phase: Phase, t: float, n: int) -> list[tuple[float, float]]:
@@ -164,6 +166,9 @@ class Planner:
         self._backend: Backend = make_backend(options.solver)
         self._relaxed: Backend = make_backend(options.solver)
         self._patterns: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
+        self._static: tuple[tuple | None, dict] = (None, {})
+        self._tails: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
+        self._last: dict[tuple, tuple[float, np.ndarray, np.ndarray]] = {}  # warm-start source
 
     @property
     def solver_name(self) -> str:
@@ -233,7 +238,9 @@ class Planner:
                           np.asarray(req.xi, float), xi_target, tail_shift, virt_xi,
                           landing if op.footstep_optimization else None, op.mu, op.epsilon,
                           op.subdivisions)
-        return _Built(problem, tuple(steps), j if problem.landing is not None else None)
+        static_key = (current, req.left, req.right, req.swing_landing, j)
+        return _Built(problem, tuple(steps), j if problem.landing is not None else None,
+                      static_key)
 
     def _changeable(self, current: Phase, t: float) -> int | None:
         if not self.options.footstep_optimization:
@@ -270,7 +277,19 @@ class Planner:
 
     def _tail(self, phase: Phase | None, feet: dict[int, Foot], coef: dict[int, float],
               point: np.ndarray, shift: float) -> tuple[np.ndarray, np.ndarray]:
-        """xi_target and d xi_target / d Delta from the nominal gait after the horizon."""
+        """xi_target and d xi_target / d Delta from the nominal gait after the horizon.
+
+        Memoized: within a phase every re-plan has the same tail.
+        """
+        key = (phase, feet[1], feet[-1], coef[1], coef[-1], tuple(point), shift)
+        if key not in self._tails:
+            if len(self._tails) > 64:
+                self._tails.clear()
+            self._tails[key] = self._tail_sum(phase, feet, coef, point, shift)
+        return self._tails[key]
+
+    def _tail_sum(self, phase: Phase | None, feet: dict[int, Foot], coef: dict[int, float],
+                  point: np.ndarray, shift: float) -> tuple[np.ndarray, np.ndarray]:
         tm = self.timing
         feet = dict(feet)
         coef = dict(coef)
@@ -304,14 +323,15 @@ class Planner:
     def plan(self, req: Request) -> Plan:
         """Build, solve (with the fallbacks of the module docstring) and package a plan."""
         t_start = time.perf_counter()
+        self._t = req.t
         built = self.build(req)
         prob = built.problem
         key = structure_key(prob)
         status = "solved"
-        sol, mats = self._solve(prob, key, None)
+        sol, mats = self._solve(prob, key, None, built.static_key)
         if not sol.found:
             status = "relaxed"
-            sol, mats = self._solve(prob, key, RELAX_RHO)
+            sol, mats = self._solve(prob, key, RELAX_RHO, built.static_key)
         solve_ms = sol.solve_ms
         iters = sol.iterations
         if not sol.found:
@@ -328,15 +348,47 @@ class Planner:
         return Plan(req.t, durations, w, steps, delta, j, status, sol.status, solve_ms,
                     iters, cycle_ms)
 
-    def _solve(self, prob: Problem, key: tuple, relax: float | None):
+    def _solve(self, prob: Problem, key: tuple, relax: float | None, static_key: tuple):
         backend = self._backend if relax is None else self._relaxed
         pkey = (key, relax)
         if pkey not in self._patterns:
             self._patterns[pkey] = structural_pattern(prob, relax)
-        mats = reduce(assemble(prob, relax), prob)
+        if self._static[0] != static_key:
+            self._static = (static_key, {})
+        mats = reduce(assemble(prob, relax, self._static[1], chain=False), prob)
+        if not mats.consistent:
+            return Solution(False, None, "ZMP state outside its support region", 0, 0.0), mats
+        x0 = self._guess(prob, pkey, mats)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # the status is returned and counted instead
-            return backend.solve(mats, pkey, self._patterns[pkey]), mats
+            sol = backend.solve(mats, pkey, self._patterns[pkey], x0)
+        if sol.found and mats.expand is not None:
+            full = mats.expand[0] @ sol.z + mats.expand[1]
+            self._last[pkey] = (self._t, np.array([pc.duration for pc in prob.pieces]), full)
+        return sol, mats
+
+    def _guess(self, prob: Problem, pkey: tuple, mats) -> np.ndarray | None:
+        """Primal warm start: the last solution of this structure, its first piece cut at now.
+
+        Between re-plans the first piece loses 10 ms at its start; its Bernstein
+        control points then describe a different window, so the previous solution
+        is first restricted to the new window (exact, :func:`subdivision`).
+        """
+        if pkey not in self._last or mats.expand is None:
+            return None
+        t_old, dur_old, full = self._last[pkey]
+        dur = np.array([pc.duration for pc in prob.pieces])
+        cut = self._t - t_old
+        if not 0.0 <= cut < dur_old[0] or len(dur) != len(dur_old) or \
+                max(abs(a - b) for a, b in zip(dur[1:], dur_old[1:])) > 1e-9:
+            return None
+        n1 = prob.degree + 1
+        nc = len(dur) * n1
+        full = full.copy()
+        b = subdivision(prob.degree, cut / dur_old[0], 1.0)
+        for axis in range(2):
+            full[axis * nc:axis * nc + n1] = b @ full[axis * nc:axis * nc + n1]
+        return full[free_index(prob)]
 
 
 def _dedupe(pins: list[Pin]) -> list[Pin]:

@@ -104,8 +104,11 @@ class Problem(NamedTuple):
         landing: The changeable landing, or None (footsteps fixed).
         mu: l2 weight of (35).
         epsilon: l1 weight of (35).
-        subdivisions: Sub-intervals per piece whose Bernstein control points carry
-            the support rows (1: the piece's own control points; more: tighter).
+        subdivisions: Sub-intervals of the first piece whose Bernstein control points
+            carry its support rows (1: its own control points; more: tighter, which
+            is where a push needs the ZMP at the sole's edge soon). Later pieces use
+            their own control points: measured, subdividing them all doubles OSQP's
+            iterations for a small gain.
     """
 
     omega: float
@@ -135,6 +138,7 @@ class Matrices(NamedTuple):
     n_eq_axis: int = 0  # equality rows per axis, the first 3 * pieces of them the chain (21)-(23)
     expand: tuple[np.ndarray, np.ndarray] | None = None  # z_full = E @ z + e (see reduce)
     consistent: bool = True  # False: a row without variables is violated (see reduce)
+    n_chain: int = 0  # rows (21)-(23) per axis at the start of each axis' equalities
 
 
 def structure_key(problem: Problem) -> tuple:
@@ -189,7 +193,40 @@ def _shift_pair(shift: Shift) -> tuple[float, float]:
     return float(shift), float(shift)
 
 
-def assemble(problem: Problem, relax: float | None = None) -> Matrices:
+def _static_rows(problem: Problem, nz: int, nc: int) -> tuple:
+    """Rows that do not depend on the piece durations: support (20), (32), (33), step limits."""
+    deg = problem.degree
+    n1 = deg + 1
+    k = _constants(deg, problem.subdivisions)
+    # Support (20), (32), (33) on the control points of each piece's sub-intervals.
+    blocks, bounds = [], []
+    for i, pc in enumerate(problem.pieces):
+        kc = k if i == 0 else _constants(deg, 1)
+        t_ctrl = kc["t_ctrl"]
+        g0, g1 = _shift_pair(pc.shift)
+        g = g0 + (g1 - g0) * t_ctrl  # region shift at each control point (linear in t')
+        a_reg, d_reg = pc.region.A, pc.region.d
+        m, n_ctrl = len(d_reg), len(t_ctrl)
+        blk = np.zeros((m, n_ctrl, nz))
+        blk[:, :, i * n1:(i + 1) * n1] = a_reg[:, 0, None, None] * kc["sub"][None]
+        blk[:, :, nc + i * n1:nc + (i + 1) * n1] = a_reg[:, 1, None, None] * kc["sub"][None]
+        blk[:, :, 2 * nc:] = -g[None, :, None] * (a_reg @ S)[:, None, :]
+        blocks.append(blk.reshape(m * n_ctrl, nz))
+        bounds.append(np.repeat(d_reg, n_ctrl))
+    a_in = np.vstack(blocks)
+    u_in = np.concatenate(bounds)
+    g_land, h_land = _landing_rows(problem.landing)
+    a_land = np.zeros((len(h_land), nz))
+    a_land[:, 2 * nc:] = g_land
+    a_wf = np.zeros((4, nz))
+    a_wf[:, 2 * nc:] = np.eye(4)
+    wf_max = 1e6 if problem.landing is not None else 0.0  # footsteps fixed: w_f = 0
+    return a_in, u_in, a_land, h_land, a_wf, wf_max
+
+
+
+def assemble(problem: Problem, relax: float | None = None, static: dict | None = None,
+             chain: bool = True) -> Matrices:
     """Build the QP of (35) for one re-plan (dense; the pattern depends only on the structure).
 
     Args:
@@ -197,6 +234,10 @@ def assemble(problem: Problem, relax: float | None = None) -> Matrices:
         relax: None for the paper's QP. A weight rho [1/m²] turns the cyclic criterion
             (31) into the penalty ``rho |xi(t_e+1) - xi_target|²`` (the fallback when the
             QP is infeasible: the best recovery the support and step limits allow).
+        static: A dict the caller keeps while regions, shifts and step limits stay the
+            same (within a phase): the duration-independent rows are built once into it.
+        chain: False leaves out the initial-state and continuity rows (21)-(23), for a
+            caller that :func:`reduce` s them away anyway.
     """
     deg = problem.degree
     n1 = deg + 1
@@ -207,7 +248,8 @@ def assemble(problem: Problem, relax: float | None = None) -> Matrices:
     m_b = k["M"]
     durations = np.array([pc.duration for pc in problem.pieces])
     decay = math.exp(-problem.omega * float(durations.sum()))
-    n_eq_axis = 3 + 3 * (n_p - 1) + len(problem.pins) + (relax is None)
+    n_chain = 3 * n_p if chain else 0
+    n_eq_axis = n_chain + len(problem.pins) + (relax is None)
     a_eq = np.zeros((2 * n_eq_axis, nz))
     b_eq = np.zeros(2 * n_eq_axis)
     relaxed = []
@@ -215,11 +257,12 @@ def assemble(problem: Problem, relax: float | None = None) -> Matrices:
     for axis in range(2):
         r0 = axis * n_eq_axis
         off = axis * nc
-        for order in range(3):  # initial ZMP state
+        row = r0
+        for order in range(3 if chain else 0):  # initial ZMP state
             a_eq[r0 + order, off:off + n1] = k["ends"][0.0, order] / durations[0] ** order
             b_eq[r0 + order] = problem.p0[order, axis]
-        row = r0 + 3
-        for i in range(1, n_p):  # continuity (21)-(23)
+            row += 1
+        for i in range(1, n_p if chain else 0):  # continuity (21)-(23)
             for order in range(3):
                 c0 = off + (i - 1) * n1
                 a_eq[row, c0:c0 + n1] = k["ends"][1.0, order] / durations[i - 1] ** order
@@ -227,7 +270,8 @@ def assemble(problem: Problem, relax: float | None = None) -> Matrices:
                 row += 1
         for pin in problem.pins:  # desired positions (24), (34)
             c0 = off + pin.piece * n1
-            a_eq[row, c0:c0 + n1] = time_row(deg, pin.tau) @ m_b
+            a_eq[row, c0:c0 + n1] = (k["ends"][pin.tau, 0] if pin.tau in (0.0, 1.0)
+                                     else time_row(deg, pin.tau) @ m_b)
             a_eq[row, 2 * nc:] = -pin.shift * S[axis]
             b_eq[row] = pin.point[axis]
             row += 1
@@ -240,28 +284,13 @@ def assemble(problem: Problem, relax: float | None = None) -> Matrices:
         else:
             relaxed.append((cyc_row, cyc_rhs))
 
-    # Support (20), (32), (33) on the control points of each piece's sub-intervals.
-    blocks, bounds = [], []
-    t_ctrl = k["t_ctrl"]
-    for i, pc in enumerate(problem.pieces):
-        g0, g1 = _shift_pair(pc.shift)
-        g = g0 + (g1 - g0) * t_ctrl  # region shift at each control point (linear in t')
-        a_reg, d_reg = pc.region.A, pc.region.d
-        m, n_ctrl = len(d_reg), len(t_ctrl)
-        blk = np.zeros((m, n_ctrl, nz))
-        blk[:, :, i * n1:(i + 1) * n1] = a_reg[:, 0, None, None] * k["sub"][None]
-        blk[:, :, nc + i * n1:nc + (i + 1) * n1] = a_reg[:, 1, None, None] * k["sub"][None]
-        blk[:, :, 2 * nc:] = -g[None, :, None] * (a_reg @ S)[:, None, :]
-        blocks.append(blk.reshape(m * n_ctrl, nz))
-        bounds.append(np.repeat(d_reg, n_ctrl))
-    a_in = np.vstack(blocks)
-    u_in = np.concatenate(bounds)
-    g_land, h_land = _landing_rows(problem.landing)
-    a_land = np.zeros((len(h_land), nz))
-    a_land[:, 2 * nc:] = g_land
-    a_wf = np.zeros((4, nz))
-    a_wf[:, 2 * nc:] = np.eye(4)
-    wf_max = 1e6 if problem.landing is not None else 0.0  # footsteps fixed: w_f = 0
+    if static is None or "rows" not in static:
+        rows = _static_rows(problem, nz, nc)
+        if static is not None:
+            static["rows"] = rows
+    else:
+        rows = static["rows"]
+    a_in, u_in, a_land, h_land, a_wf, wf_max = rows
 
     a = np.vstack([a_eq, a_in, a_land, a_wf])
     lower = np.concatenate([b_eq, np.full(len(u_in) + len(h_land), -np.inf), np.zeros(4)])
@@ -279,7 +308,31 @@ def assemble(problem: Problem, relax: float | None = None) -> Matrices:
         for row, rhs in relaxed:
             p += (2.0 * relax / decay**2) * np.outer(row, row)
             q -= (2.0 * relax / decay**2) * rhs * row
-    return Matrices(p, q, a, lower, upper, nc, n_eq_axis)
+    return Matrices(p, q, a, lower, upper, nc, n_eq_axis, n_chain=n_chain)
+
+
+def free_index(problem: Problem) -> np.ndarray:
+    """Indices of the variables :func:`reduce` keeps: all but the first 3 control points per piece."""
+    return _free_index(problem.degree, len(problem.pieces))
+
+
+@cache
+def _free_index(degree: int, n_pieces: int) -> np.ndarray:
+    n1 = degree + 1
+    nc = n_pieces * n1
+    dep = [axis * nc + i * n1 + j for axis in range(2) for i in range(n_pieces)
+           for j in range(3)]
+    out = np.setdiff1d(np.arange(2 * nc + 4), dep)
+    out.setflags(write=False)
+    return out
+
+
+@cache
+def _kept_rows(n_rows: int, n_eq_axis: int, n_chain: int) -> np.ndarray:
+    chain = [axis * n_eq_axis + r for axis in range(2) for r in range(n_chain)]
+    out = np.setdiff1d(np.arange(n_rows), chain)
+    out.setflags(write=False)
+    return out
 
 
 def reduce(mats: Matrices, problem: Problem) -> Matrices:
@@ -292,57 +345,66 @@ def reduce(mats: Matrices, problem: Problem) -> Matrices:
     control points and w_f, and the QP in y keeps only the pins and the cyclic
     criterion as equalities: same optimum, same constraints, but ADMM (OSQP) no
     longer balances three equalities per junction. Rows left with no variable
-    (the first control points of the first piece) are checked here and kept as
-    the harmless ``l <= 0 <= u`` (a fixed sparsity pattern needs them).
+    (the first control points of the first piece) are kept as the harmless
+    ``l <= 0 <= u`` (a fixed sparsity pattern needs them); see the comment there.
     """
     n = problem.degree
     n1 = n + 1
     n_p = len(problem.pieces)
     nc = n_p * n1
-    nz = 2 * nc + 4
-    dep = np.array([axis * nc + i * n1 + j for axis in range(2) for i in range(n_p)
-                    for j in range(3)])
-    free = np.setdiff1d(np.arange(nz), dep)
-    e_mat = np.zeros((nz, len(free)))
-    e_mat[free, np.arange(len(free))] = 1.0
-    e_vec = np.zeros(nz)
-    durations = [pc.duration for pc in problem.pieces]
-    for axis in range(2):
-        base = axis * nc
-        for i in range(n_p):
-            c = base + i * n1
-            T = durations[i]
-            if i == 0:
-                pos_r, vel_r, acc_r = (np.zeros(len(free)),) * 3
-                pos_c, vel_c, acc_c = problem.p0[:, axis]
-            else:
-                q = c - n1  # previous piece
-                T0 = durations[i - 1]
-                pos_r, pos_c = e_mat[q + n], e_vec[q + n]
-                vel_r = n * (e_mat[q + n] - e_mat[q + n - 1]) / T0
-                vel_c = n * (e_vec[q + n] - e_vec[q + n - 1]) / T0
-                acc_r = n * (n - 1) * (e_mat[q + n] - 2 * e_mat[q + n - 1] + e_mat[q + n - 2]) / T0**2
-                acc_c = n * (n - 1) * (e_vec[q + n] - 2 * e_vec[q + n - 1] + e_vec[q + n - 2]) / T0**2
-            e_mat[c], e_vec[c] = pos_r, pos_c
-            e_mat[c + 1], e_vec[c + 1] = pos_r + vel_r * T / n, pos_c + vel_c * T / n
-            k2 = T**2 / (n * (n - 1))
-            e_mat[c + 2] = acc_r * k2 + 2 * e_mat[c + 1] - e_mat[c]
-            e_vec[c + 2] = acc_c * k2 + 2 * e_vec[c + 1] - e_vec[c]
-    chain = np.concatenate([axis * mats.n_eq_axis + np.arange(3 * n_p) for axis in range(2)])
-    keep = np.setdiff1d(np.arange(len(mats.l)), chain)
-    a_k = mats.A[keep]
-    a_red = a_k @ e_mat
+    free_ax = free_index(problem)[: (nc - 3 * n_p)]  # one axis; x and y share the map
+    e_ax = np.zeros((nc, len(free_ax)))  # c_axis = e_ax @ y_axis + e0[:, axis]
+    e_ax[free_ax, np.arange(len(free_ax))] = 1.0
+    e0 = np.zeros((nc, 2))
+    k2n = 1.0 / (n * (n - 1))
+    for i, pc in enumerate(problem.pieces):
+        c, T = i * n1, pc.duration
+        if i == 0:
+            pos_r = vel_r = acc_r = np.zeros(len(free_ax))
+            pos_c, vel_c, acc_c = problem.p0
+        else:
+            q0, T0 = c - n1 + n, problem.pieces[i - 1].duration
+            r2, r1, r0 = e_ax[q0 - 2], e_ax[q0 - 1], e_ax[q0]
+            c2, c1, c0 = e0[q0 - 2], e0[q0 - 1], e0[q0]
+            pos_r, pos_c = r0, c0
+            vel_r, vel_c = n * (r0 - r1) / T0, n * (c0 - c1) / T0
+            acc_r = n * (n - 1) * (r0 - 2 * r1 + r2) / T0**2
+            acc_c = n * (n - 1) * (c0 - 2 * c1 + c2) / T0**2
+        e_ax[c], e0[c] = pos_r, pos_c
+        e_ax[c + 1], e0[c + 1] = pos_r + vel_r * (T / n), pos_c + vel_c * (T / n)
+        e_ax[c + 2] = acc_r * (T * T * k2n) + 2 * e_ax[c + 1] - e_ax[c]
+        e0[c + 2] = acc_c * (T * T * k2n) + 2 * e0[c + 1] - e0[c]
+    nf = len(free_ax)
+    e_mat = np.zeros((2 * nc + 4, 2 * nf + 4))
+    e_mat[:nc, :nf] = e_ax
+    e_mat[nc:2 * nc, nf:2 * nf] = e_ax
+    e_mat[2 * nc:, 2 * nf:] = np.eye(4)
+    e_vec = np.concatenate([e0[:, 0], e0[:, 1], np.zeros(4)])
+    keep = _kept_rows(len(mats.l), mats.n_eq_axis, mats.n_chain)
+    a_k = mats.A[keep] if mats.n_chain else mats.A
+    a_red = np.hstack([a_k[:, :nc] @ e_ax, a_k[:, nc:2 * nc] @ e_ax, a_k[:, 2 * nc:]])
     shift = a_k @ e_vec
-    lower, upper = mats.l[keep] - shift, mats.u[keep] - shift
+    lower, upper = mats.l[keep] - shift, mats.u[keep] - shift  # copies
+    # Rows left without a variable bound the first control points of the first piece,
+    # which the ZMP state now fixes. The Bernstein hull is sufficient, not necessary:
+    # a fast-moving ZMP can put c_1, c_2 outside while the curve stays inside. Only
+    # the ZMP position itself must be in the region (else: ``consistent`` is False).
     empty = ~np.any(a_red, axis=1)
-    # The ZMP state now may violate a row with no variable left: infeasible whatever
-    # the solver does, which the caller learns from ``consistent``.
-    consistent = not (np.any(lower[empty] > 1e-9) or np.any(upper[empty] < -1e-9))
     lower[empty] = np.minimum(lower[empty], 0.0)
     upper[empty] = np.maximum(upper[empty], 0.0)
-    return Matrices(P=e_mat.T @ mats.P @ e_mat, q=e_mat.T @ (mats.q + mats.P @ e_vec),
+    first = problem.pieces[0]
+    consistent = _shift_pair(first.shift)[0] != 0.0 or \
+        float(first.region.violation(problem.p0[0])[0]) <= 1e-6
+    if np.any(mats.P[:nc, nc:]):  # the relaxed cyclic term couples everything
+        p_red = e_mat.T @ mats.P @ e_mat
+    else:
+        p_red = np.zeros((2 * nf + 4, 2 * nf + 4))
+        p_red[:nf, :nf] = e_ax.T @ mats.P[:nc, :nc] @ e_ax
+        p_red[nf:2 * nf, nf:2 * nf] = e_ax.T @ mats.P[nc:2 * nc, nc:2 * nc] @ e_ax
+        p_red[2 * nf:, 2 * nf:] = mats.P[2 * nc:, 2 * nc:]
+    return Matrices(P=p_red, q=e_mat.T @ (mats.q + mats.P @ e_vec),
                     A=a_red, l=lower, u=upper, n_coef=mats.n_coef,
-                    n_eq_axis=mats.n_eq_axis - 3 * n_p, expand=(e_mat, e_vec),
+                    n_eq_axis=mats.n_eq_axis - mats.n_chain, expand=(e_mat, e_vec),
                     consistent=consistent)
 
 

@@ -15,6 +15,7 @@ import warnings
 from typing import NamedTuple, Protocol
 
 import numpy as np
+import osqp
 from scipy import sparse
 
 from planner.qp import Matrices
@@ -33,8 +34,8 @@ class Solution(NamedTuple):
 class Backend(Protocol):
     name: str
 
-    def solve(self, mats: Matrices, key: object, pattern: tuple[np.ndarray, np.ndarray]
-              ) -> Solution: ...
+    def solve(self, mats: Matrices, key: object, pattern: tuple[np.ndarray, np.ndarray],
+              x0: np.ndarray | None = None) -> Solution: ...
 
 
 def _csc(dense: np.ndarray, mask: np.ndarray) -> sparse.csc_matrix:
@@ -45,9 +46,10 @@ def _csc(dense: np.ndarray, mask: np.ndarray) -> sparse.csc_matrix:
     return sparse.csc_matrix((dense[rows, cols], rows, indptr), shape=mask.shape)
 
 
-def _values(dense: np.ndarray, mask: np.ndarray) -> np.ndarray:
-    rows, cols = np.nonzero(mask.T)
-    return dense[cols, rows]
+def _index(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(rows, cols) of the mask's entries in CSC (column-major) order."""
+    cols, rows = np.nonzero(mask.T)
+    return rows, cols
 
 
 class OsqpBackend:
@@ -55,25 +57,24 @@ class OsqpBackend:
 
     name = "osqp"
 
-    def __init__(self, eps: float = 1e-6, max_iter: int = 4000, polish: bool = True):
+    def __init__(self, eps: float = 1e-4, max_iter: int = 4000, polish: bool = True):
         self._settings = dict(eps_abs=eps, eps_rel=eps, max_iter=max_iter, polishing=polish,
-                              verbose=False, warm_starting=True, adaptive_rho=True)
+                              verbose=False, warm_starting=True, adaptive_rho=True, check_termination=10)
         self._solvers: dict[object, tuple[object, tuple[np.ndarray, np.ndarray]]] = {}
 
-    def solve(self, mats: Matrices, key: object, pattern: tuple[np.ndarray, np.ndarray]
-              ) -> Solution:
-        import osqp
-
+    def solve(self, mats: Matrices, key: object, pattern: tuple[np.ndarray, np.ndarray],
+              x0: np.ndarray | None = None) -> Solution:
         upper = np.triu(mats.P)
         if key not in self._solvers:  # one solver per structure, kept for its warm start
             solver = osqp.OSQP()
             solver.setup(_csc(upper, pattern[0]), mats.q, _csc(mats.A, pattern[1]),
                          mats.l, mats.u, **self._settings)
-            self._solvers[key] = (solver, pattern)
+            self._solvers[key] = (solver, (_index(pattern[0]), _index(pattern[1])))
         else:
-            solver, mask = self._solvers[key]
-            solver.update(q=mats.q, l=mats.l, u=mats.u, Px=_values(upper, mask[0]),
-                          Ax=_values(mats.A, mask[1]))
+            solver, (ip, ia) = self._solvers[key]
+            solver.update(q=mats.q, l=mats.l, u=mats.u, Px=upper[ip], Ax=mats.A[ia])
+        if x0 is not None:  # primal guess; the duals stay those of the last solve
+            solver.warm_start(x=x0)
         t0 = time.perf_counter()
         res = solver.solve(raise_error=False)
         ms = 1e3 * (time.perf_counter() - t0)
@@ -89,13 +90,13 @@ class DaqpBackend:
 
     name = "daqp"
 
-    def solve(self, mats: Matrices, key: object, pattern: tuple[np.ndarray, np.ndarray]
-              ) -> Solution:
+    def solve(self, mats: Matrices, key: object, pattern: tuple[np.ndarray, np.ndarray],
+              x0: np.ndarray | None = None) -> Solution:
         from ctypes import c_int
 
         import daqp
 
-        del key, pattern
+        del key, pattern, x0
         big = 1e20
         lower = np.where(np.isfinite(mats.l), mats.l, -big)
         upper = np.where(np.isfinite(mats.u), mats.u, big)

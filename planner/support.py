@@ -8,6 +8,7 @@ is ``x in [back, front]``, ``y in [-half_width, half_width]`` in the foot frame
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 from typing import NamedTuple
 
 import numpy as np
@@ -87,11 +88,13 @@ def hull_vertices(points: npt.ArrayLike) -> np.ndarray:
     return np.array(lower[:-1] + upper[:-1])  # counter-clockwise
 
 
+@lru_cache(maxsize=256)
 def region(feet: tuple[Foot, ...], sole: Sole) -> HalfPlanes:
     """Support region of one foot (single support) or the hull of two (double support)."""
     return hull(np.concatenate([corners(f, sole) for f in feet]))
 
 
+@lru_cache(maxsize=256)
 def polygon(feet: tuple[Foot, ...], sole: Sole) -> np.ndarray:
     """Support polygon vertices (CCW) of one foot or of two."""
     return hull_vertices(np.concatenate([corners(f, sole) for f in feet]))
