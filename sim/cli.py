@@ -104,21 +104,89 @@ def cmd_model_info(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _out_dir(args: argparse.Namespace, scenario: Scenario) -> Path:
+    return Path(args.out) if args.out else Path("runs") / scenario.name
+
+
 def cmd_run(args: argparse.Namespace) -> int:
-    """Run a scenario (skeleton until the planner and whole-body issues land)."""
+    """Run a scenario; write summary.json and figures; exit 0/1 by its [expect] table."""
     path = Path(args.scenario) if args.scenario else DEFAULT_SCENARIO
     if args.scenario is None and not path.is_file():
-        label = f"the default scenario {path.name} is not written yet (issue #5), and running"
-    else:
-        label = f"scenario {_load(path).name!r} is valid, but running"
-    _err.print(
-        f"[bold]pushsim run[/bold]: {label} is not built yet.\n"
-        "  not built: re-planning loop around the QP core in planner/ — issue #3\n"
-        "  not built: two-LIP error model (--model lip) — issue #3\n"
-        "  not built: whole-body MuJoCo loop, IK, Rerun log (--model mujoco) — issue #4\n"
-        "Nothing was written."
-    )
-    return EXIT_NOT_BUILT
+        _err.print(f"[bold]pushsim run[/bold]: the default scenario {path.name} is not written "
+                   "yet (issue #5). Give a scenario, e.g. `pushsim run scenarios/"
+                   "lip_hierarchy.toml --model lip`. Nothing was written.")
+        return EXIT_NOT_BUILT
+    scenario = _load(path)
+    if args.model == "mujoco":
+        _err.print(
+            f"[bold]pushsim run[/bold]: scenario {scenario.name!r} is valid, but the whole-body "
+            "MuJoCo loop (IK, planner process, Rerun log) is not built yet — issue #4.\n"
+            "  built: `--model lip`, the paper's two-LIP error model.\nNothing was written."
+        )
+        return EXIT_NOT_BUILT
+    from sim.figures import write_figures
+    from sim.lip import run_lip
+    from sim.summary import build_summary, write_summary
+
+    out = _out_dir(args, scenario)
+    with _progress(scenario) as tick:
+        result = run_lip(scenario, progress=tick)
+    summary = build_summary(scenario, args.model, result, result.wall_time)
+    out.mkdir(parents=True, exist_ok=True)
+    write_summary(summary, out / "summary.json")
+    figures = write_figures(result.trace, scenario, out / "figures", args.model)
+    _report(summary, out, figures)
+    return EXIT_OK if summary["expectations"]["held"] else EXIT_EXPECTATION
+
+
+class _progress:
+    """A rich progress bar over simulated time (plain lines when not on a terminal)."""
+
+    def __init__(self, scenario: Scenario):
+        from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
+
+        self._bar = Progress(TextColumn(f"{scenario.name}"), BarColumn(),
+                             TextColumn("{task.completed:.1f}/{task.total:.1f} s sim"),
+                             TimeRemainingColumn(), console=_err, transient=True)
+        self._total = scenario.duration
+
+    def __enter__(self):
+        self._bar.__enter__()
+        task = self._bar.add_task("run", total=self._total)
+        return lambda t: self._bar.update(task, completed=t)
+
+    def __exit__(self, *exc):
+        return self._bar.__exit__(*exc)
+
+
+def _report(summary: dict, out: Path, figures: list[Path]) -> None:
+    verdict = (f"[bold red]FELL[/bold red] at t = {summary['fall_time']:.3f} s: "
+               f"{summary['fall_reason']}" if summary["fell"] else "[bold green]no fall[/bold green]")
+    pl = summary["planner"]
+    _out.print(f"{summary['scenario']} ({summary['model']}): {verdict}; "
+               f"{summary['steps_taken']} steps; sim {summary['sim_time']:g} s in "
+               f"{summary['wall_time']:.1f} s")
+    _out.print(f"planner {pl['solver']}: {pl['replans']} re-plans, {pl['failures']} not solved "
+               f"({pl['relaxed']} relaxed, {pl['kept_previous']} kept the previous plan); "
+               f"QP median {pl['qp_solve_ms']['median']} ms, cycle median "
+               f"{pl['cycle_ms']['median']} ms")
+    if summary["pushes"]:
+        table = Table(title="pushes")
+        for col in ("t [s]", "impulse [N·s]", "Δv [m/s]", "response", "max virt. ZMP [m]",
+                    "ZMP ref. shift [m]", "footstep change [m]", "survived"):
+            table.add_column(col)
+        for p in summary["pushes"]:
+            table.add_row(f"{p['t']:g}", f"{p['impulse']:g}", f"{p['delta_v']:.3f}",
+                          str(p.get("response")), str(p.get("max_virtual_zmp")),
+                          str(p.get("max_zmp_reference_shift")), str(p.get("footstep_change")),
+                          "yes" if p["survived"] else "[red]no[/red]")
+        _out.print(table)
+    exp = summary["expectations"]
+    if exp["held"]:
+        _out.print("expectations: held")
+    for f in exp["failed"]:
+        _out.print(f"[red]expectation failed[/red]: {f}")
+    _out.print(f"wrote {out / 'summary.json'} and {len(figures)} figures in {out / 'figures'}")
 
 
 def build_parser() -> argparse.ArgumentParser:

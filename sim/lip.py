@@ -80,9 +80,11 @@ class RunResult(NamedTuple):
     trace: Trace
     fell: bool
     fall_time: float | None
+    fall_reason: str | None
     steps_taken: int
     wall_time: float
     solver: str
+    mass: float
 
 
 def run_lip(scenario: Scenario, params: LipParams = LipParams(),
@@ -111,7 +113,7 @@ def run_lip(scenario: Scenario, params: LipParams = LipParams(),
     plan: Plan | None = None
     virt = np.zeros(2)
     phase: Phase = timing.phase_at(0.0)
-    fell, fall_time, steps_taken = False, None, 0
+    fell, fall_time, fall_reason, steps_taken = False, None, None, 0
     last = n
     for k in range(n):
         t = k * DT
@@ -146,8 +148,14 @@ def run_lip(scenario: Scenario, params: LipParams = LipParams(),
         rec["delta"][k] = plan.delta
         force_rec[k] = f
         feet_rec[k] = [feet[LEFT].xy, feet[RIGHT].xy]
-        if distance_outside(act.dcm(omega), poly) > opts.max_reach + sole.front:
+        outside = distance_outside(act.dcm(omega), poly)
+        if outside > opts.max_reach + sole.front:
             fell, fall_time, last = True, t, k + 1
+            fall_reason = (f"DCM {outside:.2f} m outside the support polygon (> max step "
+                           f"{opts.max_reach:g} m + sole front {sole.front:g} m): not capturable")
+            break
+        if not np.all(np.isfinite(act.x)):
+            fell, fall_time, last, fall_reason = True, t, k + 1, "state not finite"
             break
         act = lip_step(act, out.modified, DT, omega, f[:2] / params.mass)
         des = lip_step(des, p_ref + out.virt, DT, omega)
@@ -157,5 +165,5 @@ def run_lip(scenario: Scenario, params: LipParams = LipParams(),
                   *(rec[key][:last] for key in ("p_ref", "p_mod", "virt", "dx", "xi_act",
                                                  "xi_des")),
                   feet_rec[:last], rec["delta"][:last], replans, plans)
-    return RunResult(trace, fell, fall_time, steps_taken, time.perf_counter() - wall0,
-                     planner.solver_name)
+    return RunResult(trace, fell, fall_time, fall_reason, steps_taken,
+                     time.perf_counter() - wall0, planner.solver_name, params.mass)

@@ -1,0 +1,103 @@
+"""PNG figures of a run, after the paper's Fig. 7-9 (matplotlib, headless).
+
+* ``timeseries.png`` (Fig. 7): push force; inclination error Delta x; virtual ZMP;
+  ZMP reference vs modified ZMP (x and y); footstep change; foot x positions.
+* ``push_<i>.png`` (Fig. 8, 9): the same around push i, from 0.5 s before to 2 s after.
+* ``topview.png``: footsteps as sole rectangles, ZMP reference, modified ZMP and DCM paths.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from planner.support import Foot, Sole, corners  # noqa: E402
+
+_AXES = ("x", "y")
+
+
+def _panels(trace, k: np.ndarray, pushes, title: str):
+    t = trace.t[k]
+    fig, ax = plt.subplots(7, 1, figsize=(10, 15), sharex=True)
+    ax[0].plot(t, trace.force[k, 0], label="x")
+    ax[0].plot(t, trace.force[k, 1], label="y")
+    ax[0].set_ylabel("push force [N]")
+    for i, a in enumerate(_AXES):
+        ax[1].plot(t, 1e3 * trace.dx[k, i], label=f"Δ{a}")
+        ax[2].plot(t, 1e3 * trace.virt[k, i], label=f"Δp_virt {a}")
+    ax[1].set_ylabel("inclination error\nΔx = x_des − x_act [mm]")
+    ax[2].set_ylabel("virtual ZMP (37) [mm]")
+    for i, a in enumerate(_AXES):
+        ax[3 + i].plot(t, trace.p_ref[k, i], label="reference (plan)")
+        ax[3 + i].plot(t, trace.p_mod[k, i], label="modified (saturated)", alpha=0.8)
+        ax[3 + i].set_ylabel(f"ZMP {a} [m]")
+    ax[5].plot(t, trace.delta[k, 0], label="Δx_foot")
+    ax[5].plot(t, trace.delta[k, 1], label="Δy_foot")
+    ax[5].set_ylabel("footstep change\nof the plan [m]")
+    ax[6].plot(t, trace.feet[k, 0, 0], label="left")
+    ax[6].plot(t, trace.feet[k, 1, 0], label="right")
+    ax[6].set_ylabel("foot x [m]")
+    ax[6].set_xlabel("time [s]")
+    for a in ax:
+        for p in pushes:
+            if t[0] <= p.t <= t[-1]:
+                a.axvline(p.t, color="0.6", lw=0.8, ls="--")
+        a.grid(alpha=0.3)
+        a.legend(loc="upper right", fontsize=7)
+    fig.suptitle(title)
+    fig.tight_layout()
+    return fig
+
+
+def write_figures(trace, scenario, out: Path, model: str) -> list[Path]:
+    """Write the run's figures into ``out`` (created); returns the paths."""
+    out.mkdir(parents=True, exist_ok=True)
+    paths = []
+    everything = np.ones(len(trace.t), bool)
+    fig = _panels(trace, everything, scenario.push, f"{scenario.name} ({model})")
+    paths.append(out / "timeseries.png")
+    fig.savefig(paths[-1], dpi=80)
+    plt.close(fig)
+    for i, p in enumerate(scenario.push):
+        k = (trace.t >= p.t - 0.5) & (trace.t <= p.t + 2.0)
+        if not np.any(k):
+            continue
+        fig = _panels(trace, k, (p,), f"{scenario.name}: push {i} at t = {p.t:g} s, "
+                      f"{p.magnitude:g} N·s")
+        paths.append(out / f"push_{i}.png")
+        fig.savefig(paths[-1], dpi=80)
+        plt.close(fig)
+    paths.append(_topview(trace, scenario, out / "topview.png"))
+    return paths
+
+
+def _topview(trace, scenario, path: Path) -> Path:
+    fig, ax = plt.subplots(figsize=(8, 8))
+    sole = Sole()
+    seen = set()
+    for side, color in ((0, "tab:blue"), (1, "tab:red")):
+        for x, y in trace.feet[:, side]:
+            key = (side, round(float(x), 4), round(float(y), 4))
+            if key in seen:
+                continue
+            seen.add(key)
+            c = corners(Foot(float(x), float(y)), sole)
+            ax.fill(c[:, 0], c[:, 1], facecolor=color, alpha=0.12, edgecolor=color)
+    ax.plot(trace.p_ref[:, 0], trace.p_ref[:, 1], lw=1, label="ZMP reference")
+    ax.plot(trace.p_mod[:, 0], trace.p_mod[:, 1], lw=1, alpha=0.8, label="modified ZMP")
+    ax.plot(trace.xi_act[:, 0], trace.xi_act[:, 1], lw=1, label="DCM (actual)")
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title(f"{scenario.name}: footsteps (blue left, red right), ZMP, DCM")
+    fig.tight_layout()
+    fig.savefig(path, dpi=80)
+    plt.close(fig)
+    return path

@@ -1,0 +1,154 @@
+"""summary.json (DESIGN.md contract): verdicts, per-push responses, planner timing, expectations.
+
+Response of a push, from the plan's own outputs in the window from the push
+until two steps later (DESIGN.md): "footstep" if any planned footstep moved by
+more than :data:`THRESHOLDS` ``.footstep`` against the last plan before the
+push; else "zmp" if the ZMP reference moved more than ``.zmp`` from that
+unperturbed plan; else "none".
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import platform
+from pathlib import Path
+from typing import NamedTuple
+
+import numpy as np
+
+from sim.scenario import Scenario
+
+
+class Thresholds(NamedTuple):
+    """What counts as a response [m]."""
+
+    footstep: float = 0.005
+    zmp: float = 0.002
+
+
+THRESHOLDS = Thresholds()
+
+
+def _stats(values) -> dict:
+    v = np.asarray(values, float)
+    if v.size == 0:
+        return {"median": None, "p99": None, "max": None}
+    return {"median": round(float(np.median(v)), 4), "p99": round(float(np.percentile(v, 99)), 4),
+            "max": round(float(v.max()), 4)}
+
+
+def push_response(trace, push, step_time: float) -> dict:
+    """Classify one push (see the module docstring) from a run's trace."""
+    t0, t1 = push.t, push.t + 2.0 * step_time
+    before = [p for t, p in trace.plans if t <= t0 + 1e-9]
+    during = [(t, p) for t, p in trace.plans if t0 + 1e-9 < t <= t1]
+    ref = before[-1] if before else None
+    moved = 0.0
+    change = np.zeros(2)
+    zmp_shift = 0.0
+    if ref is not None:
+        ref_steps = {f.step: f.foot for f in ref.footsteps}
+        for t, p in during:
+            for f in p.footsteps:
+                if f.step in ref_steps:
+                    d = np.array([f.foot.x - ref_steps[f.step].x, f.foot.y - ref_steps[f.step].y])
+                    if np.linalg.norm(d) > moved:
+                        moved, change = float(np.linalg.norm(d)), d
+        horizon_end = ref.t0 + float(np.sum(ref.durations))
+        k = (trace.t > t0) & (trace.t <= min(t1, horizon_end))
+        if np.any(k):
+            unperturbed = np.array([ref.zmp(t) for t in trace.t[k]])
+            zmp_shift = float(np.max(np.linalg.norm(trace.p_ref[k] - unperturbed, axis=1)))
+    win = (trace.t >= t0) & (trace.t <= t1)
+    max_virt = float(np.max(np.linalg.norm(trace.virt[win], axis=1))) if np.any(win) else 0.0
+    if moved > THRESHOLDS.footstep:
+        response = "footstep"
+    elif zmp_shift > THRESHOLDS.zmp:
+        response = "zmp"
+    else:
+        response = "none"
+    return {"response": response, "max_virtual_zmp": round(max_virt, 5),
+            "max_zmp_reference_shift": round(zmp_shift, 5),
+            "footstep_change": [round(float(c), 5) for c in change]}
+
+
+def build_summary(scenario: Scenario, model: str, result, wall_time: float) -> dict:
+    """The summary dict for a finished run (``result``: sim.lip.RunResult or alike)."""
+    tr = result.trace
+    sim_time = float(tr.t[-1]) + (tr.t[1] - tr.t[0] if len(tr.t) > 1 else 0.0)
+    replans = tr.replans
+    status = [r[1] for r in replans]
+    pushes = []
+    for p in scenario.push:
+        entry = {"t": p.t, "impulse": round(p.magnitude, 4), "direction": list(p.direction),
+                 "delta_v": round(p.magnitude / result.mass, 4)}
+        if result.fell and result.fall_time is not None and result.fall_time < p.t:
+            entry.update(response=None, survived=False, note="fell before this push")
+        else:
+            entry.update(push_response(tr, p, scenario.gait.step_time))
+            later = [q.t for q in scenario.push if q.t > p.t]
+            entry["survived"] = bool(not result.fell or (
+                result.fall_time is not None and later and result.fall_time >= later[0]))
+        pushes.append(entry)
+    summary = {
+        "scenario": scenario.name, "model": model, "fell": bool(result.fell),
+        "fall_time": result.fall_time, "fall_reason": result.fall_reason,
+        "sim_time": round(sim_time, 6), "wall_time": round(wall_time, 3),
+        "realtime_factor": round(sim_time / wall_time, 3) if wall_time > 0 else None,
+        "steps_taken": result.steps_taken,
+        "planner": {
+            "solver": result.solver, "replans": len(replans),
+            "failures": sum(s != "solved" for s in status),
+            "relaxed": sum(s == "relaxed" for s in status),
+            "kept_previous": sum(s == "failed" for s in status),
+            "qp_solve_ms": _stats([r[2] for r in replans]),
+            "cycle_ms": _stats([r[3] for r in replans]),
+            "iterations": _stats([r[4] for r in replans]),
+        },
+        "pushes": pushes,
+        "machine": {"cpu": cpu_model(), "python": platform.python_version()},
+    }
+    summary["expectations"] = check_expectations(scenario, summary)
+    return summary
+
+
+def check_expectations(scenario: Scenario, summary: dict) -> dict:
+    """Compare a summary with the scenario's [expect] table."""
+    failed = []
+    exp = scenario.expect
+    if exp.fall is not None and exp.fall != summary["fell"]:
+        failed.append(f"fall: expected {str(exp.fall).lower()}, got {str(summary['fell']).lower()}"
+                      + (f" at t = {summary['fall_time']:.3f} s" if summary["fell"] else ""))
+    if exp.responses is not None:
+        for i, (want, got) in enumerate(zip(exp.responses, summary["pushes"], strict=True)):
+            if got["response"] != want:
+                failed.append(f"responses[{i}] (push at t = {got['t']:g} s, "
+                              f"{got['impulse']:g} N*s): expected {want!r}, got "
+                              f"{got['response']!r}")
+    return {"held": not failed, "failed": failed}
+
+
+def cpu_model() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown"
+
+
+def write_summary(summary: dict, path: Path) -> None:
+    def clean(x):
+        if isinstance(x, float) and not math.isfinite(x):
+            return None
+        if isinstance(x, dict):
+            return {k: clean(v) for k, v in x.items()}
+        if isinstance(x, list | tuple):
+            return [clean(v) for v in x]
+        if isinstance(x, np.generic):
+            return clean(x.item())
+        return x
+
+    path.write_text(json.dumps(clean(summary), indent=2) + "\n")
