@@ -380,7 +380,7 @@ class Planner:
         dur = np.array([pc.duration for pc in prob.pieces])
         cut = self._t - t_old
         if not 0.0 <= cut < dur_old[0] or len(dur) != len(dur_old) or \
-                max(abs(a - b) for a, b in zip(dur[1:], dur_old[1:])) > 1e-9:
+                max((abs(a - b) for a, b in zip(dur[1:], dur_old[1:])), default=0.0) > 1e-9:
             return None
         n1 = prob.degree + 1
         nc = len(dur) * n1

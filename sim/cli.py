@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -189,6 +190,74 @@ def _report(summary: dict, out: Path, figures: list[Path]) -> None:
     _out.print(f"wrote {out / 'summary.json'} and {len(figures)} figures in {out / 'figures'}")
 
 
+def cmd_capability(args: argparse.Namespace) -> int:
+    """Bisect the largest survivable push at the start of single support (LIP model)."""
+    from planner.limits import half_sine_factor
+    from sim.capability import lip_capability
+
+    if args.model != "lip":
+        _err.print("[bold]pushsim capability[/bold]: only --model lip is built (the whole-body "
+                   "capability needs issue #4). Nothing was written.")
+        return EXIT_NOT_BUILT
+    direction = _direction(args.direction)
+    cap = lip_capability(direction, not args.no_footsteps, args.tol,
+                         progress=lambda j, ok: _err.print(
+                             f"  probe {j:7.2f} N·s: {'survived' if ok else 'fell'}"))
+    factor = half_sine_factor(0.05, math.sqrt(9.81 / 0.871))
+    lim = cap.limits
+    result = {
+        "model": args.model, "footstep_optimization": not args.no_footsteps,
+        "direction": list(direction), "survived_impulse": round(cap.survived, 3),
+        "failed_impulse": round(cap.failed, 3),
+        "survived_delta_v": round(cap.survived / cap.mass, 4),
+        "probes": cap.probes,
+        "lip_limits_kick": {"no_step": round(lim.no_step, 2), "one_step": round(lim.one_step, 2),
+                            "steps": round(lim.steps, 2)},
+        "lip_limits_50ms_half_sine": {k: round(v / factor, 2) for k, v in
+                                      zip(("no_step", "one_step", "steps"), lim, strict=True)},
+    }
+    _out.print(f"largest push survived: {cap.survived:.2f} N·s (Δv {cap.survived / cap.mass:.3f}"
+               f" m/s); fell at {cap.failed:.2f} N·s. LIP limits for a kick: no step "
+               f"{lim.no_step:.1f}, one 0.4 m step {lim.one_step:.1f}, 0.4 m steps "
+               f"{lim.steps:.1f} N·s (x{1 / factor:.3f} for a 50 ms half-sine push)")
+    if args.json:
+        Path(args.json).write_text(json.dumps(result, indent=2) + "\n")
+    return EXIT_OK
+
+
+def _direction(text: str) -> tuple[float, float, float]:
+    try:
+        v = tuple(float(x) for x in text.split(","))
+    except ValueError:
+        v = ()
+    if len(v) != 3 or not any(v):
+        raise BadInput([f"--direction: give three numbers x,y,z, not all zero (got {text!r})"])
+    n = math.sqrt(sum(c * c for c in v))
+    return (v[0] / n, v[1] / n, v[2] / n)
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    """Planner timing along a walking-in-place LIP run with pushes."""
+    from sim.bench import bench_planner
+
+    result = bench_planner(args.solver, progress=None)
+    table = Table(title=f"planner benchmark: {result['replans']} re-plans, {result['solver']}, "
+                  f"{result['cpu']}")
+    for col in ("", "median [ms]", "p99 [ms]", "max [ms]"):
+        table.add_column(col)
+    for key, label in (("qp_solve_ms", "QP solve"), ("cycle_ms", "planner cycle")):
+        s = result[key]
+        table.add_row(label, f"{s['median']:.3f}", f"{s['p99']:.3f}", f"{s['max']:.3f}")
+    _out.print(table)
+    it = result["iterations"]
+    _out.print(f"iterations median {it['median']}, p99 {it['p99']}, max {it['max']}; "
+               f"failures {result['failures']} (relaxed {result['relaxed']}, kept previous "
+               f"{result['kept_previous']})")
+    if args.json:
+        Path(args.json).write_text(json.dumps(result, indent=2) + "\n")
+    return EXIT_OK
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="pushsim",
@@ -212,6 +281,22 @@ def build_parser() -> argparse.ArgumentParser:
                    help="whole-body MuJoCo robot or the paper's two-LIP error model")
     p.add_argument("--no-log", action="store_true", help="do not write run.rrd")
     p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("capability", help="bisect the largest survivable push at the start "
+                       "of single support")
+    p.add_argument("--model", choices=("mujoco", "lip"), default="lip")
+    p.add_argument("--no-footsteps", action="store_true", help="ZMP re-planning only")
+    p.add_argument("--direction", default="1,0,0", help="push direction x,y,z (world)")
+    p.add_argument("--tol", type=float, default=0.5, help="bracket width [N*s]")
+    p.add_argument("--json", metavar="PATH", help="also write the result as JSON")
+    p.set_defaults(func=cmd_capability)
+
+    p = sub.add_parser("bench", help="benchmarks")
+    bench = p.add_subparsers(dest="what", required=True, metavar="WHAT")
+    p = bench.add_parser("planner", help="re-plan timing (>= 1000 re-plans, pushes)")
+    p.add_argument("--solver", choices=("osqp", "daqp"), default="osqp")
+    p.add_argument("--json", metavar="PATH", help="also write the result as JSON")
+    p.set_defaults(func=cmd_bench)
     return parser
 
 

@@ -1,0 +1,78 @@
+"""Capability: by bisection, the largest push at the start of single support a model survives.
+
+The base gait is walking on the spot (the paper's timing); the push comes at the
+start of single support of step ``step`` and the run goes on for ``after``
+seconds, long enough for an uncaptured DCM to diverge past the fall criterion.
+Survival is assumed monotone in the impulse (bisection); each probe is a full
+run, listed in the result so that a reader can see the bracket close.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import NamedTuple
+
+from planner.limits import Limits, forward_push_limits
+from sim.scenario import Gait, PlannerOptions, Push, Scenario
+
+
+class Capability(NamedTuple):
+    survived: float  # [N·s] largest impulse survived
+    failed: float  # [N·s] smallest impulse that failed (bracket top)
+    probes: list  # [(impulse, survived)]
+    limits: Limits  # physical limits of the LIP (planner.limits)
+    mass: float
+
+
+def base_scenario(direction=(1.0, 0.0, 0.0), footsteps: bool = True, step: int = 4,
+                  after: float = 4.0, impulse: float = 1.0) -> tuple[Scenario, float]:
+    """Walking in place with one push at the start of single support of ``step``."""
+    gait = Gait()
+    t_push = gait.step_start(step) + gait.double_support_time
+    sc = Scenario(name="capability", duration=t_push + after, gait=gait,
+                  planner=PlannerOptions(footstep_optimization=footsteps),
+                  push=(Push(t=t_push, impulse=impulse, direction=direction),))
+    return sc, t_push
+
+
+def bisect(survives: Callable[[float], bool], lo: float = 0.0, hi: float = 120.0,
+           tol: float = 0.5, progress: Callable[[float, bool], None] | None = None
+           ) -> tuple[float, float, list]:
+    """Bracket [survived, failed] of width <= tol; ``hi`` is raised until a probe fails."""
+    probes = []
+
+    def probe(j: float) -> bool:
+        ok = survives(j)
+        probes.append((round(j, 4), ok))
+        if progress is not None:
+            progress(j, ok)
+        return ok
+
+    while probe(hi):
+        lo, hi = hi, 2.0 * hi
+    while hi - lo > tol:
+        mid = 0.5 * (lo + hi)
+        if probe(mid):
+            lo = mid
+        else:
+            hi = mid
+    return lo, hi, probes
+
+
+def lip_capability(direction=(1.0, 0.0, 0.0), footsteps: bool = True, tol: float = 0.5,
+                   progress=None) -> Capability:
+    """Bisection on the two-LIP model."""
+    from sim.lip import LipParams, run_lip
+
+    params = LipParams()
+    base, t_push = base_scenario(direction, footsteps)
+
+    def survives(j: float) -> bool:
+        push = Push(t=t_push, impulse=j, direction=direction)
+        return not run_lip(base, params, pushes=(push,)).fell
+
+    lo, hi, probes = bisect(survives, tol=tol, progress=progress)
+    g = base.gait
+    limits = forward_push_limits(params.mass, params.omega, 0.14, 0.4,
+                                 g.single_support_time, g.step_time)
+    return Capability(lo, hi, probes, limits, params.mass)
