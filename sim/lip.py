@@ -23,16 +23,15 @@ from typing import NamedTuple
 
 import numpy as np
 
-from planner.gait import LEFT, RIGHT, Command, Phase, Timing
-from planner.planner import Options, Plan, Planner, Request
-from planner.support import Foot, distance_outside, polygon
+from planner.gait import LEFT, RIGHT, Command, Timing
+from planner.planner import Options
+from planner.support import distance_outside
 from sim.scenario import Scenario
+from sim.walker import Walker, shadow
 from stabilizer.laws import Gains, LipState, lip_step, stabilize
 
 G = 9.81
 DT = 0.001  # [s] physics tick
-REPLAN_EVERY = 10  # ticks between re-plans (10 ms)
-HALF_WIDTH = 0.09  # [m] feet at y = +-0.09 when standing
 
 
 class LipParams(NamedTuple):
@@ -72,8 +71,9 @@ class Trace(NamedTuple):
     xi_des: np.ndarray  # (N, 2)
     feet: np.ndarray  # (N, 2, 2) left/right ankle points
     delta: np.ndarray  # (N, 2) footstep change of the plan in force
-    replans: list  # [(t, status, solve_ms, cycle_ms, iterations)]
+    replans: list  # [Replan(t, status, solve_ms, cycle_ms, iterations)]
     plans: list  # [(t, Plan)]: every accepted plan (for responses)
+    shadows: dict  # push index -> (t, p_ref, plans) of the unperturbed continuation
 
 
 class RunResult(NamedTuple):
@@ -89,65 +89,47 @@ class RunResult(NamedTuple):
 
 def run_lip(scenario: Scenario, params: LipParams = LipParams(),
             options: dict | None = None, pushes=None,
-            progress: Callable[[float], None] | None = None) -> RunResult:
-    """Run a scenario on the two-LIP model; ``pushes`` overrides the scenario's."""
+            progress: Callable[[float], None] | None = None, shadows: bool = True
+            ) -> RunResult:
+    """Run a scenario on the two-LIP model; ``pushes`` overrides the scenario's.
+
+    With ``shadows``, each push also gets an unperturbed continuation from its
+    start (:func:`sim.walker.shadow`) for its response classification.
+    """
     wall0 = time.perf_counter()
     omega = params.omega
     timing = timing_of(scenario)
     opts = options_of(scenario, omega, **(options or {}))
-    planner = Planner(timing, opts)
     gains = Gains.from_poles(omega)
+    walker = Walker(timing, opts, gains.alpha)
     sole = opts.sole
     pushes = scenario.push if pushes is None else pushes
-    feet = {LEFT: Foot(0.0, HALF_WIDTH), RIGHT: Foot(0.0, -HALF_WIDTH)}
-    mid = np.zeros(2)
-    act = LipState(mid.copy(), np.zeros(2))
-    des = LipState(mid.copy(), np.zeros(2))
+    pending = sorted(range(len(pushes)), key=lambda i: pushes[i].t) if shadows else []
+    shadow_runs: dict[int, tuple] = {}
+    act = LipState(walker.des.x.copy(), np.zeros(2))
     n = int(round(scenario.duration / DT))
     rec = {k: np.zeros((n, 2)) for k in ("p_ref", "p_mod", "virt", "dx", "xi_act", "xi_des",
                                          "delta")}
     force_rec = np.zeros((n, 3))
     feet_rec = np.zeros((n, 2, 2))
-    replans: list = []
-    plans: list = []
-    plan: Plan | None = None
-    virt = np.zeros(2)
-    phase: Phase = timing.phase_at(0.0)
-    fell, fall_time, fall_reason, steps_taken = False, None, None, 0
+    fell, fall_time, fall_reason = False, None, None
     last = n
     for k in range(n):
         t = k * DT
-        now = timing.phase_at(t)
-        if now != phase:  # phase change: a swing foot lands at the end of single support
-            if phase.kind == "ss":
-                side = timing.swing(phase.step)
-                landed = plan.landing(phase.step) if plan is not None else None
-                feet[side] = landed if landed is not None else timing.landing(
-                    phase.step, feet[-side])
-                steps_taken += 1
-            phase = now
-        if (plan is None or k % REPLAN_EVERY == 0 or plan.t0 < phase.t0) and planner.due(t):
-            p0 = plan.state(t) if plan is not None else np.array([mid, [0, 0], [0, 0]])
-            swing = plan.landing(phase.step) if plan is not None and phase.kind == "ss" else None
-            new = planner.plan(Request(t, des.dcm(omega), p0, feet[LEFT], feet[RIGHT], swing,
-                                       virt, gains.alpha))
-            replans.append((t, new.status, new.solve_ms, new.cycle_ms, new.iterations))
-            if new.status != "failed" or plan is None:
-                plan = new
-                plans.append((t, new))
-        assert plan is not None
-        p_ref = plan.zmp(t)
-        support = (feet[phase.stance],) if phase.kind == "ss" else (feet[LEFT], feet[RIGHT])
-        poly = polygon(support, sole)
+        while pending and pushes[pending[0]].t <= t + 1e-9:  # fork before the push acts
+            i = pending.pop(0)
+            shadow_runs[i] = shadow(walker, t, 2.0 * timing.step_time, DT)
+        p_ref = walker.tick(t)
+        des = walker.des
+        poly = walker.polygon()
         out = stabilize(gains, des.x - act.x, des.v - act.v, p_ref, poly)
-        virt = out.virt
         f = np.sum([p.force(t) for p in pushes], axis=0) if pushes else np.zeros(3)
         rec["p_ref"][k], rec["p_mod"][k], rec["virt"][k] = p_ref, out.modified, out.virt
         rec["dx"][k] = des.x - act.x
         rec["xi_act"][k], rec["xi_des"][k] = act.dcm(omega), des.dcm(omega)
-        rec["delta"][k] = plan.delta
+        rec["delta"][k] = walker.plan.delta
         force_rec[k] = f
-        feet_rec[k] = [feet[LEFT].xy, feet[RIGHT].xy]
+        feet_rec[k] = [walker.feet[LEFT].xy, walker.feet[RIGHT].xy]
         outside = distance_outside(act.dcm(omega), poly)
         if outside > opts.max_reach + sole.front:
             fell, fall_time, last = True, t, k + 1
@@ -158,12 +140,13 @@ def run_lip(scenario: Scenario, params: LipParams = LipParams(),
             fell, fall_time, last, fall_reason = True, t, k + 1, "state not finite"
             break
         act = lip_step(act, out.modified, DT, omega, f[:2] / params.mass)
-        des = lip_step(des, p_ref + out.virt, DT, omega)
+        walker.advance(out.virt, DT)
         if progress is not None and k % 100 == 0:
             progress(t)
     trace = Trace(np.arange(last) * DT, force_rec[:last],
                   *(rec[key][:last] for key in ("p_ref", "p_mod", "virt", "dx", "xi_act",
                                                  "xi_des")),
-                  feet_rec[:last], rec["delta"][:last], replans, plans)
-    return RunResult(trace, fell, fall_time, fall_reason, steps_taken,
-                     time.perf_counter() - wall0, planner.solver_name, params.mass)
+                  feet_rec[:last], rec["delta"][:last], walker.replans, walker.plans,
+                  shadow_runs)
+    return RunResult(trace, fell, fall_time, fall_reason, walker.steps_taken,
+                     time.perf_counter() - wall0, walker.planner.solver_name, params.mass)

@@ -2,9 +2,12 @@
 
 Response of a push, from the plan's own outputs in the window from the push
 until two steps later (DESIGN.md): "footstep" if any planned footstep moved by
-more than :data:`THRESHOLDS` ``.footstep`` against the last plan before the
-push; else "zmp" if the ZMP reference moved more than ``.zmp`` from that
-unperturbed plan; else "none".
+more than :data:`THRESHOLDS` ``.footstep`` from the unperturbed plan made at the
+same time; else "zmp" if the ZMP reference moved more than ``.zmp`` from the
+unperturbed one; else "none". "Unperturbed" is a shadow run forked from the
+controller at the push's start and driven with no virtual ZMP (sim.walker.shadow):
+what the plan would have been had the push not come. Against it, an unpushed
+run's noise floor is the solver tolerance, not the receding horizon's drift.
 """
 
 from __future__ import annotations
@@ -38,28 +41,30 @@ def _stats(values) -> dict:
             "max": round(float(v.max()), 4)}
 
 
-def push_response(trace, push, step_time: float) -> dict:
-    """Classify one push (see the module docstring) from a run's trace."""
+def push_response(trace, index: int, push, step_time: float) -> dict:
+    """Classify push ``index`` (module docstring) against its unperturbed shadow run."""
     t0, t1 = push.t, push.t + 2.0 * step_time
-    before = [p for t, p in trace.plans if t <= t0 + 1e-9]
-    during = [(t, p) for t, p in trace.plans if t0 + 1e-9 < t <= t1]
-    ref = before[-1] if before else None
-    moved = 0.0
-    change = np.zeros(2)
-    zmp_shift = 0.0
-    if ref is not None:
-        ref_steps = {f.step: f.foot for f in ref.footsteps}
-        for t, p in during:
+    moved, change, zmp_shift = 0.0, np.zeros(2), 0.0
+    shadow = trace.shadows.get(index)
+    if shadow is not None:
+        s_t, s_ref, s_plans = shadow
+        by_time = {round(t, 6): p for t, p in s_plans}
+        for t, p in trace.plans:
+            if not t0 - 1e-9 <= t <= t1:
+                continue
+            ref = by_time.get(round(t, 6))
+            if ref is None:
+                continue
+            ref_steps = {f.step: f.foot for f in ref.footsteps}
             for f in p.footsteps:
                 if f.step in ref_steps:
                     d = np.array([f.foot.x - ref_steps[f.step].x, f.foot.y - ref_steps[f.step].y])
                     if np.linalg.norm(d) > moved:
                         moved, change = float(np.linalg.norm(d)), d
-        horizon_end = ref.t0 + float(np.sum(ref.durations))
-        k = (trace.t > t0) & (trace.t <= min(t1, horizon_end))
-        if np.any(k):
-            unperturbed = np.array([ref.zmp(t) for t in trace.t[k]])
-            zmp_shift = float(np.max(np.linalg.norm(trace.p_ref[k] - unperturbed, axis=1)))
+        k = np.searchsorted(trace.t, s_t[0] - 1e-9)
+        n = min(len(s_t), len(trace.t) - k)
+        if n > 0:
+            zmp_shift = float(np.max(np.linalg.norm(trace.p_ref[k:k + n] - s_ref[:n], axis=1)))
     win = (trace.t >= t0) & (trace.t <= t1)
     max_virt = float(np.max(np.linalg.norm(trace.virt[win], axis=1))) if np.any(win) else 0.0
     if moved > THRESHOLDS.footstep:
@@ -80,13 +85,13 @@ def build_summary(scenario: Scenario, model: str, result, wall_time: float) -> d
     replans = tr.replans
     status = [r[1] for r in replans]
     pushes = []
-    for p in scenario.push:
+    for i, p in enumerate(scenario.push):
         entry = {"t": p.t, "impulse": round(p.magnitude, 4), "direction": list(p.direction),
                  "delta_v": round(p.magnitude / result.mass, 4)}
         if result.fell and result.fall_time is not None and result.fall_time < p.t:
             entry.update(response=None, survived=False, note="fell before this push")
         else:
-            entry.update(push_response(tr, p, scenario.gait.step_time))
+            entry.update(push_response(tr, i, p, scenario.gait.step_time))
             later = [q.t for q in scenario.push if q.t > p.t]
             entry["survived"] = bool(not result.fell or (
                 result.fall_time is not None and later and result.fall_time >= later[0]))

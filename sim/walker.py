@@ -1,0 +1,126 @@
+"""The desired side of the controller: gait clock, plan in force, feet, desired model.
+
+Shared by the two-LIP model and the whole-body loop. Per control tick:
+:meth:`Walker.tick` handles phase changes (a swing foot lands where the plan in
+force puts it) and re-plans every 10 ms and at every phase change;
+:meth:`Walker.advance` integrates the desired LIP with the plan's ZMP plus the
+virtual ZMP (37). A re-plan the planner could not solve at all ("failed")
+leaves the plan in force, and is counted.
+
+:meth:`Walker.fork` copies it with a fresh planner: the "unperturbed" shadow a
+push's response is measured against (sim.summary).
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+from planner.gait import LEFT, RIGHT, Phase, Timing
+from planner.planner import Options, Plan, Planner, Request
+from planner.support import Foot, polygon
+from stabilizer.laws import LipState, lip_step
+
+REPLAN_PERIOD = 0.01  # [s]
+HALF_WIDTH = 0.09  # [m] feet at y = +-0.09 when standing
+
+
+class Replan(NamedTuple):
+    t: float
+    status: str
+    solve_ms: float
+    cycle_ms: float
+    iterations: int
+
+
+class Walker:
+    """Planner + desired LIP + gait bookkeeping (no MuJoCo, no actual state)."""
+
+    def __init__(self, timing: Timing, options: Options, virt_rate: float,
+                 feet: tuple[Foot, Foot] = (Foot(0.0, HALF_WIDTH), Foot(0.0, -HALF_WIDTH))):
+        self.timing, self.options, self.virt_rate = timing, options, virt_rate
+        self.planner = Planner(timing, options)
+        self.feet = {LEFT: feet[0], RIGHT: feet[1]}
+        mid = 0.5 * (feet[0].xy + feet[1].xy)
+        self.des = LipState(mid.copy(), np.zeros(2))
+        self.plan: Plan | None = None
+        self.phase: Phase = timing.phase_at(0.0)
+        self.virt = np.zeros(2)
+        self.p_ref = mid.copy()
+        self.steps_taken = 0
+        self.replans: list[Replan] = []
+        self.plans: list[tuple[float, Plan]] = []
+        self._next_replan = 0.0
+
+    @property
+    def omega(self) -> float:
+        return self.options.omega
+
+    def fork(self) -> Walker:
+        """A copy from this instant with a fresh planner and empty records."""
+        w = Walker.__new__(Walker)
+        w.__dict__.update(self.__dict__)
+        w.planner = Planner(self.timing, self.options)
+        w.feet = dict(self.feet)
+        w.replans, w.plans = [], []
+        return w
+
+    def tick(self, t: float) -> np.ndarray:
+        """Phase bookkeeping and re-planning at time t; returns the ZMP reference now."""
+        now = self.timing.phase_at(t)
+        if now != self.phase:
+            if self.phase.kind == "ss":  # touch-down where the plan in force says
+                side = self.timing.swing(self.phase.step)
+                landed = self.plan.landing(self.phase.step) if self.plan is not None else None
+                self.feet[side] = landed if landed is not None else self.timing.landing(
+                    self.phase.step, self.feet[-side])
+                self.steps_taken += 1
+            self.phase = now
+        plan = self.plan
+        due = plan is None or t >= self._next_replan - 1e-9 or plan.t0 < self.phase.t0
+        if due and self.planner.due(t):
+            self._replan(t)
+        assert self.plan is not None
+        self.p_ref = self.plan.zmp(t)
+        return self.p_ref
+
+    def _replan(self, t: float) -> None:
+        plan = self.plan
+        p0 = plan.state(t) if plan is not None else np.array([self.p_ref, [0, 0], [0, 0]])
+        swing = plan.landing(self.phase.step) if plan is not None and \
+            self.phase.kind == "ss" else None
+        new = self.planner.plan(Request(t, self.des.dcm(self.omega), p0, self.feet[LEFT],
+                                        self.feet[RIGHT], swing, self.virt, self.virt_rate))
+        self.replans.append(Replan(t, new.status, new.solve_ms, new.cycle_ms, new.iterations))
+        if new.status != "failed" or plan is None:
+            self.plan = new
+            self.plans.append((t, new))
+        self._next_replan = t + REPLAN_PERIOD
+
+    def support(self) -> tuple[Foot, ...]:
+        """The feet on the ground now."""
+        if self.phase.kind == "ss":
+            return (self.feet[self.phase.stance],)
+        return (self.feet[LEFT], self.feet[RIGHT])
+
+    def polygon(self) -> np.ndarray:
+        return polygon(self.support(), self.options.sole)
+
+    def advance(self, virt: np.ndarray, dt: float) -> None:
+        """Integrate the desired LIP over dt with ``p_ref + virt`` (37)."""
+        self.virt = np.asarray(virt, float)
+        self.des = lip_step(self.des, self.p_ref + self.virt, dt, self.omega)
+
+
+def shadow(walker: Walker, t0: float, duration: float, dt: float) -> tuple[np.ndarray, np.ndarray,
+                                                                         list]:
+    """Run a fork of ``walker`` unperturbed (virtual ZMP 0) from t0: (t, p_ref, plans)."""
+    w = walker.fork()
+    n = int(round(duration / dt))
+    ts = t0 + dt * np.arange(n)
+    refs = np.zeros((n, 2))
+    for k, t in enumerate(ts):
+        refs[k] = w.tick(float(t))
+        w.advance(np.zeros(2), dt)
+    return ts, refs, w.plans
