@@ -118,6 +118,7 @@ class Plan(NamedTuple):
     solve_ms: float
     iterations: int
     cycle_ms: float
+    polished: bool = True  # False: OSQP's polish failed, constraints hold to its eps (1e-4)
 
     def zmp(self, t: float, order: int = 0) -> np.ndarray:
         """ZMP reference (or its derivative) at time t [m, m/s, m/s²]; held after the horizon."""
@@ -346,7 +347,7 @@ class Planner:
         durations = np.array([pc.duration for pc in prob.pieces])
         cycle_ms = 1e3 * (time.perf_counter() - t_start)
         return Plan(req.t, durations, w, steps, delta, j, status, sol.status, solve_ms,
-                    iters, cycle_ms)
+                    iters, cycle_ms, sol.polished)
 
     def _solve(self, prob: Problem, key: tuple, relax: float | None, static_key: tuple):
         backend = self._backend if relax is None else self._relaxed

@@ -29,6 +29,7 @@ class Solution(NamedTuple):
     status: str
     iterations: int
     solve_ms: float  # [ms] wall time inside the solver call(s)
+    polished: bool = True  # OSQP: the active-set polish succeeded (solution exact, not 1e-4)
 
 
 class Backend(Protocol):
@@ -82,7 +83,7 @@ class OsqpBackend:
         if not found:
             warnings.warn(f"OSQP did not solve the QP: {res.info.status}", stacklevel=2)
         return Solution(found, np.array(res.x) if found else None, str(res.info.status),
-                        int(res.info.iter), ms)
+                        int(res.info.iter), ms, int(res.info.status_polish) == 1)
 
 
 class DaqpBackend:

@@ -76,3 +76,43 @@ def lip_capability(direction=(1.0, 0.0, 0.0), footsteps: bool = True, tol: float
     limits = forward_push_limits(params.mass, params.omega, 0.14, 0.4,
                                  g.single_support_time, g.step_time)
     return Capability(lo, hi, probes, limits, params.mass)
+
+
+class Regimes(NamedTuple):
+    """Impulses [N·s] where the response changes: none -> zmp and zmp -> footstep."""
+
+    zmp: tuple[float, float]  # (largest "none", smallest "zmp" or more)
+    footstep: tuple[float, float]  # (largest below "footstep", smallest "footstep")
+    probes: list
+
+
+def lip_regimes(direction=(1.0, 0.0, 0.0), tol: float = 0.25, progress=None) -> Regimes:
+    """Bisect the response thresholds of a push at the start of single support (LIP model)."""
+    from sim.lip import LipParams, run_lip
+    from sim.summary import push_response
+
+    base, t_push = base_scenario(direction, True)
+    rank = {"none": 0, "zmp": 1, "footstep": 2}
+    probes: list = []
+
+    def response(j: float) -> int:
+        push = Push(t=t_push, impulse=j, direction=direction)
+        run = run_lip(base, LipParams(), pushes=(push,))
+        r = push_response(run.trace, 0, push, base.gait.step_time)["response"]
+        probes.append((round(j, 4), r))
+        if progress is not None:
+            progress(j, r)
+        return rank[r]
+
+    def threshold(level: int, lo: float, hi: float) -> tuple[float, float]:
+        while hi - lo > tol:
+            mid = 0.5 * (lo + hi)
+            if response(mid) >= level:
+                hi = mid
+            else:
+                lo = mid
+        return lo, hi
+
+    zmp = threshold(1, 0.0, 60.0)
+    step = threshold(2, zmp[0], 60.0)
+    return Regimes(zmp, step, probes)

@@ -118,7 +118,8 @@ def cmd_run(args: argparse.Namespace) -> int:
                    "lip_hierarchy.toml --model lip`. Nothing was written.")
         return EXIT_NOT_BUILT
     scenario = _load(path)
-    if args.model == "mujoco":
+    model = args.model or scenario.model
+    if model == "mujoco":
         _err.print(
             f"[bold]pushsim run[/bold]: scenario {scenario.name!r} is valid, but the whole-body "
             "MuJoCo loop (IK, planner process, Rerun log) is not built yet — issue #4.\n"
@@ -132,10 +133,10 @@ def cmd_run(args: argparse.Namespace) -> int:
     out = _out_dir(args, scenario)
     with _progress(scenario) as tick:
         result = run_lip(scenario, progress=tick)
-    summary = build_summary(scenario, args.model, result, result.wall_time)
+    summary = build_summary(scenario, model, result, result.wall_time)
     out.mkdir(parents=True, exist_ok=True)
     write_summary(summary, out / "summary.json")
-    figures = write_figures(result.trace, scenario, out / "figures", args.model)
+    figures = write_figures(result.trace, scenario, out / "figures", model)
     _report(summary, out, figures)
     return EXIT_OK if summary["expectations"]["held"] else EXIT_EXPECTATION
 
@@ -173,13 +174,16 @@ def _report(summary: dict, out: Path, figures: list[Path]) -> None:
                f"{pl['cycle_ms']['median']} ms")
     if summary["pushes"]:
         table = Table(title="pushes")
-        for col in ("t [s]", "impulse [N·s]", "Δv [m/s]", "response", "max virt. ZMP [m]",
-                    "ZMP ref. shift [m]", "footstep change [m]", "survived"):
-            table.add_column(col)
+        for col in ("t [s]", "J [N·s]", "Δv [m/s]", "response", "virt [mm]", "ΔZMP [mm]",
+                    "Δfoot [mm]", "ok"):
+            table.add_column(col, no_wrap=True)
         for p in summary["pushes"]:
+            mm = lambda v: "-" if v is None else f"{1e3 * v:.1f}"  # noqa: E731
+            change = p.get("footstep_change")
             table.add_row(f"{p['t']:g}", f"{p['impulse']:g}", f"{p['delta_v']:.3f}",
-                          str(p.get("response")), str(p.get("max_virtual_zmp")),
-                          str(p.get("max_zmp_reference_shift")), str(p.get("footstep_change")),
+                          str(p.get("response")), mm(p.get("max_virtual_zmp")),
+                          mm(p.get("max_zmp_reference_shift")),
+                          "-" if change is None else f"{1e3 * change[0]:.0f},{1e3 * change[1]:.0f}",
                           "yes" if p["survived"] else "[red]no[/red]")
         _out.print(table)
     exp = summary["expectations"]
@@ -200,6 +204,20 @@ def cmd_capability(args: argparse.Namespace) -> int:
                    "capability needs issue #4). Nothing was written.")
         return EXIT_NOT_BUILT
     direction = _direction(args.direction)
+    if args.regimes:
+        from sim.capability import lip_regimes
+
+        reg = lip_regimes(direction, progress=lambda j, r: _err.print(
+            f"  probe {j:7.2f} N·s: {r}"))
+        m = 85.0
+        _out.print(f"none -> zmp between {reg.zmp[0]:.2f} and {reg.zmp[1]:.2f} N·s (Δv "
+                   f"{reg.zmp[1] / m:.3f} m/s); zmp -> footstep between {reg.footstep[0]:.2f} "
+                   f"and {reg.footstep[1]:.2f} N·s (Δv {reg.footstep[1] / m:.3f} m/s)")
+        if args.json:
+            Path(args.json).write_text(json.dumps(
+                {"direction": list(direction), "none_to_zmp": list(reg.zmp),
+                 "zmp_to_footstep": list(reg.footstep), "probes": reg.probes}, indent=2) + "\n")
+        return EXIT_OK
     cap = lip_capability(direction, not args.no_footsteps, args.tol,
                          progress=lambda j, ok: _err.print(
                              f"  probe {j:7.2f} N·s: {'survived' if ok else 'fell'}"))
@@ -277,8 +295,9 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("run", help="run a scenario (default: scenarios/paper_fig7.toml)")
     p.add_argument("scenario", nargs="?", metavar="SCENARIO")
     p.add_argument("--out", metavar="DIR", help="output folder (default runs/<scenario name>/)")
-    p.add_argument("--model", choices=("mujoco", "lip"), default="mujoco",
-                   help="whole-body MuJoCo robot or the paper's two-LIP error model")
+    p.add_argument("--model", choices=("mujoco", "lip"), default=None,
+                   help="whole-body MuJoCo robot or the paper's two-LIP error model "
+                   "(default: the scenario's `model`, else mujoco)")
     p.add_argument("--no-log", action="store_true", help="do not write run.rrd")
     p.set_defaults(func=cmd_run)
 
@@ -288,6 +307,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-footsteps", action="store_true", help="ZMP re-planning only")
     p.add_argument("--direction", default="1,0,0", help="push direction x,y,z (world)")
     p.add_argument("--tol", type=float, default=0.5, help="bracket width [N*s]")
+    p.add_argument("--regimes", action="store_true",
+                   help="bisect the response thresholds (none/zmp/footstep) instead")
     p.add_argument("--json", metavar="PATH", help="also write the result as JSON")
     p.set_defaults(func=cmd_capability)
 

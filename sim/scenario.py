@@ -230,10 +230,16 @@ class Expect(_Frozen):
 
 
 class Scenario(_Frozen):
-    """A validated scenario (DESIGN.md, "Scenario TOML")."""
+    """A validated scenario (DESIGN.md, "Scenario TOML").
+
+    ``model`` (added field): the model the scenario is written for — "lip" for the
+    paper's two-LIP error model — used by ``pushsim run`` unless ``--model`` says
+    otherwise, and by the scenario tests.
+    """
 
     name: Annotated[str, Field(pattern=r"^[a-z0-9_-]+$")]
     description: str = ""
+    model: Literal["mujoco", "lip"] = "mujoco"
     duration: PositiveFloat
     seed: Annotated[int, Field(ge=0)] = 0
     gait: Gait = Gait()

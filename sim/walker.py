@@ -85,13 +85,18 @@ class Walker:
         self.p_ref = self.plan.zmp(t)
         return self.p_ref
 
-    def _replan(self, t: float) -> None:
+    def request(self, t: float) -> Request:
+        """What a re-plan at t sends: desired DCM, ZMP state of the plan in force, feet."""
         plan = self.plan
         p0 = plan.state(t) if plan is not None else np.array([self.p_ref, [0, 0], [0, 0]])
         swing = plan.landing(self.phase.step) if plan is not None and \
             self.phase.kind == "ss" else None
-        new = self.planner.plan(Request(t, self.des.dcm(self.omega), p0, self.feet[LEFT],
-                                        self.feet[RIGHT], swing, self.virt, self.virt_rate))
+        return Request(t, self.des.dcm(self.omega), p0, self.feet[LEFT], self.feet[RIGHT],
+                       swing, self.virt, self.virt_rate)
+
+    def _replan(self, t: float) -> None:
+        plan = self.plan
+        new = self.planner.plan(self.request(t))
         self.replans.append(Replan(t, new.status, new.solve_ms, new.cycle_ms, new.iterations))
         if new.status != "failed" or plan is None:
             self.plan = new

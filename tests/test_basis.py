@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
-from planner.basis import bernstein_to_monomial, evaluate, h_bar, time_row
+from planner.basis import bernstein_to_monomial, evaluate, h_bar, subdivision, time_row
 
 
 @pytest.mark.parametrize("degree", [3, 5, 9])
@@ -40,3 +40,16 @@ def test_time_rows_against_finite_differences():
     assert time_row(9, tau, 1, T) @ w == pytest.approx((p(t + h) - p(t - h)) / (2 * h), rel=1e-6)
     assert time_row(9, tau, 2, T) @ w == pytest.approx(
         (p(t + h) - 2 * p(t) + p(t - h)) / h**2, rel=1e-4)
+
+
+@pytest.mark.parametrize("start, stop", [(0.0, 0.5), (0.5, 1.0), (0.2, 0.7), (0.3, 1.0)])
+def test_subdivision_is_the_restricted_curve(start, stop):
+    rng = np.random.default_rng(3)
+    c = rng.normal(size=10)
+    m = bernstein_to_monomial(9)
+    s = np.linspace(0.0, 1.0, 11)
+    sub = subdivision(9, start, stop)
+    np.testing.assert_allclose(evaluate(m @ (sub @ c), s), evaluate(m @ c, start + (stop - start) * s),
+                               atol=1e-10)
+    assert np.all(sub >= -1e-15)  # convex weights: the sub-curve's hull lies in the piece's
+    np.testing.assert_allclose(sub.sum(axis=1), 1.0)

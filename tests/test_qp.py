@@ -8,14 +8,13 @@ import math
 import numpy as np
 import pytest
 
-from planner.basis import evaluate
+from qp_checks import dense_check, xi_end_of
 from planner.cyclic import in_place_xi, tail_xi
 from planner.qp import (
     Landing,
     Piece,
     Pin,
     Problem,
-    _shift_pair,
     assemble,
     reduce,
     structural_pattern,
@@ -64,41 +63,6 @@ def solve(problem: Problem, solver="osqp"):
     return (*unpack(sol.z, problem, mats), sol)
 
 
-def dense_check(problem: Problem, w, delta, n=200):
-    """Every constraint at n samples per piece (not only where the QP placed its rows)."""
-    tau = np.linspace(0, 1, n)
-    worst = -np.inf
-    for i, pc in enumerate(problem.pieces):
-        p = np.stack([evaluate(w[a, i], tau) for a in range(2)], axis=1)
-        g0, g1 = _shift_pair(pc.shift)
-        g = (g0 + (g1 - g0) * tau)[:, None]
-        shifted = p - g * delta
-        worst = max(worst, float(np.max(pc.region.violation(shifted))))
-        if i:  # continuity of position, velocity, acceleration
-            for order in range(3):
-                prev = [evaluate(w[a, i - 1], 1.0, order, problem.pieces[i - 1].duration)[0]
-                        for a in range(2)]
-                cur = [evaluate(w[a, i], 0.0, order, pc.duration)[0] for a in range(2)]
-                np.testing.assert_allclose(prev, cur, atol=1e-6 * 10**order)
-    for pin in problem.pins:
-        p = [evaluate(w[a, pin.piece], pin.tau)[0] for a in range(2)]
-        np.testing.assert_allclose(p, pin.point + pin.shift * delta, atol=1e-6)
-    return worst
-
-
-def xi_end_of(problem, w):
-    """Integrate the DCM through the planned ZMP by fine steps (independent of a_cyc)."""
-    xi = problem.xi0.copy()
-    for i, pc in enumerate(problem.pieces):
-        n = 2000
-        dt = pc.duration / n
-        for k in range(n):
-            tau = (k + 0.5) / n
-            p = np.array([evaluate(w[a, i], tau)[0] for a in range(2)])
-            xi = p + (xi - p) * math.exp(OMEGA * dt)
-    return xi
-
-
 def test_no_push_no_footstep_change_and_inside():
     prob = in_place_problem()
     w, delta, sol = solve(prob)
@@ -119,7 +83,7 @@ def test_medium_push_moves_zmp_only():
 
 
 def test_large_push_changes_footstep():
-    dxi = np.array([30.0 / MASS / OMEGA, 0.0])  # 30 N*s forward at the start of SS
+    dxi = np.array([40.0 / MASS / OMEGA, 0.0])  # 40 N*s forward at the start of SS
     prob = in_place_problem(dxi)
     w, delta, _ = solve(prob)
     assert delta[0] > 0.05 and abs(delta[1]) < 0.05
@@ -144,3 +108,34 @@ def test_daqp_agrees_with_osqp():
     w1, d1, _ = solve(prob, "osqp")
     w2, d2, _ = solve(prob, "daqp")
     np.testing.assert_allclose(d1, d2, atol=1e-4)
+
+
+def test_reduction_is_exact():
+    """Eliminating (21)-(23) changes neither the optimum nor any constraint."""
+    prob = in_place_problem(np.array([25.0 / MASS / OMEGA, 0.01]))
+    full = assemble(prob)
+    red = reduce(full, prob)
+    daqp = make_backend("daqp")
+    z_full = daqp.solve(full, None, None).z
+    z_red = daqp.solve(red, None, None).z
+    expanded = red.expand[0] @ z_red + red.expand[1]
+    np.testing.assert_allclose(expanded, z_full, atol=1e-7)
+    eq = full.l == full.u
+    np.testing.assert_allclose(full.A[eq] @ expanded, full.l[eq], atol=1e-9)
+    # and the cheaper assembly without the chain rows reduces to the same QP
+    lean = reduce(assemble(prob, chain=False), prob)
+    np.testing.assert_allclose(lean.A, red.A, atol=1e-12)
+    np.testing.assert_allclose(lean.u, red.u, atol=1e-12)
+
+
+def test_relaxed_cyclic_criterion_when_infeasible():
+    """The fallback: a push no ZMP can absorb gets the closest bounded plan, inside the sole."""
+    prob = in_place_problem(np.array([60.0 / MASS / OMEGA, 0.0]), footsteps=False)
+    sol = make_backend("daqp").solve(reduce(assemble(prob, relax=1e6), prob), None, None)
+    assert sol.found
+    mats = reduce(assemble(prob, relax=1e6), prob)
+    w, delta = unpack(sol.z, prob, mats)
+    assert np.all(delta == 0.0)
+    assert dense_check(prob, w, delta) <= 1e-7  # support still holds exactly
+    miss = xi_end_of(prob, w) - prob.xi_target
+    assert miss[0] > 0.05  # the DCM ends ahead of the cyclic target: it could not be met

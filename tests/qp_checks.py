@@ -1,0 +1,47 @@
+"""Independent checks of a QP solution: every constraint at dense samples, DCM by integration."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from planner.basis import evaluate
+from planner.qp import Problem, _shift_pair
+
+
+def dense_check(problem: Problem, w, delta, n=200):
+    """Every constraint at n samples per piece (not only where the QP placed its rows)."""
+    tau = np.linspace(0, 1, n)
+    worst = -np.inf
+    for i, pc in enumerate(problem.pieces):
+        p = np.stack([evaluate(w[a, i], tau) for a in range(2)], axis=1)
+        g0, g1 = _shift_pair(pc.shift)
+        g = (g0 + (g1 - g0) * tau)[:, None]
+        shifted = p - g * delta
+        worst = max(worst, float(np.max(pc.region.violation(shifted))))
+        if i:  # continuity of position, velocity, acceleration
+            for order in range(3):
+                prev = [evaluate(w[a, i - 1], 1.0, order, problem.pieces[i - 1].duration)[0]
+                        for a in range(2)]
+                cur = [evaluate(w[a, i], 0.0, order, pc.duration)[0] for a in range(2)]
+                np.testing.assert_allclose(prev, cur, atol=1e-6 * 10**order)
+    for pin in problem.pins:
+        p = [evaluate(w[a, pin.piece], pin.tau)[0] for a in range(2)]
+        np.testing.assert_allclose(p, pin.point + pin.shift * delta, atol=1e-6)
+    return worst
+
+
+def xi_end_of(problem, w):
+    """Integrate the DCM through the planned ZMP by fine steps (independent of a_cyc)."""
+    xi = problem.xi0.copy()
+    for i, pc in enumerate(problem.pieces):
+        n = 2000
+        dt = pc.duration / n
+        for k in range(n):
+            tau = (k + 0.5) / n
+            p = np.array([evaluate(w[a, i], tau)[0] for a in range(2)])
+            xi = p + (xi - p) * math.exp(problem.omega * dt)
+    return xi
+
+

@@ -1,0 +1,102 @@
+"""The re-planning layer (planner/planner.py): horizons from the gait clock, every phase kind,
+dense constraint checks of what it solves, the footstep limits, the fallbacks."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from qp_checks import dense_check, xi_end_of
+
+from planner.basis import evaluate
+from planner.gait import Command, Timing
+from planner.planner import Options, Planner, Request
+from planner.qp import assemble, reduce, unpack
+from planner.solvers import make_backend
+from planner.support import Foot
+from sim.walker import Walker
+
+OMEGA = math.sqrt(9.81 / 0.871)
+LEFT, RIGHT = Foot(0.0, 0.09), Foot(0.0, -0.09)
+MASS = 85.0
+
+
+@pytest.fixture(scope="module")
+def walked():
+    """Requests a walker sends at chosen times of 6 steps in place (no push)."""
+    times = [0.3, 1.0, 1.1, 1.3, 1.72, 2.6, 5.0, 5.3, 6.0]
+    w = Walker(Timing(steps=6), Options(OMEGA), OMEGA)
+    out = {}
+    for k in range(int(6.2 / 1e-3)):
+        t = k * 1e-3
+        if any(abs(t - s) < 1e-9 for s in times):
+            out[round(t, 3)] = w.request(t)
+        w.tick(t)
+        w.advance(np.zeros(2), 1e-3)
+    return out
+
+
+@pytest.mark.parametrize("t", [0.3, 1.0, 1.1, 1.3, 1.72, 2.6, 5.0, 5.3, 6.0])
+def test_every_phase_solves_and_holds_densely(walked, t):
+    """Stand, DS, SS, frozen landing, the final DS and the final stand (6 steps end at 5.5 s),
+    each with the DCM kicked 2 cm forward."""
+    planner = Planner(Timing(steps=6), Options(OMEGA))
+    ph = planner.timing.phase_at(t)
+    req = walked[t]
+    req = req._replace(xi=req.xi + np.array([0.02, 0.0]))
+    prob = planner.build(req).problem
+    assert prob.pieces[0].duration == pytest.approx(min(ph.t1, t + 0.75) - t)
+    plan = planner.plan(req)
+    assert plan.status == "solved", (ph, plan.solver_status)
+    mats = reduce(assemble(prob), prob)
+    sol = make_backend("daqp").solve(mats, None, None)
+    w, delta = unpack(sol.z, prob, mats)
+    assert dense_check(prob, w, delta) <= 1e-7
+    np.testing.assert_allclose(xi_end_of(prob, w), prob.xi_target + prob.tail_shift * delta,
+                               atol=2e-3)
+    tau = np.linspace(0.0, 1.0, 50)
+    for i in range(len(prob.pieces)):  # OSQP (eps 1e-4, polished) against DAQP, as ZMP paths
+        for a in range(2):
+            gap = np.abs(evaluate(plan.w[a, i], tau) - evaluate(w[a, i], tau)).max()
+            assert gap <= 1e-3, (i, a, gap)
+
+
+def test_landing_frozen_close_to_touch_down():
+    planner = Planner(Timing(), Options(OMEGA, freeze=0.05))
+    assert planner.build(Request(1.6, np.zeros(2), np.zeros((3, 2)), LEFT, RIGHT)).changeable == 0
+    frozen = planner.build(Request(1.72, np.zeros(2), np.zeros((3, 2)), LEFT, RIGHT,
+                                   swing_landing=Foot(0.05, 0.1)))
+    assert frozen.changeable == 1
+    assert frozen.footsteps[0].foot == Foot(0.05, 0.1)  # the landing in force is kept
+
+
+def test_footsteps_off_has_no_changeable_landing():
+    planner = Planner(Timing(), Options(OMEGA, footstep_optimization=False))
+    built = planner.build(Request(1.3, np.zeros(2), np.zeros((3, 2)), LEFT, RIGHT))
+    assert built.changeable is None and built.problem.landing is None
+
+
+@pytest.mark.parametrize("kick", [(55.0, 0.0), (0.0, 40.0), (-45.0, -20.0)])
+def test_step_limits_hold_for_large_pushes(kick):
+    planner = Planner(Timing(), Options(OMEGA))
+    t = 1.25  # single support of step 0 starts: right stance, left swings
+    req = Request(t, np.asarray(kick) / (MASS * OMEGA), np.array([RIGHT.xy, [0, 0], [0, 0]]),
+                  LEFT, RIGHT)
+    plan = planner.plan(req)
+    assert plan.status in ("solved", "relaxed")
+    land = plan.landing(0)
+    rel = np.array([land.x, land.y]) - RIGHT.xy
+    tol = 1e-6 if plan.polished else 2e-4  # unpolished OSQP: constraints to its eps 1e-4
+    assert np.linalg.norm(rel) <= 0.4 + tol  # octagon inscribed in the 0.4 m circle
+    assert rel[1] >= 0.16 - tol  # no crossing: the left foot stays left of the right
+
+
+def test_walking_and_turning_horizons_solve_with_zero_change():
+    for cmd in (Command(0.0, vx=0.3), Command(0.0, vx=0.2, yaw_rate=0.3), Command(0.0, vy=0.1)):
+        planner = Planner(Timing(commands=(cmd,)), Options(OMEGA))
+        req = Request(1.0, np.zeros(2), np.zeros((3, 2)), LEFT, RIGHT)
+        plan = planner.plan(req)
+        assert plan.status == "solved" and np.all(plan.delta == 0.0)
+        nominal = planner.timing.landing(0, RIGHT)
+        assert plan.footsteps[0].foot == nominal

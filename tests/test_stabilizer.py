@@ -1,0 +1,75 @@
+"""Stabilizer laws (36)-(38): pole placement, saturation, virtual ZMP, exact LIP step."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from planner.planner import _virtual_xi
+from planner.support import Foot, Sole, polygon
+from stabilizer.laws import Gains, LipState, lip_step, stabilize
+
+OMEGA = math.sqrt(9.81 / 0.871)
+
+
+@pytest.mark.parametrize("alpha", [None, 1.0, 8.0])
+def test_gains_place_the_poles(alpha):
+    g = Gains.from_poles(OMEGA, alpha)
+    # e'' = omega^2 (e - dp), dp = k_x e + k_v e'  ->  s^2 + omega^2 k_v s + omega^2 (k_x - 1)
+    poles = np.sort(np.roots([1.0, OMEGA**2 * g.k_v, OMEGA**2 * (g.k_x - 1.0)]).real)
+    want = np.sort([-OMEGA, -(OMEGA if alpha is None else alpha)])
+    np.testing.assert_allclose(poles, want, rtol=1e-6)
+
+
+def test_unstable_second_pole_is_refused():
+    with pytest.raises(ValueError, match="alpha > 0"):
+        Gains.from_poles(OMEGA, -1.0)
+
+
+def test_lip_step_matches_integration():
+    s = LipState(np.array([0.01, -0.02]), np.array([0.3, 0.1]))
+    p, a = np.array([0.05, 0.0]), np.array([2.0, -1.0])
+    exact = lip_step(s, p, 0.2, OMEGA, a)
+    sol = solve_ivp(lambda t, y: [y[2], y[3], *(OMEGA**2 * (y[:2] - p) + a)], (0, 0.2),
+                    [*s.x, *s.v], rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(np.r_[exact.x, exact.v], sol.y[:, -1], atol=1e-9)
+
+
+def test_saturation_and_virtual_zmp_split_the_demand():
+    poly = polygon((Foot(0.0, -0.09),), Sole())
+    g = Gains.from_poles(OMEGA)
+    out = stabilize(g, np.array([-0.3, 0.0]), np.zeros(2), np.array([0.0, -0.09]), poly)
+    assert out.modified[0] == pytest.approx(0.14)  # the toe
+    np.testing.assert_allclose(out.lim + (-out.virt), out.stab)  # (37)
+    inside = stabilize(g, np.array([-0.01, 0.0]), np.zeros(2), np.array([0.0, -0.09]), poly)
+    assert np.all(inside.virt == 0.0)
+
+
+def test_error_dcm_decays_at_alpha_even_when_saturated():
+    """With (37) the error obeys its linear law whatever the sole clips (stabilizer docstring)."""
+    g = Gains.from_poles(OMEGA)
+    poly = polygon((Foot(0.0, 0.0),), Sole())
+    act = LipState(np.zeros(2), np.array([0.5, 0.0]))  # a kick: the toe cannot absorb it alone
+    des = LipState(np.zeros(2), np.zeros(2))
+    dt, errs = 1e-4, []  # the law is continuous; at 1 ms the zero-order hold adds 0.5 %
+    saturated = False
+    for _ in range(8000):
+        out = stabilize(g, des.x - act.x, des.v - act.v, np.zeros(2), poly)
+        saturated |= bool(np.any(out.virt != 0))
+        act = lip_step(act, out.modified, dt, OMEGA)
+        des = lip_step(des, out.virt, dt, OMEGA)
+        errs.append((act.dcm(OMEGA) - des.dcm(OMEGA))[0])
+    assert saturated
+    errs = np.array(errs)
+    np.testing.assert_allclose(errs[5000] / errs[1000], math.exp(-g.alpha * 0.4), rtol=1e-3)
+
+
+def test_virtual_prediction_closed_form():
+    v0, rate, T = np.array([0.02, -0.01]), 3.0, 1.4
+    s = np.linspace(0, T, 20001)
+    f = np.exp(-OMEGA * s) * np.exp(-rate * s)
+    num = -OMEGA * np.trapezoid(f, s) * v0
+    np.testing.assert_allclose(_virtual_xi(v0, rate, T, OMEGA), num, rtol=1e-7)
