@@ -335,24 +335,11 @@ def _kept_rows(n_rows: int, n_eq_axis: int, n_chain: int) -> np.ndarray:
     return out
 
 
-def reduce(mats: Matrices, problem: Problem) -> Matrices:
-    """Eliminate the initial-state and continuity rows (21)-(23) exactly.
-
-    In Bernstein form those rows fix the first three control points of every piece
-    from the end state (position, velocity, acceleration) of the piece before, or
-    from the initial ZMP state: ``c_0 = p``, ``c_1 = c_0 + v T / n``,
-    ``c_2 = a T² / (n (n-1)) + 2 c_1 - c_0``. So ``z = E y + e`` with y the other
-    control points and w_f, and the QP in y keeps only the pins and the cyclic
-    criterion as equalities: same optimum, same constraints, but ADMM (OSQP) no
-    longer balances three equalities per junction. Rows left with no variable
-    (the first control points of the first piece) are kept as the harmless
-    ``l <= 0 <= u`` (a fixed sparsity pattern needs them); see the comment there.
-    """
+def _chain_map_loop(problem: Problem, free_ax: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(E, e) of :func:`reduce` for one axis by forward substitution (any degree >= 3)."""
     n = problem.degree
     n1 = n + 1
-    n_p = len(problem.pieces)
-    nc = n_p * n1
-    free_ax = free_index(problem)[: (nc - 3 * n_p)]  # one axis; x and y share the map
+    nc = len(problem.pieces) * n1
     e_ax = np.zeros((nc, len(free_ax)))  # c_axis = e_ax @ y_axis + e0[:, axis]
     e_ax[free_ax, np.arange(len(free_ax))] = 1.0
     e0 = np.zeros((nc, 2))
@@ -374,6 +361,72 @@ def reduce(mats: Matrices, problem: Problem) -> Matrices:
         e_ax[c + 1], e0[c + 1] = pos_r + vel_r * (T / n), pos_c + vel_c * (T / n)
         e_ax[c + 2] = acc_r * (T * T * k2n) + 2 * e_ax[c + 1] - e_ax[c]
         e0[c + 2] = acc_c * (T * T * k2n) + 2 * e0[c + 1] - e0[c]
+    return e_ax, e0
+
+
+@cache
+def _chain_base(degree: int, n_pieces: int) -> tuple[np.ndarray, np.ndarray]:
+    n1 = degree + 1
+    nc = n_pieces * n1
+    free_ax = _free_index(degree, n_pieces)[: nc - 3 * n_pieces]
+    base = np.zeros((nc, len(free_ax)))
+    base[free_ax, np.arange(len(free_ax))] = 1.0
+    col = {int(v): k for k, v in enumerate(free_ax)}
+    last3 = np.array([[col[i * n1 + degree - 2], col[i * n1 + degree - 1], col[i * n1 + degree]]
+                      for i in range(n_pieces - 1)], dtype=int).reshape(-1, 3)
+    base.setflags(write=False)
+    return base, last3
+
+
+def _chain_map_direct(problem: Problem) -> tuple[np.ndarray, np.ndarray]:
+    """(E, e) of :func:`reduce` in closed form, degree >= 5 (then the last three control points
+    of a piece are free). With r = T_i / T_(i-1), the next piece starts at
+    ``c_0 = c_n``, ``c_1 = (1 + r) c_n - r c_(n-1)``,
+    ``c_2 = (1 + r)² c_n - 2 r (1 + r) c_(n-1) + r² c_(n-2)``."""
+    n = problem.degree
+    n1 = n + 1
+    base, last3 = _chain_base(n, len(problem.pieces))
+    e_ax = base.copy()
+    durations = [pc.duration for pc in problem.pieces]
+    for i in range(1, len(durations)):
+        r = durations[i] / durations[i - 1]
+        a, b, c = last3[i - 1]
+        row = i * n1
+        e_ax[row, c] = 1.0
+        e_ax[row + 1, b], e_ax[row + 1, c] = -r, 1.0 + r
+        e_ax[row + 2, a], e_ax[row + 2, b], e_ax[row + 2, c] = r * r, -2.0 * r * (1.0 + r), \
+            (1.0 + r) ** 2
+    e0 = np.zeros((len(e_ax), 2))
+    T = durations[0]
+    p, v, acc = problem.p0
+    e0[0] = p
+    e0[1] = p + v * (T / n)
+    e0[2] = acc * (T * T / (n * (n - 1))) + 2.0 * e0[1] - e0[0]
+    return e_ax, e0
+
+
+def reduce(mats: Matrices, problem: Problem) -> Matrices:
+    """Eliminate the initial-state and continuity rows (21)-(23) exactly.
+
+    In Bernstein form those rows fix the first three control points of every piece
+    from the end state (position, velocity, acceleration) of the piece before, or
+    from the initial ZMP state: ``c_0 = p``, ``c_1 = c_0 + v T / n``,
+    ``c_2 = a T² / (n (n-1)) + 2 c_1 - c_0``. So ``z = E y + e`` with y the other
+    control points and w_f, and the QP in y keeps only the pins and the cyclic
+    criterion as equalities: same optimum, same constraints, but ADMM (OSQP) no
+    longer balances three equalities per junction. Rows left with no variable
+    (the first control points of the first piece) are kept as the harmless
+    ``l <= 0 <= u`` (a fixed sparsity pattern needs them); see the comment there.
+    """
+    n = problem.degree
+    n1 = n + 1
+    n_p = len(problem.pieces)
+    nc = n_p * n1
+    free_ax = free_index(problem)[: (nc - 3 * n_p)]  # one axis; x and y share the map
+    if n >= 5:
+        e_ax, e0 = _chain_map_direct(problem)
+    else:
+        e_ax, e0 = _chain_map_loop(problem, free_ax)
     nf = len(free_ax)
     e_mat = np.zeros((2 * nc + 4, 2 * nf + 4))
     e_mat[:nc, :nf] = e_ax
@@ -382,7 +435,10 @@ def reduce(mats: Matrices, problem: Problem) -> Matrices:
     e_vec = np.concatenate([e0[:, 0], e0[:, 1], np.zeros(4)])
     keep = _kept_rows(len(mats.l), mats.n_eq_axis, mats.n_chain)
     a_k = mats.A[keep] if mats.n_chain else mats.A
-    a_red = np.hstack([a_k[:, :nc] @ e_ax, a_k[:, nc:2 * nc] @ e_ax, a_k[:, 2 * nc:]])
+    a_red = np.empty((len(a_k), 2 * nf + 4))
+    np.matmul(a_k[:, :nc], e_ax, out=a_red[:, :nf])
+    np.matmul(a_k[:, nc:2 * nc], e_ax, out=a_red[:, nf:2 * nf])
+    a_red[:, 2 * nf:] = a_k[:, 2 * nc:]
     shift = a_k @ e_vec
     lower, upper = mats.l[keep] - shift, mats.u[keep] - shift  # copies
     # Rows left without a variable bound the first control points of the first piece,
