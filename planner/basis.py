@@ -41,9 +41,9 @@ def time_row(degree: int, tau: float, order: int = 0, duration: float = 1.0) -> 
 
 @cache
 def h_bar(degree: int) -> np.ndarray:
-    """H-bar of (25): ``int_0^1 (d^2/dt'^2 sum_j w_j t'^j)^2 dt' = w^T H-bar w``.
+    r"""H-bar of (25): ``int_0^1 (d^2/dt'^2 sum_j w_j t'^j)^2 dt' = w^T H-bar w``.
 
-    :math:`\\bar H_{r,c} = r(r-1)c(c-1)/(r+c-3)` for r, c >= 2, else 0. A piece of
+    :math:`\bar H_{r,c} = r(r-1)c(c-1)/(r+c-3)` for r, c >= 2, else 0. A piece of
     duration T contributes ``w^T H-bar w / T^3`` to the integral of the squared
     ZMP acceleration [m²/s³].
     """
@@ -57,9 +57,9 @@ def h_bar(degree: int) -> np.ndarray:
 
 @cache
 def bernstein_to_monomial(degree: int) -> np.ndarray:
-    """M with ``w = M c``: Bernstein control points c -> monomial coefficients w on [0, 1].
+    r"""M with ``w = M c``: Bernstein control points c -> monomial coefficients w on [0, 1].
 
-    :math:`M_{jk} = \\binom{n}{k}\\binom{n-k}{j-k}(-1)^{j-k}` for j >= k.
+    :math:`M_{jk} = \binom{n}{k}\binom{n-k}{j-k}(-1)^{j-k}` for j >= k.
     """
     n = degree
     m = np.zeros((n + 1, n + 1))

@@ -32,10 +32,10 @@ _FACT = np.array([math.factorial(k) for k in range(MAX_DEGREE + 1)], dtype=float
 
 
 def xi_mon_eq9(j: int, t: float, omega: float) -> float:
-    """Input-dependent DCM of the monomial ZMP ``p(s) = s^j``, eq. (9) verbatim.
+    r"""Input-dependent DCM of the monomial ZMP ``p(s) = s^j``, eq. (9) verbatim.
 
-    :math:`\\xi^{mon}_{p,j}(t) = -\\{j!\\omega^{-j} - e^{-\\omega t}
-    \\sum_{l=0}^{j} {}^jP_{j-l}\\, t^l \\omega^{-(j-l)}\\}` with
+    :math:`\xi^{mon}_{p,j}(t) = -\{j!\omega^{-j} - e^{-\omega t}
+    \sum_{l=0}^{j} {}^jP_{j-l}\, t^l \omega^{-(j-l)}\}` with
     :math:`{}^jP_{j-l} = j!/l!`.
 
     Args:
@@ -53,10 +53,10 @@ def xi_mon_eq9(j: int, t: float, omega: float) -> float:
 
 
 def xi_mon(j: int, t: npt.ArrayLike, omega: float) -> np.ndarray:
-    """Input-dependent DCM of ``p(s) = s^j`` (9), evaluated stably.
+    r"""Input-dependent DCM of ``p(s) = s^j`` (9), evaluated stably.
 
-    :math:`\\xi^{mon}_{p,j}(t) = -\\omega\\int_0^t e^{-\\omega s} s^j ds
-    = -j!\\,\\omega^{-j} P(j+1, \\omega t)`, with P the regularized lower
+    :math:`\xi^{mon}_{p,j}(t) = -\omega\int_0^t e^{-\omega s} s^j ds
+    = -j!\,\omega^{-j} P(j+1, \omega t)`, with P the regularized lower
     incomplete gamma function.
 
     Args:
@@ -111,10 +111,10 @@ def xi_poly(w: npt.ArrayLike, t: npt.ArrayLike, omega: float) -> np.ndarray:
 
 
 def xi_piecewise(w: npt.ArrayLike, durations: npt.ArrayLike, omega: float) -> float:
-    """Input-dependent DCM at the end of a piecewise relative-time polynomial, eq. (14).
+    r"""Input-dependent DCM at the end of a piecewise relative-time polynomial, eq. (14).
 
-    :math:`\\xi_p^{pp}(t_{e+1}) = \\sum_i\\sum_j w_{ij} T_i^{-j} e^{-\\omega t_i}
-    \\xi^{mon}_{p,j}(T_i)`.
+    :math:`\xi_p^{pp}(t_{e+1}) = \sum_i\sum_j w_{ij} T_i^{-j} e^{-\omega t_i}
+    \xi^{mon}_{p,j}(T_i)`.
 
     Args:
         w: Coefficients, shape (pieces, degree + 1), of (13).
@@ -168,7 +168,7 @@ Z_TABLE = {j: eulerian(j) for j in range(MAX_DEGREE + 1)}
 
 
 def z_monomial(j: int, z: float) -> float:
-    """Z-transform of the sequence ``i^j``: :math:`\\mathcal{Z}[i^j] = \\sum_i i^j z^{-i}`, |z| > 1.
+    r"""Z-transform of the sequence ``i^j``: :math:`\mathcal{Z}[i^j] = \sum_i i^j z^{-i}`, |z| > 1.
 
     Uses the table of Eulerian numbers up to degree :data:`MAX_DEGREE`.
     """
@@ -182,10 +182,10 @@ def z_monomial(j: int, z: float) -> float:
 
 
 def xi_mon_discrete(j: int, k: int, period: float, omega: float) -> float:
-    """Input-dependent DCM after k samples of the ZOH monomial ``p[i] = (iT)^j``, eq. (12).
+    r"""Input-dependent DCM after k samples of the ZOH monomial ``p[i] = (iT)^j``, eq. (12).
 
-    :math:`\\xi^{mon}_{p,j}[k] = (z^{-1}-1)\\{T^j\\mathcal{Z}[i^j] - z^{-k}\\sum_l
-    \\binom{j}{l}(kT)^{j-l}T^l\\mathcal{Z}[i^l]\\}`, z = e^{omega T}. (The paper
+    :math:`\xi^{mon}_{p,j}[k] = (z^{-1}-1)\{T^j\mathcal{Z}[i^j] - z^{-k}\sum_l
+    \binom{j}{l}(kT)^{j-l}T^l\mathcal{Z}[i^l]\}`, z = e^{omega T}. (The paper
     writes (12) for T = 1 in the sample index; the powers of T restore units.)
 
     Args:

@@ -84,6 +84,7 @@ class Timing(NamedTuple):
 
     @property
     def single_support_time(self) -> float:
+        """Single-support part of a step [s]."""
         return self.step_time - self.double_support_time
 
     def swing(self, k: int) -> int:
@@ -91,6 +92,7 @@ class Timing(NamedTuple):
         return self.first_swing if k % 2 == 0 else -self.first_swing
 
     def command_at(self, t: float) -> Command:
+        """The command in force at t (zero velocity before the first)."""
         active = Command()
         for c in self.commands:
             if c.t <= t:
@@ -131,6 +133,7 @@ class Timing(NamedTuple):
         return self.phase(ph.step + 1, "ds")
 
     def is_last_step(self, k: int) -> bool:
+        """Whether step k is the last before standing."""
         return self.steps is not None and k == self.steps - 1
 
     def landing(self, k: int, stance: Foot) -> Foot:

@@ -140,6 +140,7 @@ class Plan(NamedTuple):
         return np.stack([self.zmp(t, k) for k in range(3)])
 
     def landing(self, step: int) -> Foot | None:
+        """Planned landing of ``step`` (after the change), or None if outside the horizon."""
         for f in self.footsteps:
             if f.step == step:
                 return f.foot
@@ -173,6 +174,7 @@ class Planner:
 
     @property
     def solver_name(self) -> str:
+        """Name of the QP backend ("osqp" or "daqp")."""
         return self._backend.name
 
     def due(self, t: float) -> bool:

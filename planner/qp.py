@@ -142,7 +142,7 @@ class Matrices(NamedTuple):
 
 
 def structure_key(problem: Problem) -> tuple:
-    """What fixes the sparsity pattern: degree, subdivisions, where the pins are, edges per piece."""
+    """What fixes the sparsity pattern: degree, subdivisions, pins' places, edges per piece."""
     return (problem.degree, problem.subdivisions,
             tuple((pin.piece, pin.tau) for pin in problem.pins),
             tuple(len(pc.region.d) for pc in problem.pieces))
@@ -312,7 +312,7 @@ def assemble(problem: Problem, relax: float | None = None, static: dict | None =
 
 
 def free_index(problem: Problem) -> np.ndarray:
-    """Indices of the variables :func:`reduce` keeps: all but the first 3 control points per piece."""
+    """Indices of the variables :func:`reduce` keeps: all but 3 control points per piece."""
     return _free_index(problem.degree, len(problem.pieces))
 
 
@@ -379,10 +379,13 @@ def _chain_base(degree: int, n_pieces: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _chain_map_direct(problem: Problem) -> tuple[np.ndarray, np.ndarray]:
-    """(E, e) of :func:`reduce` in closed form, degree >= 5 (then the last three control points
-    of a piece are free). With r = T_i / T_(i-1), the next piece starts at
+    """(E, e) of :func:`reduce` in closed form, for degree >= 5.
+
+    Then the last three control points of a piece are free. With r = T_i / T_(i-1),
+    the next piece starts at
     ``c_0 = c_n``, ``c_1 = (1 + r) c_n - r c_(n-1)``,
-    ``c_2 = (1 + r)² c_n - 2 r (1 + r) c_(n-1) + r² c_(n-2)``."""
+    ``c_2 = (1 + r)² c_n - 2 r (1 + r) c_(n-1) + r² c_(n-2)``.
+    """
     n = problem.degree
     n1 = n + 1
     base, last3 = _chain_base(n, len(problem.pieces))

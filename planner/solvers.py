@@ -33,10 +33,14 @@ class Solution(NamedTuple):
 
 
 class Backend(Protocol):
+    """A QP solver: ``solve`` never raises on a failed solve, it says so in the Solution."""
+
     name: str
 
     def solve(self, mats: Matrices, key: object, pattern: tuple[np.ndarray, np.ndarray],
-              x0: np.ndarray | None = None) -> Solution: ...
+              x0: np.ndarray | None = None) -> Solution:
+        """Solve ``mats``; ``key`` names its structure, ``pattern`` its sparsity, x0 a guess."""
+        ...
 
 
 def _csc(dense: np.ndarray, mask: np.ndarray) -> sparse.csc_matrix:
@@ -60,11 +64,13 @@ class OsqpBackend:
 
     def __init__(self, eps: float = 1e-4, max_iter: int = 4000, polish: bool = True):
         self._settings = dict(eps_abs=eps, eps_rel=eps, max_iter=max_iter, polishing=polish,
-                              verbose=False, warm_starting=True, adaptive_rho=True, check_termination=10)
+                              verbose=False, warm_starting=True, adaptive_rho=True,
+                              check_termination=5)  # warm-started solves converge in ~15
         self._solvers: dict[object, tuple[object, tuple[np.ndarray, np.ndarray]]] = {}
 
     def solve(self, mats: Matrices, key: object, pattern: tuple[np.ndarray, np.ndarray],
               x0: np.ndarray | None = None) -> Solution:
+        """See :class:`Backend`."""
         upper = np.triu(mats.P)
         if key not in self._solvers:  # one solver per structure, kept for its warm start
             solver = osqp.OSQP()
@@ -93,6 +99,7 @@ class DaqpBackend:
 
     def solve(self, mats: Matrices, key: object, pattern: tuple[np.ndarray, np.ndarray],
               x0: np.ndarray | None = None) -> Solution:
+        """See :class:`Backend` (DAQP has no structure to keep; key and pattern unused)."""
         from ctypes import c_int
 
         import daqp

@@ -24,6 +24,7 @@ class Foot(NamedTuple):
 
     @property
     def xy(self) -> np.ndarray:
+        """Ankle point [m], (2,)."""
         return np.array([self.x, self.y])
 
 
@@ -43,6 +44,7 @@ class HalfPlanes(NamedTuple):
     d: np.ndarray  # (m,)
 
     def contains(self, p: npt.ArrayLike, tol: float = 1e-9) -> np.ndarray:
+        """Whether each point is inside (to ``tol``)."""
         p = np.atleast_2d(p)
         return np.all(p @ self.A.T <= self.d + tol, axis=-1)
 

@@ -9,6 +9,8 @@ planner cycle (horizon build + assembly + update + solve + unpacking the plan).
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 
 from sim.lip import run_lip
@@ -19,6 +21,7 @@ BENCH_IMPULSES = (5.0, 10.0, 15.0, 20.0, 25.0, 30.0, 35.0, 40.0, 45.0)  # [N·s]
 
 
 def bench_scenario(solver: str = "osqp") -> Scenario:
+    """44 steps in place with the nine pushes of BENCH_IMPULSES."""
     gait = Gait(steps=44)
     pushes = tuple(Push(t=gait.step_start(4 * (i + 1)) + gait.double_support_time, impulse=j)
                    for i, j in enumerate(BENCH_IMPULSES))
@@ -50,6 +53,4 @@ def bench_planner(solver: str = "osqp", progress=None) -> dict:
 
 
 def _cores() -> int:
-    import os
-
     return os.cpu_count() or 0

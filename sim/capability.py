@@ -17,6 +17,8 @@ from sim.scenario import Gait, PlannerOptions, Push, Scenario
 
 
 class Capability(NamedTuple):
+    """A bisection's result."""
+
     survived: float  # [N·s] largest impulse survived
     failed: float  # [N·s] smallest impulse that failed (bracket top)
     probes: list  # [(impulse, survived)]

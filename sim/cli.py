@@ -163,7 +163,8 @@ class _progress:
 
 def _report(summary: dict, out: Path, figures: list[Path]) -> None:
     verdict = (f"[bold red]FELL[/bold red] at t = {summary['fall_time']:.3f} s: "
-               f"{summary['fall_reason']}" if summary["fell"] else "[bold green]no fall[/bold green]")
+               f"{summary['fall_reason']}" if summary["fell"]
+               else "[bold green]no fall[/bold green]")
     pl = summary["planner"]
     _out.print(f"{summary['scenario']} ({summary['model']}): {verdict}; "
                f"{summary['steps_taken']} steps; sim {summary['sim_time']:g} s in "
@@ -277,6 +278,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The argparse tree of every subcommand."""
     parser = argparse.ArgumentParser(
         prog="pushsim",
         description="Humanoid push recovery: simultaneous ZMP/footstep optimization on the "
@@ -322,6 +324,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``pushsim`` console script; returns the exit code."""
     args = build_parser().parse_args(argv)
     try:
         return int(args.func(args))

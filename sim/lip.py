@@ -42,10 +42,12 @@ class LipParams(NamedTuple):
 
     @property
     def omega(self) -> float:
+        """sqrt(g / h) [1/s]."""
         return math.sqrt(G / self.height)
 
 
 def timing_of(scenario: Scenario) -> Timing:
+    """The scenario's [gait] as the planner's gait clock."""
     g = scenario.gait
     return Timing(g.start, g.step_time, g.double_support_time,
                   LEFT if g.first_swing == "left" else RIGHT, g.steps,
@@ -53,6 +55,7 @@ def timing_of(scenario: Scenario) -> Timing:
 
 
 def options_of(scenario: Scenario, omega: float, **overrides) -> Options:
+    """The scenario's [planner] as planner options (``overrides`` replace fields)."""
     p = scenario.planner
     return Options(omega, p.footstep_optimization, p.degree, p.pieces_per_step,
                    p.horizon_steps, p.mu, p.epsilon, p.solver)._replace(**overrides)
@@ -77,6 +80,8 @@ class Trace(NamedTuple):
 
 
 class RunResult(NamedTuple):
+    """A finished run: its trace and verdict."""
+
     trace: Trace
     fell: bool
     fall_time: float | None

@@ -115,7 +115,8 @@ def model_info() -> ModelInfo:
     """Collect the model's facts from the scene in the home keyframe."""
     model = load_model()
     data = home_data(model)
-    sensors = [(model.sensor(i).name, mujoco.mjtSensor(model.sensor_type[i]).name.removeprefix("mjSENS_").lower(),
+    sensors = [(model.sensor(i).name,
+                mujoco.mjtSensor(model.sensor_type[i]).name.removeprefix("mjSENS_").lower(),
                 int(model.sensor_dim[i])) for i in range(model.nsensor)]
     pelvis = model.body("pelvis").id
     ankles = np.mean([data.site(f"{s}_ankle").xpos for s in SIDES], axis=0)

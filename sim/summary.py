@@ -135,6 +135,7 @@ def check_expectations(scenario: Scenario, summary: dict) -> dict:
 
 
 def cpu_model() -> str:
+    """The CPU's model name (Linux /proc/cpuinfo; else platform.processor())."""
     try:
         for line in Path("/proc/cpuinfo").read_text().splitlines():
             if line.startswith("model name"):
@@ -145,6 +146,7 @@ def cpu_model() -> str:
 
 
 def write_summary(summary: dict, path: Path) -> None:
+    """Write summary.json (non-finite floats become null, numpy scalars plain numbers)."""
     def clean(x):
         if isinstance(x, float) and not math.isfinite(x):
             return None

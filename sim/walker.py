@@ -27,6 +27,8 @@ HALF_WIDTH = 0.09  # [m] feet at y = +-0.09 when standing
 
 
 class Replan(NamedTuple):
+    """One re-plan's record: when, status, QP and cycle time [ms], iterations."""
+
     t: float
     status: str
     solve_ms: float
@@ -55,6 +57,7 @@ class Walker:
 
     @property
     def omega(self) -> float:
+        """LIP natural frequency [1/s]."""
         return self.options.omega
 
     def fork(self) -> Walker:
@@ -110,6 +113,7 @@ class Walker:
         return (self.feet[LEFT], self.feet[RIGHT])
 
     def polygon(self) -> np.ndarray:
+        """Support polygon now (CCW vertices)."""
         return polygon(self.support(), self.options.sole)
 
     def advance(self, virt: np.ndarray, dt: float) -> None:

@@ -90,6 +90,7 @@ class LipState(NamedTuple):
     v: np.ndarray
 
     def dcm(self, omega: float) -> np.ndarray:
+        """The DCM xi = x + v / omega [m]."""
         return self.x + self.v / omega
 
 

@@ -49,7 +49,7 @@ def test_subdivision_is_the_restricted_curve(start, stop):
     m = bernstein_to_monomial(9)
     s = np.linspace(0.0, 1.0, 11)
     sub = subdivision(9, start, stop)
-    np.testing.assert_allclose(evaluate(m @ (sub @ c), s), evaluate(m @ c, start + (stop - start) * s),
-                               atol=1e-10)
+    np.testing.assert_allclose(evaluate(m @ (sub @ c), s),
+                               evaluate(m @ c, start + (stop - start) * s), atol=1e-10)
     assert np.all(sub >= -1e-15)  # convex weights: the sub-curve's hull lies in the piece's
     np.testing.assert_allclose(sub.sum(axis=1), 1.0)

@@ -50,5 +50,5 @@ def test_readme_test_command_is_what_ci_runs():
 
 def test_console_script_installed():
     script = Path(sys.executable).parent / "pushsim"
-    res = subprocess.run([str(script), "--help"], capture_output=True, text=True)
+    res = subprocess.run([str(script), "--help"], check=False, capture_output=True, text=True)
     assert res.returncode == 0 and "model-info" in res.stdout

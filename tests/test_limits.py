@@ -4,13 +4,12 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 from scipy.integrate import quad
 
 from planner.limits import forward_push_limits, half_sine_factor
 from stabilizer.laws import LipState, lip_step
-
-import numpy as np
 
 OMEGA_085 = math.sqrt(9.81 / 0.85)
 

@@ -4,19 +4,17 @@ from __future__ import annotations
 
 import json
 import tomllib
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-from planner.support import Sole, polygon
+from planner.support import Foot, Sole, polygon
 from sim.capability import base_scenario
 from sim.cli import main
 from sim.lip import run_lip, timing_of
 from sim.model import REPO_ROOT
 from sim.scenario import Push, load_scenario
 from sim.summary import build_summary
-from planner.support import Foot
 
 SCENARIOS = sorted((REPO_ROOT / "scenarios").glob("*.toml"))
 LIP_SCENARIOS = [p for p in SCENARIOS if tomllib.loads(p.read_text()).get("model") == "lip"]
@@ -91,7 +89,7 @@ def test_summary_has_the_contract_keys(tmp_path):
 
 
 def test_footstep_optimization_off_cannot_beat_the_no_step_limit():
-    """45 N*s is above the LIP's ankle-only limit (40 N*s): no steps, no survival; with steps, yes."""
+    """45 N*s is above the ankle-only limit (40 N*s): no steps, no survival; with steps, yes."""
     off, t = base_scenario(footsteps=False)
     push = Push(t=t, impulse=45.0)
     assert run_lip(off, pushes=(push,)).fell

@@ -29,7 +29,7 @@ def test_folder_layout():
 def test_generated_file_is_current():
     """e2dr.xml is exactly what make_e2dr.py produces from its tables."""
     script = MODEL_DIR / "make_e2dr.py"
-    res = subprocess.run([sys.executable, str(script), "--check"], capture_output=True)
+    res = subprocess.run([sys.executable, str(script), "--check"], check=False, capture_output=True)
     assert res.returncode == 0, "e2dr.xml differs from make_e2dr.py output; re-run the script"
 
 

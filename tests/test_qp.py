@@ -7,8 +7,8 @@ import math
 
 import numpy as np
 import pytest
-
 from qp_checks import dense_check, xi_end_of
+
 from planner.cyclic import in_place_xi, tail_xi
 from planner.qp import (
     Landing,

@@ -107,7 +107,7 @@ def test_cli_bad_input_has_no_traceback(tmp_path):
     path = tmp_path / "bad.toml"
     path.write_text(HEAD + "[[push]]\nt = 12.0\nimpulse = -1.0\n")
     res = subprocess.run([sys.executable, "-m", "sim.cli", "check", str(path)],
-                         capture_output=True, text=True, cwd=REPO_ROOT)
+                         check=False, capture_output=True, text=True, cwd=REPO_ROOT)
     assert res.returncode == 2
     assert "push[0].impulse" in res.stderr and "Traceback" not in res.stderr
 

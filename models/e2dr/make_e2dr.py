@@ -303,8 +303,9 @@ def build_tree() -> tuple[ET.Element, list[tuple[str, str]]]:
 
 
 def leg_angles(dx: float, dz: float) -> tuple[float, float, float]:
-    """Hip pitch, knee, ankle pitch [rad] that put the ankle at (-dx, -dz) from the hip
-    with the foot flat (planar two-link inverse kinematics).
+    """Hip pitch, knee, ankle pitch [rad] putting the ankle at (-dx, -dz) from the hip.
+
+    The foot stays flat (planar two-link inverse kinematics).
     """
     d2 = dx * dx + dz * dz
     knee = math.acos((d2 - THIGH**2 - SHANK**2) / (2 * THIGH * SHANK))
