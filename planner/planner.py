@@ -170,7 +170,7 @@ class Planner:
         self._patterns: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
         self._static: tuple[tuple | None, dict] = (None, {})
         self._tails: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
-        self._last: dict[tuple, tuple[float, np.ndarray, np.ndarray]] = {}  # warm-start source
+        self._prev: tuple | None = None  # the last solution: warm-start source (see _guess)
 
     @property
     def solver_name(self) -> str:
@@ -365,32 +365,48 @@ class Planner:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # the status is returned and counted instead
             sol = backend.solve(mats, pkey, self._patterns[pkey], x0)
-        if sol.found and mats.expand is not None:
+        if sol.found and mats.expand is not None and relax is None:
             full = mats.expand[0] @ sol.z + mats.expand[1]
-            self._last[pkey] = (self._t, np.array([pc.duration for pc in prob.pieces]), full)
+            self._prev = (self._t, np.array([pc.duration for pc in prob.pieces]), full,
+                          prob.degree)
         return sol, mats
 
     def _guess(self, prob: Problem, pkey: tuple, mats) -> np.ndarray | None:
-        """Primal warm start: the last solution of this structure, its first piece cut at now.
+        """Primal warm start: the last solution mapped onto the new horizon, piece by piece.
 
-        Between re-plans the first piece loses 10 ms at its start; its Bernstein
-        control points then describe a different window, so the previous solution
-        is first restricted to the new window (exact, :func:`subdivision`).
+        Piece boundaries are phase boundaries, so each new piece lies inside one piece
+        of the last solution, unless it is new at the horizon's end. A piece inside an
+        old one gets the old polynomial restricted to its window (exact, Bernstein
+        subdivision): between re-plans the first piece loses 10 ms at its start, and
+        at a phase change the horizon drops a piece. New pieces start as the constant
+        at the old horizon's end; w_f is kept.
         """
-        if pkey not in self._last or mats.expand is None:
+        if self._prev is None or mats.expand is None or self._prev[3] != prob.degree:
             return None
-        t_old, dur_old, full = self._last[pkey]
-        dur = np.array([pc.duration for pc in prob.pieces])
-        cut = self._t - t_old
-        if not 0.0 <= cut < dur_old[0] or len(dur) != len(dur_old) or \
-                max((abs(a - b) for a, b in zip(dur[1:], dur_old[1:])), default=0.0) > 1e-9:
-            return None
+        t_old, dur_old, full_old, _ = self._prev
         n1 = prob.degree + 1
+        nc_old = len(dur_old) * n1
+        ends_old = t_old + np.cumsum(dur_old)
+        dur = [pc.duration for pc in prob.pieces]
         nc = len(dur) * n1
-        full = full.copy()
-        b = subdivision(prob.degree, cut / dur_old[0], 1.0)
-        for axis in range(2):
-            full[axis * nc:axis * nc + n1] = b @ full[axis * nc:axis * nc + n1]
+        full = np.empty(2 * nc + 4)
+        full[2 * nc:] = full_old[2 * nc_old:]
+        start = self._t
+        for i, T in enumerate(dur):
+            k = int(np.searchsorted(ends_old, start + 1e-9))
+            for axis in range(2):
+                old = full_old[axis * nc_old:(axis + 1) * nc_old].reshape(-1, n1)
+                dst = slice(axis * nc + i * n1, axis * nc + (i + 1) * n1)
+                if k < len(dur_old) and start + T <= ends_old[k] + 1e-9:
+                    a0 = ends_old[k] - dur_old[k]
+                    lo, hi = (start - a0) / dur_old[k], (start + T - a0) / dur_old[k]
+                    if lo <= 1e-12 and hi >= 1.0 - 1e-12:
+                        full[dst] = old[k]
+                    else:
+                        full[dst] = subdivision(prob.degree, max(lo, 0.0), min(hi, 1.0)) @ old[k]
+                else:
+                    full[dst] = old[-1, -1]
+            start += T
         return full[free_index(prob)]
 
 
