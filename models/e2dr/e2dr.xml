@@ -218,20 +218,20 @@
     </body>
   </worldbody>
   <actuator>
-    <position name="left_hip_yaw" joint="left_hip_yaw" kp="1500" kv="30" forcerange="-150 150" inheritrange="1" />
-    <position name="left_hip_roll" joint="left_hip_roll" kp="3000" kv="50" forcerange="-300 300" inheritrange="1" />
-    <position name="left_hip_pitch" joint="left_hip_pitch" kp="3000" kv="50" forcerange="-300 300" inheritrange="1" />
-    <position name="left_knee" joint="left_knee" kp="3000" kv="50" forcerange="-350 350" inheritrange="1" />
-    <position name="left_ankle_pitch" joint="left_ankle_pitch" kp="2000" kv="30" forcerange="-250 250" inheritrange="1" />
-    <position name="left_ankle_roll" joint="left_ankle_roll" kp="1500" kv="25" forcerange="-150 150" inheritrange="1" />
-    <position name="right_hip_yaw" joint="right_hip_yaw" kp="1500" kv="30" forcerange="-150 150" inheritrange="1" />
-    <position name="right_hip_roll" joint="right_hip_roll" kp="3000" kv="50" forcerange="-300 300" inheritrange="1" />
-    <position name="right_hip_pitch" joint="right_hip_pitch" kp="3000" kv="50" forcerange="-300 300" inheritrange="1" />
-    <position name="right_knee" joint="right_knee" kp="3000" kv="50" forcerange="-350 350" inheritrange="1" />
-    <position name="right_ankle_pitch" joint="right_ankle_pitch" kp="2000" kv="30" forcerange="-250 250" inheritrange="1" />
-    <position name="right_ankle_roll" joint="right_ankle_roll" kp="1500" kv="25" forcerange="-150 150" inheritrange="1" />
-    <position name="torso_yaw" joint="torso_yaw" kp="1500" kv="30" forcerange="-150 150" inheritrange="1" />
-    <position name="torso_pitch" joint="torso_pitch" kp="3000" kv="50" forcerange="-300 300" inheritrange="1" />
+    <position name="left_hip_yaw" joint="left_hip_yaw" kp="9000" kv="75" forcerange="-150 150" inheritrange="1" />
+    <position name="left_hip_roll" joint="left_hip_roll" kp="18000" kv="120" forcerange="-300 300" inheritrange="1" />
+    <position name="left_hip_pitch" joint="left_hip_pitch" kp="18000" kv="120" forcerange="-300 300" inheritrange="1" />
+    <position name="left_knee" joint="left_knee" kp="18000" kv="120" forcerange="-350 350" inheritrange="1" />
+    <position name="left_ankle_pitch" joint="left_ankle_pitch" kp="12000" kv="75" forcerange="-250 250" inheritrange="1" />
+    <position name="left_ankle_roll" joint="left_ankle_roll" kp="9000" kv="60" forcerange="-150 150" inheritrange="1" />
+    <position name="right_hip_yaw" joint="right_hip_yaw" kp="9000" kv="75" forcerange="-150 150" inheritrange="1" />
+    <position name="right_hip_roll" joint="right_hip_roll" kp="18000" kv="120" forcerange="-300 300" inheritrange="1" />
+    <position name="right_hip_pitch" joint="right_hip_pitch" kp="18000" kv="120" forcerange="-300 300" inheritrange="1" />
+    <position name="right_knee" joint="right_knee" kp="18000" kv="120" forcerange="-350 350" inheritrange="1" />
+    <position name="right_ankle_pitch" joint="right_ankle_pitch" kp="12000" kv="75" forcerange="-250 250" inheritrange="1" />
+    <position name="right_ankle_roll" joint="right_ankle_roll" kp="9000" kv="60" forcerange="-150 150" inheritrange="1" />
+    <position name="torso_yaw" joint="torso_yaw" kp="6000" kv="60" forcerange="-150 150" inheritrange="1" />
+    <position name="torso_pitch" joint="torso_pitch" kp="12000" kv="100" forcerange="-300 300" inheritrange="1" />
     <position name="head_pitch" joint="head_pitch" kp="100" kv="3" forcerange="-20 20" inheritrange="1" />
     <position name="left_scapula_yaw" joint="left_scapula_yaw" kp="400" kv="10" forcerange="-100 100" inheritrange="1" />
     <position name="left_shoulder_pitch" joint="left_shoulder_pitch" kp="400" kv="10" forcerange="-100 100" inheritrange="1" />

@@ -1,0 +1,55 @@
+"""CoM estimate from what a robot can sense: IMU attitude + joint encoders + the contact.
+
+Pinocchio computes the CoM and the sole points for the measured configuration
+(base orientation from the IMU, joint angles from the encoders; base position
+arbitrary). The robot stands on its support foot, whose position is the
+foothold the plan put it on, so the CoM relative to that sole, added to the
+foothold, is the CoM in the world (leg odometry, no slip assumed). In double
+support the two feet's estimates are averaged, weighted by their vertical forces.
+
+This is the paper's inclination error (its Fig. 4) computed through the whole
+kinematic chain instead of one pendulum angle: here the servos' deflection
+under load moves the CoM by centimetres while the pelvis tilts by a fraction
+of a degree, which the single-pendulum reading would miss.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from sim.conventions import wxyz_to_xyzw
+from sim.model import ROBOT_XML
+
+SOLES = ("left_sole_site", "right_sole_site")
+
+
+class ComEstimator:
+    """CoM position and (filtered) velocity from IMU quaternion, encoders and footholds."""
+
+    def __init__(self, velocity_filter: float = 0.02):
+        self.model = pin.buildModelFromMJCF(str(ROBOT_XML))
+        self.data = self.model.createData()
+        self.soles = [self.model.getFrameId(s) for s in SOLES]
+        self.tc = velocity_filter
+        self.x: np.ndarray | None = None
+        self.v = np.zeros(2)
+
+    def update(self, quat_wxyz: np.ndarray, joints: np.ndarray, footholds: list[np.ndarray],
+               weights: list[float], dt: float) -> tuple[np.ndarray, np.ndarray]:
+        """CoM xy [m] and its velocity [m/s]; ``footholds``/``weights`` per sole (left, right)."""
+        q = np.zeros(self.model.nq)
+        q[3:7] = wxyz_to_xyzw(quat_wxyz)
+        q[7:] = joints
+        pin.forwardKinematics(self.model, self.data, q)
+        pin.updateFramePlacements(self.model, self.data)
+        com = pin.centerOfMass(self.model, self.data, q)
+        total = sum(weights)
+        est = np.zeros(2)
+        for fid, hold, w in zip(self.soles, footholds, weights, strict=True):
+            est += (w / total) * (hold + (com - self.data.oMf[fid].translation)[:2])
+        if self.x is not None:
+            raw = (est - self.x) / dt
+            self.v = self.v + (raw - self.v) * (dt / (self.tc + dt))
+        self.x = est
+        return est, self.v.copy()

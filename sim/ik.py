@@ -1,0 +1,95 @@
+"""Whole-body IK (mink): the desired model's CoM, upright pelvis and torso, both feet, posture.
+
+The IK integrates its own configuration from the previous *desired*
+configuration (DESIGN.md whole-body notes): the floating base it outputs is the
+reference motion, never the measured one, so no unintended feedback loop closes
+through it. Joint targets for the position servos are its hinge angles.
+
+Tasks and what their weights trade (mink costs are per unit of task error):
+
+* feet, position 200 /m and orientation 50 /rad: the feet are where the plan and
+  the foot controller put them, to the millimetre;
+* CoM 100 /m in x and y (the desired LIP), 20 /m in z (constant height);
+* pelvis and torso orientation 10 /rad: upright, yaw between the feet;
+* posture 0.1 /rad (arms, head, grippers and, weakly, everything else at home).
+"""
+
+from __future__ import annotations
+
+import math
+
+import mink
+import mujoco
+import numpy as np
+
+from sim.model import HOME_KEY, load_model
+
+DT_IK = 0.002  # [s] 500 Hz
+
+
+def _se3(pos: np.ndarray, yaw: float, roll: float = 0.0, pitch: float = 0.0) -> mink.SE3:
+    rot = mink.SO3.from_rpy_radians(roll, pitch, yaw)
+    return mink.SE3.from_rotation_and_translation(rot, np.asarray(pos, float))
+
+
+class WholeBodyIK:
+    """mink IK on the robot model (no floor), one solve per control tick."""
+
+    def __init__(self, solver: str = "daqp"):
+        self.model = load_model(scene=False)
+        self.cfg = mink.Configuration(self.model)
+        self.cfg.update_from_keyframe(HOME_KEY)
+        self.solver = solver
+        self.feet = {s: mink.FrameTask(f"{s}_sole_site", "site", position_cost=200.0,
+                                       orientation_cost=50.0, lm_damping=1.0)
+                     for s in ("left", "right")}
+        self.com = mink.ComTask(cost=np.array([100.0, 100.0, 20.0]))
+        self.pelvis = mink.FrameTask("pelvis", "body", position_cost=0.0, orientation_cost=10.0)
+        self.torso = mink.FrameTask("torso", "body", position_cost=0.0, orientation_cost=10.0)
+        self.posture = mink.PostureTask(self.model, cost=0.1)
+        self.posture.set_target_from_configuration(self.cfg)
+        self.tasks = [*self.feet.values(), self.com, self.pelvis, self.torso, self.posture]
+        self.limits = [mink.ConfigurationLimit(self.model)]
+        data = self.cfg.data
+        self.com_height = float(data.subtree_com[1][2])
+        self.home = self.cfg.q.copy()
+
+    def pelvis_tilt(self) -> tuple[float, float]:
+        """Roll and pitch [rad] of the reference pelvis (yaw removed), as the IMU would read."""
+        rot = self.cfg.data.xmat[self.model.body("pelvis").id].reshape(3, 3)
+        yaw = math.atan2(rot[1, 0], rot[0, 0])
+        c, s = math.cos(yaw), math.sin(yaw)
+        local = np.array([[c, s, 0], [-s, c, 0], [0, 0, 1]]) @ rot
+        return (math.atan2(local[2, 1], local[2, 2]),
+                math.atan2(-local[2, 0], math.hypot(local[2, 1], local[2, 2])))
+
+    def com_position(self) -> np.ndarray:
+        return self.cfg.data.subtree_com[1].copy()
+
+    def solve(self, com_xy: np.ndarray, feet: dict[str, tuple[np.ndarray, float, float, float]],
+              yaw: float, dt: float = DT_IK) -> np.ndarray:
+        """One IK step; ``feet[side] = (xyz of the sole point, yaw, roll, pitch)``. Returns q."""
+        for side, (pos, f_yaw, roll, pitch) in feet.items():
+            self.feet[side].set_target(_se3(pos, f_yaw, roll, pitch))
+        self.com.set_target(np.array([com_xy[0], com_xy[1], self.com_height]))
+        upright = _se3(np.zeros(3), yaw)
+        self.pelvis.set_target(upright)
+        self.torso.set_target(upright)
+        vel = mink.solve_ik(self.cfg, self.tasks, dt, self.solver, damping=1e-3,
+                            limits=self.limits)
+        self.cfg.integrate_inplace(vel, dt)
+        return self.cfg.q.copy()
+
+    def joint_targets(self) -> np.ndarray:
+        """Hinge angles [rad] in actuator order (the model's joint order)."""
+        return self.cfg.q[7:].copy()
+
+
+def yaw_between(yaw_a: float, yaw_b: float) -> float:
+    """Mean of two yaw angles [rad] (on the circle)."""
+    return math.atan2(math.sin(yaw_a) + math.sin(yaw_b), math.cos(yaw_a) + math.cos(yaw_b))
+
+
+def mj_com(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
+    """Whole-robot CoM [m] (body 1 is the pelvis, root of the robot)."""
+    return data.subtree_com[1].copy()

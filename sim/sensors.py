@@ -1,0 +1,87 @@
+"""What the controller may read: IMU, ankle force/torque sensors, joint encoders.
+
+* Inclination from the IMU's orientation (``imu_quat``, the pelvis) as roll and
+  pitch [rad] about the world x and y axes after removing yaw; rates from the gyro.
+* Each foot's ground-reaction wrench from its ankle F/T sensor (MuJoCo reports the
+  force the shank exerts on the foot, in the ankle frame; the ground's is its
+  negative, the foot's 1.6 kg weight neglected) and its centre of pressure on the
+  sole, 0.09 m below the sensor: ``p = (-tau_y - f_x d, tau_x - f_y d) / f_z``.
+* The measured ZMP of both feet: the CoPs weighted by vertical force.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import mujoco
+import numpy as np
+
+from sim.conventions import quat_to_matrix
+
+ANKLE_HEIGHT = 0.09  # [m] F/T sensor above the sole
+CONTACT_FORCE = 20.0  # [N] vertical force above which a foot counts as loaded
+
+
+class FootWrench(NamedTuple):
+    """A foot's measured state, world frame."""
+
+    force_z: float  # [N] vertical ground reaction (>= 0 when loaded)
+    cop: np.ndarray  # [m] (2,) centre of pressure (the ankle's ground point when unloaded)
+    loaded: bool
+
+
+class Readings(NamedTuple):
+    roll: float
+    pitch: float
+    roll_rate: float
+    pitch_rate: float
+    left: FootWrench
+    right: FootWrench
+    zmp: np.ndarray  # [m] (2,) measured ZMP of both feet (nan if nothing loaded)
+    q: np.ndarray  # joint encoders [rad] (33,)
+    quat: np.ndarray  # IMU attitude, wxyz
+
+
+class SensorMap:
+    """Sensor addresses of one model, looked up once."""
+
+    def __init__(self, model: mujoco.MjModel):
+        def adr(name: str) -> int:
+            return int(model.sensor_adr[model.sensor(name).id])
+
+        self.quat = adr("imu_quat")
+        self.gyro = adr("imu_gyro")
+        self.feet = {s: (adr(f"{s}_foot_force"), adr(f"{s}_foot_torque"),
+                         model.site(f"{s}_ankle").id) for s in ("left", "right")}
+        self.joints = np.array([adr(f"{model.joint(j).name}_pos") for j in range(1, model.njnt)])
+
+    def read(self, data: mujoco.MjData) -> Readings:
+        sd = data.sensordata
+        rot = quat_to_matrix(sd[self.quat:self.quat + 4])
+        yaw = math.atan2(rot[1, 0], rot[0, 0])
+        c, s = math.cos(yaw), math.sin(yaw)
+        local = np.array([[c, s, 0], [-s, c, 0], [0, 0, 1]]) @ rot  # yaw removed
+        roll = math.atan2(local[2, 1], local[2, 2])
+        pitch = math.atan2(-local[2, 0], math.hypot(local[2, 1], local[2, 2]))
+        gyro_world = rot @ sd[self.gyro:self.gyro + 3]
+        feet = [self._foot(data, *self.feet[side]) for side in ("left", "right")]
+        fz = sum(f.force_z for f in feet if f.loaded)
+        zmp = (sum(f.force_z * f.cop for f in feet if f.loaded) / fz if fz > 0
+               else np.full(2, np.nan))
+        return Readings(roll, pitch, float(gyro_world[0]), float(gyro_world[1]), feet[0], feet[1],
+                        zmp, sd[self.joints].copy(), sd[self.quat:self.quat + 4].copy())
+
+    @staticmethod
+    def _foot(data: mujoco.MjData, f_adr: int, t_adr: int, site: int) -> FootWrench:
+        sd = data.sensordata
+        f = -sd[f_adr:f_adr + 3]  # ground on foot, ankle frame
+        tau = -sd[t_adr:t_adr + 3]
+        rot = data.site_xmat[site].reshape(3, 3)
+        pos = data.site_xpos[site]
+        if f[2] <= CONTACT_FORCE:
+            return FootWrench(max(float(f[2]), 0.0), pos[:2].copy(), False)
+        d = ANKLE_HEIGHT
+        local = np.array([(-tau[1] - f[0] * d) / f[2], (tau[0] - f[1] * d) / f[2], -d])
+        world = pos + rot @ local
+        return FootWrench(float((rot @ f)[2]), world[:2], True)
