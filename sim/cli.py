@@ -119,21 +119,27 @@ def cmd_run(args: argparse.Namespace) -> int:
         return EXIT_NOT_BUILT
     scenario = _load(path)
     model = args.model or scenario.model
-    if model == "mujoco":
-        _err.print(
-            f"[bold]pushsim run[/bold]: scenario {scenario.name!r} is valid, but the whole-body "
-            "MuJoCo loop (IK, planner process, Rerun log) is not built yet — issue #4.\n"
-            "  built: `--model lip`, the paper's two-LIP error model.\nNothing was written."
-        )
-        return EXIT_NOT_BUILT
     from sim.figures import write_figures
-    from sim.lip import run_lip
     from sim.summary import build_summary, write_summary
 
     out = _out_dir(args, scenario)
+    extra = None
     with _progress(scenario) as tick:
-        result = run_lip(scenario, progress=tick)
+        if model == "mujoco":
+            from sim.wholebody import run_mujoco
+
+            result, extra = run_mujoco(scenario, progress=tick)
+        else:
+            from sim.lip import run_lip
+
+            result = run_lip(scenario, progress=tick)
     summary = build_summary(scenario, model, result, result.wall_time)
+    if extra is not None:
+        from sim.summary import _stats
+
+        summary["control_tick_ms"] = _stats(extra.tick_ms)
+        summary["landing_error_m"] = _stats(extra.landing_error)
+        summary["rerun"] = "not written: the Rerun log is not built yet (issue #4)"
     out.mkdir(parents=True, exist_ok=True)
     write_summary(summary, out / "summary.json")
     figures = write_figures(result.trace, scenario, out / "figures", model)

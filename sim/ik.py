@@ -64,6 +64,7 @@ class WholeBodyIK:
                 math.atan2(-local[2, 0], math.hypot(local[2, 1], local[2, 2])))
 
     def com_position(self) -> np.ndarray:
+        """CoM of the IK's reference configuration [m], (3,)."""
         return self.cfg.data.subtree_com[1].copy()
 
     def solve(self, com_xy: np.ndarray, feet: dict[str, tuple[np.ndarray, float, float, float]],

@@ -32,6 +32,8 @@ class FootWrench(NamedTuple):
 
 
 class Readings(NamedTuple):
+    """One control tick's sensor readings (world frame, yaw removed from the tilt)."""
+
     roll: float
     pitch: float
     roll_rate: float
@@ -57,6 +59,7 @@ class SensorMap:
         self.joints = np.array([adr(f"{model.joint(j).name}_pos") for j in range(1, model.njnt)])
 
     def read(self, data: mujoco.MjData) -> Readings:
+        """Readings from ``data.sensordata`` (and the ankle sites' placements)."""
         sd = data.sensordata
         rot = quat_to_matrix(sd[self.quat:self.quat + 4])
         yaw = math.atan2(rot[1, 0], rot[0, 0])

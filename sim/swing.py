@@ -18,6 +18,8 @@ import numpy as np
 
 
 class SwingParams(NamedTuple):
+    """Shape of a swing."""
+
     height: float = 0.06  # [m] apex above the ground
     move_start: float = 0.1  # fraction of single support before the foot moves horizontally
     move_end: float = 0.85  # fraction at which it is above its landing point
@@ -47,7 +49,8 @@ def quintic_step(p: np.ndarray, v: np.ndarray, a: np.ndarray, target: np.ndarray
 class Swing:
     """State of one swing: horizontal (x, y, yaw) quintic tracking plus the height profile."""
 
-    def __init__(self, start: np.ndarray, t0: float, t1: float, params: SwingParams = SwingParams()):
+    def __init__(self, start: np.ndarray, t0: float, t1: float,
+                 params: SwingParams = SwingParams()):
         self.p = np.asarray(start, float).copy()  # x, y, yaw
         self.v = np.zeros(3)
         self.a = np.zeros(3)

@@ -44,7 +44,27 @@ CONTROL_EVERY = 2  # physics steps per control tick (1 kHz / 500 Hz)
 FALL_HEIGHT = 0.5  # [m] pelvis height below which the robot has fallen
 FALL_TILT = math.radians(45.0)  # trunk tilt beyond which it has fallen
 SIDE_NAME = {LEFT: "left", RIGHT: "right"}
-RATE_FILTER = float(__import__("os").environ.get("PUSHSIM_RATE_TC", "0.02"))  # [s] gyro low-pass
+
+
+class WholeBodyParams(NamedTuple):
+    """Controller settings of the whole-body loop, with why each is what it is.
+
+    Attributes:
+        plan_margin: The planner plans the ZMP inside the soles shrunk by this [m], so
+            that the stabilizer has room to move it: with the full sole the plan puts
+            the ZMP 3 cm from the outer edge when walking in place and every model
+            error tips the robot over it.
+        stab_margin: The modified ZMP is saturated to the soles shrunk by this [m].
+        alpha: Second pole of the stabilizer [1/s] (None: omega; stabilizer/README.md).
+        damping: Ankle damping D of :class:`FootCompliance` [N·m·s/rad].
+        velocity_filter: Time constant of the CoM-velocity estimate's low-pass [s].
+    """
+
+    plan_margin: float = 0.03
+    stab_margin: float = 0.01
+    alpha: float | None = None
+    damping: float = 150.0
+    velocity_filter: float = 0.02
 
 
 class FootCompliance:
@@ -63,6 +83,7 @@ class FootCompliance:
 
     def update(self, side: int, wrench: FootWrench, p_des: np.ndarray | None, dt: float
                ) -> np.ndarray:
+        """Advance one foot's tilt by dt toward CoP ``p_des`` (None: relax); (roll, pitch)."""
         th = self.tilt[side]
         rate = -th / self.recover
         if p_des is not None and wrench.loaded:
@@ -81,12 +102,17 @@ class WholeBodyTrace(NamedTuple):
     com_des: np.ndarray  # (N, 2) desired model's CoM
     com_ik: np.ndarray  # (N, 3) the IK reference's CoM
     com_est: np.ndarray  # (N, 2) the estimator's CoM
+    tick_ms: np.ndarray  # control-tick time (sensors + stabilizer + IK) [ms], planner excluded
+    landing_error: np.ndarray  # (steps,) distance [m] of each touch-down from its foothold
 
 
-def _desired_cops(walker: Walker, p_mod: np.ndarray) -> dict[int, np.ndarray | None]:
-    """Per-foot CoP targets realizing the modified ZMP: the stance foot takes it all in
-    single support; in double support each foot keeps the reference split, shifted by the
-    stabilizer's offset and clipped to its sole."""
+def _desired_cops(walker: Walker, p_mod: np.ndarray, sole: Sole
+                  ) -> dict[int, np.ndarray | None]:
+    """Per-foot CoP targets realizing the modified ZMP.
+
+    The stance foot takes it all in single support; in double support each foot's
+    target is its ankle point shifted by the stabilizer's offset, clipped to its sole.
+    """
     ph = walker.phase
     if ph.kind == "ss":
         return {ph.stance: p_mod, -ph.stance: None}
@@ -94,22 +120,20 @@ def _desired_cops(walker: Walker, p_mod: np.ndarray) -> dict[int, np.ndarray | N
     out: dict[int, np.ndarray | None] = {}
     for side in (LEFT, RIGHT):
         foot = walker.feet[side]
-        out[side] = project(foot.xy + offset, polygon((foot,), Sole(margin=0.01)))
+        out[side] = project(foot.xy + offset, polygon((foot,), sole))
     return out
 
 
 def run_mujoco(scenario: Scenario, progress: Callable[[float], None] | None = None,
-               stabilizer_on: bool = True, shadows: bool = True, compliance_on: bool = True
-               ) -> tuple[RunResult, WholeBodyTrace]:
-    """Run a scenario on the whole-body robot (planner in this process)."""
+               stabilizer_on: bool = True, shadows: bool = True, compliance_on: bool = True,
+               params: WholeBodyParams = WholeBodyParams()) -> tuple[RunResult, WholeBodyTrace]:
+    """Run a scenario on the whole-body robot (planner in this process).
+
+    ``stabilizer_on`` / ``compliance_on`` False switch off (36)-(37) or the ankle
+    damping control, for ablations and diagnosis.
+    """
     wall0 = time.perf_counter()
     model = load_model()
-    import os
-    scale = float(os.environ.get("PUSHSIM_KP_SCALE", "1"))
-    if scale != 1.0:
-        model.actuator_gainprm[:, 0] *= scale
-        model.actuator_biasprm[:, 1] *= scale
-        model.actuator_biasprm[:, 2] *= math.sqrt(scale)
     data = home_data(model)
     mujoco.mj_forward(model, data)
     sensors = SensorMap(model)
@@ -117,16 +141,13 @@ def run_mujoco(scenario: Scenario, progress: Callable[[float], None] | None = No
     h = ik.com_height
     omega = math.sqrt(G / h)
     timing = timing_of(scenario)
-    import os
-    margin = float(os.environ.get("PUSHSIM_MARGIN", "0.03"))
-    opts = options_of(scenario, omega, sole=Sole(margin=margin))
-    full_sole = Sole(margin=0.01)
-    alpha = float(__import__("os").environ.get("PUSHSIM_ALPHA", "0")) or None
-    gains = Gains.from_poles(omega, alpha)
+    opts = options_of(scenario, omega, sole=Sole(margin=params.plan_margin))
+    full_sole = Sole(margin=params.stab_margin)
+    gains = Gains.from_poles(omega, params.alpha)
     com0 = data.subtree_com[1][:2].copy()
     walker = Walker(timing, opts, gains.alpha, feet=(Foot(0.0, 0.09), Foot(0.0, -0.09)))
     walker.des = walker.des._replace(x=com0.copy())
-    compliance = FootCompliance(float(__import__("os").environ.get("PUSHSIM_D", "150")))
+    compliance = FootCompliance(params.damping)
     swing: Swing | None = None
     swing_step = None
     dt_c = CONTROL_EVERY * model.opt.timestep
@@ -145,13 +166,22 @@ def run_mujoco(scenario: Scenario, progress: Callable[[float], None] | None = No
     est_rec = np.zeros((n, 2))
     des_rec = np.zeros((n, 2))
     fell, fall_time, fall_reason, last = False, None, None, n
-    estimator = ComEstimator(RATE_FILTER)
+    estimator = ComEstimator(params.velocity_filter)
+    tick_ms: list[float] = []
+    landing_err: list[float] = []
+    soles = {LEFT: model.site("left_sole_site").id, RIGHT: model.site("right_sole_site").id}
     for k in range(n):
         t = k * dt_c
         while pending and pushes[pending[0]].t <= t + 1e-9:
             i = pending.pop(0)
             shadow_runs[i] = shadow(walker, t, 2.0 * timing.step_time, dt_c)
+        steps_before = walker.steps_taken
         p_ref = walker.tick(t)
+        if walker.steps_taken > steps_before:  # a touch-down: true sole vs the foothold
+            side = timing.swing(walker.steps_taken - 1)
+            sole_xy = data.site_xpos[soles[side]][:2]
+            landing_err.append(float(np.linalg.norm(sole_xy - walker.feet[side].xy)))
+        tick0 = time.perf_counter()
         r = sensors.read(data)
         ph = walker.phase
         if ph.kind == "ss":
@@ -172,7 +202,8 @@ def run_mujoco(scenario: Scenario, progress: Callable[[float], None] | None = No
         walker.advance(virt, dt_c)
         # feet
         ph = walker.phase
-        cops = _desired_cops(walker, p_mod) if compliance_on else {LEFT: None, RIGHT: None}
+        cops = _desired_cops(walker, p_mod, full_sole) if compliance_on else \
+            {LEFT: None, RIGHT: None}
         targets = {}
         for side in (LEFT, RIGHT):
             foot = walker.feet[side]
@@ -192,6 +223,7 @@ def run_mujoco(scenario: Scenario, progress: Callable[[float], None] | None = No
         yaw = yaw_between(walker.feet[LEFT].yaw, walker.feet[RIGHT].yaw)
         ik.solve(walker.des.x, targets, yaw, dt_c)
         data.ctrl[:] = ik.joint_targets()
+        tick_ms.append(1e3 * (time.perf_counter() - tick0))
         # record (true state for the log only)
         com = data.subtree_com[1].copy()
         mujoco.mj_subtreeVel(model, data)
@@ -225,7 +257,7 @@ def run_mujoco(scenario: Scenario, progress: Callable[[float], None] | None = No
                   *(rec[key][sl] for key in ("p_ref", "p_mod", "virt", "dx", "xi_act", "xi_des")),
                   feet_rec[sl], rec["delta"][sl], walker.replans, walker.plans, shadow_runs)
     extra = WholeBodyTrace(rec["p_meas"][sl], com_rec[sl], rec["tilt"][sl], des_rec[sl],
-                           com_ik_rec[sl], est_rec[sl])
+                           com_ik_rec[sl], est_rec[sl], np.array(tick_ms), np.array(landing_err))
     result = RunResult(trace, fell, fall_time, fall_reason, walker.steps_taken,
                        time.perf_counter() - wall0, walker.planner.solver_name,
                        float(np.sum(model.body_mass)))

@@ -1,0 +1,108 @@
+"""The whole-body loop (issue #4, part 1): sensors, estimator, IK, swing, walking in place."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import mujoco
+import numpy as np
+import pytest
+
+from sim.cli import main
+from sim.estimator import ComEstimator
+from sim.ik import WholeBodyIK
+from sim.model import REPO_ROOT, home_data, load_model
+from sim.scenario import load_scenario
+from sim.sensors import SensorMap
+from sim.swing import Swing, quintic_step
+from sim.wholebody import run_mujoco
+
+
+def _settled():
+    model = load_model()
+    data = home_data(model)
+    data.ctrl[:] = data.qpos[7:]
+    for _ in range(1000):
+        mujoco.mj_step(model, data)
+    return model, data
+
+
+def _contact_cop(model, data) -> np.ndarray:
+    """ZMP from MuJoCo's own contact forces (the truth the F/T reading must match)."""
+    floor = model.geom("floor").id
+    total, moment = 0.0, np.zeros(2)
+    f6 = np.zeros(6)
+    for i in range(data.ncon):
+        c = data.contact[i]
+        if floor not in (c.geom1, c.geom2):
+            continue
+        mujoco.mj_contactForce(model, data, i, f6)
+        fz = (c.frame.reshape(3, 3).T @ f6[:3])[2]
+        total += fz
+        moment += fz * c.pos[:2]
+    return moment / total
+
+
+def test_ft_sensors_give_the_contact_zmp():
+    model, data = _settled()
+    r = SensorMap(model).read(data)
+    assert r.left.loaded and r.right.loaded
+    np.testing.assert_allclose(r.zmp, _contact_cop(model, data), atol=3e-3)
+    weight = float(np.sum(model.body_mass)) * 9.81
+    assert r.left.force_z + r.right.force_z == pytest.approx(weight, rel=0.05)
+
+
+def test_estimator_finds_the_true_com_from_imu_and_encoders():
+    model, data = _settled()
+    r = SensorMap(model).read(data)
+    est = ComEstimator()
+    holds = [data.site_xpos[model.site(f"{s}_sole_site").id][:2].copy() for s in ("left", "right")]
+    x, _ = est.update(r.quat, r.q, holds, [0.5, 0.5], 0.002)
+    np.testing.assert_allclose(x, data.subtree_com[1][:2], atol=1e-6)
+
+
+def test_ik_reaches_its_targets():
+    ik = WholeBodyIK()
+    feet = {"left": (np.array([0.05, 0.09, 0.02]), 0.1, 0.0, 0.0),
+            "right": (np.array([0.0, -0.09, 0.0]), 0.0, 0.0, 0.02)}
+    for _ in range(300):
+        ik.solve(np.array([0.01, -0.03]), feet, 0.05)
+    np.testing.assert_allclose(ik.com_position()[:2], [0.01, -0.03], atol=1e-3)
+    site = ik.cfg.data.site_xpos[ik.model.site("left_sole_site").id]
+    np.testing.assert_allclose(site, [0.05, 0.09, 0.02], atol=1e-3)
+
+
+def test_swing_lands_at_rest_on_a_moving_target():
+    sw = Swing(np.zeros(3), 0.0, 0.5)
+    dt, z_max = 0.002, 0.0
+    target = np.array([0.2, 0.0, 0.0])
+    for k in range(250):
+        if k == 100:
+            target = np.array([0.35, 0.05, 0.1])  # a footstep change mid-swing
+        p, z = sw.step(k * dt, target, dt)
+        z_max = max(z_max, z)
+    np.testing.assert_allclose(p, target, atol=1e-9)
+    assert np.all(sw.v == 0.0) and z == pytest.approx(0.0, abs=1e-9) and z_max > 0.05
+    pos, vel, acc = quintic_step(np.zeros(1), np.ones(1), np.zeros(1), np.ones(1), 1.0, 1e-6)
+    assert vel[0] == pytest.approx(1.0, abs=1e-4)  # starts from the current velocity
+
+
+def test_walk_in_place_44_steps(tmp_path):
+    """scenarios/walk_in_place.toml on the whole-body robot, through its [expect] table."""
+    assert main(["run", str(REPO_ROOT / "scenarios" / "walk_in_place.toml"), "--out",
+                 str(tmp_path)]) == 0
+    s = json.loads((tmp_path / "summary.json").read_text())
+    assert s["model"] == "mujoco" and s["fell"] is False and s["steps_taken"] == 44
+    assert s["landing_error_m"]["max"] < 0.01  # feet land within 1 cm of plan
+    assert s["planner"]["kept_previous"] == 0
+
+
+def test_lockstep_runs_are_bit_identical():
+    sc = load_scenario(REPO_ROOT / "scenarios" / "walk_in_place.toml")
+    sc = sc.model_copy(update={"duration": 2.0})
+    (a, ea), (b, eb) = run_mujoco(sc), run_mujoco(sc)
+    for name in ("p_ref", "p_mod", "virt", "feet", "xi_act"):
+        np.testing.assert_array_equal(getattr(a.trace, name), getattr(b.trace, name))
+    np.testing.assert_array_equal(ea.com, eb.com)
+    assert math.isfinite(float(ea.com[-1, 2]))
