@@ -21,8 +21,8 @@ class SwingParams(NamedTuple):
     """Shape of a swing."""
 
     height: float = 0.06  # [m] apex above the ground
-    move_start: float = 0.1  # fraction of single support before the foot moves horizontally
-    move_end: float = 0.85  # fraction at which it is above its landing point
+    move_start: float = 0.05  # fraction of single support before the foot moves horizontally
+    move_end: float = 0.95  # fraction at which it is above its landing point
 
 
 def quintic_step(p: np.ndarray, v: np.ndarray, a: np.ndarray, target: np.ndarray,
