@@ -128,7 +128,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         if model == "mujoco":
             from sim.wholebody import run_mujoco
 
-            result, extra = run_mujoco(scenario, progress=tick)
+            result, extra = run_mujoco(scenario, progress=tick, planner_mode=args.planner)
         else:
             from sim.lip import run_lip
 
@@ -139,6 +139,9 @@ def cmd_run(args: argparse.Namespace) -> int:
 
         summary["control_tick_ms"] = _stats(extra.tick_ms)
         summary["landing_error_m"] = _stats(extra.landing_error)
+        summary["planner"].update(mode=args.planner, process_faults=extra.planner_faults,
+                                  restarts=extra.planner_restarts,
+                                  latency_ms=_stats(extra.latency_ms))
         summary["rerun"] = "not written: the Rerun log is not built yet (issue #4)"
     out.mkdir(parents=True, exist_ok=True)
     write_summary(summary, out / "summary.json")
@@ -307,6 +310,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="whole-body MuJoCo robot or the paper's two-LIP error model "
                    "(default: the scenario's `model`, else mujoco)")
     p.add_argument("--no-log", action="store_true", help="do not write run.rrd")
+    p.add_argument("--planner", choices=("lockstep", "realtime", "inprocess"),
+                   default="lockstep", help="planner process mode (mujoco model; default "
+                   "lockstep: deterministic)")
     p.set_defaults(func=cmd_run)
 
     p = sub.add_parser("capability", help="bisect the largest survivable push at the start "

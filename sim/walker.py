@@ -40,9 +40,10 @@ class Walker:
     """Planner + desired LIP + gait bookkeeping (no MuJoCo, no actual state)."""
 
     def __init__(self, timing: Timing, options: Options, virt_rate: float,
-                 feet: tuple[Foot, Foot] = (Foot(0.0, HALF_WIDTH), Foot(0.0, -HALF_WIDTH))):
+                 feet: tuple[Foot, Foot] = (Foot(0.0, HALF_WIDTH), Foot(0.0, -HALF_WIDTH)),
+                 planner=None):
         self.timing, self.options, self.virt_rate = timing, options, virt_rate
-        self.planner = Planner(timing, options)
+        self.planner = planner if planner is not None else Planner(timing, options)
         self.feet = {LEFT: feet[0], RIGHT: feet[1]}
         mid = 0.5 * (feet[0].xy + feet[1].xy)
         self.des = LipState(mid.copy(), np.zeros(2))
@@ -100,11 +101,16 @@ class Walker:
     def _replan(self, t: float) -> None:
         plan = self.plan
         new = self.planner.plan(self.request(t))
-        self.replans.append(Replan(t, new.status, new.solve_ms, new.cycle_ms, new.iterations))
+        self._next_replan = t + REPLAN_PERIOD
+        if new is None:  # planner process: still computing (realtime) or a fault
+            if plan is None:
+                raise RuntimeError("the planner gave no first plan")
+            return
+        self.replans.append(Replan(new.t0, new.status, new.solve_ms, new.cycle_ms,
+                                   new.iterations))
         if new.status != "failed" or plan is None:
             self.plan = new
             self.plans.append((t, new))
-        self._next_replan = t + REPLAN_PERIOD
 
     def support(self) -> tuple[Foot, ...]:
         """The feet on the ground now."""

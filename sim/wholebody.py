@@ -33,6 +33,7 @@ from sim.estimator import ComEstimator
 from sim.ik import WholeBodyIK, yaw_between
 from sim.lip import RunResult, Trace, options_of, timing_of
 from sim.model import home_data, load_model
+from sim.planner_process import Mode, PlannerClient
 from sim.scenario import Scenario
 from sim.sensors import FootWrench, SensorMap
 from sim.swing import Swing
@@ -104,6 +105,9 @@ class WholeBodyTrace(NamedTuple):
     com_est: np.ndarray  # (N, 2) the estimator's CoM
     tick_ms: np.ndarray  # control-tick time (sensors + stabilizer + IK) [ms], planner excluded
     landing_error: np.ndarray  # (steps,) distance [m] of each touch-down from its foothold
+    planner_faults: int = 0  # planner process deaths or stalls (each followed by a restart)
+    planner_restarts: int = 0
+    latency_ms: np.ndarray = np.zeros(0)  # realtime mode: request -> plan applied [ms]
 
 
 def _desired_cops(walker: Walker, p_mod: np.ndarray, sole: Sole
@@ -126,11 +130,14 @@ def _desired_cops(walker: Walker, p_mod: np.ndarray, sole: Sole
 
 def run_mujoco(scenario: Scenario, progress: Callable[[float], None] | None = None,
                stabilizer_on: bool = True, shadows: bool = True, compliance_on: bool = True,
-               params: WholeBodyParams = WholeBodyParams()) -> tuple[RunResult, WholeBodyTrace]:
+               params: WholeBodyParams = WholeBodyParams(), planner_mode: Mode = "lockstep",
+               fault_at: float | None = None) -> tuple[RunResult, WholeBodyTrace]:
     """Run a scenario on the whole-body robot (planner in this process).
 
     ``stabilizer_on`` / ``compliance_on`` False switch off (36)-(37) or the ankle
-    damping control, for ablations and diagnosis.
+    damping control, for ablations and diagnosis. ``planner_mode``: see
+    :mod:`sim.planner_process`; ``fault_at`` kills the planner process at that
+    simulated time (fault injection: the run must go on).
     """
     wall0 = time.perf_counter()
     model = load_model()
@@ -145,7 +152,9 @@ def run_mujoco(scenario: Scenario, progress: Callable[[float], None] | None = No
     full_sole = Sole(margin=params.stab_margin)
     gains = Gains.from_poles(omega, params.alpha)
     com0 = data.subtree_com[1][:2].copy()
-    walker = Walker(timing, opts, gains.alpha, feet=(Foot(0.0, 0.09), Foot(0.0, -0.09)))
+    client = PlannerClient(timing, opts, planner_mode)
+    walker = Walker(timing, opts, gains.alpha, feet=(Foot(0.0, 0.09), Foot(0.0, -0.09)),
+                    planner=client)
     walker.des = walker.des._replace(x=com0.copy())
     compliance = FootCompliance(params.damping)
     swing: Swing | None = None
@@ -170,88 +179,100 @@ def run_mujoco(scenario: Scenario, progress: Callable[[float], None] | None = No
     tick_ms: list[float] = []
     landing_err: list[float] = []
     soles = {LEFT: model.site("left_sole_site").id, RIGHT: model.site("right_sole_site").id}
-    for k in range(n):
-        t = k * dt_c
-        while pending and pushes[pending[0]].t <= t + 1e-9:
-            i = pending.pop(0)
-            shadow_runs[i] = shadow(walker, t, 2.0 * timing.step_time, dt_c)
-        steps_before = walker.steps_taken
-        p_ref = walker.tick(t)
-        if walker.steps_taken > steps_before:  # a touch-down: true sole vs the foothold
-            side = timing.swing(walker.steps_taken - 1)
-            sole_xy = data.site_xpos[soles[side]][:2]
-            landing_err.append(float(np.linalg.norm(sole_xy - walker.feet[side].xy)))
-        tick0 = time.perf_counter()
-        r = sensors.read(data)
-        ph = walker.phase
-        if ph.kind == "ss":
-            weights = [1.0 if ph.stance == LEFT else 0.0, 1.0 if ph.stance == RIGHT else 0.0]
-        else:
-            fl, fr = r.left.force_z, r.right.force_z
-            weights = [fl, fr] if fl + fr > 1.0 else [0.5, 0.5]
-        x_est, v_est = estimator.update(r.quat, r.q, [walker.feet[LEFT].xy,
-                                                      walker.feet[RIGHT].xy], weights, dt_c)
-        dx = walker.des.x - x_est
-        dv = walker.des.v - v_est
-        poly = polygon(walker.support(), full_sole)
-        if stabilizer_on:
-            out = stabilize(gains, dx, dv, p_ref, poly)
-            virt, p_mod = out.virt, out.modified
-        else:
-            virt, p_mod = np.zeros(2), p_ref.copy()
-        walker.advance(virt, dt_c)
-        # feet
-        ph = walker.phase
-        cops = _desired_cops(walker, p_mod, full_sole) if compliance_on else \
-            {LEFT: None, RIGHT: None}
-        targets = {}
-        for side in (LEFT, RIGHT):
-            foot = walker.feet[side]
-            wrench = r.left if side == LEFT else r.right
-            if ph.kind == "ss" and side == -ph.stance:
-                if swing is None or swing_step != ph.step:
-                    swing, swing_step = Swing(np.array([foot.x, foot.y, foot.yaw]), ph.t0,
-                                              ph.t1), ph.step
-                goal = walker.plan.landing(ph.step) or foot
-                xyyaw, z = swing.step(t, np.array([goal.x, goal.y, goal.yaw]), dt_c)
-                compliance.update(side, wrench, None, dt_c)
-                targets[SIDE_NAME[side]] = (np.array([xyyaw[0], xyyaw[1], z]), xyyaw[2], 0.0, 0.0)
+    wall_start = time.perf_counter()
+    try:
+        for k in range(n):
+            t = k * dt_c
+            if fault_at is not None and t >= fault_at and client.process is not None:
+                client.process.kill()
+                fault_at = None
+            if planner_mode == "realtime":  # pace the simulation to the wall clock
+                ahead = t - (time.perf_counter() - wall_start)
+                if ahead > 0:
+                    time.sleep(ahead)
+            while pending and pushes[pending[0]].t <= t + 1e-9:
+                i = pending.pop(0)
+                shadow_runs[i] = shadow(walker, t, 2.0 * timing.step_time, dt_c)
+            steps_before = walker.steps_taken
+            p_ref = walker.tick(t)
+            if walker.steps_taken > steps_before:  # a touch-down: true sole vs the foothold
+                side = timing.swing(walker.steps_taken - 1)
+                sole_xy = data.site_xpos[soles[side]][:2]
+                landing_err.append(float(np.linalg.norm(sole_xy - walker.feet[side].xy)))
+            tick0 = time.perf_counter()
+            r = sensors.read(data)
+            ph = walker.phase
+            if ph.kind == "ss":
+                weights = [1.0 if ph.stance == LEFT else 0.0, 1.0 if ph.stance == RIGHT else 0.0]
             else:
-                roll, pitch = compliance.update(side, wrench, cops[side], dt_c)
-                targets[SIDE_NAME[side]] = (np.array([foot.x, foot.y, 0.0]), foot.yaw, roll,
-                                            pitch)
-        yaw = yaw_between(walker.feet[LEFT].yaw, walker.feet[RIGHT].yaw)
-        ik.solve(walker.des.x, targets, yaw, dt_c)
-        data.ctrl[:] = ik.joint_targets()
-        tick_ms.append(1e3 * (time.perf_counter() - tick0))
-        # record (true state for the log only)
-        com = data.subtree_com[1].copy()
-        mujoco.mj_subtreeVel(model, data)
-        com_vel = data.subtree_linvel[1].copy()
-        f = np.sum([p.force(t) for p in pushes], axis=0) if pushes else np.zeros(3)
-        rec["p_ref"][k], rec["p_mod"][k], rec["virt"][k], rec["dx"][k] = p_ref, p_mod, virt, dx
-        rec["xi_act"][k] = com[:2] + com_vel[:2] / omega
-        rec["xi_des"][k] = walker.des.dcm(omega)
-        rec["delta"][k] = walker.plan.delta
-        rec["p_meas"][k], rec["tilt"][k] = r.zmp, (r.roll, r.pitch)
-        force_rec[k], com_rec[k] = f, com
-        com_ik_rec[k], est_rec[k], des_rec[k] = ik.com_position(), x_est, walker.des.x
-        feet_rec[k] = [walker.feet[LEFT].xy, walker.feet[RIGHT].xy]
-        z_pelvis = data.xpos[pelvis][2]
-        tilt = math.acos(max(-1.0, min(1.0, data.xmat[torso][8])))
-        if z_pelvis < FALL_HEIGHT or tilt > FALL_TILT or not np.all(np.isfinite(data.qpos)):
-            fell, fall_time, last = True, t, k + 1
-            fall_reason = (f"pelvis at {z_pelvis:.2f} m (< {FALL_HEIGHT} m)" if z_pelvis
-                           < FALL_HEIGHT else f"trunk tilted {math.degrees(tilt):.0f} deg "
-                           f"(> {math.degrees(FALL_TILT):.0f})")
-            break
-        for _ in range(CONTROL_EVERY):
-            data.xfrc_applied[:] = 0.0
-            for p, b in zip(pushes, push_bodies, strict=True):
-                data.xfrc_applied[b, :3] += p.force(data.time)
-            mujoco.mj_step(model, data)
-        if progress is not None and k % 50 == 0:
-            progress(t)
+                fl, fr = r.left.force_z, r.right.force_z
+                weights = [fl, fr] if fl + fr > 1.0 else [0.5, 0.5]
+            x_est, v_est = estimator.update(r.quat, r.q, [walker.feet[LEFT].xy,
+                                                          walker.feet[RIGHT].xy], weights, dt_c)
+            dx = walker.des.x - x_est
+            dv = walker.des.v - v_est
+            poly = polygon(walker.support(), full_sole)
+            if stabilizer_on:
+                out = stabilize(gains, dx, dv, p_ref, poly)
+                virt, p_mod = out.virt, out.modified
+            else:
+                virt, p_mod = np.zeros(2), p_ref.copy()
+            walker.advance(virt, dt_c)
+            # feet
+            ph = walker.phase
+            cops = _desired_cops(walker, p_mod, full_sole) if compliance_on else \
+                {LEFT: None, RIGHT: None}
+            targets = {}
+            for side in (LEFT, RIGHT):
+                foot = walker.feet[side]
+                wrench = r.left if side == LEFT else r.right
+                if ph.kind == "ss" and side == -ph.stance:
+                    if swing is None or swing_step != ph.step:
+                        swing, swing_step = Swing(np.array([foot.x, foot.y, foot.yaw]), ph.t0,
+                                                  ph.t1), ph.step
+                    goal = walker.plan.landing(ph.step) or foot
+                    xyyaw, z = swing.step(t, np.array([goal.x, goal.y, goal.yaw]), dt_c)
+                    compliance.update(side, wrench, None, dt_c)
+                    targets[SIDE_NAME[side]] = (np.array([xyyaw[0], xyyaw[1], z]), xyyaw[2],
+                                                0.0, 0.0)
+                else:
+                    roll, pitch = compliance.update(side, wrench, cops[side], dt_c)
+                    targets[SIDE_NAME[side]] = (np.array([foot.x, foot.y, 0.0]), foot.yaw, roll,
+                                                pitch)
+            yaw = yaw_between(walker.feet[LEFT].yaw, walker.feet[RIGHT].yaw)
+            ik.solve(walker.des.x, targets, yaw, dt_c)
+            data.ctrl[:] = ik.joint_targets()
+            tick_ms.append(1e3 * (time.perf_counter() - tick0))
+            # record (true state for the log only)
+            com = data.subtree_com[1].copy()
+            mujoco.mj_subtreeVel(model, data)
+            com_vel = data.subtree_linvel[1].copy()
+            f = np.sum([p.force(t) for p in pushes], axis=0) if pushes else np.zeros(3)
+            rec["p_ref"][k], rec["p_mod"][k], rec["virt"][k], rec["dx"][k] = p_ref, p_mod, virt, dx
+            rec["xi_act"][k] = com[:2] + com_vel[:2] / omega
+            rec["xi_des"][k] = walker.des.dcm(omega)
+            rec["delta"][k] = walker.plan.delta
+            rec["p_meas"][k], rec["tilt"][k] = r.zmp, (r.roll, r.pitch)
+            force_rec[k], com_rec[k] = f, com
+            com_ik_rec[k], est_rec[k], des_rec[k] = ik.com_position(), x_est, walker.des.x
+            feet_rec[k] = [walker.feet[LEFT].xy, walker.feet[RIGHT].xy]
+            z_pelvis = data.xpos[pelvis][2]
+            tilt = math.acos(max(-1.0, min(1.0, data.xmat[torso][8])))
+            if z_pelvis < FALL_HEIGHT or tilt > FALL_TILT or not np.all(np.isfinite(data.qpos)):
+                fell, fall_time, last = True, t, k + 1
+                fall_reason = (f"pelvis at {z_pelvis:.2f} m (< {FALL_HEIGHT} m)" if z_pelvis
+                               < FALL_HEIGHT else f"trunk tilted {math.degrees(tilt):.0f} deg "
+                               f"(> {math.degrees(FALL_TILT):.0f})")
+                break
+            for _ in range(CONTROL_EVERY):
+                data.xfrc_applied[:] = 0.0
+                for p, b in zip(pushes, push_bodies, strict=True):
+                    data.xfrc_applied[b, :3] += p.force(data.time)
+                mujoco.mj_step(model, data)
+            if progress is not None and k % 50 == 0:
+                progress(t)
+    finally:
+        client.close()
     sl = slice(0, last)
     trace = Trace(np.arange(last) * dt_c, force_rec[sl],
                   *(rec[key][sl] for key in ("p_ref", "p_mod", "virt", "dx", "xi_act", "xi_des")),
@@ -261,4 +282,6 @@ def run_mujoco(scenario: Scenario, progress: Callable[[float], None] | None = No
     result = RunResult(trace, fell, fall_time, fall_reason, walker.steps_taken,
                        time.perf_counter() - wall0, walker.planner.solver_name,
                        float(np.sum(model.body_mass)))
+    extra = extra._replace(planner_faults=client.faults, planner_restarts=client.restarts,
+                           latency_ms=1e3 * np.array(client.latencies))
     return result, extra

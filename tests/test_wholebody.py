@@ -106,3 +106,12 @@ def test_lockstep_runs_are_bit_identical():
         np.testing.assert_array_equal(getattr(a.trace, name), getattr(b.trace, name))
     np.testing.assert_array_equal(ea.com, eb.com)
     assert math.isfinite(float(ea.com[-1, 2]))
+
+
+def test_killing_the_planner_process_does_not_stop_the_run():
+    sc = load_scenario(REPO_ROOT / "scenarios" / "walk_in_place.toml")
+    sc = sc.model_copy(update={"duration": 3.0})
+    run, extra = run_mujoco(sc, fault_at=1.5)
+    assert extra.planner_faults == 1 and extra.planner_restarts == 1
+    assert not run.fell and run.trace.t[-1] > 2.99  # it walked on, to the end
+    assert any(t > 1.6 for t, _ in run.trace.plans)  # and re-planned after the restart

@@ -1,0 +1,166 @@
+"""The planner in its own OS process, as in the paper's software system (its Fig. 6).
+
+The controller sends a :class:`planner.planner.Request` and receives a
+:class:`planner.planner.Plan` (NamedTuples of small numpy arrays, pickled over a
+``multiprocessing`` pipe). Modes:
+
+* ``lockstep`` (default): the simulation waits for each plan, so a run is
+  bit-for-bit reproducible;
+* ``realtime``: the controller never waits; a plan is applied when it arrives
+  (its latency is recorded) and the simulation is paced to the wall clock by the
+  caller;
+* ``inprocess``: no process, for debugging and profiling.
+
+Faults: if the planner process dies, or a lockstep reply does not come within
+``timeout``, the client counts a fault, kills and restarts the process, and
+returns nothing — the controller walks on the plan in force. A run never hangs.
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import time
+from multiprocessing.connection import Connection
+from typing import Literal
+
+from planner.gait import Timing
+from planner.planner import Options, Plan, Planner, Request
+
+Mode = Literal["lockstep", "realtime", "inprocess"]
+FIRST_TIMEOUT = 30.0  # [s] the first reply includes the child's imports and solver setup
+
+
+def _serve(conn: Connection, timing: Timing, options: Options) -> None:
+    """Child process: answer requests until the pipe closes."""
+    planner = Planner(timing, options)
+    while True:
+        try:
+            req = conn.recv()
+        except (EOFError, OSError):
+            return
+        if req is None:
+            return
+        try:
+            conn.send(planner.plan(req))
+        except (BrokenPipeError, OSError):  # the controller went away
+            return
+
+
+class PlannerClient:
+    """The controller's side: same ``plan`` / ``due`` / ``solver_name`` as a Planner.
+
+    ``plan`` returns None when there is no new plan (realtime: still computing; or a
+    fault); the caller then keeps the plan in force.
+    """
+
+    def __init__(self, timing: Timing, options: Options, mode: Mode = "lockstep",
+                 timeout: float = 2.0):
+        self.timing, self.options, self.mode, self.timeout = timing, options, mode, timeout
+        self._local = Planner(timing, options)  # due(); and the inprocess mode
+        self.faults = 0
+        self.restarts = 0
+        self.latencies: list[float] = []  # [s] realtime: request -> plan applied
+        self._proc: mp.process.BaseProcess | None = None
+        self._conn: Connection | None = None
+        self._sent: float | None = None  # wall time of the outstanding request
+        self._fresh = True
+        if mode != "inprocess":
+            self._start()
+
+    @property
+    def solver_name(self) -> str:
+        """Name of the QP backend."""
+        return self._local.solver_name
+
+    @property
+    def process(self) -> mp.process.BaseProcess | None:
+        """The planner process (None in-process)."""
+        return self._proc
+
+    def due(self, t: float) -> bool:
+        """Whether a re-plan at t is worth making (see Planner.due)."""
+        return self._local.due(t)
+
+    def _start(self) -> None:
+        ctx = mp.get_context("spawn")
+        ours, theirs = ctx.Pipe()
+        self._proc = ctx.Process(target=_serve, args=(theirs, self.timing, self.options),
+                                 daemon=True, name="pushsim-planner")
+        self._proc.start()
+        theirs.close()
+        self._conn = ours
+        self._sent = None
+        self._fresh = True
+
+    def _fault(self) -> None:
+        self.faults += 1
+        if self._proc is not None:
+            self._proc.kill()
+            self._proc.join(timeout=5.0)
+        if self._conn is not None:
+            self._conn.close()
+        self.restarts += 1
+        self._start()
+
+    def plan(self, req: Request) -> Plan | None:
+        """A plan for ``req`` (lockstep, inprocess) or the latest one to arrive (realtime).
+
+        Realtime waits like lockstep until the first plan has arrived: the controller
+        cannot start without one.
+        """
+        if self.mode == "inprocess":
+            return self._local.plan(req)
+        if self.mode == "lockstep" or self._fresh:
+            return self._blocking(req)
+        return self._latest(req)
+
+    def _blocking(self, req: Request) -> Plan | None:
+        assert self._conn is not None
+        try:
+            if self._sent is None:
+                self._conn.send(req)
+                self._sent = time.perf_counter()
+            if not self._conn.poll(FIRST_TIMEOUT if self._fresh else self.timeout):
+                self._fault()
+                return None
+            out = self._conn.recv()
+        except (EOFError, OSError):
+            self._fault()
+            return None
+        if self.mode == "realtime":
+            self.latencies.append(time.perf_counter() - self._sent)
+        self._sent = None
+        self._fresh = False
+        return out
+
+    def _latest(self, req: Request) -> Plan | None:
+        assert self._conn is not None
+        out = None
+        try:
+            if self._sent is not None and self._conn.poll(0):
+                out = self._conn.recv()
+                self.latencies.append(time.perf_counter() - self._sent)
+                self._sent = None
+            elif self._sent is not None and time.perf_counter() - self._sent > self.timeout:
+                self._fault()
+                return None
+            if self._sent is None:
+                self._conn.send(req)
+                self._sent = time.perf_counter()
+        except (EOFError, OSError):
+            self._fault()
+            return None
+        return out
+
+    def close(self) -> None:
+        """Stop the planner process."""
+        if self._conn is not None:
+            try:
+                self._conn.send(None)
+            except OSError:
+                pass
+            self._conn.close()
+        if self._proc is not None:
+            self._proc.join(timeout=2.0)
+            if self._proc.is_alive():
+                self._proc.kill()
