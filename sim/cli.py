@@ -139,10 +139,16 @@ def cmd_run(args: argparse.Namespace) -> int:
 
         summary["control_tick_ms"] = _stats(extra.tick_ms)
         summary["landing_error_m"] = _stats(extra.landing_error)
+        summary["landing_drift_m"] = _stats(extra.landing_drift)
         summary["planner"].update(mode=args.planner, process_faults=extra.planner_faults,
                                   restarts=extra.planner_restarts,
                                   latency_ms=_stats(extra.latency_ms))
-        summary["rerun"] = "not written: the Rerun log is not built yet (issue #4)"
+        if not args.no_log:
+            from sim.model import load_model
+            from sim.rerun_log import write_rrd
+
+            out.mkdir(parents=True, exist_ok=True)
+            write_rrd(out / "run.rrd", scenario, load_model(), result.trace, extra, extra.poses)
     out.mkdir(parents=True, exist_ok=True)
     write_summary(summary, out / "summary.json")
     figures = write_figures(result.trace, scenario, out / "figures", model)
@@ -286,6 +292,24 @@ def cmd_bench(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def cmd_view(args: argparse.Namespace) -> int:
+    """Open the Rerun viewer on a run folder's run.rrd (needs a display)."""
+    import os
+    import shutil
+    import subprocess
+
+    path = Path(args.run_dir)
+    rrd = path / "run.rrd" if path.is_dir() else path
+    if not rrd.is_file():
+        raise BadInput([f"{rrd}: no such file (runs write run.rrd unless --no-log)"])
+    if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        _err.print(f"no display here: copy {rrd} to a machine with one and run "
+                   f"`rerun {rrd.name}` (or serve it: `rerun --serve-web {rrd}`)")
+        return EXIT_NOT_BUILT
+    exe = shutil.which("rerun") or str(Path(sys.executable).parent / "rerun")
+    return subprocess.call([exe, str(rrd)])
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argparse tree of every subcommand."""
     parser = argparse.ArgumentParser(
@@ -314,6 +338,10 @@ def build_parser() -> argparse.ArgumentParser:
                    default="lockstep", help="planner process mode (mujoco model; default "
                    "lockstep: deterministic)")
     p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("view", help="open the Rerun viewer on a run (needs a display)")
+    p.add_argument("run_dir", metavar="RUN_DIR")
+    p.set_defaults(func=cmd_view)
 
     p = sub.add_parser("capability", help="bisect the largest survivable push at the start "
                        "of single support")

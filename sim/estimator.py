@@ -53,3 +53,11 @@ class ComEstimator:
             self.v = self.v + (raw - self.v) * (dt / (self.tc + dt))
         self.x = est
         return est, self.v.copy()
+
+    def sole_offset(self, stance: int, other: int) -> np.ndarray:
+        """Where sole ``other`` is seen from sole ``stance`` (xy [m], 0 left, 1 right).
+
+        From the last update's measured kinematics: where a foot touched down.
+        """
+        a, b = self.data.oMf[self.soles[stance]], self.data.oMf[self.soles[other]]
+        return (b.translation - a.translation)[:2].copy()

@@ -34,6 +34,7 @@ from sim.ik import WholeBodyIK, yaw_between
 from sim.lip import RunResult, Trace, options_of, timing_of
 from sim.model import home_data, load_model
 from sim.planner_process import Mode, PlannerClient
+from sim.rerun_log import POSE_EVERY
 from sim.scenario import Scenario
 from sim.sensors import FootWrench, SensorMap
 from sim.swing import Swing
@@ -63,7 +64,7 @@ class WholeBodyParams(NamedTuple):
 
     plan_margin: float = 0.03
     stab_margin: float = 0.01
-    alpha: float | None = None
+    alpha: float | None = 8.0
     damping: float = 150.0
     velocity_filter: float = 0.02
 
@@ -104,7 +105,9 @@ class WholeBodyTrace(NamedTuple):
     com_ik: np.ndarray  # (N, 3) the IK reference's CoM
     com_est: np.ndarray  # (N, 2) the estimator's CoM
     tick_ms: np.ndarray  # control-tick time (sensors + stabilizer + IK) [ms], planner excluded
-    landing_error: np.ndarray  # (steps,) distance [m] of each touch-down from its foothold
+    landing_error: np.ndarray  # (steps,) touch-down vs its foothold [m], seen from the stance foot
+    landing_drift: np.ndarray  # (steps,) true touch-down vs the planned foothold, world [m]
+    poses: tuple  # (t, xpos, xquat, xipos) of every body at 33 Hz, for the Rerun log
     planner_faults: int = 0  # planner process deaths or stalls (each followed by a restart)
     planner_restarts: int = 0
     latency_ms: np.ndarray = np.zeros(0)  # realtime mode: request -> plan applied [ms]
@@ -177,7 +180,10 @@ def run_mujoco(scenario: Scenario, progress: Callable[[float], None] | None = No
     fell, fall_time, fall_reason, last = False, None, None, n
     estimator = ComEstimator(params.velocity_filter)
     tick_ms: list[float] = []
+    pose_t: list[float] = []
+    pose_rec: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
     landing_err: list[float] = []
+    drift: list[float] = []
     soles = {LEFT: model.site("left_sole_site").id, RIGHT: model.site("right_sole_site").id}
     wall_start = time.perf_counter()
     try:
@@ -195,10 +201,14 @@ def run_mujoco(scenario: Scenario, progress: Callable[[float], None] | None = No
                 shadow_runs[i] = shadow(walker, t, 2.0 * timing.step_time, dt_c)
             steps_before = walker.steps_taken
             p_ref = walker.tick(t)
-            if walker.steps_taken > steps_before:  # a touch-down: true sole vs the foothold
+            if walker.steps_taken > steps_before:  # a touch-down: leg odometry re-bases it
                 side = timing.swing(walker.steps_taken - 1)
-                sole_xy = data.site_xpos[soles[side]][:2]
-                landing_err.append(float(np.linalg.norm(sole_xy - walker.feet[side].xy)))
+                planned = walker.feet[side]
+                idx = {LEFT: 0, RIGHT: 1}
+                seen = walker.feet[-side].xy + estimator.sole_offset(idx[-side], idx[side])
+                landing_err.append(float(np.linalg.norm(seen - planned.xy)))
+                drift.append(float(np.linalg.norm(data.site_xpos[soles[side]][:2] - planned.xy)))
+                walker.feet[side] = Foot(float(seen[0]), float(seen[1]), planned.yaw)
             tick0 = time.perf_counter()
             r = sensors.read(data)
             ph = walker.phase
@@ -256,6 +266,9 @@ def run_mujoco(scenario: Scenario, progress: Callable[[float], None] | None = No
             force_rec[k], com_rec[k] = f, com
             com_ik_rec[k], est_rec[k], des_rec[k] = ik.com_position(), x_est, walker.des.x
             feet_rec[k] = [walker.feet[LEFT].xy, walker.feet[RIGHT].xy]
+            if k % POSE_EVERY == 0:
+                pose_t.append(t)
+                pose_rec.append((data.xpos.copy(), data.xquat.copy(), data.xipos.copy()))
             z_pelvis = data.xpos[pelvis][2]
             tilt = math.acos(max(-1.0, min(1.0, data.xmat[torso][8])))
             if z_pelvis < FALL_HEIGHT or tilt > FALL_TILT or not np.all(np.isfinite(data.qpos)):
@@ -278,7 +291,10 @@ def run_mujoco(scenario: Scenario, progress: Callable[[float], None] | None = No
                   *(rec[key][sl] for key in ("p_ref", "p_mod", "virt", "dx", "xi_act", "xi_des")),
                   feet_rec[sl], rec["delta"][sl], walker.replans, walker.plans, shadow_runs)
     extra = WholeBodyTrace(rec["p_meas"][sl], com_rec[sl], rec["tilt"][sl], des_rec[sl],
-                           com_ik_rec[sl], est_rec[sl], np.array(tick_ms), np.array(landing_err))
+                           com_ik_rec[sl], est_rec[sl], np.array(tick_ms), np.array(landing_err),
+                           np.array(drift),
+                           (np.array(pose_t), *(np.array([p[i] for p in pose_rec])
+                                                for i in range(3))))
     result = RunResult(trace, fell, fall_time, fall_reason, walker.steps_taken,
                        time.perf_counter() - wall0, walker.planner.solver_name,
                        float(np.sum(model.body_mass)))

@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import json
 import math
+import subprocess
+import sys
+from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -96,6 +99,18 @@ def test_walk_in_place_44_steps(tmp_path):
     assert s["model"] == "mujoco" and s["fell"] is False and s["steps_taken"] == 44
     assert s["landing_error_m"]["max"] < 0.01  # feet land within 1 cm of plan
     assert s["planner"]["kept_previous"] == 0
+    rrd = tmp_path / "run.rrd"
+    rerun = str(Path(sys.executable).parent / "rerun")
+    assert subprocess.run([rerun, "rrd", "verify", str(rrd)], check=False,
+                          capture_output=True).returncode == 0
+    stats = subprocess.run([rerun, "rrd", "stats", str(rrd)], check=False, capture_output=True,
+                           text=True).stdout
+    for entity in ("/robot/pelvis", "/robot/left_foot", "/world/push", "/world/zmp/reference",
+                   "/world/zmp/measured", "/world/dcm", "/world/footsteps", "/world/support",
+                   "/plots/force/x", "/plots/inclination_error/y", "/plots/virtual_zmp/x",
+                   "/plots/zmp_x/modified", "/plots/footstep_change/x", "/plots/foot_x/left",
+                   "/plots/qp/solve_ms", "/plots/qp/status"):
+        assert entity in stats, entity
 
 
 def test_lockstep_runs_are_bit_identical():
