@@ -83,13 +83,19 @@ class FootCompliance:
         self.damping, self.recover, self.max_tilt = damping, recover, max_tilt
         self.tilt = {LEFT: np.zeros(2), RIGHT: np.zeros(2)}  # (roll, pitch) [rad]
 
-    def update(self, side: int, wrench: FootWrench, p_des: np.ndarray | None, dt: float
-               ) -> np.ndarray:
-        """Advance one foot's tilt by dt toward CoP ``p_des`` (None: relax); (roll, pitch)."""
+    def update(self, side: int, wrench: FootWrench, p_des: np.ndarray | None, dt: float,
+               yaw: float = 0.0) -> np.ndarray:
+        """Advance one foot's tilt by dt toward CoP ``p_des`` (None: relax); (roll, pitch).
+
+        Roll and pitch are about the foot's own axes, so the world-frame CoP error is
+        first turned by the foot's ``yaw``.
+        """
         th = self.tilt[side]
         rate = -th / self.recover
         if p_des is not None and wrench.loaded:
-            err = p_des - wrench.cop
+            c, s = math.cos(yaw), math.sin(yaw)
+            e = p_des - wrench.cop
+            err = np.array([c * e[0] + s * e[1], -s * e[0] + c * e[1]])
             rate = rate + wrench.force_z * np.array([-err[1], err[0]]) / self.damping
         self.tilt[side] = np.clip(th + rate * dt, -self.max_tilt, self.max_tilt)
         return self.tilt[side]
@@ -246,10 +252,10 @@ def run_mujoco(scenario: Scenario, progress: Callable[[float], None] | None = No
                     targets[SIDE_NAME[side]] = (np.array([xyyaw[0], xyyaw[1], z]), xyyaw[2],
                                                 0.0, 0.0)
                 else:
-                    roll, pitch = compliance.update(side, wrench, cops[side], dt_c)
+                    roll, pitch = compliance.update(side, wrench, cops[side], dt_c, foot.yaw)
                     targets[SIDE_NAME[side]] = (np.array([foot.x, foot.y, 0.0]), foot.yaw, roll,
                                                 pitch)
-            yaw = yaw_between(walker.feet[LEFT].yaw, walker.feet[RIGHT].yaw)
+            yaw = yaw_between(targets["left"][1], targets["right"][1])  # follows the swing
             ik.solve(walker.des.x, targets, yaw, dt_c)
             data.ctrl[:] = ik.joint_targets()
             tick_ms.append(1e3 * (time.perf_counter() - tick0))

@@ -91,14 +91,20 @@ def test_swing_lands_at_rest_on_a_moving_target():
     assert vel[0] == pytest.approx(1.0, abs=1e-4)  # starts from the current velocity
 
 
-def test_walk_in_place_44_steps(tmp_path):
-    """scenarios/walk_in_place.toml on the whole-body robot, through its [expect] table."""
-    assert main(["run", str(REPO_ROOT / "scenarios" / "walk_in_place.toml"), "--out",
-                 str(tmp_path)]) == 0
+MUJOCO_SCENARIOS = [p for p in sorted((REPO_ROOT / "scenarios").glob("*.toml"))
+                    if load_scenario(p).model == "mujoco"]
+
+
+@pytest.mark.parametrize("path", MUJOCO_SCENARIOS, ids=[p.stem for p in MUJOCO_SCENARIOS])
+def test_mujoco_scenario_expectations_hold(path, tmp_path):
+    """Every whole-body scenario runs as a test through its [expect] table, writing a run.rrd
+    that Rerun verifies and that holds the entities of issue #4."""
+    assert main(["run", str(path), "--out", str(tmp_path)]) == 0
     s = json.loads((tmp_path / "summary.json").read_text())
-    assert s["model"] == "mujoco" and s["fell"] is False and s["steps_taken"] == 44
-    assert s["landing_error_m"]["max"] < 0.01  # feet land within 1 cm of plan
-    assert s["planner"]["kept_previous"] == 0
+    assert s["model"] == "mujoco" and s["expectations"]["held"]
+    assert s["planner"]["kept_previous"] == 0 and s["planner"]["process_faults"] == 0
+    if s["steps_taken"]:
+        assert s["landing_error_m"]["max"] < 0.01  # no push: feet land within 1 cm of plan
     rrd = tmp_path / "run.rrd"
     rerun = str(Path(sys.executable).parent / "rerun")
     assert subprocess.run([rerun, "rrd", "verify", str(rrd)], check=False,
