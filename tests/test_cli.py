@@ -32,11 +32,22 @@ def test_model_info_json(capsys):
     assert info["joints"] == info["actuators"]
 
 
-def test_run_skeleton_says_what_is_missing(tmp_path, capsys):
+def test_run_default_scenario_says_it_is_not_written(tmp_path, capsys):
+    """Until paper_fig7.toml exists (issue #5), `pushsim run` says so and writes nothing."""
+    if (REPO_ROOT / "scenarios" / "paper_fig7.toml").exists():
+        pytest.skip("the default scenario exists")
     out = tmp_path / "out"
-    code = main(["run", str(REPO_ROOT / "scenarios" / "stand.toml"), "--out", str(out)])
-    assert code == 3
-    assert "not built" in capsys.readouterr().err
+    assert main(["run", "--out", str(out)]) == 3
+    assert "not written yet" in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_run_bad_scenario_is_exit_2_and_writes_nothing(tmp_path, capsys):
+    bad = tmp_path / "bad.toml"
+    bad.write_text('name = "x"\nduration = -1.0\n')
+    out = tmp_path / "out"
+    assert main(["run", str(bad), "--out", str(out)]) == 2
+    assert "duration" in capsys.readouterr().err
     assert not out.exists()
 
 
