@@ -11,6 +11,7 @@ import argparse
 import json
 import math
 import sys
+import time
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -124,6 +125,7 @@ def cmd_run(args: argparse.Namespace) -> int:
 
     out = _out_dir(args, scenario)
     extra = None
+    wall0 = time.perf_counter()
     with _progress(scenario) as tick:
         if model == "mujoco":
             from sim.wholebody import run_mujoco
@@ -149,6 +151,9 @@ def cmd_run(args: argparse.Namespace) -> int:
 
             out.mkdir(parents=True, exist_ok=True)
             write_rrd(out / "run.rrd", scenario, load_model(), result.trace, extra, extra.poses)
+        wall = time.perf_counter() - wall0  # the whole run, logging included
+        summary["wall_time"] = round(wall, 3)
+        summary["realtime_factor"] = round(summary["sim_time"] / wall, 3)
     out.mkdir(parents=True, exist_ok=True)
     write_summary(summary, out / "summary.json")
     figures = write_figures(result.trace, scenario, out / "figures", model)

@@ -64,6 +64,7 @@ class PlannerClient:
         self._conn: Connection | None = None
         self._sent: float | None = None  # wall time of the outstanding request
         self._fresh = True
+        self._result: Plan | None = None
         if mode != "inprocess":
             self._start()
 
@@ -114,10 +115,31 @@ class PlannerClient:
             return self._blocking(req)
         return self._latest(req)
 
-    def _blocking(self, req: Request) -> Plan | None:
+    def submit(self, req: Request) -> None:
+        """Start a re-plan (lockstep: sent to the process; in-process: computed now)."""
+        if self.mode == "inprocess":
+            self._result = self._local.plan(req)
+            return
         assert self._conn is not None
         try:
-            if self._sent is None:
+            self._conn.send(req)
+            self._sent = time.perf_counter()
+        except OSError:
+            self._fault()
+
+    def collect(self) -> Plan | None:
+        """The plan of the last submit (lockstep waits for it; None after a fault)."""
+        if self.mode == "inprocess":
+            out, self._result = self._result, None
+            return out
+        if self._sent is None:  # the submit itself failed
+            return None
+        return self._blocking(None)
+
+    def _blocking(self, req: Request | None) -> Plan | None:
+        assert self._conn is not None
+        try:
+            if self._sent is None and req is not None:
                 self._conn.send(req)
                 self._sent = time.perf_counter()
             if not self._conn.poll(FIRST_TIMEOUT if self._fresh else self.timeout):

@@ -55,6 +55,14 @@ class Walker:
         self.replans: list[Replan] = []
         self.plans: list[tuple[float, Plan]] = []
         self._next_replan = 0.0
+        # A planner with submit/collect (sim.planner_process, lockstep and in-process) is
+        # pipelined: a plan asked for at t is applied from t + plan_delay (one re-plan
+        # period), computed meanwhile in its process while the controller and the
+        # physics run — the paper's two-process timing, and still deterministic.
+        self.plan_delay = REPLAN_PERIOD
+        self._pipelined = hasattr(self.planner, "submit") and \
+            getattr(self.planner, "mode", "") != "realtime"
+        self._pending: float | None = None
 
     @property
     def omega(self) -> float:
@@ -66,6 +74,7 @@ class Walker:
         w = Walker.__new__(Walker)
         w.__dict__.update(self.__dict__)
         w.planner = Planner(self.timing, self.options)
+        w._pipelined, w._pending = False, None
         w.feet = dict(self.feet)
         w.replans, w.plans = [], []
         return w
@@ -81,10 +90,18 @@ class Walker:
                     self.phase.step, self.feet[-side])
                 self.steps_taken += 1
             self.phase = now
+        if self._pending is not None and t >= self._pending + self.plan_delay - 1e-9:
+            self._accept(self.planner.collect(), self._pending)
+            self._pending = None
         plan = self.plan
         due = plan is None or t >= self._next_replan - 1e-9 or plan.t0 < self.phase.t0
-        if due and self.planner.due(t):
-            self._replan(t)
+        if due and self._pending is None and self.planner.due(t):
+            if plan is not None and self._pipelined:
+                self.planner.submit(self.request(t))
+                self._pending = t
+                self._next_replan = t + REPLAN_PERIOD
+            else:
+                self._replan(t)
         assert self.plan is not None
         self.p_ref = self.plan.zmp(t)
         return self.p_ref
@@ -99,9 +116,11 @@ class Walker:
                        swing, self.virt, self.virt_rate)
 
     def _replan(self, t: float) -> None:
-        plan = self.plan
-        new = self.planner.plan(self.request(t))
         self._next_replan = t + REPLAN_PERIOD
+        self._accept(self.planner.plan(self.request(t)), t)
+
+    def _accept(self, new: Plan | None, t: float) -> None:
+        plan = self.plan
         if new is None:  # planner process: still computing (realtime) or a fault
             if plan is None:
                 raise RuntimeError("the planner gave no first plan")
