@@ -12,6 +12,8 @@ Tasks and what their weights trade (mink costs are per unit of task error):
 * CoM 100 /m in x and y (the desired LIP), 20 /m in z (constant height);
 * pelvis and torso orientation 10 /rad: upright, yaw between the feet;
 * posture 0.1 /rad (arms, head, grippers and, weakly, everything else at home).
+
+Limits: the joint ranges and 8 rad/s per joint.
 """
 
 from __future__ import annotations
@@ -25,6 +27,7 @@ import numpy as np
 from sim.model import HOME_KEY, load_model
 
 DT_IK = 0.002  # [s] 500 Hz
+MAX_JOINT_SPEED = 8.0  # [rad/s] joint velocity limit of the reference (drives of this class)
 
 
 def _se3(pos: np.ndarray, yaw: float, roll: float = 0.0, pitch: float = 0.0) -> mink.SE3:
@@ -49,7 +52,9 @@ class WholeBodyIK:
         self.posture = mink.PostureTask(self.model, cost=0.1)
         self.posture.set_target_from_configuration(self.cfg)
         self.tasks = [*self.feet.values(), self.com, self.pelvis, self.torso, self.posture]
-        self.limits = [mink.ConfigurationLimit(self.model)]
+        speeds = {self.model.joint(j).name: MAX_JOINT_SPEED for j in range(1, self.model.njnt)}
+        self.limits = [mink.ConfigurationLimit(self.model),
+                       mink.VelocityLimit(self.model, speeds)]
         data = self.cfg.data
         self.com_height = float(data.subtree_com[1][2])
         self.home = self.cfg.q.copy()

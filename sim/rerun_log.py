@@ -7,8 +7,9 @@ loop nothing but storing body poses at 33 Hz. Entities (timeline ``sim_time``):
   as primitives (MuJoCo has no Rerun importer);
 * ``world/push``: the push force as an arrow at the body it acts on (1 mm per N);
 * ``world/zmp/{reference,modified,measured}``, ``world/dcm``, ``world/com``: ground
-  projections; ``world/support``: the support polygon; ``world/footsteps``: the
-  plan in force's footsteps as sole rectangles;
+  projections; ``world/support``: the support polygon; ``world/footsteps/modified``
+  and ``.../nominal``: the plan in force's footsteps as sole rectangles, after and
+  before its footstep change;
 * ``plots/...``: the paper's Fig. 7 series — force, inclination error, virtual ZMP,
   ZMP x and y (reference, modified, measured), footstep change, foot x — and the QP's
   solve time and status (0 solved, 1 relaxed, 2 failed).
@@ -146,12 +147,21 @@ def write_rrd(path: Path, scenario, model: mujoco.MjModel, trace, extra, poses) 
         while j + 1 < len(plans) and plans[j + 1][0] <= tk:
             j += 1
         if plans:
-            strips = []
-            for fs in plans[j][1].footsteps:
+            plan = plans[j][1]
+            moved, nominal = [], []
+            for fs in plan.footsteps:
                 c = corners(fs.foot, sole)
-                strips.append(np.c_[np.vstack([c, c[:1]]), np.full(5, 0.003)])
-            rec.log("world/footsteps", rr.LineStrips3D(strips or np.zeros((0, 2, 3)),
-                                                       colors=[(30, 120, 255)]))
+                moved.append(np.c_[np.vstack([c, c[:1]]), np.full(5, 0.003)])
+                changed = plan.changed_step is not None and fs.step >= plan.changed_step
+                base = Foot(fs.foot.x - plan.delta[0], fs.foot.y - plan.delta[1], fs.foot.yaw) \
+                    if changed else fs.foot
+                c = corners(base, sole)
+                nominal.append(np.c_[np.vstack([c, c[:1]]), np.full(5, 0.002)])
+            empty = np.zeros((0, 2, 3))
+            rec.log("world/footsteps/modified", rr.LineStrips3D(moved or empty,
+                                                                colors=[(30, 120, 255)]))
+            rec.log("world/footsteps/nominal", rr.LineStrips3D(nominal or empty,
+                                                               colors=[(150, 150, 150)]))
     rec.flush()
     rec.disconnect()
     return path

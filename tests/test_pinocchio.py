@@ -93,3 +93,25 @@ def test_quat_to_matrix_matches_mujoco():
         mat = np.zeros(9)
         mujoco.mju_quat2Mat(mat, quat)
         np.testing.assert_allclose(quat_to_matrix(quat), mat.reshape(3, 3), atol=1e-14)
+
+
+def test_centroidal_quantities_agree(model, pmodel):
+    """CoM Jacobian and centroidal momentum (what the whole-body loop takes from Pinocchio)."""
+    rng = np.random.default_rng(7)
+    pdata = pmodel.createData()
+    pelvis = model.body("pelvis").id
+    for _ in range(3):
+        qpos, qvel = random_state(model, rng)
+        data = mujoco.MjData(model)
+        data.qpos[:], data.qvel[:] = qpos, qvel
+        mujoco.mj_forward(model, data)
+        mujoco.mj_subtreeVel(model, data)
+        q, v = mj_to_pin_q(qpos), mj_to_pin_v(qpos, qvel)
+        hg = pin.computeCentroidalMomentum(pmodel, pdata, q, v)
+        mass = model.body_subtreemass[pelvis]
+        np.testing.assert_allclose(hg.linear, mass * data.subtree_linvel[pelvis], atol=1e-8)
+        np.testing.assert_allclose(hg.angular, data.subtree_angmom[pelvis], atol=1e-8)
+        jac = np.zeros((3, model.nv))
+        mujoco.mj_jacSubtreeCom(model, data, jac, pelvis)
+        jp = pin.jacobianCenterOfMass(pmodel, pdata, q)
+        np.testing.assert_allclose(jp @ v, jac @ qvel, atol=1e-9)  # same CoM velocity

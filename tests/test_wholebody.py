@@ -18,6 +18,7 @@ from sim.ik import WholeBodyIK
 from sim.model import REPO_ROOT, home_data, load_model
 from sim.scenario import load_scenario
 from sim.sensors import SensorMap
+from sim.summary import build_summary
 from sim.swing import Swing, quintic_step
 from sim.wholebody import run_mujoco
 
@@ -112,7 +113,8 @@ def test_mujoco_scenario_expectations_hold(path, tmp_path):
     stats = subprocess.run([rerun, "rrd", "stats", str(rrd)], check=False, capture_output=True,
                            text=True).stdout
     for entity in ("/robot/pelvis", "/robot/left_foot", "/world/push", "/world/zmp/reference",
-                   "/world/zmp/measured", "/world/dcm", "/world/footsteps", "/world/support",
+                   "/world/zmp/measured", "/world/dcm", "/world/footsteps/modified",
+                   "/world/footsteps/nominal", "/world/support",
                    "/plots/force/x", "/plots/inclination_error/y", "/plots/virtual_zmp/x",
                    "/plots/zmp_x/modified", "/plots/footstep_change/x", "/plots/foot_x/left",
                    "/plots/qp/solve_ms", "/plots/qp/status"):
@@ -127,6 +129,11 @@ def test_lockstep_runs_are_bit_identical():
         np.testing.assert_array_equal(getattr(a.trace, name), getattr(b.trace, name))
     np.testing.assert_array_equal(ea.com, eb.com)
     assert math.isfinite(float(ea.com[-1, 2]))
+    sa, sb = (build_summary(sc, "mujoco", r, 1.0) for r in (a, b))
+    for s in (sa, sb):  # wall-clock fields are the only ones allowed to differ
+        for key in ("qp_solve_ms", "cycle_ms"):
+            s["planner"].pop(key)
+    assert sa == sb
 
 
 def test_killing_the_planner_process_does_not_stop_the_run():
