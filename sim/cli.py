@@ -156,7 +156,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         summary["realtime_factor"] = round(summary["sim_time"] / wall, 3)
     out.mkdir(parents=True, exist_ok=True)
     write_summary(summary, out / "summary.json")
-    figures = write_figures(result.trace, scenario, out / "figures", model)
+    figures = write_figures(result.trace, scenario, out / "figures", model,
+                            None if extra is None else extra.p_meas)
     _report(summary, out, figures)
     return EXIT_OK if summary["expectations"]["held"] else EXIT_EXPECTATION
 

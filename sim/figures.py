@@ -21,7 +21,7 @@ from planner.support import Foot, Sole, corners  # noqa: E402
 _AXES = ("x", "y")
 
 
-def _panels(trace, k: np.ndarray, pushes, title: str):
+def _panels(trace, k: np.ndarray, pushes, title: str, measured: np.ndarray | None = None):
     t = trace.t[k]
     fig, ax = plt.subplots(7, 1, figsize=(10, 15), sharex=True)
     ax[0].plot(t, trace.force[k, 0], label="x")
@@ -35,6 +35,8 @@ def _panels(trace, k: np.ndarray, pushes, title: str):
     for i, a in enumerate(_AXES):
         ax[3 + i].plot(t, trace.p_ref[k, i], label="reference (plan)")
         ax[3 + i].plot(t, trace.p_mod[k, i], label="modified (saturated)", alpha=0.8)
+        if measured is not None:
+            ax[3 + i].plot(t, measured[k, i], label="measured (F/T)", alpha=0.6, lw=0.8)
         ax[3 + i].set_ylabel(f"ZMP {a} [m]")
     ax[5].plot(t, trace.delta[k, 0], label="Δx_foot")
     ax[5].plot(t, trace.delta[k, 1], label="Δy_foot")
@@ -54,12 +56,17 @@ def _panels(trace, k: np.ndarray, pushes, title: str):
     return fig
 
 
-def write_figures(trace, scenario, out: Path, model: str) -> list[Path]:
-    """Write the run's figures into ``out`` (created); returns the paths."""
+def write_figures(trace, scenario, out: Path, model: str,
+                  measured: np.ndarray | None = None) -> list[Path]:
+    """Write the run's figures into ``out`` (created); returns the paths.
+
+    ``measured``: the ZMP the F/T sensors measured (whole-body runs), drawn with the
+    reference and modified ZMP.
+    """
     out.mkdir(parents=True, exist_ok=True)
     paths = []
     everything = np.ones(len(trace.t), bool)
-    fig = _panels(trace, everything, scenario.push, f"{scenario.name} ({model})")
+    fig = _panels(trace, everything, scenario.push, f"{scenario.name} ({model})", measured)
     paths.append(out / "timeseries.png")
     fig.savefig(paths[-1], dpi=80)
     plt.close(fig)
@@ -68,7 +75,7 @@ def write_figures(trace, scenario, out: Path, model: str) -> list[Path]:
         if not np.any(k):
             continue
         fig = _panels(trace, k, (p,), f"{scenario.name}: push {i} at t = {p.t:g} s, "
-                      f"{p.magnitude:g} N·s")
+                      f"{p.magnitude:g} N·s", measured)
         paths.append(out / f"push_{i}.png")
         fig.savefig(paths[-1], dpi=80)
         plt.close(fig)
@@ -77,7 +84,10 @@ def write_figures(trace, scenario, out: Path, model: str) -> list[Path]:
 
 
 def _topview(trace, scenario, path: Path) -> Path:
-    fig, ax = plt.subplots(figsize=(8, 8))
+    pts = np.concatenate([trace.feet.reshape(-1, 2), trace.p_ref])
+    span = np.ptp(pts, axis=0) + 0.4
+    width = 10.0
+    fig, ax = plt.subplots(figsize=(width, float(np.clip(width * span[1] / span[0], 2.5, 10)) + 1))
     sole = Sole()
     seen = set()
     for side, color in ((0, "tab:blue"), (1, "tab:red")):
@@ -95,7 +105,7 @@ def _topview(trace, scenario, path: Path) -> Path:
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.0, 1.0))
     ax.set_title(f"{scenario.name}: footsteps (blue left, red right), ZMP, DCM")
     fig.tight_layout()
     fig.savefig(path, dpi=80)
