@@ -137,11 +137,123 @@ def _desired_cops(walker: Walker, p_mod: np.ndarray, sole: Sole
     return out
 
 
+class Controller:
+    """The robot's controller for one control tick: sense, stabilize, place the feet, IK.
+
+    It reads only sensors (:class:`sim.sensors.SensorMap`) and writes only joint
+    targets; the true state never reaches it.
+    """
+
+    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, scenario: Scenario,
+                 params: WholeBodyParams, planner_mode: Mode, stabilizer_on: bool,
+                 compliance_on: bool):
+        self.sensors = SensorMap(model)
+        self.ik = WholeBodyIK()
+        self.omega = math.sqrt(G / self.ik.com_height)
+        self.timing = timing_of(scenario)
+        opts = options_of(scenario, self.omega, sole=Sole(margin=params.plan_margin))
+        self.sole = Sole(margin=params.stab_margin)
+        self.gains = Gains.from_poles(self.omega, params.alpha)
+        self.client = PlannerClient(self.timing, opts, planner_mode)
+        self.walker = Walker(self.timing, opts, self.gains.alpha,
+                             feet=(Foot(0.0, 0.09), Foot(0.0, -0.09)), planner=self.client)
+        self.walker.des = self.walker.des._replace(x=data.subtree_com[1][:2].copy())
+        self.estimator = ComEstimator(params.velocity_filter)
+        self.compliance = FootCompliance(params.damping)
+        self.swing: Swing | None = None
+        self.swing_step: int | None = None
+        self.stabilizer_on, self.compliance_on = stabilizer_on, compliance_on
+        self.landing_error: list[float] = []
+        self.tick_ms: list[float] = []
+
+    def step(self, t: float, data: mujoco.MjData, dt: float) -> dict:
+        """One control tick at time t; sets ``data.ctrl``; returns what it decided."""
+        walker = self.walker
+        steps_before = walker.steps_taken
+        p_ref = walker.tick(t)
+        if walker.steps_taken > steps_before:
+            self._rebase()
+        tick0 = time.perf_counter()
+        r = self.sensors.read(data)
+        x_est, v_est = self.estimator.update(
+            r.quat, r.q, [walker.feet[LEFT].xy, walker.feet[RIGHT].xy], self._weights(r), dt)
+        dx, dv = walker.des.x - x_est, walker.des.v - v_est
+        if self.stabilizer_on:
+            out = stabilize(self.gains, dx, dv, p_ref, polygon(walker.support(), self.sole))
+            virt, p_mod = out.virt, out.modified
+        else:
+            virt, p_mod = np.zeros(2), p_ref.copy()
+        walker.advance(virt, dt)
+        targets = self._feet(t, r, p_mod, dt)
+        yaw = yaw_between(targets["left"][1], targets["right"][1])  # follows the swing
+        self.ik.solve(walker.des.x, targets, yaw, dt)
+        data.ctrl[:] = self.ik.joint_targets()
+        self.tick_ms.append(1e3 * (time.perf_counter() - tick0))
+        return {"p_ref": p_ref, "p_mod": p_mod, "virt": virt, "dx": dx, "x_est": x_est,
+                "readings": r}
+
+    def _rebase(self) -> None:
+        """Leg odometry at a touch-down: the foot is where the kinematics see it."""
+        walker = self.walker
+        side = self.timing.swing(walker.steps_taken - 1)
+        planned = walker.feet[side]
+        idx = {LEFT: 0, RIGHT: 1}
+        seen = walker.feet[-side].xy + self.estimator.sole_offset(idx[-side], idx[side])
+        self.landing_error.append(float(np.linalg.norm(seen - planned.xy)))
+        walker.feet[side] = Foot(float(seen[0]), float(seen[1]), planned.yaw)
+
+    def _weights(self, r) -> list[float]:
+        """How much each foot anchors the CoM estimate: the stance foot, or by load."""
+        ph = self.walker.phase
+        if ph.kind == "ss":
+            return [float(ph.stance == LEFT), float(ph.stance == RIGHT)]
+        fl, fr = r.left.force_z, r.right.force_z
+        return [fl, fr] if fl + fr > 1.0 else [0.5, 0.5]
+
+    def _feet(self, t: float, r, p_mod: np.ndarray, dt: float) -> dict:
+        """IK targets of both soles: stance feet tilted by the damping control, the swing."""
+        walker = self.walker
+        ph = walker.phase
+        cops = _desired_cops(walker, p_mod, self.sole) if self.compliance_on else \
+            {LEFT: None, RIGHT: None}
+        targets = {}
+        for side in (LEFT, RIGHT):
+            foot = walker.feet[side]
+            wrench = r.left if side == LEFT else r.right
+            if ph.kind == "ss" and side == -ph.stance:
+                if self.swing is None or self.swing_step != ph.step:
+                    self.swing = Swing(np.array([foot.x, foot.y, foot.yaw]), ph.t0, ph.t1)
+                    self.swing_step = ph.step
+                goal = walker.plan.landing(ph.step) or foot
+                xyyaw, z = self.swing.step(t, np.array([goal.x, goal.y, goal.yaw]), dt)
+                self.compliance.update(side, wrench, None, dt)
+                targets[SIDE_NAME[side]] = (np.array([xyyaw[0], xyyaw[1], z]), xyyaw[2],
+                                            0.0, 0.0)
+            else:
+                roll, pitch = self.compliance.update(side, wrench, cops[side], dt, foot.yaw)
+                targets[SIDE_NAME[side]] = (np.array([foot.x, foot.y, 0.0]), foot.yaw, roll,
+                                            pitch)
+        return targets
+
+
+def _fall(model: mujoco.MjModel, data: mujoco.MjData) -> str | None:
+    """The fall criterion on the true state: why it fell, or None."""
+    z = data.xpos[model.body("pelvis").id][2]
+    tilt = math.acos(max(-1.0, min(1.0, data.xmat[model.body("torso").id][8])))
+    if not np.all(np.isfinite(data.qpos)):
+        return "state not finite"
+    if z < FALL_HEIGHT:
+        return f"pelvis at {z:.2f} m (< {FALL_HEIGHT} m)"
+    if tilt > FALL_TILT:
+        return f"trunk tilted {math.degrees(tilt):.0f} deg (> {math.degrees(FALL_TILT):.0f})"
+    return None
+
+
 def run_mujoco(scenario: Scenario, progress: Callable[[float], None] | None = None,
                stabilizer_on: bool = True, shadows: bool = True, compliance_on: bool = True,
                params: WholeBodyParams = WholeBodyParams(), planner_mode: Mode = "lockstep",
                fault_at: float | None = None) -> tuple[RunResult, WholeBodyTrace]:
-    """Run a scenario on the whole-body robot (planner in this process).
+    """Run a scenario on the whole-body robot.
 
     ``stabilizer_on`` / ``compliance_on`` False switch off (36)-(37) or the ankle
     damping control, for ablations and diagnosis. ``planner_mode``: see
@@ -152,136 +264,62 @@ def run_mujoco(scenario: Scenario, progress: Callable[[float], None] | None = No
     model = load_model()
     data = home_data(model)
     mujoco.mj_forward(model, data)
-    sensors = SensorMap(model)
-    ik = WholeBodyIK()
-    h = ik.com_height
-    omega = math.sqrt(G / h)
-    timing = timing_of(scenario)
-    opts = options_of(scenario, omega, sole=Sole(margin=params.plan_margin))
-    full_sole = Sole(margin=params.stab_margin)
-    gains = Gains.from_poles(omega, params.alpha)
-    com0 = data.subtree_com[1][:2].copy()
-    client = PlannerClient(timing, opts, planner_mode)
-    walker = Walker(timing, opts, gains.alpha, feet=(Foot(0.0, 0.09), Foot(0.0, -0.09)),
-                    planner=client)
-    walker.des = walker.des._replace(x=com0.copy())
-    compliance = FootCompliance(params.damping)
-    swing: Swing | None = None
-    swing_step = None
+    ctl = Controller(model, data, scenario, params, planner_mode, stabilizer_on,
+                     compliance_on)
+    walker, omega = ctl.walker, ctl.omega
     dt_c = CONTROL_EVERY * model.opt.timestep
     n = int(round(scenario.duration / dt_c))
     pushes = scenario.push
     push_bodies = [model.body(p.body).id for p in pushes]
     pending = list(range(len(pushes))) if shadows else []
     shadow_runs: dict[int, tuple] = {}
-    pelvis, torso = model.body("pelvis").id, model.body("torso").id
     rec = {k: np.full((n, 2), np.nan) for k in ("p_ref", "p_mod", "virt", "dx", "xi_act",
-                                                "xi_des", "delta", "p_meas", "tilt")}
-    force_rec = np.zeros((n, 3))
+                                                "xi_des", "delta", "p_meas", "tilt", "est",
+                                                "des")}
+    rec3 = {k: np.zeros((n, 3)) for k in ("force", "com", "com_ik")}
     feet_rec = np.zeros((n, 2, 2))
-    com_rec = np.zeros((n, 3))
-    com_ik_rec = np.zeros((n, 3))
-    est_rec = np.zeros((n, 2))
-    des_rec = np.zeros((n, 2))
     fell, fall_time, fall_reason, last = False, None, None, n
-    estimator = ComEstimator(params.velocity_filter)
-    tick_ms: list[float] = []
-    pose_t: list[float] = []
-    pose_rec: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
-    landing_err: list[float] = []
+    poses: list[tuple[float, np.ndarray, np.ndarray, np.ndarray]] = []
     drift: list[float] = []
     soles = {LEFT: model.site("left_sole_site").id, RIGHT: model.site("right_sole_site").id}
     wall_start = time.perf_counter()
     try:
         for k in range(n):
             t = k * dt_c
-            if fault_at is not None and t >= fault_at and client.process is not None:
-                client.process.kill()
+            if fault_at is not None and t >= fault_at and ctl.client.process is not None:
+                ctl.client.process.kill()
                 fault_at = None
             if planner_mode == "realtime":  # pace the simulation to the wall clock
-                ahead = t - (time.perf_counter() - wall_start)
-                if ahead > 0:
-                    time.sleep(ahead)
-            while pending and pushes[pending[0]].t <= t + 1e-9:
+                time.sleep(max(0.0, t - (time.perf_counter() - wall_start)))
+            while pending and pushes[pending[0]].t <= t + 1e-9:  # fork before the push acts
                 i = pending.pop(0)
-                shadow_runs[i] = shadow(walker, t, 2.0 * timing.step_time, dt_c)
+                shadow_runs[i] = shadow(walker, t, 2.0 * ctl.timing.step_time, dt_c)
             steps_before = walker.steps_taken
-            p_ref = walker.tick(t)
-            if walker.steps_taken > steps_before:  # a touch-down: leg odometry re-bases it
-                side = timing.swing(walker.steps_taken - 1)
-                planned = walker.feet[side]
-                idx = {LEFT: 0, RIGHT: 1}
-                seen = walker.feet[-side].xy + estimator.sole_offset(idx[-side], idx[side])
-                landing_err.append(float(np.linalg.norm(seen - planned.xy)))
-                drift.append(float(np.linalg.norm(data.site_xpos[soles[side]][:2] - planned.xy)))
-                walker.feet[side] = Foot(float(seen[0]), float(seen[1]), planned.yaw)
-            tick0 = time.perf_counter()
-            r = sensors.read(data)
-            ph = walker.phase
-            if ph.kind == "ss":
-                weights = [1.0 if ph.stance == LEFT else 0.0, 1.0 if ph.stance == RIGHT else 0.0]
-            else:
-                fl, fr = r.left.force_z, r.right.force_z
-                weights = [fl, fr] if fl + fr > 1.0 else [0.5, 0.5]
-            x_est, v_est = estimator.update(r.quat, r.q, [walker.feet[LEFT].xy,
-                                                          walker.feet[RIGHT].xy], weights, dt_c)
-            dx = walker.des.x - x_est
-            dv = walker.des.v - v_est
-            poly = polygon(walker.support(), full_sole)
-            if stabilizer_on:
-                out = stabilize(gains, dx, dv, p_ref, poly)
-                virt, p_mod = out.virt, out.modified
-            else:
-                virt, p_mod = np.zeros(2), p_ref.copy()
-            walker.advance(virt, dt_c)
-            # feet
-            ph = walker.phase
-            cops = _desired_cops(walker, p_mod, full_sole) if compliance_on else \
-                {LEFT: None, RIGHT: None}
-            targets = {}
-            for side in (LEFT, RIGHT):
-                foot = walker.feet[side]
-                wrench = r.left if side == LEFT else r.right
-                if ph.kind == "ss" and side == -ph.stance:
-                    if swing is None or swing_step != ph.step:
-                        swing, swing_step = Swing(np.array([foot.x, foot.y, foot.yaw]), ph.t0,
-                                                  ph.t1), ph.step
-                    goal = walker.plan.landing(ph.step) or foot
-                    xyyaw, z = swing.step(t, np.array([goal.x, goal.y, goal.yaw]), dt_c)
-                    compliance.update(side, wrench, None, dt_c)
-                    targets[SIDE_NAME[side]] = (np.array([xyyaw[0], xyyaw[1], z]), xyyaw[2],
-                                                0.0, 0.0)
-                else:
-                    roll, pitch = compliance.update(side, wrench, cops[side], dt_c, foot.yaw)
-                    targets[SIDE_NAME[side]] = (np.array([foot.x, foot.y, 0.0]), foot.yaw, roll,
-                                                pitch)
-            yaw = yaw_between(targets["left"][1], targets["right"][1])  # follows the swing
-            ik.solve(walker.des.x, targets, yaw, dt_c)
-            data.ctrl[:] = ik.joint_targets()
-            tick_ms.append(1e3 * (time.perf_counter() - tick0))
-            # record (true state for the log only)
-            com = data.subtree_com[1].copy()
+            out = ctl.step(t, data, dt_c)
+            if walker.steps_taken > steps_before:  # true touch-down vs the planned foothold
+                side = ctl.timing.swing(walker.steps_taken - 1)
+                planned = walker.plan.landing(walker.steps_taken - 1) or walker.feet[side]
+                drift.append(float(np.linalg.norm(data.site_xpos[soles[side]][:2] -
+                                                  planned.xy)))
+            # record (the true state for the log and the verdict only)
             mujoco.mj_subtreeVel(model, data)
-            com_vel = data.subtree_linvel[1].copy()
-            f = np.sum([p.force(t) for p in pushes], axis=0) if pushes else np.zeros(3)
-            rec["p_ref"][k], rec["p_mod"][k], rec["virt"][k], rec["dx"][k] = p_ref, p_mod, virt, dx
-            rec["xi_act"][k] = com[:2] + com_vel[:2] / omega
+            com = data.subtree_com[1].copy()
+            r = out["readings"]
+            for key in ("p_ref", "p_mod", "virt", "dx"):
+                rec[key][k] = out[key]
+            rec["xi_act"][k] = com[:2] + data.subtree_linvel[1][:2] / omega
             rec["xi_des"][k] = walker.des.dcm(omega)
             rec["delta"][k] = walker.plan.delta
             rec["p_meas"][k], rec["tilt"][k] = r.zmp, (r.roll, r.pitch)
-            force_rec[k], com_rec[k] = f, com
-            com_ik_rec[k], est_rec[k], des_rec[k] = ik.com_position(), x_est, walker.des.x
+            rec["est"][k], rec["des"][k] = out["x_est"], walker.des.x
+            rec3["force"][k] = np.sum([p.force(t) for p in pushes], axis=0) if pushes else 0.0
+            rec3["com"][k], rec3["com_ik"][k] = com, ctl.ik.com_position()
             feet_rec[k] = [walker.feet[LEFT].xy, walker.feet[RIGHT].xy]
             if k % POSE_EVERY == 0:
-                pose_t.append(t)
-                pose_rec.append((data.xpos.copy(), data.xquat.copy(), data.xipos.copy()))
-            z_pelvis = data.xpos[pelvis][2]
-            tilt = math.acos(max(-1.0, min(1.0, data.xmat[torso][8])))
-            if z_pelvis < FALL_HEIGHT or tilt > FALL_TILT or not np.all(np.isfinite(data.qpos)):
+                poses.append((t, data.xpos.copy(), data.xquat.copy(), data.xipos.copy()))
+            fall_reason = _fall(model, data)
+            if fall_reason is not None:
                 fell, fall_time, last = True, t, k + 1
-                fall_reason = (f"pelvis at {z_pelvis:.2f} m (< {FALL_HEIGHT} m)" if z_pelvis
-                               < FALL_HEIGHT else f"trunk tilted {math.degrees(tilt):.0f} deg "
-                               f"(> {math.degrees(FALL_TILT):.0f})")
                 break
             for _ in range(CONTROL_EVERY):
                 data.xfrc_applied[:] = 0.0
@@ -291,19 +329,17 @@ def run_mujoco(scenario: Scenario, progress: Callable[[float], None] | None = No
             if progress is not None and k % 50 == 0:
                 progress(t)
     finally:
-        client.close()
+        ctl.client.close()
     sl = slice(0, last)
-    trace = Trace(np.arange(last) * dt_c, force_rec[sl],
+    trace = Trace(np.arange(last) * dt_c, rec3["force"][sl],
                   *(rec[key][sl] for key in ("p_ref", "p_mod", "virt", "dx", "xi_act", "xi_des")),
                   feet_rec[sl], rec["delta"][sl], walker.replans, walker.plans, shadow_runs)
-    extra = WholeBodyTrace(rec["p_meas"][sl], com_rec[sl], rec["tilt"][sl], des_rec[sl],
-                           com_ik_rec[sl], est_rec[sl], np.array(tick_ms), np.array(landing_err),
-                           np.array(drift),
-                           (np.array(pose_t), *(np.array([p[i] for p in pose_rec])
-                                                for i in range(3))))
+    extra = WholeBodyTrace(
+        rec["p_meas"][sl], rec3["com"][sl], rec["tilt"][sl], rec["des"][sl], rec3["com_ik"][sl],
+        rec["est"][sl], np.array(ctl.tick_ms), np.array(ctl.landing_error), np.array(drift),
+        (np.array([p[0] for p in poses]), *(np.array([p[i] for p in poses]) for i in (1, 2, 3))),
+        ctl.client.faults, ctl.client.restarts, 1e3 * np.array(ctl.client.latencies))
     result = RunResult(trace, fell, fall_time, fall_reason, walker.steps_taken,
-                       time.perf_counter() - wall0, walker.planner.solver_name,
+                       time.perf_counter() - wall0, ctl.client.solver_name,
                        float(np.sum(model.body_mass)))
-    extra = extra._replace(planner_faults=client.faults, planner_restarts=client.restarts,
-                           latency_ms=1e3 * np.array(client.latencies))
     return result, extra
