@@ -26,6 +26,7 @@ from __future__ import annotations
 import math
 import time
 import warnings
+from collections import OrderedDict
 from typing import NamedTuple
 
 import numpy as np
@@ -43,6 +44,7 @@ from planner.qp import (
     assemble,
     free_index,
     reduce,
+    refresh,
     structural_pattern,
     structure_key,
     unpack,
@@ -50,6 +52,7 @@ from planner.qp import (
 from planner.solvers import Backend, Solution, make_backend
 from planner.support import Foot, HalfPlanes, Sole, region
 
+MATRIX_CACHE = 512  # assembled QPs (and their OSQP solvers) kept, least recently used out
 RELAX_RHO = 1.0e6  # [1/m²] weight of the relaxed cyclic criterion (fallback 1)
 TAIL_TIME = 8.0  # [s] nominal tail summed for xi_target; e^(-omega * 8) < 1e-11
 MIN_REMAINING = 0.03  # [s] no re-plan closer than this to a phase change (piece too short)
@@ -168,7 +171,10 @@ class Planner:
         self._backend: Backend = make_backend(options.solver)
         self._relaxed: Backend = make_backend(options.solver)
         self._patterns: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
+        self._mats: OrderedDict[tuple, tuple] = OrderedDict()  # LRU of assembled QPs
+        self._duals: tuple = (None, None)  # (structure, duals) of the last solve
         self._static: tuple[tuple | None, dict] = (None, {})
+        self._built: dict[tuple, tuple[_Built, int]] = {}
         self._tails: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
         self._prev: tuple | None = None  # the last solution: warm-start source (see _guess)
 
@@ -184,7 +190,37 @@ class Planner:
     # --- horizon ---------------------------------------------------------------------
 
     def build(self, req: Request) -> _Built:
-        """The QP for one re-plan (exposed for tests and the benchmark)."""
+        """The QP for one re-plan (exposed for tests and the benchmark).
+
+        Memoized within a phase: only the current phase's pieces (their durations), the
+        DCM, the ZMP state and the virtual-ZMP term change between its re-plans.
+        """
+        current = self.timing.phase_at(req.t)
+        j = self._changeable(current, req.t)
+        key = (current, req.left, req.right, req.swing_landing, j)
+        hit = self._built.get(key)
+        if hit is None:
+            hit = self._built[key] = self._build(req)
+            if len(self._built) > 16:
+                self._built.pop(next(iter(self._built)))
+        built, n_cur = hit
+        prob = built.problem
+        spans = self._current_spans(current, req.t, n_cur)
+        pieces = tuple(pc._replace(duration=b - a) for pc, (a, b) in
+                       zip(prob.pieces[:n_cur], spans, strict=True)) + prob.pieces[n_cur:]
+        t_h = sum(pc.duration for pc in pieces)
+        virt_xi = _virtual_xi(req.virt, req.virt_rate, t_h, self.options.omega)
+        return built._replace(problem=prob._replace(
+            pieces=pieces, p0=np.asarray(req.p0), xi0=np.asarray(req.xi, float),
+            xi_p_virt=virt_xi))
+
+    def _current_spans(self, phase: Phase, t: float, n: int) -> list[tuple[float, float]]:
+        if phase.kind == "stand" and phase.t1 == math.inf:
+            start = max(t, phase.t0)
+            return [(start, start + self.timing.step_time)]
+        return _split(phase, t, n)
+
+    def _build(self, req: Request) -> tuple[_Built, int]:
         tm, op = self.timing, self.options
         feet = {1: req.left, -1: req.right}
         coef = {1: 0.0, -1: 0.0}  # how much each foot moves with Delta
@@ -197,6 +233,7 @@ class Planner:
         landing: Landing | None = None
         phase: Phase | None = current
         count = 0
+        n_current = 1
         last_point = np.zeros(2)
         last_shift = 0.0
         while phase is not None and count <= 2 * op.horizon_steps:
@@ -212,6 +249,8 @@ class Planner:
                     pieces.append(Piece(b - a, reg, sub))
                 else:
                     pieces.append(Piece(b - a, reg, shift))
+            if count == 0:
+                n_current = len(pieces)
             if phase.kind in ("ss", "stand") and phase.t0 > req.t + 1e-9:
                 pins.append(Pin(len(pieces) - len(spans), 0.0, point, pshift))
             last_point, last_shift = point, pshift
@@ -243,7 +282,7 @@ class Planner:
                           op.subdivisions)
         static_key = (current, req.left, req.right, req.swing_landing, j)
         return _Built(problem, tuple(steps), j if problem.landing is not None else None,
-                      static_key)
+                      static_key), n_current
 
     def _changeable(self, current: Phase, t: float) -> int | None:
         if not self.options.footstep_optimization:
@@ -358,13 +397,29 @@ class Planner:
             self._patterns[pkey] = structural_pattern(prob, relax)
         if self._static[0] != static_key:
             self._static = (static_key, {})
-        mats = reduce(assemble(prob, relax, self._static[1], chain=False), prob)
+        mkey = _matrix_key(prob) if relax is None and prob.degree >= 5 else None
+        cached = self._mats.get(mkey) if mkey is not None else None
+        if cached is not None:  # same matrices as a re-plan before: vectors only
+            self._mats.move_to_end(mkey)
+            mats = refresh(prob, cached[0], cached[1], self._static[1], cached[2])
+        else:
+            full = assemble(prob, relax, self._static[1], chain=False)
+            mats = reduce(full, prob)
+            if mkey is not None:
+                self._mats[mkey] = (full, mats, ~np.any(mats.A, axis=1))
+                if len(self._mats) > MATRIX_CACHE:
+                    self._mats.popitem(last=False)
+        skey = (pkey, mkey) if mkey is not None else pkey
         if not mats.consistent:
             return Solution(False, None, "ZMP state outside its support region", 0, 0.0), mats
         x0 = self._guess(prob, pkey, mats)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # the status is returned and counted instead
-            sol = backend.solve(mats, pkey, self._patterns[pkey], x0)
+            y0 = self._duals[1] if self._duals[0] == pkey else None  # same rows as 10 ms ago
+            sol = backend.solve(mats, skey, self._patterns[pkey], x0,
+                                same_matrices=cached is not None, y0=y0)
+        if sol.found and sol.y is not None:
+            self._duals = (pkey, sol.y)
         if sol.found and mats.expand is not None and relax is None:
             full = mats.expand[0] @ sol.z + mats.expand[1]
             self._prev = (self._t, np.array([pc.duration for pc in prob.pieces]), full,
@@ -385,6 +440,17 @@ class Planner:
             return None
         t_old, dur_old, full_old, _ = self._prev
         n1 = prob.degree + 1
+        cut = self._t - t_old
+        dur_now = [pc.duration for pc in prob.pieces]
+        if len(dur_now) == len(dur_old) and 0.0 <= cut < dur_old[0] and \
+                max((abs(a - b) for a, b in zip(dur_now[1:], dur_old[1:])), default=0.0) < 1e-9:
+            # the common case: the same horizon, 10 ms shorter at its start
+            full = full_old.copy()
+            nc = len(dur_now) * n1
+            sub = subdivision(prob.degree, cut / dur_old[0], 1.0)
+            for axis in range(2):
+                full[axis * nc:axis * nc + n1] = sub @ full_old[axis * nc:axis * nc + n1]
+            return full[free_index(prob)]
         nc_old = len(dur_old) * n1
         ends_old = t_old + np.cumsum(dur_old)
         dur = [pc.duration for pc in prob.pieces]
@@ -408,6 +474,19 @@ class Planner:
                     full[dst] = old[-1, -1]
             start += T
         return full[free_index(prob)]
+
+
+def _matrix_key(prob: Problem) -> tuple:
+    """Everything the QP's matrices depend on (not its vectors): equal keys, equal A and P."""
+    land = prob.landing
+    return (prob.degree, prob.subdivisions, round(prob.omega, 12), prob.mu,
+            tuple(round(pc.duration, 9) for pc in prob.pieces),
+            tuple(pc.region.A.tobytes() for pc in prob.pieces),
+            tuple(str(pc.shift) for pc in prob.pieces),
+            tuple((pin.piece, pin.tau, pin.shift) for pin in prob.pins),
+            tuple(np.round(prob.tail_shift, 12)),
+            None if land is None else (round(land.stance_yaw, 9), land.side, land.max_reach,
+                                       land.min_lateral))
 
 
 def _dedupe(pins: list[Pin]) -> list[Pin]:

@@ -40,6 +40,8 @@ from planner.support import HalfPlanes
 
 Shift = float | Literal["ramp"] | tuple[float, float]
 S = np.array([[1.0, 0.0, -1.0, 0.0], [0.0, 1.0, 0.0, -1.0]])  # (28): Delta = S w_f
+P0_TOLERANCE = 1e-3  # [m] the ZMP now may be this far outside its region (solver accuracy,
+#                     an unpolished plan) before the QP is declared inconsistent
 W_F_ZERO = 1e-9  # [m] footstep-change components below this are the active bound w_f = 0
 
 
@@ -453,7 +455,7 @@ def reduce(mats: Matrices, problem: Problem) -> Matrices:
     upper[empty] = np.maximum(upper[empty], 0.0)
     first = problem.pieces[0]
     consistent = _shift_pair(first.shift)[0] != 0.0 or \
-        float(first.region.violation(problem.p0[0])[0]) <= 1e-6
+        float(first.region.violation(problem.p0[0])[0]) <= P0_TOLERANCE
     if np.any(mats.P[:nc, nc:]):  # the relaxed cyclic term couples everything
         p_red = e_mat.T @ mats.P @ e_mat
     else:
@@ -506,3 +508,60 @@ def structural_pattern(problem: Problem, relax: float | None = None
     )
     mats = reduce(assemble(probe, relax), probe)
     return np.triu(mats.P) != 0, mats.A != 0
+
+
+def refresh(problem: Problem, full: Matrices, red: Matrices, static: dict,
+            empty: np.ndarray) -> Matrices:
+    """The reduced QP of ``problem`` when only its vectors differ from the cached one.
+
+    Within steady walking a re-plan at the same offset into a phase has the same
+    matrices as one a step earlier (same durations, region normals, shifts, pins
+    and step-limit directions): only the right-hand sides move — region offsets,
+    pins, the DCM, the initial ZMP state. This recomputes just those, for the
+    solver to update its vectors without refactoring (see planner.planner).
+    Paper's QP only (no relaxation), degree >= 5. ``empty``: the rows of ``red.A``
+    without a variable (see :func:`reduce`).
+    """
+    n = problem.degree
+    n1 = n + 1
+    n_p = len(problem.pieces)
+    nc = n_p * n1
+    durations = [pc.duration for pc in problem.pieces]
+    decay = math.exp(-problem.omega * float(sum(durations)))
+    if "bounds" not in static:  # pins and region offsets: fixed within a phase
+        b_eq = np.zeros(2 * full.n_eq_axis)
+        for axis in range(2):
+            for i, pin in enumerate(problem.pins):
+                b_eq[axis * full.n_eq_axis + i] = pin.point[axis]
+        if "rows" not in static:
+            static["rows"] = _static_rows(problem, 2 * nc + 4, nc)
+        _, u_in, _, h_land, _, wf_max = static["rows"]
+        static["bounds"] = (
+            np.concatenate([b_eq, np.full(len(u_in) + len(h_land), -np.inf), np.zeros(4)]),
+            np.concatenate([b_eq, u_in, h_land, np.full(4, wf_max)]))
+    lower, upper = (b.copy() for b in static["bounds"])
+    for axis in range(2):  # the cyclic criterion's right-hand side (31), (38)
+        row = axis * full.n_eq_axis + len(problem.pins)
+        lower[row] = upper[row] = -problem.xi0[axis] + decay * problem.xi_target[axis] \
+            - problem.xi_p_virt[axis]
+    e_vec = np.zeros(2 * nc + 4)
+    T = durations[0]
+    p, v, acc = problem.p0
+    c1 = p + v * (T / n)
+    c2 = acc * (T * T / (n * (n - 1))) + 2.0 * c1 - p
+    cols = np.array([0, 1, 2, nc, nc + 1, nc + 2])  # the only non-zeros of e: piece 0's start
+    vals = np.array([p[0], c1[0], c2[0], p[1], c1[1], c2[1]])
+    e_vec[cols] = vals
+    shift = full.A[:, cols] @ vals
+    lo, up = lower - shift, upper - shift
+    lo[empty] = np.minimum(lo[empty], 0.0)
+    up[empty] = np.maximum(up[empty], 0.0)
+    q = np.zeros(2 * nc + 4)
+    q[2 * nc:] = problem.epsilon
+    e_mat = red.expand[0]
+    first = problem.pieces[0]
+    consistent = _shift_pair(first.shift)[0] != 0.0 or \
+        float(first.region.violation(problem.p0[0])[0]) <= P0_TOLERANCE
+    return red._replace(q=e_mat.T @ (q + full.P[:, cols] @ vals), l=lo, u=up,
+                        expand=(e_mat, e_vec),
+                        consistent=consistent)

@@ -20,6 +20,8 @@ from scipy import sparse
 
 from planner.qp import Matrices
 
+MAX_SOLVERS = 600  # OSQP workspaces kept (about 0.2 MB each)
+
 
 class Solution(NamedTuple):
     """Result of one QP solve."""
@@ -30,6 +32,7 @@ class Solution(NamedTuple):
     iterations: int
     solve_ms: float  # [ms] wall time inside the solver call(s)
     polished: bool = True  # OSQP: the active-set polish succeeded (solution exact, not 1e-4)
+    y: np.ndarray | None = None  # dual solution (OSQP), a warm start for the next solve
 
 
 class Backend(Protocol):
@@ -38,8 +41,12 @@ class Backend(Protocol):
     name: str
 
     def solve(self, mats: Matrices, key: object, pattern: tuple[np.ndarray, np.ndarray],
-              x0: np.ndarray | None = None) -> Solution:
-        """Solve ``mats``; ``key`` names its structure, ``pattern`` its sparsity, x0 a guess."""
+              x0: np.ndarray | None = None, same_matrices: bool = False,
+              y0: np.ndarray | None = None) -> Solution:
+        """Solve ``mats``; ``key`` names its structure, ``pattern`` its sparsity, x0 a guess.
+
+        ``same_matrices``: P and A are those of the last solve under ``key``.
+        """
         ...
 
 
@@ -69,18 +76,26 @@ class OsqpBackend:
         self._solvers: dict[object, tuple[object, tuple[np.ndarray, np.ndarray]]] = {}
 
     def solve(self, mats: Matrices, key: object, pattern: tuple[np.ndarray, np.ndarray],
-              x0: np.ndarray | None = None) -> Solution:
-        """See :class:`Backend`."""
-        upper = np.triu(mats.P)
-        if key not in self._solvers:  # one solver per structure, kept for its warm start
+              x0: np.ndarray | None = None, same_matrices: bool = False,
+              y0: np.ndarray | None = None) -> Solution:
+        """See :class:`Backend`; ``y0``: duals to start from (rows as in ``mats``)."""
+        if key not in self._solvers:
+            upper = np.triu(mats.P)  # one solver per structure, kept for its warm start
             solver = osqp.OSQP()
             solver.setup(_csc(upper, pattern[0]), mats.q, _csc(mats.A, pattern[1]),
                          mats.l, mats.u, **self._settings)
             self._solvers[key] = (solver, (_index(pattern[0]), _index(pattern[1])))
+        elif same_matrices:  # vectors only: no refactorization
+            solver = self._solvers[key][0]
+            solver.update(q=mats.q, l=mats.l, u=mats.u)
         else:
             solver, (ip, ia) = self._solvers[key]
-            solver.update(q=mats.q, l=mats.l, u=mats.u, Px=upper[ip], Ax=mats.A[ia])
-        if x0 is not None:  # primal guess; the duals stay those of the last solve
+            solver.update(q=mats.q, l=mats.l, u=mats.u, Px=np.triu(mats.P)[ip], Ax=mats.A[ia])
+        if len(self._solvers) > MAX_SOLVERS:  # least recently set up goes first
+            self._solvers.pop(next(iter(self._solvers)))
+        if x0 is not None and y0 is not None and len(y0) == len(mats.l):
+            solver.warm_start(x=x0, y=y0)
+        elif x0 is not None:  # primal guess; the duals stay those of this solver's last solve
             solver.warm_start(x=x0)
         t0 = time.perf_counter()
         res = solver.solve(raise_error=False)
@@ -89,7 +104,8 @@ class OsqpBackend:
         if not found:
             warnings.warn(f"OSQP did not solve the QP: {res.info.status}", stacklevel=2)
         return Solution(found, np.array(res.x) if found else None, str(res.info.status),
-                        int(res.info.iter), ms, int(res.info.status_polish) == 1)
+                        int(res.info.iter), ms, int(res.info.status_polish) == 1,
+                        np.array(res.y) if found else None)
 
 
 class DaqpBackend:
@@ -98,13 +114,14 @@ class DaqpBackend:
     name = "daqp"
 
     def solve(self, mats: Matrices, key: object, pattern: tuple[np.ndarray, np.ndarray],
-              x0: np.ndarray | None = None) -> Solution:
+              x0: np.ndarray | None = None, same_matrices: bool = False,
+              y0: np.ndarray | None = None) -> Solution:
         """See :class:`Backend` (DAQP has no structure to keep; key and pattern unused)."""
         from ctypes import c_int
 
         import daqp
 
-        del key, pattern, x0
+        del key, pattern, x0, same_matrices, y0
         big = 1e20
         lower = np.where(np.isfinite(mats.l), mats.l, -big)
         upper = np.where(np.isfinite(mats.u), mats.u, big)

@@ -100,3 +100,27 @@ def test_walking_and_turning_horizons_solve_with_zero_change():
         assert plan.status == "solved" and np.all(plan.delta == 0.0)
         nominal = planner.timing.landing(0, RIGHT)
         assert plan.footsteps[0].foot == nominal
+
+
+def test_refreshed_qp_equals_a_fresh_one(walked):
+    """The cached-matrices path (vectors only) builds exactly the QP a full assembly builds."""
+    from planner.planner import _matrix_key
+    from planner.qp import refresh
+
+    planner = Planner(Timing(steps=6), Options(OMEGA))
+    req = walked[1.3]
+    a = planner.build(req).problem
+    # the same instant a step later: other feet, other DCM and ZMP state, same matrices
+    b = a._replace(xi0=a.xi0 + np.array([0.03, -0.01]), p0=a.p0 + 0.01,
+                   pins=tuple(p._replace(point=p.point + np.array([0.2, 0.0])) for p in a.pins),
+                   pieces=tuple(pc._replace(region=pc.region._replace(d=pc.region.d + 0.05))
+                                for pc in a.pieces))
+    assert _matrix_key(a) == _matrix_key(b)
+    full_a = assemble(a, chain=False)
+    red_a = reduce(full_a, a)
+    fresh = reduce(assemble(b, chain=False), b)
+    fast = refresh(b, full_a, red_a, {}, ~np.any(red_a.A, axis=1))
+    for name in ("P", "A", "q", "l", "u"):
+        np.testing.assert_allclose(getattr(fast, name), getattr(fresh, name), atol=1e-12,
+                                   err_msg=name)
+    np.testing.assert_allclose(fast.expand[1], fresh.expand[1], atol=1e-12)
