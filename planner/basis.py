@@ -12,7 +12,7 @@ lies in the convex hull of its control points.
 from __future__ import annotations
 
 import math
-from functools import cache
+from functools import cache, lru_cache
 
 import numpy as np
 import numpy.typing as npt
@@ -82,6 +82,14 @@ def evaluate(w: npt.ArrayLike, tau: npt.ArrayLike, order: int = 0,
 @cache
 def _binomials(n: int) -> np.ndarray:
     out = np.array([[math.comb(i, j) for j in range(n + 1)] for i in range(n + 1)], float)
+    out.setflags(write=False)
+    return out
+
+
+@lru_cache(maxsize=4096)
+def subdivision_cached(degree: int, start: float, stop: float) -> np.ndarray:
+    """:func:`subdivision`, memoized (re-plans cut pieces at recurring ratios); read-only."""
+    out = subdivision(degree, start, stop)
     out.setflags(write=False)
     return out
 

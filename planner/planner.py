@@ -32,7 +32,7 @@ from typing import NamedTuple
 import numpy as np
 import numpy.typing as npt
 
-from planner.basis import subdivision, time_row
+from planner.basis import subdivision, subdivision_cached, time_row
 from planner.cyclic import tail_xi
 from planner.gait import Phase, Timing, stand_point
 from planner.qp import (
@@ -447,7 +447,7 @@ class Planner:
             # the common case: the same horizon, 10 ms shorter at its start
             full = full_old.copy()
             nc = len(dur_now) * n1
-            sub = subdivision(prob.degree, cut / dur_old[0], 1.0)
+            sub = subdivision_cached(prob.degree, round(cut / dur_old[0], 12), 1.0)
             for axis in range(2):
                 full[axis * nc:axis * nc + n1] = sub @ full_old[axis * nc:axis * nc + n1]
             return full[free_index(prob)]

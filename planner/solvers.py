@@ -69,7 +69,9 @@ class OsqpBackend:
 
     name = "osqp"
 
-    def __init__(self, eps: float = 1e-4, max_iter: int = 4000, polish: bool = True):
+    def __init__(self, eps: float = 1e-3, max_iter: int = 4000, polish: bool = True,
+                 refine_eps: float = 1e-4):
+        self.eps, self.refine_eps = eps, refine_eps
         self._settings = dict(eps_abs=eps, eps_rel=eps, max_iter=max_iter, polishing=polish,
                               verbose=False, warm_starting=True, adaptive_rho=True,
                               check_termination=5)  # warm-started solves converge in ~15
@@ -99,12 +101,20 @@ class OsqpBackend:
             solver.warm_start(x=x0)
         t0 = time.perf_counter()
         res = solver.solve(raise_error=False)
+        iters = int(res.info.iter)
+        if res.info.status_val == osqp.SolverStatus.OSQP_SOLVED and res.info.status_polish != 1:
+            # Polish failed: the answer is only eps-accurate. Finish it at refine_eps,
+            # warm-started (rare; keeps constraints exact and unused footsteps at zero).
+            solver.update_settings(eps_abs=self.refine_eps, eps_rel=self.refine_eps)
+            res = solver.solve(raise_error=False)
+            iters += int(res.info.iter)
+            solver.update_settings(eps_abs=self.eps, eps_rel=self.eps)
         ms = 1e3 * (time.perf_counter() - t0)
         found = res.info.status_val == osqp.SolverStatus.OSQP_SOLVED
         if not found:
             warnings.warn(f"OSQP did not solve the QP: {res.info.status}", stacklevel=2)
         return Solution(found, np.array(res.x) if found else None, str(res.info.status),
-                        int(res.info.iter), ms, int(res.info.status_polish) == 1,
+                        iters, ms, int(res.info.status_polish) == 1,
                         np.array(res.y) if found else None)
 
 
