@@ -409,7 +409,9 @@ class Planner:
                 self._mats[mkey] = (full, mats, ~np.any(mats.A, axis=1))
                 if len(self._mats) > MATRIX_CACHE:
                     self._mats.popitem(last=False)
-        skey = (pkey, mkey) if mkey is not None else pkey
+        # A repeat gets its own solver, updated in its vectors only; a first sight updates the
+        # structure's solver in its matrices (a setup per sight would cost more than it saves).
+        skey = (pkey, mkey) if cached is not None else pkey
         if not mats.consistent:
             return Solution(False, None, "ZMP state outside its support region", 0, 0.0), mats
         x0 = self._guess(prob, pkey, mats)
