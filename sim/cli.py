@@ -120,7 +120,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         return EXIT_NOT_BUILT
     scenario = _load(path)
     model = args.model or scenario.model
-    from sim.figures import write_figures
+    from sim.figures import save_trace, write_figures
     from sim.summary import build_summary, write_summary
 
     out = _out_dir(args, scenario)
@@ -156,8 +156,10 @@ def cmd_run(args: argparse.Namespace) -> int:
         summary["realtime_factor"] = round(summary["sim_time"] / wall, 3)
     out.mkdir(parents=True, exist_ok=True)
     write_summary(summary, out / "summary.json")
-    figures = write_figures(result.trace, scenario, out / "figures", model,
-                            None if extra is None else extra.p_meas)
+    measured = None if extra is None else extra.p_meas
+    figures = write_figures(result.trace, scenario, out / "figures", model, measured)
+    save_trace(out / "trace.npz", result.trace, measured)
+    (out / "scenario.json").write_text(scenario.model_dump_json(indent=2) + "\n")
     _report(summary, out, figures)
     return EXIT_OK if summary["expectations"]["held"] else EXIT_EXPECTATION
 
@@ -298,6 +300,32 @@ def cmd_bench(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def cmd_report(args: argparse.Namespace) -> int:
+    """Figures like the paper's Fig. 7-9 from a finished run's folder."""
+    from pydantic import ValidationError
+
+    from sim.figures import SavedTrace, write_figures
+    from sim.scenario import Scenario
+
+    run = Path(args.run_dir)
+    needed = [run / "trace.npz", run / "scenario.json", run / "summary.json"]
+    missing = [str(p) for p in needed if not p.is_file()]
+    if missing:
+        raise BadInput([f"{p}: missing (a run folder written by `pushsim run`)" for p in missing])
+    try:
+        scenario = Scenario.model_validate_json((run / "scenario.json").read_text())
+    except ValidationError as exc:
+        raise BadInput([f"{run / 'scenario.json'}: not a scenario: {exc.errors()[0]['msg']}"]
+                       ) from None
+    model = json.loads((run / "summary.json").read_text()).get("model", "?")
+    trace = SavedTrace(run / "trace.npz")
+    out = Path(args.out) if args.out else run / "figures"
+    paths = write_figures(trace, scenario, out, model, trace.measured)
+    for p in paths:
+        _out.print(f"wrote {p}")
+    return EXIT_OK
+
+
 def cmd_view(args: argparse.Namespace) -> int:
     """Open the Rerun viewer on a run folder's run.rrd (needs a display)."""
     import os
@@ -344,6 +372,11 @@ def build_parser() -> argparse.ArgumentParser:
                    default="lockstep", help="planner process mode (mujoco model; default "
                    "lockstep: deterministic)")
     p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("report", help="figures like the paper's Fig. 7-9 from a run folder")
+    p.add_argument("run_dir", metavar="RUN_DIR")
+    p.add_argument("--out", metavar="DIR", help="where to write (default RUN_DIR/figures)")
+    p.set_defaults(func=cmd_report)
 
     p = sub.add_parser("view", help="open the Rerun viewer on a run (needs a display)")
     p.add_argument("run_dir", metavar="RUN_DIR")

@@ -111,3 +111,28 @@ def _topview(trace, scenario, path: Path) -> Path:
     fig.savefig(path, dpi=80)
     plt.close(fig)
     return path
+
+
+TRACE_FIELDS = ("t", "force", "p_ref", "p_mod", "virt", "dx", "xi_act", "xi_des", "feet", "delta")
+
+
+def save_trace(path: Path, trace, measured: np.ndarray | None = None) -> Path:
+    """The arrays the figures need, as ``trace.npz`` (what ``pushsim report`` reads)."""
+    arrays = {k: np.asarray(getattr(trace, k)) for k in TRACE_FIELDS}
+    if measured is not None:
+        arrays["p_meas"] = np.asarray(measured)
+    np.savez_compressed(path, **arrays)
+    return path
+
+
+class SavedTrace:
+    """A trace read back from ``trace.npz`` (attribute access like the run's own)."""
+
+    def __init__(self, path: Path):
+        with np.load(path) as z:
+            self.__dict__.update({k: z[k] for k in z.files})
+
+    @property
+    def measured(self) -> np.ndarray | None:
+        """The measured ZMP, if the run had one (whole-body runs)."""
+        return self.__dict__.get("p_meas")

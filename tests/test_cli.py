@@ -63,3 +63,20 @@ def test_console_script_installed():
     script = Path(sys.executable).parent / "pushsim"
     res = subprocess.run([str(script), "--help"], check=False, capture_output=True, text=True)
     assert res.returncode == 0 and "model-info" in res.stdout
+
+
+def test_report_redraws_a_runs_figures(tmp_path, capsys):
+    """`pushsim report RUN_DIR` rebuilds the Fig. 7-9 figures from the run's saved trace."""
+    scen = tmp_path / "short.toml"
+    scen.write_text('name = "short"\nmodel = "lip"\nduration = 4.0\n'
+                    '[[push]]\nt = 2.0\nimpulse = 30.0\n')
+    run = tmp_path / "run"
+    assert main(["run", str(scen), "--out", str(run)]) == 0
+    first = (run / "figures" / "push_0.png").read_bytes()
+    for png in (run / "figures").glob("*.png"):
+        png.unlink()
+    assert main(["report", str(run)]) == 0
+    assert (run / "figures" / "push_0.png").read_bytes() == first  # same data, same picture
+    assert (run / "figures" / "timeseries.png").stat().st_size > 10_000
+    assert main(["report", str(tmp_path / "nothing")]) == 2
+    assert "missing" in capsys.readouterr().err
