@@ -61,23 +61,45 @@ def bisect(survives: Callable[[float], bool], lo: float = 0.0, hi: float = 120.0
     return lo, hi, probes
 
 
-def lip_capability(direction=(1.0, 0.0, 0.0), footsteps: bool = True, tol: float = 0.5,
-                   progress=None) -> Capability:
-    """Bisection on the two-LIP model."""
-    from sim.lip import LipParams, run_lip
+def _runner(model: str, footsteps: bool = True):
+    """A function (scenario, pushes) -> RunResult for the model, and the model's mass."""
+    if model == "lip":
+        from sim.lip import LipParams, run_lip
 
-    params = LipParams()
+        return (lambda sc, pushes: run_lip(sc, LipParams(), pushes=pushes)), LipParams().mass
+
+    from sim.wholebody import run_mujoco
+
+    def run(sc, pushes):
+        return run_mujoco(sc.model_copy(update={"push": pushes}), planner_mode="inprocess")[0]
+
+    return run, 85.0
+
+
+def capability(model: str = "lip", direction=(1.0, 0.0, 0.0), footsteps: bool = True,
+               tol: float = 0.5, progress=None) -> Capability:
+    """Bisection on the two-LIP model ("lip") or the whole-body robot ("mujoco")."""
+    from sim.lip import LipParams
+
+    run, mass = _runner(model)
     base, t_push = base_scenario(direction, footsteps)
 
     def survives(j: float) -> bool:
-        push = Push(t=t_push, impulse=j, direction=direction)
-        return not run_lip(base, params, pushes=(push,)).fell
+        return not run(base, (Push(t=t_push, impulse=j, direction=direction),)).fell
 
-    lo, hi, probes = bisect(survives, tol=tol, progress=progress)
+    lo, hi, probes = bisect(survives, hi=120.0 if model == "lip" else 60.0, tol=tol,
+                            progress=progress)
     g = base.gait
-    limits = forward_push_limits(params.mass, params.omega, 0.14, 0.4,
-                                 g.single_support_time, g.step_time)
-    return Capability(lo, hi, probes, limits, params.mass)
+    params = LipParams()
+    limits = forward_push_limits(mass, params.omega, 0.14, 0.4, g.single_support_time,
+                                 g.step_time)
+    return Capability(lo, hi, probes, limits, mass)
+
+
+def lip_capability(direction=(1.0, 0.0, 0.0), footsteps: bool = True, tol: float = 0.5,
+                   progress=None) -> Capability:
+    """:func:`capability` on the two-LIP model."""
+    return capability("lip", direction, footsteps, tol, progress)
 
 
 class Regimes(NamedTuple):
@@ -88,19 +110,19 @@ class Regimes(NamedTuple):
     probes: list
 
 
-def lip_regimes(direction=(1.0, 0.0, 0.0), tol: float = 0.25, progress=None) -> Regimes:
-    """Bisect the response thresholds of a push at the start of single support (LIP model)."""
-    from sim.lip import LipParams, run_lip
+def regimes(model: str = "lip", direction=(1.0, 0.0, 0.0), tol: float = 0.25,
+            progress=None) -> Regimes:
+    """Bisect the response thresholds of a push at the start of single support."""
     from sim.summary import push_response
 
+    run, _ = _runner(model)
     base, t_push = base_scenario(direction, True)
     rank = {"none": 0, "zmp": 1, "footstep": 2}
     probes: list = []
 
     def response(j: float) -> int:
         push = Push(t=t_push, impulse=j, direction=direction)
-        run = run_lip(base, LipParams(), pushes=(push,))
-        r = push_response(run.trace, 0, push, base.gait.step_time)["response"]
+        r = push_response(run(base, (push,)).trace, 0, push, base.gait.step_time)["response"]
         probes.append((round(j, 4), r))
         if progress is not None:
             progress(j, r)
@@ -118,3 +140,8 @@ def lip_regimes(direction=(1.0, 0.0, 0.0), tol: float = 0.25, progress=None) -> 
     zmp = threshold(1, 0.0, 60.0)
     step = threshold(2, zmp[0], 60.0)
     return Regimes(zmp, step, probes)
+
+
+def lip_regimes(direction=(1.0, 0.0, 0.0), tol: float = 0.25, progress=None) -> Regimes:
+    """:func:`regimes` on the two-LIP model."""
+    return regimes("lip", direction, tol, progress)

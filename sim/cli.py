@@ -219,19 +219,13 @@ def _report(summary: dict, out: Path, figures: list[Path]) -> None:
 
 
 def cmd_capability(args: argparse.Namespace) -> int:
-    """Bisect the largest survivable push at the start of single support (LIP model)."""
+    """Bisect the largest survivable push at the start of single support (or its regimes)."""
     from planner.limits import half_sine_factor
-    from sim.capability import lip_capability
+    from sim.capability import capability, regimes
 
-    if args.model != "lip":
-        _err.print("[bold]pushsim capability[/bold]: only --model lip is built (the whole-body "
-                   "capability needs issue #4). Nothing was written.")
-        return EXIT_NOT_BUILT
     direction = _direction(args.direction)
     if args.regimes:
-        from sim.capability import lip_regimes
-
-        reg = lip_regimes(direction, progress=lambda j, r: _err.print(
+        reg = regimes(args.model, direction, progress=lambda j, r: _err.print(
             f"  probe {j:7.2f} N·s: {r}"))
         m = 85.0
         _out.print(f"none -> zmp between {reg.zmp[0]:.2f} and {reg.zmp[1]:.2f} N·s (Δv "
@@ -242,7 +236,7 @@ def cmd_capability(args: argparse.Namespace) -> int:
                 {"direction": list(direction), "none_to_zmp": list(reg.zmp),
                  "zmp_to_footstep": list(reg.footstep), "probes": reg.probes}, indent=2) + "\n")
         return EXIT_OK
-    cap = lip_capability(direction, not args.no_footsteps, args.tol,
+    cap = capability(args.model, direction, not args.no_footsteps, args.tol,
                          progress=lambda j, ok: _err.print(
                              f"  probe {j:7.2f} N·s: {'survived' if ok else 'fell'}"))
     factor = half_sine_factor(0.05, math.sqrt(9.81 / 0.871))
