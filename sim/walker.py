@@ -63,6 +63,7 @@ class Walker:
         self._pipelined = hasattr(self.planner, "submit") and \
             getattr(self.planner, "mode", "") != "realtime"
         self._pending: float | None = None
+        self.pending_request: Request | None = None
 
     @property
     def omega(self) -> float:
@@ -97,7 +98,8 @@ class Walker:
         due = plan is None or t >= self._next_replan - 1e-9 or plan.t0 < self.phase.t0
         if due and self._pending is None and self.planner.due(t):
             if plan is not None and self._pipelined:
-                self.planner.submit(self.request(t))
+                self.pending_request = self.request(t)
+                self.planner.submit(self.pending_request)
                 self._pending = t
                 self._next_replan = t + REPLAN_PERIOD
             else:

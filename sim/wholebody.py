@@ -19,6 +19,7 @@ pelvis below 0.5 m or trunk tilted more than 45 degrees.
 
 from __future__ import annotations
 
+import copy
 import math
 import time
 from collections.abc import Callable
@@ -38,7 +39,7 @@ from sim.rerun_log import POSE_EVERY
 from sim.scenario import Scenario
 from sim.sensors import FootWrench, SensorMap
 from sim.swing import Swing
-from sim.walker import Walker, shadow
+from sim.walker import Walker
 from stabilizer.laws import Gains, stabilize
 
 G = 9.81
@@ -236,6 +237,42 @@ class Controller:
         return targets
 
 
+def _shadow(ctl: Controller, model: mujoco.MjModel, data: mujoco.MjData, t0: float,
+            duration: float, dt: float) -> tuple[np.ndarray, np.ndarray, list]:
+    """The whole robot's unperturbed continuation from t0: (t, p_ref, plans).
+
+    The simulation and the controller are copied as they are at the push's start
+    and run on without the push (planner in-process, the same one-re-plan-period
+    pipeline). Unlike the two-LIP model's shadow, the robot's own everyday model
+    errors (its small virtual ZMP) go on in it as in the run, so a push's response
+    is what the push changed, not what walking does anyway.
+    """
+    client, planner = ctl.client, ctl.walker.planner
+    ctl.client = ctl.walker.planner = None  # a process and a pipe do not copy
+    try:
+        twin = copy.deepcopy(ctl)
+    finally:
+        ctl.client, ctl.walker.planner = client, planner
+    twin.client = twin.walker.planner = PlannerClient(twin.timing, twin.walker.options,
+                                                      "inprocess")
+    if ctl.walker.pending_request is not None and twin.walker._pending is not None:
+        twin.client.submit(ctl.walker.pending_request)  # the plan the run is waiting for
+    twin.walker.replans, twin.walker.plans = [], []
+    shadow_data = mujoco.MjData(model)
+    mujoco.mj_copyData(shadow_data, model, data)
+    n = int(round(duration / dt))
+    ts = t0 + dt * np.arange(n)
+    refs = np.zeros((n, 2))
+    for k, t in enumerate(ts):
+        refs[k] = twin.step(float(t), shadow_data, dt)["p_ref"]
+        if _fall(model, shadow_data) is not None:
+            return ts[:k + 1], refs[:k + 1], twin.walker.plans
+        shadow_data.xfrc_applied[:] = 0.0
+        for _ in range(CONTROL_EVERY):
+            mujoco.mj_step(model, shadow_data)
+    return ts, refs, twin.walker.plans
+
+
 def _fall(model: mujoco.MjModel, data: mujoco.MjData) -> str | None:
     """The fall criterion on the true state: why it fell, or None."""
     z = data.xpos[model.body("pelvis").id][2]
@@ -293,7 +330,7 @@ def run_mujoco(scenario: Scenario, progress: Callable[[float], None] | None = No
                 time.sleep(max(0.0, t - (time.perf_counter() - wall_start)))
             while pending and pushes[pending[0]].t <= t + 1e-9:  # fork before the push acts
                 i = pending.pop(0)
-                shadow_runs[i] = shadow(walker, t, 2.0 * ctl.timing.step_time, dt_c)
+                shadow_runs[i] = _shadow(ctl, model, data, t, 2.0 * ctl.timing.step_time, dt_c)
             steps_before = walker.steps_taken
             out = ctl.step(t, data, dt_c)
             if walker.steps_taken > steps_before:  # true touch-down vs the planned foothold
