@@ -16,7 +16,7 @@ from sim.cli import main
 from sim.estimator import ComEstimator
 from sim.ik import WholeBodyIK
 from sim.model import REPO_ROOT, home_data, load_model
-from sim.scenario import load_scenario
+from sim.scenario import Push, load_scenario
 from sim.sensors import SensorMap
 from sim.summary import build_summary
 from sim.swing import Swing, quintic_step
@@ -143,3 +143,12 @@ def test_killing_the_planner_process_does_not_stop_the_run():
     assert extra.planner_faults == 1 and extra.planner_restarts == 1
     assert not run.fell and run.trace.t[-1] > 2.99  # it walked on, to the end
     assert any(t > 1.6 for t, _ in run.trace.plans)  # and re-planned after the restart
+
+
+def test_a_negligible_push_is_no_response_on_the_robot():
+    """The shadow copies the whole run, so everyday model errors are not read as a response."""
+    sc = load_scenario(REPO_ROOT / "scenarios" / "walk_in_place.toml")
+    sc = sc.model_copy(update={"duration": 6.0, "push": (Push(t=4.25, impulse=0.01),)})
+    run, _ = run_mujoco(sc)
+    entry = build_summary(sc, "mujoco", run, 1.0)["pushes"][0]
+    assert entry["response"] == "none" and entry["max_zmp_reference_shift"] < 1e-3
