@@ -96,12 +96,6 @@ def capability(model: str = "lip", direction=(1.0, 0.0, 0.0), footsteps: bool = 
     return Capability(lo, hi, probes, limits, mass)
 
 
-def lip_capability(direction=(1.0, 0.0, 0.0), footsteps: bool = True, tol: float = 0.5,
-                   progress=None) -> Capability:
-    """:func:`capability` on the two-LIP model."""
-    return capability("lip", direction, footsteps, tol, progress)
-
-
 class Regimes(NamedTuple):
     """Impulses [N·s] where the response changes: none -> zmp and zmp -> footstep."""
 
@@ -141,7 +135,3 @@ def regimes(model: str = "lip", direction=(1.0, 0.0, 0.0), tol: float = 0.25,
     step = threshold(2, zmp[0], 60.0)
     return Regimes(zmp, step, probes)
 
-
-def lip_regimes(direction=(1.0, 0.0, 0.0), tol: float = 0.25, progress=None) -> Regimes:
-    """:func:`regimes` on the two-LIP model."""
-    return regimes("lip", direction, tol, progress)

@@ -21,7 +21,6 @@ from __future__ import annotations
 import math
 
 import mink
-import mujoco
 import numpy as np
 
 from sim.model import HOME_KEY, load_model
@@ -57,16 +56,6 @@ class WholeBodyIK:
                        mink.VelocityLimit(self.model, speeds)]
         data = self.cfg.data
         self.com_height = float(data.subtree_com[1][2])
-        self.home = self.cfg.q.copy()
-
-    def pelvis_tilt(self) -> tuple[float, float]:
-        """Roll and pitch [rad] of the reference pelvis (yaw removed), as the IMU would read."""
-        rot = self.cfg.data.xmat[self.model.body("pelvis").id].reshape(3, 3)
-        yaw = math.atan2(rot[1, 0], rot[0, 0])
-        c, s = math.cos(yaw), math.sin(yaw)
-        local = np.array([[c, s, 0], [-s, c, 0], [0, 0, 1]]) @ rot
-        return (math.atan2(local[2, 1], local[2, 2]),
-                math.atan2(-local[2, 0], math.hypot(local[2, 1], local[2, 2])))
 
     def com_position(self) -> np.ndarray:
         """CoM of the IK's reference configuration [m], (3,)."""
@@ -95,7 +84,3 @@ def yaw_between(yaw_a: float, yaw_b: float) -> float:
     """Mean of two yaw angles [rad] (on the circle)."""
     return math.atan2(math.sin(yaw_a) + math.sin(yaw_b), math.cos(yaw_a) + math.cos(yaw_b))
 
-
-def mj_com(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
-    """Whole-robot CoM [m] (body 1 is the pelvis, root of the robot)."""
-    return data.subtree_com[1].copy()
