@@ -26,6 +26,17 @@ class Capability(NamedTuple):
     mass: float
 
 
+DURATION = 0.05  # [s] of the half-sine push, unless a peak force is given
+
+
+def make_push(t: float, impulse: float, direction=(1.0, 0.0, 0.0),
+              peak: float | None = None) -> Push:
+    """A half-sine push: 50 ms long, or as long as ``peak`` [N] needs (rigid-bar pushes)."""
+    if peak is None:
+        return Push(t=t, impulse=impulse, duration=DURATION, direction=direction)
+    return Push(t=t, impulse=impulse, peak_force=peak, direction=direction)
+
+
 def base_scenario(direction=(1.0, 0.0, 0.0), footsteps: bool = True, step: int = 4,
                   after: float = 4.0, impulse: float = 1.0) -> tuple[Scenario, float]:
     """Walking in place with one push at the start of single support of ``step``."""
@@ -33,7 +44,7 @@ def base_scenario(direction=(1.0, 0.0, 0.0), footsteps: bool = True, step: int =
     t_push = gait.step_start(step) + gait.double_support_time
     sc = Scenario(name="capability", duration=t_push + after, gait=gait,
                   planner=PlannerOptions(footstep_optimization=footsteps),
-                  push=(Push(t=t_push, impulse=impulse, direction=direction),))
+                  push=(make_push(t_push, impulse, direction),))
     return sc, t_push
 
 
@@ -61,31 +72,36 @@ def bisect(survives: Callable[[float], bool], lo: float = 0.0, hi: float = 120.0
     return lo, hi, probes
 
 
-def _runner(model: str, footsteps: bool = True):
-    """A function (scenario, pushes) -> RunResult for the model, and the model's mass."""
+def _runner(model: str, shadows: bool):
+    """A function (scenario, pushes) -> RunResult for the model, and the model's mass.
+
+    The whole-body runs use the lockstep planner process: its shadows (``shadows``,
+    for responses) are exact copies of the run (sim.planner_process).
+    """
     if model == "lip":
         from sim.lip import LipParams, run_lip
 
-        return (lambda sc, pushes: run_lip(sc, LipParams(), pushes=pushes)), LipParams().mass
+        return (lambda sc, pushes: run_lip(sc, LipParams(), pushes=pushes, shadows=shadows)
+                ), LipParams().mass
 
     from sim.wholebody import run_mujoco
 
     def run(sc, pushes):
-        return run_mujoco(sc.model_copy(update={"push": pushes}), planner_mode="inprocess")[0]
+        return run_mujoco(sc.model_copy(update={"push": pushes}), shadows=shadows)[0]
 
     return run, 85.0
 
 
 def capability(model: str = "lip", direction=(1.0, 0.0, 0.0), footsteps: bool = True,
-               tol: float = 0.5, progress=None) -> Capability:
+               tol: float = 0.5, progress=None, peak: float | None = None) -> Capability:
     """Bisection on the two-LIP model ("lip") or the whole-body robot ("mujoco")."""
     from sim.lip import LipParams
 
-    run, mass = _runner(model)
+    run, mass = _runner(model, shadows=False)
     base, t_push = base_scenario(direction, footsteps)
 
     def survives(j: float) -> bool:
-        return not run(base, (Push(t=t_push, impulse=j, direction=direction),)).fell
+        return not run(base, (make_push(t_push, j, direction, peak),)).fell
 
     lo, hi, probes = bisect(survives, hi=120.0 if model == "lip" else 60.0, tol=tol,
                             progress=progress)
@@ -105,17 +121,17 @@ class Regimes(NamedTuple):
 
 
 def regimes(model: str = "lip", direction=(1.0, 0.0, 0.0), tol: float = 0.25,
-            progress=None) -> Regimes:
+            progress=None, peak: float | None = None) -> Regimes:
     """Bisect the response thresholds of a push at the start of single support."""
     from sim.summary import push_response
 
-    run, _ = _runner(model)
+    run, _ = _runner(model, shadows=True)
     base, t_push = base_scenario(direction, True)
     rank = {"none": 0, "zmp": 1, "footstep": 2}
     probes: list = []
 
     def response(j: float) -> int:
-        push = Push(t=t_push, impulse=j, direction=direction)
+        push = make_push(t_push, j, direction, peak)
         r = push_response(run(base, (push,)).trace, 0, push, base.gait.step_time)["response"]
         probes.append((round(j, 4), r))
         if progress is not None:

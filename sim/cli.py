@@ -197,9 +197,9 @@ def _report(summary: dict, out: Path, figures: list[Path]) -> None:
                f"QP median {pl['qp_solve_ms']['median']} ms, cycle median "
                f"{pl['cycle_ms']['median']} ms")
     if summary["pushes"]:
-        table = Table(title="pushes")
+        table = Table(title="pushes (virtual ZMP and ZMP shift along the push)")
         for col in ("t [s]", "J [N·s]", "Δv [m/s]", "response", "virt [mm]", "ΔZMP [mm]",
-                    "Δfoot [mm]", "ok"):
+                    "Δfoot x,y [mm]", "ok"):
             table.add_column(col, no_wrap=True)
         for p in summary["pushes"]:
             mm = lambda v: "-" if v is None else f"{1e3 * v:.1f}"  # noqa: E731
@@ -226,24 +226,27 @@ def cmd_capability(args: argparse.Namespace) -> int:
     direction = _direction(args.direction)
     if args.regimes:
         reg = regimes(args.model, direction, progress=lambda j, r: _err.print(
-            f"  probe {j:7.2f} N·s: {r}"))
+            f"  probe {j:7.2f} N·s: {r}"), peak=args.peak)
         m = 85.0
         _out.print(f"none -> zmp between {reg.zmp[0]:.2f} and {reg.zmp[1]:.2f} N·s (Δv "
                    f"{reg.zmp[1] / m:.3f} m/s); zmp -> footstep between {reg.footstep[0]:.2f} "
                    f"and {reg.footstep[1]:.2f} N·s (Δv {reg.footstep[1] / m:.3f} m/s)")
         if args.json:
             Path(args.json).write_text(json.dumps(
-                {"direction": list(direction), "none_to_zmp": list(reg.zmp),
+                {"model": args.model, "peak_force": args.peak, "direction": list(direction),
+                 "none_to_zmp": list(reg.zmp),
                  "zmp_to_footstep": list(reg.footstep), "probes": reg.probes}, indent=2) + "\n")
         return EXIT_OK
     cap = capability(args.model, direction, not args.no_footsteps, args.tol,
-                         progress=lambda j, ok: _err.print(
-                             f"  probe {j:7.2f} N·s: {'survived' if ok else 'fell'}"))
+                     progress=lambda j, ok: _err.print(
+                         f"  probe {j:7.2f} N·s: {'survived' if ok else 'fell'}"),
+                     peak=args.peak)
     factor = half_sine_factor(0.05, math.sqrt(9.81 / 0.871))
     lim = cap.limits
     result = {
         "model": args.model, "footstep_optimization": not args.no_footsteps,
-        "direction": list(direction), "survived_impulse": round(cap.survived, 3),
+        "direction": list(direction), "peak_force": args.peak,
+        "survived_impulse": round(cap.survived, 3),
         "failed_impulse": round(cap.failed, 3),
         "survived_delta_v": round(cap.survived / cap.mass, 4),
         "probes": cap.probes,
@@ -384,6 +387,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--tol", type=float, default=0.5, help="bracket width [N*s]")
     p.add_argument("--regimes", action="store_true",
                    help="bisect the response thresholds (none/zmp/footstep) instead")
+    p.add_argument("--peak", type=float, default=None, metavar="N",
+                   help="half-sine pushes with this peak force [N], as long as the impulse "
+                   "needs (rigid-bar pushes); default: 50 ms long")
     p.add_argument("--json", metavar="PATH", help="also write the result as JSON")
     p.set_defaults(func=cmd_capability)
 

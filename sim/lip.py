@@ -27,6 +27,8 @@ from planner.gait import LEFT, RIGHT, Command, Timing
 from planner.planner import Options
 from planner.support import distance_outside
 from sim.scenario import Scenario
+from sim.strategy import Strategy
+from sim.strategy import apply as apply_strategy
 from sim.walker import Walker, shadow
 from stabilizer.laws import Gains, LipState, lip_step, stabilize
 
@@ -94,19 +96,21 @@ class RunResult(NamedTuple):
 
 def run_lip(scenario: Scenario, params: LipParams = LipParams(),
             options: dict | None = None, pushes=None,
-            progress: Callable[[float], None] | None = None, shadows: bool = True
-            ) -> RunResult:
+            progress: Callable[[float], None] | None = None, shadows: bool = True,
+            strategy: Strategy = "full") -> RunResult:
     """Run a scenario on the two-LIP model; ``pushes`` overrides the scenario's.
 
     With ``shadows``, each push also gets an unperturbed continuation from its
     start (:func:`sim.walker.shadow`) for its response classification.
+    ``strategy``: the paper's ("full") or an ablation (:mod:`sim.strategy`).
     """
     wall0 = time.perf_counter()
+    scenario, model_zmp = apply_strategy(scenario, strategy)
     omega = params.omega
     timing = timing_of(scenario)
     opts = options_of(scenario, omega, **(options or {}))
     gains = Gains.from_poles(omega)
-    walker = Walker(timing, opts, gains.alpha)
+    walker = Walker(timing, opts, gains.alpha, model_zmp=model_zmp)
     sole = opts.sole
     pushes = scenario.push if pushes is None else pushes
     pending = sorted(range(len(pushes)), key=lambda i: pushes[i].t) if shadows else []

@@ -14,14 +14,23 @@ The controller sends a :class:`planner.planner.Request` and receives a
 Faults: if the planner process dies, or a lockstep reply does not come within
 ``timeout``, the client counts a fault, kills and restarts the process, and
 returns nothing — the controller walks on the plan in force. A run never hangs.
+
+:meth:`PlannerClient.fork` (lockstep) forks the planner process itself
+(``os.fork``): the copy holds the same warm starts, duals, cached solvers and
+adaptive rho, so it answers the same requests with bit-identical plans. A push's
+unperturbed "shadow" (sim.wholebody) plans with it; a fresh planner would differ
+from the run's by solver tolerance, millimetres, and read as a response.
 """
 
 from __future__ import annotations
 
 import multiprocessing as mp
+import os
+import signal
 import time
+from multiprocessing import reduction
 from multiprocessing.connection import Connection
-from typing import Literal
+from typing import Literal, NamedTuple
 
 from planner.gait import Timing
 from planner.planner import Options, Plan, Planner, Request
@@ -30,20 +39,45 @@ Mode = Literal["lockstep", "realtime", "inprocess"]
 FIRST_TIMEOUT = 30.0  # [s] the first reply includes the child's imports and solver setup
 
 
+class _Fork(NamedTuple):
+    """Message: fork; the copy serves the connection whose descriptor follows."""
+
+    resend_last: bool  # the copy first sends the last plan (a request was in flight)
+
+
 def _serve(conn: Connection, timing: Timing, options: Options) -> None:
     """Child process: answer requests until the pipe closes."""
+    signal.signal(signal.SIGCHLD, signal.SIG_IGN)  # forked copies are reaped by the kernel
     planner = Planner(timing, options)
-    while True:
-        try:
-            req = conn.recv()
-        except (EOFError, OSError):
-            return
-        if req is None:
-            return
-        try:
-            conn.send(planner.plan(req))
-        except (BrokenPipeError, OSError):  # the controller went away
-            return
+    last: Plan | None = None
+    forked = False
+    try:
+        while True:
+            try:
+                req = conn.recv()
+                if isinstance(req, _Fork):
+                    fd = reduction.recv_handle(conn)
+                    if os.fork() != 0:  # the original serves on
+                        os.close(fd)
+                        continue
+                    forked = True
+                    conn.close()
+                    conn = Connection(fd)
+                    if req.resend_last:
+                        conn.send(last)
+                    continue
+            except (EOFError, OSError):
+                return
+            if req is None:
+                return
+            try:
+                last = planner.plan(req)
+                conn.send(last)
+            except (BrokenPipeError, OSError):  # the controller went away
+                return
+    finally:
+        if forked:  # a fork must not run its parent's multiprocessing exit handlers
+            os._exit(0)
 
 
 class PlannerClient:
@@ -92,6 +126,40 @@ class PlannerClient:
         self._conn = ours
         self._sent = None
         self._fresh = True
+
+    def fork(self) -> PlannerClient:
+        """A client of an exact copy of this planner process (lockstep only).
+
+        A request in flight is answered to both: the copy first sends the same plan,
+        which the new client's :meth:`collect` returns.
+
+        Raises:
+            ValueError: not in lockstep mode.
+        """
+        if self.mode != "lockstep":
+            raise ValueError(f"fork needs the lockstep planner, not {self.mode!r}")
+        twin = PlannerClient.__new__(PlannerClient)
+        twin.__dict__.update(self.__dict__)
+        twin._local = Planner(self.timing, self.options)
+        twin.faults = twin.restarts = 0
+        twin.latencies = []
+        twin._proc = None  # a grandchild: not ours to join; it exits when its pipe closes
+        twin._result = None
+        assert self._conn is not None and self._proc is not None
+        ours, theirs = mp.get_context("spawn").Pipe()
+        try:
+            self._conn.send(_Fork(self._sent is not None))
+            reduction.send_handle(self._conn, theirs.fileno(), self._proc.pid)
+        except OSError:
+            ours.close()
+            self._fault()
+            twin._conn = None
+            twin._start()
+            return twin
+        finally:
+            theirs.close()
+        twin._conn = ours
+        return twin
 
     def _fault(self) -> None:
         self.faults += 1

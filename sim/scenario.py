@@ -152,8 +152,9 @@ class PlannerOptions(_Frozen):
 class Push(_Frozen):
     """An external force with a half-sine profile, applied at a body's CoM.
 
-    Give either ``impulse`` or ``peak_force``; the other follows from
-    ``impulse = 2 * peak_force * duration / pi``.
+    Give two of ``impulse``, ``peak_force`` and ``duration`` (default 0.05 s); the
+    third follows from ``impulse = 2 * peak_force * duration / pi``. Impulse and
+    peak force together describe a stiff, short push like the paper's rigid bar.
 
     Attributes:
         t: Start of the force profile [s].
@@ -189,12 +190,20 @@ class Push(_Frozen):
 
     @model_validator(mode="before")
     @classmethod
-    def _one_magnitude(cls, data: Any) -> Any:
-        if isinstance(data, dict):
-            given = [k for k in ("impulse", "peak_force") if data.get(k) is not None]
-            if len(given) != 1:
-                raise ValueError("give exactly one of impulse [N*s] or peak_force [N]"
-                                 + (" (got both)" if len(given) == 2 else " (got neither)"))
+    def _two_of_three(cls, data: Any) -> Any:
+        if not isinstance(data, dict):
+            return data
+        given = [k for k in ("impulse", "peak_force") if data.get(k) is not None]
+        if not given:
+            raise ValueError("give impulse [N*s] or peak_force [N] (got neither)")
+        if len(given) == 2:  # a rigid-bar push: the profile lasts as long as the two need
+            if data.get("duration") is not None:
+                raise ValueError("give two of impulse [N*s], peak_force [N] and duration [s],"
+                                 " not all three")
+            j, f = data["impulse"], data["peak_force"]
+            if isinstance(j, int | float) and isinstance(f, int | float) and j > 0 and f > 0:
+                data = {k: v for k, v in data.items() if k != "peak_force"}
+                data["duration"] = j * math.pi / (2.0 * f)
         return data
 
     @property

@@ -4,10 +4,16 @@ Response of a push, from the plan's own outputs in the window from the push
 until two steps later (DESIGN.md): "footstep" if any planned footstep moved by
 more than :data:`THRESHOLDS` ``.footstep`` from the unperturbed plan made at the
 same time; else "zmp" if the ZMP reference moved more than ``.zmp`` from the
-unperturbed one; else "none". "Unperturbed" is a shadow run forked from the
-controller at the push's start and driven with no virtual ZMP (sim.walker.shadow):
-what the plan would have been had the push not come. Against it, an unpushed
-run's noise floor is the solver tolerance, not the receding horizon's drift.
+unperturbed one; else "none". "Unperturbed" is a shadow run forked at the push's
+start: what the plan would have been had the push not come (the two-LIP model:
+the controller driven with no virtual ZMP, sim.walker.shadow; the whole-body
+robot: the whole run copied, planner process included, sim.wholebody).
+
+Moves are measured along the push's horizontal direction, as the paper reads its
+sagittal pushes in the sagittal plane (its Fig. 7 (c)-(e)). Across the push, the
+whole-body robot re-plans its lateral ZMP all the time (its everyday lateral
+virtual ZMP, model error), and a push shifts when that happens by a few mm a
+step later; those moves are reported (``across_push``) but do not classify.
 """
 
 from __future__ import annotations
@@ -41,10 +47,27 @@ def _stats(values) -> dict:
             "max": round(float(v.max()), 4)}
 
 
+def _along(direction) -> np.ndarray | None:
+    """Horizontal unit vector of a push direction (None for a vertical push)."""
+    u = np.asarray(direction[:2], float)
+    n = float(np.linalg.norm(u))
+    return u / n if n > 1e-6 else None
+
+
 def push_response(trace, index: int, push, step_time: float) -> dict:
     """Classify push ``index`` (module docstring) against its unperturbed shadow run."""
     t0, t1 = push.t, push.t + 2.0 * step_time
-    moved, change, zmp_shift = 0.0, np.zeros(2), 0.0
+    u = _along(push.direction)
+
+    def split(d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """|along|, |across| of rows of 2-vectors (vertical push: the norm, 0)."""
+        d = np.atleast_2d(d)
+        if u is None:
+            return np.linalg.norm(d, axis=1), np.zeros(len(d))
+        return np.abs(d @ u), np.abs(d @ np.array([-u[1], u[0]]))
+
+    moved = moved_across = zmp_shift = zmp_across = 0.0
+    change = np.zeros(2)
     shadow = trace.shadows.get(index)
     if shadow is not None:
         s_t, s_ref, s_plans = shadow
@@ -59,23 +82,30 @@ def push_response(trace, index: int, push, step_time: float) -> dict:
             for f in p.footsteps:
                 if f.step in ref_steps:
                     d = np.array([f.foot.x - ref_steps[f.step].x, f.foot.y - ref_steps[f.step].y])
-                    if np.linalg.norm(d) > moved:
-                        moved, change = float(np.linalg.norm(d)), d
+                    along, across = (float(v[0]) for v in split(d))
+                    moved_across = max(moved_across, across)
+                    if along > moved:
+                        moved, change = along, d
         k = np.searchsorted(trace.t, s_t[0] - 1e-9)
         n = min(len(s_t), len(trace.t) - k)
         if n > 0:
-            zmp_shift = float(np.max(np.linalg.norm(trace.p_ref[k:k + n] - s_ref[:n], axis=1)))
+            along, across = split(trace.p_ref[k:k + n] - s_ref[:n])
+            zmp_shift, zmp_across = float(along.max()), float(across.max())
     win = (trace.t >= t0) & (trace.t <= t1)
-    max_virt = float(np.max(np.linalg.norm(trace.virt[win], axis=1))) if np.any(win) else 0.0
+    virt, virt_across = (float(v.max()) for v in split(trace.virt[win])) if np.any(win) \
+        else (0.0, 0.0)
     if moved > THRESHOLDS.footstep:
         response = "footstep"
     elif zmp_shift > THRESHOLDS.zmp:
         response = "zmp"
     else:
         response = "none"
-    return {"response": response, "max_virtual_zmp": round(max_virt, 5),
+    return {"response": response, "max_virtual_zmp": round(virt, 5),
             "max_zmp_reference_shift": round(zmp_shift, 5),
-            "footstep_change": [round(float(c), 5) for c in change]}
+            "footstep_change": [round(float(c), 5) for c in change],
+            "across_push": {"max_virtual_zmp": round(virt_across, 5),
+                            "max_zmp_reference_shift": round(zmp_across, 5),
+                            "max_footstep_change": round(moved_across, 5)}}
 
 
 def build_summary(scenario: Scenario, model: str, result, wall_time: float) -> dict:

@@ -41,8 +41,11 @@ class Walker:
 
     def __init__(self, timing: Timing, options: Options, virt_rate: float,
                  feet: tuple[Foot, Foot] = (Foot(0.0, HALF_WIDTH), Foot(0.0, -HALF_WIDTH)),
-                 planner=None):
+                 planner=None, model_zmp: bool = True):
         self.timing, self.options, self.virt_rate = timing, options, virt_rate
+        # False: the virtual ZMP does not reach the desired model, so the plan never
+        # answers a push (the "stabilizer only" ablation, sim.strategy)
+        self.model_zmp = model_zmp
         self.planner = planner if planner is not None else Planner(timing, options)
         self.feet = {LEFT: feet[0], RIGHT: feet[1]}
         mid = 0.5 * (feet[0].xy + feet[1].xy)
@@ -144,8 +147,9 @@ class Walker:
         return polygon(self.support(), self.options.sole)
 
     def advance(self, virt: np.ndarray, dt: float) -> None:
-        """Integrate the desired LIP over dt with ``p_ref + virt`` (37)."""
-        self.virt = np.asarray(virt, float)
+        """Integrate the desired LIP over dt with ``p_ref + virt`` (37) (virt 0 without
+        the model ZMP control)."""
+        self.virt = np.asarray(virt, float) if self.model_zmp else np.zeros(2)
         self.des = lip_step(self.des, self.p_ref + self.virt, dt, self.omega)
 
 

@@ -38,6 +38,8 @@ from sim.planner_process import Mode, PlannerClient
 from sim.rerun_log import POSE_EVERY
 from sim.scenario import Scenario
 from sim.sensors import FootWrench, SensorMap
+from sim.strategy import Strategy
+from sim.strategy import apply as apply_strategy
 from sim.swing import Swing
 from sim.walker import Walker
 from stabilizer.laws import Gains, stabilize
@@ -147,7 +149,7 @@ class Controller:
 
     def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, scenario: Scenario,
                  params: WholeBodyParams, planner_mode: Mode, stabilizer_on: bool,
-                 compliance_on: bool):
+                 compliance_on: bool, model_zmp: bool = True):
         self.sensors = SensorMap(model)
         self.ik = WholeBodyIK()
         self.omega = math.sqrt(G / self.ik.com_height)
@@ -157,7 +159,8 @@ class Controller:
         self.gains = Gains.from_poles(self.omega, params.alpha)
         self.client = PlannerClient(self.timing, opts, planner_mode)
         self.walker = Walker(self.timing, opts, self.gains.alpha,
-                             feet=(Foot(0.0, 0.09), Foot(0.0, -0.09)), planner=self.client)
+                             feet=(Foot(0.0, 0.09), Foot(0.0, -0.09)), planner=self.client,
+                             model_zmp=model_zmp)
         self.walker.des = self.walker.des._replace(x=data.subtree_com[1][:2].copy())
         self.estimator = ComEstimator(params.velocity_filter)
         self.compliance = FootCompliance(params.damping)
@@ -242,8 +245,9 @@ def _shadow(ctl: Controller, model: mujoco.MjModel, data: mujoco.MjData, t0: flo
     """The whole robot's unperturbed continuation from t0: (t, p_ref, plans).
 
     The simulation and the controller are copied as they are at the push's start
-    and run on without the push (planner in-process, the same one-re-plan-period
-    pipeline). Unlike the two-LIP model's shadow, the robot's own everyday model
+    and run on without the push; in lockstep the planner process is forked too
+    (:meth:`sim.planner_process.PlannerClient.fork`), so until the push acts the
+    copy is the run, bit for bit. Unlike the two-LIP model's shadow, the robot's own everyday model
     errors (its small virtual ZMP) go on in it as in the run, so a push's response
     is what the push changed, not what walking does anyway.
     """
@@ -253,23 +257,29 @@ def _shadow(ctl: Controller, model: mujoco.MjModel, data: mujoco.MjData, t0: flo
         twin = copy.deepcopy(ctl)
     finally:
         ctl.client, ctl.walker.planner = client, planner
-    twin.client = twin.walker.planner = PlannerClient(twin.timing, twin.walker.options,
-                                                      "inprocess")
-    if ctl.walker.pending_request is not None and twin.walker._pending is not None:
-        twin.client.submit(ctl.walker.pending_request)  # the plan the run is waiting for
+    if client.mode == "lockstep":  # an exact copy of the planner process, request in flight
+        twin.client = client.fork()
+    else:  # a fresh planner: differs from the run's by solver tolerance (millimetres)
+        twin.client = PlannerClient(twin.timing, twin.walker.options, "inprocess")
+        if ctl.walker.pending_request is not None and twin.walker._pending is not None:
+            twin.client.submit(ctl.walker.pending_request)  # the plan the run waits for
+    twin.walker.planner = twin.client
     twin.walker.replans, twin.walker.plans = [], []
     shadow_data = mujoco.MjData(model)
     mujoco.mj_copyData(shadow_data, model, data)
     n = int(round(duration / dt))
     ts = t0 + dt * np.arange(n)
     refs = np.zeros((n, 2))
-    for k, t in enumerate(ts):
-        refs[k] = twin.step(float(t), shadow_data, dt)["p_ref"]
-        if _fall(model, shadow_data) is not None:
-            return ts[:k + 1], refs[:k + 1], twin.walker.plans
-        shadow_data.xfrc_applied[:] = 0.0
-        for _ in range(CONTROL_EVERY):
-            mujoco.mj_step(model, shadow_data)
+    try:
+        for k, t in enumerate(ts):
+            refs[k] = twin.step(float(t), shadow_data, dt)["p_ref"]
+            if _fall(model, shadow_data) is not None:
+                return ts[:k + 1], refs[:k + 1], twin.walker.plans
+            shadow_data.xfrc_applied[:] = 0.0
+            for _ in range(CONTROL_EVERY):
+                mujoco.mj_step(model, shadow_data)
+    finally:
+        twin.client.close()
     return ts, refs, twin.walker.plans
 
 
@@ -289,20 +299,23 @@ def _fall(model: mujoco.MjModel, data: mujoco.MjData) -> str | None:
 def run_mujoco(scenario: Scenario, progress: Callable[[float], None] | None = None,
                stabilizer_on: bool = True, shadows: bool = True, compliance_on: bool = True,
                params: WholeBodyParams = WholeBodyParams(), planner_mode: Mode = "lockstep",
-               fault_at: float | None = None) -> tuple[RunResult, WholeBodyTrace]:
+               fault_at: float | None = None, strategy: Strategy = "full"
+               ) -> tuple[RunResult, WholeBodyTrace]:
     """Run a scenario on the whole-body robot.
 
+    ``strategy``: the paper's ("full") or an ablation (:mod:`sim.strategy`).
     ``stabilizer_on`` / ``compliance_on`` False switch off (36)-(37) or the ankle
-    damping control, for ablations and diagnosis. ``planner_mode``: see
+    damping control, for diagnosis. ``planner_mode``: see
     :mod:`sim.planner_process`; ``fault_at`` kills the planner process at that
     simulated time (fault injection: the run must go on).
     """
     wall0 = time.perf_counter()
+    scenario, model_zmp = apply_strategy(scenario, strategy)
     model = load_model()
     data = home_data(model)
     mujoco.mj_forward(model, data)
     ctl = Controller(model, data, scenario, params, planner_mode, stabilizer_on,
-                     compliance_on)
+                     compliance_on, model_zmp)
     walker, omega = ctl.walker, ctl.omega
     dt_c = CONTROL_EVERY * model.opt.timestep
     n = int(round(scenario.duration / dt_c))

@@ -47,8 +47,9 @@ BAD = [
      "within the run"),
     ("push_overlaps_end", HEAD + "[[push]]\nt = 35.99\nimpulse = 5.0\n", "push[0].t",
      "within the run"),
-    ("no_magnitude", HEAD + "[[push]]\nt = 12.0\n", "push[0]", "exactly one of"),
-    ("both_magnitudes", HEAD + PUSH + "peak_force = 500.0\n", "push[0]", "got both"),
+    ("no_magnitude", HEAD + "[[push]]\nt = 12.0\n", "push[0]", "got neither"),
+    ("all_three", HEAD + PUSH + "peak_force = 500.0\nduration = 0.05\n", "push[0]",
+     "not all three"),
     ("commands_order", HEAD + "[gait]\ncommands = [{ t = 2.0, vx = 0.1 }, { t = 1.0 }]\n",
      "gait.commands[1].t", "increasing time order"),
     ("steps_after_run", HEAD + "[gait]\nsteps = 60\n", "gait.steps", "after the run"),
@@ -133,6 +134,19 @@ def test_push_profile_integrates_to_impulse(tmp_path):
     q = s.push[1]
     assert q.magnitude == pytest.approx(2 * 600.0 * 0.05 / math.pi)
     assert q.peak == pytest.approx(600.0)
+
+
+def test_impulse_and_peak_give_a_rigid_bar_push(tmp_path):
+    """Impulse and peak force together: the half sine lasts as long as they need."""
+    path = tmp_path / "p.toml"
+    path.write_text(HEAD + "[[push]]\nt = 2.0\nimpulse = 16.5\npeak_force = 600.0\n")
+    p = load_scenario(path).push[0]
+    assert p.duration == pytest.approx(16.5 * math.pi / 1200.0)  # 43.2 ms
+    assert p.magnitude == 16.5 and p.peak == pytest.approx(600.0)
+    t = np.linspace(p.t, p.t + p.duration, 100001)
+    f = np.array([p.force(ti)[0] for ti in t])
+    assert np.trapezoid(f, t) == pytest.approx(16.5, rel=1e-6)
+    assert f.max() == pytest.approx(600.0, rel=1e-6)
 
 
 def test_gait_clock():

@@ -1,0 +1,33 @@
+"""Push-recovery strategies, for ablations of the paper's hierarchy.
+
+* ``full``: the paper: stabilizer (36), model ZMP control (37) feeding the virtual
+  ZMP to the desired model, and the simultaneous ZMP/footstep re-planning.
+* ``zmp``: the same with footstep optimization off — the ZMP is re-planned, the
+  footholds are the gait's.
+* ``stabilizer``: the stabilizer alone. The virtual ZMP does not reach the desired
+  model, so the plan never answers a push: the modified ZMP saturates at the
+  support polygon's edge, and what it cannot absorb is lost (the ankle strategy).
+"""
+
+from __future__ import annotations
+
+from typing import Literal, get_args
+
+from sim.scenario import Scenario
+
+Strategy = Literal["full", "zmp", "stabilizer"]
+STRATEGIES: tuple[str, ...] = get_args(Strategy)
+
+
+def apply(scenario: Scenario, strategy: Strategy) -> tuple[Scenario, bool]:
+    """The scenario as the strategy runs it, and whether the model ZMP control is on.
+
+    Raises:
+        ValueError: an unknown strategy.
+    """
+    if strategy not in STRATEGIES:
+        raise ValueError(f"unknown strategy {strategy!r}; one of {', '.join(STRATEGIES)}")
+    if strategy == "zmp":
+        planner = scenario.planner.model_copy(update={"footstep_optimization": False})
+        scenario = scenario.model_copy(update={"planner": planner})
+    return scenario, strategy != "stabilizer"

@@ -1,0 +1,67 @@
+"""The planner process: a fork of it plans exactly like the original."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from sim.lip import options_of, timing_of
+from sim.model import REPO_ROOT
+from sim.planner_process import PlannerClient
+from sim.scenario import load_scenario
+from sim.walker import Walker
+
+
+@pytest.fixture(scope="module")
+def requests_and_setup():
+    """Requests a walk in place sends, one per 10 ms over 2 s, and its timing/options."""
+    sc = load_scenario(REPO_ROOT / "scenarios" / "walk_in_place.toml")
+    timing = timing_of(sc)
+    opts = options_of(sc, np.sqrt(9.81 / 0.871))
+    walker = Walker(timing, opts, 3.36)
+    reqs = []
+    for k in range(2000):
+        t = 1e-3 * k
+        walker.tick(t)
+        walker.advance(np.array([0.002 * np.sin(7.0 * t), 0.0]), 1e-3)  # some virtual ZMP
+        if k % 10 == 5:
+            reqs.append(walker.request(t))
+    return timing, opts, reqs
+
+
+def _same(a, b) -> bool:
+    """Plans equal bit for bit, apart from their wall-clock times."""
+    return (a.t0 == b.t0 and a.status == b.status and a.iterations == b.iterations
+            and np.array_equal(a.w, b.w) and np.array_equal(a.delta, b.delta)
+            and np.array_equal(a.durations, b.durations) and a.footsteps == b.footsteps)
+
+
+def test_a_forked_planner_answers_bit_for_bit_like_the_original(requests_and_setup):
+    timing, opts, reqs = requests_and_setup
+    run = PlannerClient(timing, opts, "lockstep")
+    try:
+        for req in reqs[:100]:  # warm starts, duals, cached solvers, adaptive rho build up
+            run.plan(req)
+        run.submit(reqs[100])  # a request in flight when the fork is made
+        twin = run.fork()
+        try:
+            assert _same(run.collect(), twin.collect())
+            fresh = PlannerClient(timing, opts, "inprocess")
+            differs = 0
+            for req in reqs[101:]:
+                a, b = run.plan(req), twin.plan(req)
+                assert _same(a, b)
+                differs += not _same(a, fresh.plan(req))
+            assert differs > 0  # the reason to fork: a fresh planner's history is not the run's
+        finally:
+            twin.close()
+        assert run.plan(reqs[-1]) is not None  # the original still serves after the copy left
+        assert run.faults == 0 and twin.faults == 0
+    finally:
+        run.close()
+
+
+def test_fork_needs_lockstep(requests_and_setup):
+    timing, opts, _ = requests_and_setup
+    with pytest.raises(ValueError, match="fork needs the lockstep planner, not 'inprocess'"):
+        PlannerClient(timing, opts, "inprocess").fork()
