@@ -14,6 +14,7 @@ from typing import NamedTuple
 
 from planner.limits import Limits, forward_push_limits
 from sim.scenario import Gait, PlannerOptions, Push, Scenario
+from sim.strategy import Strategy
 
 
 class Capability(NamedTuple):
@@ -72,7 +73,7 @@ def bisect(survives: Callable[[float], bool], lo: float = 0.0, hi: float = 120.0
     return lo, hi, probes
 
 
-def _runner(model: str, shadows: bool):
+def _runner(model: str, shadows: bool, strategy: Strategy = "full"):
     """A function (scenario, pushes) -> RunResult for the model, and the model's mass.
 
     The whole-body runs use the lockstep planner process: its shadows (``shadows``,
@@ -81,24 +82,28 @@ def _runner(model: str, shadows: bool):
     if model == "lip":
         from sim.lip import LipParams, run_lip
 
-        return (lambda sc, pushes: run_lip(sc, LipParams(), pushes=pushes, shadows=shadows)
-                ), LipParams().mass
+        return (lambda sc, pushes: run_lip(sc, LipParams(), pushes=pushes, shadows=shadows,
+                                           strategy=strategy)), LipParams().mass
 
     from sim.wholebody import run_mujoco
 
     def run(sc, pushes):
-        return run_mujoco(sc.model_copy(update={"push": pushes}), shadows=shadows)[0]
+        return run_mujoco(sc.model_copy(update={"push": pushes}), shadows=shadows,
+                          strategy=strategy)[0]
 
     return run, 85.0
 
 
-def capability(model: str = "lip", direction=(1.0, 0.0, 0.0), footsteps: bool = True,
+def capability(model: str = "lip", direction=(1.0, 0.0, 0.0), strategy: Strategy = "full",
                tol: float = 0.5, progress=None, peak: float | None = None) -> Capability:
-    """Bisection on the two-LIP model ("lip") or the whole-body robot ("mujoco")."""
+    """Bisection on the two-LIP model ("lip") or the whole-body robot ("mujoco").
+
+    ``strategy``: the paper's ("full") or an ablation (:mod:`sim.strategy`).
+    """
     from sim.lip import LipParams
 
-    run, mass = _runner(model, shadows=False)
-    base, t_push = base_scenario(direction, footsteps)
+    run, mass = _runner(model, shadows=False, strategy=strategy)
+    base, t_push = base_scenario(direction)
 
     def survives(j: float) -> bool:
         return not run(base, (make_push(t_push, j, direction, peak),)).fell

@@ -21,6 +21,7 @@ from rich.text import Text
 
 from sim.model import REPO_ROOT, ModelNotFoundError, model_info
 from sim.scenario import Scenario, ScenarioError, load_scenario
+from sim.strategy import STRATEGIES
 
 EXIT_OK, EXIT_EXPECTATION, EXIT_BAD_INPUT, EXIT_NOT_BUILT = 0, 1, 2, 3
 DEFAULT_SCENARIO = REPO_ROOT / "scenarios" / "paper_fig7.toml"
@@ -113,11 +114,6 @@ def _out_dir(args: argparse.Namespace, scenario: Scenario) -> Path:
 def cmd_run(args: argparse.Namespace) -> int:
     """Run a scenario; write summary.json and figures; exit 0/1 by its [expect] table."""
     path = Path(args.scenario) if args.scenario else DEFAULT_SCENARIO
-    if args.scenario is None and not path.is_file():
-        _err.print(f"[bold]pushsim run[/bold]: the default scenario {path.name} is not written "
-                   "yet (issue #5). Give a scenario, e.g. `pushsim run scenarios/"
-                   "lip_hierarchy.toml --model lip`. Nothing was written.")
-        return EXIT_NOT_BUILT
     scenario = _load(path)
     model = args.model or scenario.model
     from sim.figures import save_trace, write_figures
@@ -130,12 +126,17 @@ def cmd_run(args: argparse.Namespace) -> int:
         if model == "mujoco":
             from sim.wholebody import run_mujoco
 
-            result, extra = run_mujoco(scenario, progress=tick, planner_mode=args.planner)
+            result, extra = run_mujoco(scenario, progress=tick, planner_mode=args.planner,
+                                       strategy=args.strategy)
         else:
             from sim.lip import run_lip
 
-            result = run_lip(scenario, progress=tick)
+            result = run_lip(scenario, progress=tick, strategy=args.strategy)
     summary = build_summary(scenario, model, result, result.wall_time)
+    summary["strategy"] = args.strategy
+    if args.strategy != "full":  # [expect] describes the paper's strategy
+        summary["expectations"] = {"held": True, "failed": [], "checked": False,
+                                   "note": f"not checked: strategy {args.strategy!r} (ablation)"}
     if extra is not None:
         from sim.summary import _stats
 
@@ -237,14 +238,16 @@ def cmd_capability(args: argparse.Namespace) -> int:
                  "none_to_zmp": list(reg.zmp),
                  "zmp_to_footstep": list(reg.footstep), "probes": reg.probes}, indent=2) + "\n")
         return EXIT_OK
-    cap = capability(args.model, direction, not args.no_footsteps, args.tol,
+    strategy = "zmp" if args.no_footsteps else args.strategy
+    cap = capability(args.model, direction, strategy, args.tol,
                      progress=lambda j, ok: _err.print(
                          f"  probe {j:7.2f} N·s: {'survived' if ok else 'fell'}"),
                      peak=args.peak)
     factor = half_sine_factor(0.05, math.sqrt(9.81 / 0.871))
     lim = cap.limits
     result = {
-        "model": args.model, "footstep_optimization": not args.no_footsteps,
+        "model": args.model, "strategy": strategy,
+        "footstep_optimization": strategy == "full",
         "direction": list(direction), "peak_force": args.peak,
         "survived_impulse": round(cap.survived, 3),
         "failed_impulse": round(cap.failed, 3),
@@ -262,6 +265,56 @@ def cmd_capability(args: argparse.Namespace) -> int:
     if args.json:
         Path(args.json).write_text(json.dumps(result, indent=2) + "\n")
     return EXIT_OK
+
+
+def cmd_ablate(args: argparse.Namespace) -> int:
+    """Each push alone under each strategy; exit 0/1 by the scenario's [expect.ablation]."""
+    from sim.ablate import ablate, check, figure
+
+    scenario = _load(Path(args.scenario))
+    if not scenario.push:
+        raise BadInput([f"{args.scenario}: no [[push]] to ablate"])
+    if args.jobs is not None and args.jobs < 1:
+        raise BadInput([f"--jobs: must be >= 1 (got {args.jobs})"])
+    model = args.model or scenario.model
+    out = Path(args.out) if args.out else Path("runs") / scenario.name / "ablation"
+    n = len(scenario.push) * len(STRATEGIES)
+    done = []
+
+    def progress(o) -> None:
+        done.append(o)
+        p = scenario.push[o.index]
+        _err.print(f"  [{len(done)}/{n}] {o.strategy:10s} {p.magnitude:6.2f} N·s: "
+                   + ("survived" if o.survived else f"fell at {o.fall_time:.2f} s"))
+
+    outcomes = ablate(scenario, model, jobs=args.jobs, progress=progress)
+    table = Table(title=f"{scenario.name} ({model}): each push alone")
+    table.add_column("J [N·s]")
+    table.add_column("Δv [m/s]")
+    for s in STRATEGIES:
+        table.add_column(s)
+    mass = 85.0  # both models: the E2-DR-class robot's mass
+    for i, p in enumerate(scenario.push):
+        cells = []
+        for o in (o for o in outcomes if o.index == i):
+            cells.append(f"survived ({o.response})" if o.survived else "[red]fell[/red]")
+        table.add_row(f"{p.magnitude:g}", f"{p.magnitude / mass:.3f}", *cells)
+    _out.print(table)
+    failed = check(scenario, outcomes)
+    out.mkdir(parents=True, exist_ok=True)
+    result = {"scenario": scenario.name, "model": model,
+              "pushes": [{"t": p.t, "impulse": p.magnitude, "direction": list(p.direction),
+                          "delta_v": round(p.magnitude / mass, 4)} for p in scenario.push],
+              "runs": [o._asdict() for o in outcomes],
+              "expectations": {"held": not failed, "failed": failed}}
+    (out / "ablation.json").write_text(json.dumps(result, indent=2) + "\n")
+    png = figure(scenario, outcomes, out / "ablation.png")
+    for f in failed:
+        _out.print(f"[red]expectation failed[/red]: {f}")
+    if scenario.expect.ablation is not None and not failed:
+        _out.print("expectations: held")
+    _out.print(f"wrote {out / 'ablation.json'} and {png}")
+    return EXIT_OK if not failed else EXIT_EXPECTATION
 
 
 def _direction(text: str) -> tuple[float, float, float]:
@@ -365,10 +418,23 @@ def build_parser() -> argparse.ArgumentParser:
                    help="whole-body MuJoCo robot or the paper's two-LIP error model "
                    "(default: the scenario's `model`, else mujoco)")
     p.add_argument("--no-log", action="store_true", help="do not write run.rrd")
+    p.add_argument("--strategy", choices=STRATEGIES, default="full",
+                   help="full (the paper; default), zmp (footstep optimization off) or "
+                   "stabilizer (no re-planning): ablations; [expect] is then not checked")
     p.add_argument("--planner", choices=("lockstep", "realtime", "inprocess"),
                    default="lockstep", help="planner process mode (mujoco model; default "
                    "lockstep: deterministic)")
     p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("ablate", help="each push of a scenario alone, under each strategy: "
+                       "which survives which impulse")
+    p.add_argument("scenario", metavar="SCENARIO")
+    p.add_argument("--model", choices=("mujoco", "lip"), default=None,
+                   help="default: the scenario's `model`")
+    p.add_argument("--out", metavar="DIR", help="output folder (default runs/<name>/ablation/)")
+    p.add_argument("--jobs", type=int, default=None, metavar="N",
+                   help="runs in parallel (default: one per core)")
+    p.set_defaults(func=cmd_ablate)
 
     p = sub.add_parser("report", help="figures like the paper's Fig. 7-9 from a run folder")
     p.add_argument("run_dir", metavar="RUN_DIR")
@@ -382,7 +448,11 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("capability", help="bisect the largest survivable push at the start "
                        "of single support")
     p.add_argument("--model", choices=("mujoco", "lip"), default="lip")
-    p.add_argument("--no-footsteps", action="store_true", help="ZMP re-planning only")
+    p.add_argument("--no-footsteps", action="store_true",
+                   help="ZMP re-planning only (same as --strategy zmp)")
+    p.add_argument("--strategy", choices=STRATEGIES, default="full",
+                   help="full (the paper), zmp (footstep optimization off) or stabilizer "
+                   "(no re-planning)")
     p.add_argument("--direction", default="1,0,0", help="push direction x,y,z (world)")
     p.add_argument("--tol", type=float, default=0.5, help="bracket width [N*s]")
     p.add_argument("--regimes", action="store_true",

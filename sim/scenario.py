@@ -226,16 +226,36 @@ class Push(_Frozen):
         return (f * self.direction[0], f * self.direction[1], f * self.direction[2])
 
 
+Outcome = Literal["survived", "fell"]
+_Outcomes = Annotated[tuple[Outcome, ...], BeforeValidator(_list_to_tuple)] | None
+
+
+class Ablation(_Frozen):
+    """Per push, run alone: whether each strategy survives it (``pushsim ablate``).
+
+    Attributes:
+        stabilizer: The stabilizer alone, no re-planning (sim.strategy).
+        zmp: ZMP re-planning, footstep optimization off.
+        full: The paper's simultaneous ZMP/footstep optimization.
+    """
+
+    stabilizer: _Outcomes = None
+    zmp: _Outcomes = None
+    full: _Outcomes = None
+
+
 class Expect(_Frozen):
     """What a run must show to pass (exit 0); each entry optional.
 
     Attributes:
         fall: Whether the robot must (True) or must not (False) fall.
         responses: Per push, in order: "none", "zmp" or "footstep".
+        ablation: Per strategy and push, "survived" or "fell" (``pushsim ablate``).
     """
 
     fall: bool | None = None
     responses: Annotated[tuple[Response, ...], BeforeValidator(_list_to_tuple)] | None = None
+    ablation: Ablation | None = None
 
 
 class Scenario(_Frozen):
@@ -275,6 +295,14 @@ class Scenario(_Frozen):
                 f"@expect.responses: needs one entry per push ({len(self.push)}), "
                 f"got {len(self.expect.responses)}"
             )
+        ablation = self.expect.ablation
+        for name in ("stabilizer", "zmp", "full"):
+            got = None if ablation is None else getattr(ablation, name)
+            if got is not None and len(got) != len(self.push):
+                raise ValueError(
+                    f"@expect.ablation.{name}: needs one entry per push ({len(self.push)}), "
+                    f"got {len(got)}"
+                )
         return self
 
 

@@ -147,8 +147,10 @@ class Walker:
         return polygon(self.support(), self.options.sole)
 
     def advance(self, virt: np.ndarray, dt: float) -> None:
-        """Integrate the desired LIP over dt with ``p_ref + virt`` (37) (virt 0 without
-        the model ZMP control)."""
+        """Integrate the desired LIP over dt with ``p_ref + virt`` (37).
+
+        Without the model ZMP control (``model_zmp`` False) virt is taken as 0.
+        """
         self.virt = np.asarray(virt, float) if self.model_zmp else np.zeros(2)
         self.des = lip_step(self.des, self.p_ref + self.virt, dt, self.omega)
 

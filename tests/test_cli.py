@@ -32,16 +32,6 @@ def test_model_info_json(capsys):
     assert info["joints"] == info["actuators"]
 
 
-def test_run_default_scenario_says_it_is_not_written(tmp_path, capsys):
-    """Until paper_fig7.toml exists (issue #5), `pushsim run` says so and writes nothing."""
-    if (REPO_ROOT / "scenarios" / "paper_fig7.toml").exists():
-        pytest.skip("the default scenario exists")
-    out = tmp_path / "out"
-    assert main(["run", "--out", str(out)]) == 3
-    assert "not written yet" in capsys.readouterr().err
-    assert not out.exists()
-
-
 def test_run_bad_scenario_is_exit_2_and_writes_nothing(tmp_path, capsys):
     bad = tmp_path / "bad.toml"
     bad.write_text('name = "x"\nduration = -1.0\n')

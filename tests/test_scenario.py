@@ -57,6 +57,12 @@ BAD = [
      "expect.responses", "one entry per push"),
     ("unknown_response", HEAD + PUSH + '[expect]\nresponses = ["maybe"]\n',
      "expect.responses[0]", "'none', 'zmp' or 'footstep'"),
+    ("ablation_count", HEAD + PUSH + '[expect.ablation]\nzmp = ["fell", "fell"]\n',
+     "expect.ablation.zmp", "one entry per push"),
+    ("ablation_outcome", HEAD + PUSH + '[expect.ablation]\nfull = ["maybe"]\n',
+     "expect.ablation.full[0]", "'survived' or 'fell'"),
+    ("ablation_strategy", HEAD + PUSH + '[expect.ablation]\nankle = ["fell"]\n',
+     "expect.ablation.ankle", "unknown key"),
 ]
 
 
