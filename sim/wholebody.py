@@ -63,6 +63,11 @@ class WholeBodyParams(NamedTuple):
         alpha: Second pole of the stabilizer [1/s] (None: omega; stabilizer/README.md).
         damping: Ankle damping D of :class:`FootCompliance` [N·m·s/rad].
         velocity_filter: Time constant of the CoM-velocity estimate's low-pass [s].
+        force_damping: D of :class:`ForceDifference` [N·s/m] (None: off). Without it,
+            walking on the spot the measured ZMP lagged the modified one by 40-60 ms
+            through each weight transfer, the CoM overshot 3-5 mm sideways into single
+            support, and the lateral modified ZMP saturated 30 % of the time (virtual
+            ZMP up to 46 mm); with 1e4 the lateral virtual ZMP is 0 there.
     """
 
     plan_margin: float = 0.03
@@ -70,6 +75,7 @@ class WholeBodyParams(NamedTuple):
     alpha: float | None = 8.0
     damping: float = 150.0
     velocity_filter: float = 0.02
+    force_damping: float | None = 1.0e4
 
 
 class FootCompliance:
@@ -102,6 +108,41 @@ class FootCompliance:
             rate = rate + wrench.force_z * np.array([-err[1], err[0]]) / self.damping
         self.tilt[side] = np.clip(th + rate * dt, -self.max_tilt, self.max_tilt)
         return self.tilt[side]
+
+
+class ForceDifference:
+    """Foot force difference control: in double support, share the load as the ZMP asks.
+
+    Two stiff feet on the ground make the load split statically indeterminate: the
+    ankle damping moves the CoP within each foot, not the load between them, so the
+    measured ZMP lags the modified one through every weight transfer. Here the
+    desired split is where the modified ZMP lies between the two ankles,
+    ``f_L = a f_z, f_R = (1 - a) f_z``, and the feet's height difference z follows
+    ``z' = (dF_des - dF_meas) / D - z / T`` (dF = f_L - f_R), the left foot's
+    reference lowered by z/2 and the right one raised by z/2. D [N·s/m] sets how
+    fast a load error moves the feet (1000 N of error: 1000 / D m/s); T [s] brings z
+    back to 0 in single support; |z| <= ``max_z``.
+    """
+
+    def __init__(self, damping: float, recover: float = 0.1, max_z: float = 0.02):
+        self.damping, self.recover, self.max_z = damping, recover, max_z
+        self.z = 0.0
+
+    def update(self, feet: tuple[np.ndarray, np.ndarray] | None, p_mod: np.ndarray,
+               f_left: float, f_right: float, dt: float) -> dict[int, float]:
+        """Advance by dt; each foot's height offset [m].
+
+        ``feet``: the (left, right) ankle points in double support, else None (relax).
+        """
+        rate = -self.z / self.recover
+        total = f_left + f_right
+        if feet is not None and total > 1.0:
+            left, right = feet
+            axis = left - right
+            a = float(np.clip((p_mod - right) @ axis / max(axis @ axis, 1e-9), 0.0, 1.0))
+            rate += ((2.0 * a - 1.0) * total - (f_left - f_right)) / self.damping
+        self.z = float(np.clip(self.z + rate * dt, -self.max_z, self.max_z))
+        return {LEFT: -0.5 * self.z, RIGHT: 0.5 * self.z}
 
 
 class WholeBodyTrace(NamedTuple):
@@ -164,6 +205,8 @@ class Controller:
         self.walker.des = self.walker.des._replace(x=data.subtree_com[1][:2].copy())
         self.estimator = ComEstimator(params.velocity_filter)
         self.compliance = FootCompliance(params.damping)
+        self.force_diff = None if params.force_damping is None else \
+            ForceDifference(params.force_damping)
         self.swing: Swing | None = None
         self.swing_step: int | None = None
         self.stabilizer_on, self.compliance_on = stabilizer_on, compliance_on
@@ -220,6 +263,10 @@ class Controller:
         ph = walker.phase
         cops = _desired_cops(walker, p_mod, self.sole) if self.compliance_on else \
             {LEFT: None, RIGHT: None}
+        lift = {LEFT: 0.0, RIGHT: 0.0}
+        if self.force_diff is not None and self.compliance_on:
+            both = (walker.feet[LEFT].xy, walker.feet[RIGHT].xy) if ph.kind == "ds" else None
+            lift = self.force_diff.update(both, p_mod, r.left.force_z, r.right.force_z, dt)
         targets = {}
         for side in (LEFT, RIGHT):
             foot = walker.feet[side]
@@ -235,8 +282,8 @@ class Controller:
                                             0.0, 0.0)
             else:
                 roll, pitch = self.compliance.update(side, wrench, cops[side], dt, foot.yaw)
-                targets[SIDE_NAME[side]] = (np.array([foot.x, foot.y, 0.0]), foot.yaw, roll,
-                                            pitch)
+                targets[SIDE_NAME[side]] = (np.array([foot.x, foot.y, lift[side]]), foot.yaw,
+                                            roll, pitch)
         return targets
 
 

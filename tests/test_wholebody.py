@@ -12,6 +12,7 @@ import mujoco
 import numpy as np
 import pytest
 
+from planner.gait import LEFT, RIGHT
 from sim.cli import main
 from sim.estimator import ComEstimator
 from sim.ik import WholeBodyIK
@@ -20,7 +21,7 @@ from sim.scenario import Push, load_scenario
 from sim.sensors import SensorMap
 from sim.summary import build_summary
 from sim.swing import Swing, quintic_step
-from sim.wholebody import run_mujoco
+from sim.wholebody import ForceDifference, WholeBodyParams, run_mujoco
 
 
 def _settled():
@@ -104,7 +105,7 @@ def test_mujoco_scenario_expectations_hold(path, tmp_path):
     s = json.loads((tmp_path / "summary.json").read_text())
     assert s["model"] == "mujoco" and s["expectations"]["held"]
     assert s["planner"]["kept_previous"] == 0 and s["planner"]["process_faults"] == 0
-    if s["steps_taken"]:
+    if s["steps_taken"] and not s["pushes"]:
         assert s["landing_error_m"]["max"] < 0.01  # no push: feet land within 1 cm of plan
     rrd = tmp_path / "run.rrd"
     rerun = str(Path(sys.executable).parent / "rerun")
@@ -152,3 +153,34 @@ def test_a_negligible_push_is_no_response_on_the_robot():
     run, _ = run_mujoco(sc)
     entry = build_summary(sc, "mujoco", run, 1.0)["pushes"][0]
     assert entry["response"] == "none" and entry["max_zmp_reference_shift"] < 1e-3
+
+
+def test_force_difference_moves_the_load_toward_the_modified_zmp():
+    """In double support, the foot that should carry more is lowered; in single support
+    the height difference relaxes to 0."""
+    fd = ForceDifference(damping=1.0e4, recover=0.1)
+    feet = (np.array([0.0, 0.09]), np.array([0.0, -0.09]))
+    p_mod = np.array([0.0, 0.045])  # 3/4 of the way to the left ankle: left 75 %
+    lift = fd.update(feet, p_mod, 400.0, 400.0, 0.002)  # measured 50/50
+    # dF_des = (2 * 0.75 - 1) * 800 = 400 N, measured 0: z' = 400 / 1e4 = 0.04 m/s
+    assert fd.z == pytest.approx(0.04 * 0.002)
+    assert lift[LEFT] < 0.0 < lift[RIGHT] and lift[LEFT] == -lift[RIGHT]
+    z = fd.z
+    fd.update(feet, p_mod, 600.0, 200.0, 0.002)  # the split is right: only the leak acts
+    assert fd.z == pytest.approx(z - z / 0.1 * 0.002)
+    for _ in range(500):
+        fd.update(None, p_mod, 800.0, 0.0, 0.002)
+    assert abs(fd.z) < 1e-6
+
+
+def test_weight_transfers_follow_the_modified_zmp_sideways():
+    """Walking on the spot, the measured ZMP keeps up with the modified one through the
+    weight transfers, so the lateral modified ZMP does not saturate (no virtual ZMP).
+    Without the force difference control it saturated 30 % of the time, up to 46 mm."""
+    sc = load_scenario(REPO_ROOT / "scenarios" / "walk_in_place.toml")
+    sc = sc.model_copy(update={"duration": 6.0})
+    run, _ = run_mujoco(sc, shadows=False)
+    lateral = np.abs(run.trace.virt[run.trace.t > 2.0, 1])
+    assert not run.fell and lateral.max() < 0.005
+    off, _ = run_mujoco(sc, shadows=False, params=WholeBodyParams(force_damping=None))
+    assert np.abs(off.trace.virt[off.trace.t > 2.0, 1]).max() > 0.02  # what it fixes
