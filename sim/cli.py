@@ -55,7 +55,8 @@ def cmd_check(args: argparse.Namespace) -> int:
             problems += exc.messages
             continue
         steps = "walks to the end" if s.gait.steps is None else f"{s.gait.steps} steps"
-        _out.print(f"ok  {path}  ({s.name}: {s.duration:g} s, {steps}, {len(s.push)} pushes)")
+        pushes = f"{len(s.push)} push" + ("" if len(s.push) == 1 else "es")
+        _out.print(f"ok  {path}  ({s.name}: {s.duration:g} s, {steps}, {pushes})")
     if problems:
         raise BadInput(problems)
     return EXIT_OK

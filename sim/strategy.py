@@ -1,12 +1,14 @@
 """Push-recovery strategies, for ablations of the paper's hierarchy.
 
-* ``full``: the paper: stabilizer (36), model ZMP control (37) feeding the virtual
-  ZMP to the desired model, and the simultaneous ZMP/footstep re-planning.
-* ``zmp``: the same with footstep optimization off — the ZMP is re-planned, the
-  footholds are the gait's.
 * ``stabilizer``: the stabilizer alone. The virtual ZMP does not reach the desired
   model, so the plan never answers a push: the modified ZMP saturates at the
   support polygon's edge, and what it cannot absorb is lost (the ankle strategy).
+  The planner still re-plans around where the feet actually landed (leg
+  odometry), which a push can change by millimetres.
+* ``zmp``: the paper's loop with footstep optimization off — the ZMP is
+  re-planned, the footholds are the gait's.
+* ``full``: the paper: stabilizer (36), model ZMP control (37) feeding the virtual
+  ZMP to the desired model, and the simultaneous ZMP/footstep re-planning.
 """
 
 from __future__ import annotations
@@ -15,7 +17,7 @@ from typing import Literal, get_args
 
 from sim.scenario import Scenario
 
-Strategy = Literal["full", "zmp", "stabilizer"]
+Strategy = Literal["stabilizer", "zmp", "full"]
 STRATEGIES: tuple[str, ...] = get_args(Strategy)
 
 

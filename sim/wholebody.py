@@ -339,7 +339,7 @@ def _fall(model: mujoco.MjModel, data: mujoco.MjData) -> str | None:
     if z < FALL_HEIGHT:
         return f"pelvis at {z:.2f} m (< {FALL_HEIGHT} m)"
     if tilt > FALL_TILT:
-        return f"trunk tilted {math.degrees(tilt):.0f} deg (> {math.degrees(FALL_TILT):.0f})"
+        return f"trunk tilted {math.degrees(tilt):.1f} deg (> {math.degrees(FALL_TILT):.0f})"
     return None
 
 

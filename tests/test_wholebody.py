@@ -102,8 +102,12 @@ def test_mujoco_scenario_expectations_hold(path, tmp_path):
     """Every whole-body scenario runs as a test through its [expect] table, writing a run.rrd
     that Rerun verifies and that holds the entities of issue #4."""
     assert main(["run", str(path), "--out", str(tmp_path)]) == 0
-    s = json.loads((tmp_path / "summary.json").read_text())
+    text = (tmp_path / "summary.json").read_text()
+    assert "NaN" not in text and "Infinity" not in text  # a fall is a verdict, not a crash
+    s = json.loads(text)
     assert s["model"] == "mujoco" and s["expectations"]["held"]
+    if s["fell"]:
+        assert s["fall_reason"] and s["fall_time"] > 0.0
     assert s["planner"]["kept_previous"] == 0 and s["planner"]["process_faults"] == 0
     if s["steps_taken"] and not s["pushes"]:
         assert s["landing_error_m"]["max"] < 0.01  # no push: feet land within 1 cm of plan
