@@ -127,9 +127,16 @@ def test_mujoco_scenario_expectations_hold(path, tmp_path):
 
 
 def test_lockstep_runs_are_bit_identical():
+    """Two runs with a push agree bit for bit, shadows included; and a shadow is the run
+    itself until the push has reached a plan (one 10 ms re-plan period)."""
     sc = load_scenario(REPO_ROOT / "scenarios" / "walk_in_place.toml")
-    sc = sc.model_copy(update={"duration": 2.0})
+    sc = sc.model_copy(update={"duration": 3.0, "push": (Push(t=1.25, impulse=10.0),)})
     (a, ea), (b, eb) = run_mujoco(sc), run_mujoco(sc)
+    s_t, s_ref, _ = a.trace.shadows[0]
+    np.testing.assert_array_equal(s_ref, b.trace.shadows[0][1])
+    k = int(np.searchsorted(a.trace.t, s_t[0] - 1e-9))
+    np.testing.assert_array_equal(s_ref[:5], a.trace.p_ref[k:k + 5])  # the first 10 ms
+    assert np.abs(s_ref - a.trace.p_ref[k:k + len(s_t)]).max() > 1e-5  # then the push shows
     for name in ("p_ref", "p_mod", "virt", "feet", "xi_act"):
         np.testing.assert_array_equal(getattr(a.trace, name), getattr(b.trace, name))
     np.testing.assert_array_equal(ea.com, eb.com)
