@@ -244,7 +244,8 @@ def cmd_capability(args: argparse.Namespace) -> int:
                      progress=lambda j, ok: _err.print(
                          f"  probe {j:7.2f} N·s: {'survived' if ok else 'fell'}"),
                      peak=args.peak)
-    factor = half_sine_factor(0.05, math.sqrt(9.81 / 0.871))
+    # the 50 ms profile's impulse factor; a --peak push's length varies with its impulse
+    factor = half_sine_factor(0.05, math.sqrt(9.81 / 0.871)) if args.peak is None else None
     lim = cap.limits
     result = {
         "model": args.model, "strategy": strategy,
@@ -256,13 +257,16 @@ def cmd_capability(args: argparse.Namespace) -> int:
         "probes": cap.probes,
         "lip_limits_kick": {"no_step": round(lim.no_step, 2), "one_step": round(lim.one_step, 2),
                             "steps": round(lim.steps, 2)},
-        "lip_limits_50ms_half_sine": {k: round(v / factor, 2) for k, v in
-                                      zip(("no_step", "one_step", "steps"), lim, strict=True)},
     }
+    if factor is not None:
+        result["lip_limits_50ms_half_sine"] = {
+            k: round(v / factor, 2) for k, v in zip(("no_step", "one_step", "steps"), lim,
+                                                    strict=True)}
     _out.print(f"largest push survived: {cap.survived:.2f} N·s (Δv {cap.survived / cap.mass:.3f}"
                f" m/s); fell at {cap.failed:.2f} N·s. LIP limits for a kick: no step "
                f"{lim.no_step:.1f}, one 0.4 m step {lim.one_step:.1f}, 0.4 m steps "
-               f"{lim.steps:.1f} N·s (x{1 / factor:.3f} for a 50 ms half-sine push)")
+               f"{lim.steps:.1f} N·s" + ("" if factor is None else
+                                          f" (x{1 / factor:.3f} for a 50 ms half-sine push)"))
     if args.json:
         Path(args.json).write_text(json.dumps(result, indent=2) + "\n")
     return EXIT_OK
