@@ -2,7 +2,8 @@
 
 * ``timeseries.png`` (Fig. 7): push force; inclination error Delta x; virtual ZMP;
   ZMP reference vs modified ZMP (x and y); footstep change; foot x positions.
-* ``push_<i>.png`` (Fig. 8, 9): the same around push i, from 0.5 s before to 2 s after.
+* ``push_<i>.png`` (Fig. 8, 9): the same around push i, from 0.5 s before to 2 s after,
+  with the ZMP reference of the push's unpushed shadow run (sim.summary) dashed.
 * ``topview.png``: footsteps as sole rectangles, ZMP reference, modified ZMP and DCM paths.
 """
 
@@ -21,7 +22,8 @@ from planner.support import Foot, Sole, corners  # noqa: E402
 _AXES = ("x", "y")
 
 
-def _panels(trace, k: np.ndarray, pushes, title: str, measured: np.ndarray | None = None):
+def _panels(trace, k: np.ndarray, pushes, title: str, measured: np.ndarray | None = None,
+            shadow: tuple | None = None):
     t = trace.t[k]
     fig, ax = plt.subplots(7, 1, figsize=(10, 15), sharex=True)
     ax[0].plot(t, trace.force[k, 0], label="x")
@@ -37,6 +39,9 @@ def _panels(trace, k: np.ndarray, pushes, title: str, measured: np.ndarray | Non
         ax[3 + i].plot(t, trace.p_mod[k, i], label="modified (saturated)", alpha=0.8)
         if measured is not None:
             ax[3 + i].plot(t, measured[k, i], label="measured (F/T)", alpha=0.6, lw=0.8)
+        if shadow is not None:
+            ax[3 + i].plot(shadow[0], shadow[1][:, i], color="0.2", ls="--", lw=1.0,
+                           label="reference, unpushed (shadow)")
         ax[3 + i].set_ylabel(f"ZMP {a} [m]")
     ax[5].plot(t, trace.delta[k, 0], label="Δx_foot")
     ax[5].plot(t, trace.delta[k, 1], label="Δy_foot")
@@ -74,8 +79,10 @@ def write_figures(trace, scenario, out: Path, model: str,
         k = (trace.t >= p.t - 0.5) & (trace.t <= p.t + 2.0)
         if not np.any(k):
             continue
+        shadow = (getattr(trace, "shadows", None) or {}).get(i)
         fig = _panels(trace, k, (p,), f"{scenario.name}: push {i} at t = {p.t:g} s, "
-                      f"{p.magnitude:g} N·s", measured)
+                      f"{p.magnitude:g} N·s", measured,
+                      None if shadow is None else (shadow[0], shadow[1]))
         paths.append(out / f"push_{i}.png")
         fig.savefig(paths[-1], dpi=80)
         plt.close(fig)
@@ -121,6 +128,8 @@ def save_trace(path: Path, trace, measured: np.ndarray | None = None) -> Path:
     arrays = {k: np.asarray(getattr(trace, k)) for k in TRACE_FIELDS}
     if measured is not None:
         arrays["p_meas"] = np.asarray(measured)
+    for i, (s_t, s_ref, *_) in (getattr(trace, "shadows", None) or {}).items():
+        arrays[f"shadow{i}_t"], arrays[f"shadow{i}_ref"] = np.asarray(s_t), np.asarray(s_ref)
     np.savez_compressed(path, **arrays)
     return path
 
@@ -131,6 +140,16 @@ class SavedTrace:
     def __init__(self, path: Path):
         with np.load(path) as z:
             self.__dict__.update({k: z[k] for k in z.files})
+
+    @property
+    def shadows(self) -> dict[int, tuple[np.ndarray, np.ndarray]]:
+        """Push index -> (t, ZMP reference) of its unpushed shadow run."""
+        out = {}
+        for key in self.__dict__:
+            if key.startswith("shadow") and key.endswith("_t"):
+                i = int(key[len("shadow"):-len("_t")])
+                out[i] = (self.__dict__[key], self.__dict__[f"shadow{i}_ref"])
+        return out
 
     @property
     def measured(self) -> np.ndarray | None:

@@ -100,6 +100,9 @@ def write_rrd(path: Path, scenario, model: mujoco.MjModel, trace, extra, poses) 
         for name, arr in (("reference", trace.p_ref), ("modified", trace.p_mod),
                           ("measured", extra.p_meas)):
             _series(rec, f"plots/zmp_{a}/{name}", t, arr[:, i])
+    for i, (s_t, s_ref, *_) in (trace.shadows or {}).items():  # what the plan was without it
+        for j, a in enumerate("xy"):
+            _series(rec, f"plots/zmp_{a}/unpushed/push_{i}", np.asarray(s_t), s_ref[:, j])
     _series(rec, "plots/foot_x/left", t, trace.feet[:, 0, 0])
     _series(rec, "plots/foot_x/right", t, trace.feet[:, 1, 0])
     rp = trace.replans

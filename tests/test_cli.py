@@ -11,6 +11,7 @@ from pathlib import Path
 import pytest
 
 from sim.cli import main
+from sim.figures import SavedTrace
 from sim.model import REPO_ROOT
 
 
@@ -67,6 +68,8 @@ def test_report_redraws_a_runs_figures(tmp_path, capsys):
         png.unlink()
     assert main(["report", str(run)]) == 0
     assert (run / "figures" / "push_0.png").read_bytes() == first  # same data, same picture
+    shadow_t, shadow_ref = SavedTrace(run / "trace.npz").shadows[0]  # the dashed unpushed ZMP
+    assert shadow_t[0] == pytest.approx(2.0) and shadow_ref.shape == (len(shadow_t), 2)
     assert (run / "figures" / "timeseries.png").stat().st_size > 10_000
     assert main(["report", str(tmp_path / "nothing")]) == 2
     assert "missing" in capsys.readouterr().err

@@ -124,6 +124,8 @@ def test_mujoco_scenario_expectations_hold(path, tmp_path):
                    "/plots/zmp_x/modified", "/plots/footstep_change/x", "/plots/foot_x/left",
                    "/plots/qp/solve_ms", "/plots/qp/status"):
         assert entity in stats, entity
+    if s["pushes"]:
+        assert "/plots/zmp_x/unpushed/push_0" in stats
 
 
 def test_lockstep_runs_are_bit_identical():
