@@ -7,8 +7,9 @@ force puts it) and re-plans every 10 ms and at every phase change;
 virtual ZMP (37). A re-plan the planner could not solve at all ("failed")
 leaves the plan in force, and is counted.
 
-:meth:`Walker.fork` copies it with a fresh planner: the "unperturbed" shadow a
-push's response is measured against (sim.summary).
+:meth:`Walker.fork` copies it with a fresh planner: the two-LIP model's
+"unperturbed" shadow a push's response is measured against (sim.summary). The
+whole-body robot's shadow copies the whole run instead (sim.wholebody).
 """
 
 from __future__ import annotations
