@@ -10,10 +10,12 @@ the controller driven with no virtual ZMP, sim.walker.shadow; the whole-body
 robot: the whole run copied, planner process included, sim.wholebody).
 
 Moves are measured along the push's horizontal direction, as the paper reads its
-sagittal pushes in the sagittal plane (its Fig. 7 (c)-(e)). Across the push, the
-whole-body robot re-plans its lateral ZMP all the time (its everyday lateral
-virtual ZMP, model error), and a push shifts when that happens by a few mm a
-step later; those moves are reported (``across_push``) but do not classify.
+sagittal pushes in the sagittal plane (its Fig. 7 (c)-(e)): the response to a push
+is what the plan does against it. Moves across the push are reported
+(``across_push``) but do not classify. They matter when the robot's own lateral
+control saturates: before the foot force difference control (sim.wholebody), a
+4-9 N*s forward push shifted the lateral plan 2-3.5 mm a step later; with it,
+0.05 mm.
 """
 
 from __future__ import annotations
