@@ -322,13 +322,20 @@ def cmd_ablate(args: argparse.Namespace) -> int:
     return EXIT_OK if not failed else EXIT_EXPECTATION
 
 
+NAMED_DIRECTIONS = {"forward": (1.0, 0.0, 0.0), "backward": (-1.0, 0.0, 0.0),
+                    "left": (0.0, 1.0, 0.0), "right": (0.0, -1.0, 0.0)}
+
+
 def _direction(text: str) -> tuple[float, float, float]:
+    if text in NAMED_DIRECTIONS:
+        return NAMED_DIRECTIONS[text]
     try:
         v = tuple(float(x) for x in text.split(","))
     except ValueError:
         v = ()
     if len(v) != 3 or not any(v):
-        raise BadInput([f"--direction: give three numbers x,y,z, not all zero (got {text!r})"])
+        raise BadInput([f"--direction: give three numbers x,y,z, not all zero, or one of "
+                        f"{', '.join(NAMED_DIRECTIONS)} (got {text!r})"])
     n = math.sqrt(sum(c * c for c in v))
     return (v[0] / n, v[1] / n, v[2] / n)
 
@@ -458,7 +465,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--strategy", choices=STRATEGIES, default="full",
                    help="full (the paper), zmp (footstep optimization off) or stabilizer "
                    "(no re-planning)")
-    p.add_argument("--direction", default="1,0,0", help="push direction x,y,z (world)")
+    p.add_argument("--direction", default="forward",
+                   help="push direction: forward, backward, left, right (world axes; the "
+                   "push comes while the left foot swings) or x,y,z (write --direction=-1,0,0 "
+                   "for a vector starting with a minus)")
     p.add_argument("--tol", type=float, default=0.5, help="bracket width [N*s]")
     p.add_argument("--regimes", action="store_true",
                    help="bisect the response thresholds (none/zmp/footstep) instead")

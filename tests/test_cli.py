@@ -73,3 +73,11 @@ def test_report_redraws_a_runs_figures(tmp_path, capsys):
     assert (run / "figures" / "timeseries.png").stat().st_size > 10_000
     assert main(["report", str(tmp_path / "nothing")]) == 2
     assert "missing" in capsys.readouterr().err
+
+
+def test_capability_direction_names_and_bad_direction(capsys):
+    from sim.cli import _direction
+
+    assert _direction("backward") == (-1.0, 0.0, 0.0) and _direction("0,3,4") == (0.0, 0.6, 0.8)
+    assert main(["capability", "--direction", "up-ish"]) == 2
+    assert "forward, backward, left, right (got 'up-ish')" in capsys.readouterr().err
