@@ -13,6 +13,7 @@ from collections.abc import Callable
 from typing import NamedTuple
 
 from planner.limits import Limits, forward_push_limits
+from sim.model import MASS
 from sim.scenario import Gait, PlannerOptions, Push, Scenario
 from sim.strategy import Strategy
 
@@ -91,7 +92,7 @@ def _runner(model: str, shadows: bool, strategy: Strategy = "full"):
         return run_mujoco(sc.model_copy(update={"push": pushes}), shadows=shadows,
                           strategy=strategy)[0]
 
-    return run, 85.0
+    return run, MASS
 
 
 def capability(model: str = "lip", direction=(1.0, 0.0, 0.0), strategy: Strategy = "full",

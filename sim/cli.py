@@ -19,7 +19,7 @@ from rich.console import Console
 from rich.table import Table
 from rich.text import Text
 
-from sim.model import REPO_ROOT, ModelNotFoundError, model_info
+from sim.model import MASS, REPO_ROOT, ModelNotFoundError, model_info
 from sim.scenario import Scenario, ScenarioError, load_scenario
 from sim.strategy import STRATEGIES
 
@@ -229,7 +229,7 @@ def cmd_capability(args: argparse.Namespace) -> int:
     if args.regimes:
         reg = regimes(args.model, direction, progress=lambda j, r: _err.print(
             f"  probe {j:7.2f} N·s: {r}"), peak=args.peak)
-        m = 85.0
+        m = MASS
         _out.print(f"none -> zmp between {reg.zmp[0]:.2f} and {reg.zmp[1]:.2f} N·s (Δv "
                    f"{reg.zmp[1] / m:.3f} m/s); zmp -> footstep between {reg.footstep[0]:.2f} "
                    f"and {reg.footstep[1]:.2f} N·s (Δv {reg.footstep[1] / m:.3f} m/s)")
@@ -298,7 +298,7 @@ def cmd_ablate(args: argparse.Namespace) -> int:
     table.add_column("Δv [m/s]")
     for s in STRATEGIES:
         table.add_column(s)
-    mass = 85.0  # both models: the E2-DR-class robot's mass
+    mass = MASS  # both models
     for i, p in enumerate(scenario.push):
         cells = []
         for o in (o for o in outcomes if o.index == i):

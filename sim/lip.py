@@ -26,6 +26,7 @@ import numpy as np
 from planner.gait import LEFT, RIGHT, Command, Timing
 from planner.planner import Options
 from planner.support import distance_outside
+from sim.model import MASS
 from sim.scenario import Scenario
 from sim.strategy import Strategy
 from sim.strategy import apply as apply_strategy
@@ -39,7 +40,7 @@ DT = 0.001  # [s] physics tick
 class LipParams(NamedTuple):
     """The LIP's physical parameters (the robot's: 85 kg, CoM height 0.871 m)."""
 
-    mass: float = 85.0
+    mass: float = MASS
     height: float = 0.871
 
     @property

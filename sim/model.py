@@ -22,6 +22,7 @@ HOME_KEY = "home"
 SIDES = ("left", "right")
 
 # Sole rectangle about the ankle axis projection (the ``<side>_sole_site``) [m].
+MASS = 85.0  # [kg] the E2-DR-class robot (tests/test_model.py checks the MJCF sums to it)
 SOLE_X = (-0.08, 0.14)
 SOLE_Y = (-0.06, 0.06)
 

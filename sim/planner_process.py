@@ -140,7 +140,6 @@ class PlannerClient:
             raise ValueError(f"fork needs the lockstep planner, not {self.mode!r}")
         twin = PlannerClient.__new__(PlannerClient)
         twin.__dict__.update(self.__dict__)
-        twin._local = Planner(self.timing, self.options)
         twin.faults = twin.restarts = 0
         twin.latencies = []
         twin._proc = None  # a grandchild: not ours to join; it exits when its pipe closes

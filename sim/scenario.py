@@ -112,19 +112,6 @@ class Gait(_Frozen):
         """Start time of step ``k`` [s]."""
         return self.start + k * self.step_time
 
-    def swing_side(self, k: int) -> Side:
-        """Foot that swings in step ``k``."""
-        other: Side = "right" if self.first_swing == "left" else "left"
-        return self.first_swing if k % 2 == 0 else other
-
-    def command_at(self, t: float) -> Command:
-        """Command in force at time ``t`` (zero velocity before the first one)."""
-        active = Command()
-        for c in self.commands:
-            if c.t <= t:
-                active = c
-        return active
-
 
 class PlannerOptions(_Frozen):
     """Options of the ZMP/footstep QP (paper section IV).

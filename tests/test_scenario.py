@@ -9,7 +9,9 @@ import sys
 import numpy as np
 import pytest
 
+from planner.gait import LEFT, RIGHT
 from sim.cli import main
+from sim.lip import timing_of
 from sim.model import REPO_ROOT
 from sim.scenario import ScenarioError, load_scenario
 
@@ -160,5 +162,6 @@ def test_gait_clock():
     g = s.gait
     assert g.step_start(0) == 1.0 and g.step_start(1) == 1.75
     assert g.step_start(2) + g.double_support_time == pytest.approx(1.25 + 0.75 * 2)
-    assert [g.swing_side(k) for k in range(3)] == ["left", "right", "left"]
-    assert g.command_at(0.5).vx == 0.0
+    clock = timing_of(s)  # the planner's gait clock, built from [gait]
+    assert [clock.swing(k) for k in range(3)] == [LEFT, RIGHT, LEFT]
+    assert clock.command_at(0.5).vx == 0.0
