@@ -21,7 +21,7 @@ from collections.abc import Iterable
 import numpy as np
 import numpy.typing as npt
 
-from planner.dcm import xi_mon_relative
+from pushsim.planner.dcm import xi_mon_relative
 
 
 def segment_xi(duration: float, start: npt.ArrayLike, end: npt.ArrayLike,

@@ -25,7 +25,7 @@ from typing import Literal, NamedTuple
 
 import numpy as np
 
-from planner.support import Foot
+from pushsim.planner.support import Foot
 
 LEFT, RIGHT = 1, -1  # side signs: +1 left, -1 right (y of the foot relative to the body)
 PhaseKind = Literal["stand", "ds", "ss"]

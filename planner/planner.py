@@ -7,7 +7,7 @@ Horizon (paper section IV): the rest of the current phase plus
 ``horizon_steps`` steps, ``pieces_per_step`` polynomial pieces per step (DS and
 SS by default). Desired positions (24): the ZMP at the stance ankle at every
 single-support start and at the horizon end. After the horizon the nominal
-gait goes on (:mod:`planner.cyclic`): its DCM gives ``xi_target``.
+gait goes on (:mod:`pushsim.planner.cyclic`): its DCM gives ``xi_target``.
 
 The changeable footstep is the first landing in the horizon that is not frozen
 (a swing foot within ``freeze`` seconds of touch-down keeps its landing). Every
@@ -32,10 +32,10 @@ from typing import NamedTuple
 import numpy as np
 import numpy.typing as npt
 
-from planner.basis import subdivision, subdivision_cached, time_row
-from planner.cyclic import tail_xi
-from planner.gait import Phase, Timing, stand_point
-from planner.qp import (
+from pushsim.planner.basis import subdivision, subdivision_cached, time_row
+from pushsim.planner.cyclic import tail_xi
+from pushsim.planner.gait import Phase, Timing, stand_point
+from pushsim.planner.qp import (
     Landing,
     Piece,
     Pin,
@@ -49,8 +49,8 @@ from planner.qp import (
     structure_key,
     unpack,
 )
-from planner.solvers import Backend, Solution, make_backend
-from planner.support import Foot, HalfPlanes, Sole, region
+from pushsim.planner.solvers import Backend, Solution, make_backend
+from pushsim.planner.support import Foot, HalfPlanes, Sole, region
 
 MATRIX_CACHE = 512  # assembled QPs (and their OSQP solvers) kept, least recently used out
 RELAX_RHO = 1.0e6  # [1/m²] weight of the relaxed cyclic criterion (fallback 1)

@@ -4,7 +4,7 @@ Decision variables, in the paper's symbols: ``w`` — monomial coefficients of t
 piecewise relative-time polynomial ZMP (13), per axis; ``w_f = [x+, y+, x-, y-] >= 0``
 — the footstep change of the next landing, ``Delta x_foot = S w_f`` (28). The
 solver sees Bernstein control points ``c`` with ``w = M c`` per piece (an exact
-change of variables, :mod:`planner.basis`); every row below is written for ``w``
+change of variables, :mod:`pushsim.planner.basis`); every row below is written for ``w``
 and mapped through ``M``, except the support rows, which act on ``c`` directly
 (control points inside the region keep the whole piece inside: no gaps between
 samples).
@@ -34,9 +34,9 @@ from typing import Literal, NamedTuple
 import numpy as np
 import numpy.typing as npt
 
-from planner.basis import bernstein_to_monomial, h_bar, subdivision, time_row
-from planner.dcm import a_cyc
-from planner.support import HalfPlanes
+from pushsim.planner.basis import bernstein_to_monomial, h_bar, subdivision, time_row
+from pushsim.planner.dcm import a_cyc
+from pushsim.planner.support import HalfPlanes
 
 Shift = float | Literal["ramp"] | tuple[float, float]
 S = np.array([[1.0, 0.0, -1.0, 0.0], [0.0, 1.0, 0.0, -1.0]])  # (28): Delta = S w_f

@@ -18,7 +18,7 @@ import numpy as np
 import osqp
 from scipy import sparse
 
-from planner.qp import Matrices
+from pushsim.planner.qp import Matrices
 
 MAX_SOLVERS = 600  # OSQP workspaces kept (about 0.2 MB each)
 

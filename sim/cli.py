@@ -2,7 +2,8 @@
 
 Exit codes (DESIGN.md): 0 ran and every ``[expect]`` entry held; 1 ran but an
 expectation failed; 2 bad input (message names file, field and problem; no
-traceback; nothing written); 3 the requested part is not built yet.
+traceback; nothing written); 3 not possible on this machine (``view`` without a
+display, ``--video`` or ``render`` without a GL backend; results written first).
 """
 
 from __future__ import annotations
@@ -19,12 +20,12 @@ from rich.console import Console
 from rich.table import Table
 from rich.text import Text
 
-from sim.model import MASS, REPO_ROOT, ModelNotFoundError, model_info
-from sim.scenario import Scenario, ScenarioError, load_scenario
-from sim.strategy import STRATEGIES
+from pushsim.sim.model import MASS, ModelNotFoundError, model_info
+from pushsim.sim.resources import DEFAULT_SCENARIO
+from pushsim.sim.scenario import Scenario, ScenarioError, load_scenario
+from pushsim.sim.strategy import STRATEGIES
 
-EXIT_OK, EXIT_EXPECTATION, EXIT_BAD_INPUT, EXIT_NOT_BUILT = 0, 1, 2, 3
-DEFAULT_SCENARIO = REPO_ROOT / "scenarios" / "paper_fig7.toml"
+EXIT_OK, EXIT_EXPECTATION, EXIT_BAD_INPUT, EXIT_NOT_HERE = 0, 1, 2, 3
 
 _err = Console(stderr=True, highlight=False)
 _out = Console(highlight=False)
@@ -73,7 +74,7 @@ def cmd_model_info(args: argparse.Namespace) -> int:
             "sensors": [{"name": n, "type": t, "dim": d} for n, t, d in info.sensors],
         }, indent=2))
         return EXIT_OK
-    from sim.model import load_model
+    from pushsim.sim.model import load_model
 
     model = load_model()
     facts = Table(title="E2-DR-class humanoid, home pose", show_header=False)
@@ -108,62 +109,70 @@ def cmd_model_info(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def _out_dir(args: argparse.Namespace, scenario: Scenario) -> Path:
-    return Path(args.out) if args.out else Path("runs") / scenario.name
+def cmd_scenarios(args: argparse.Namespace) -> int:
+    """List the built-in scenarios (``pushsim run NAME`` runs one)."""
+    from pushsim.sim.api import builtin_scenarios
+
+    table = Table(title="built-in scenarios (pushsim run NAME; default "
+                  f"{DEFAULT_SCENARIO})", show_lines=False)
+    for col in ("name", "model", "duration", "pushes", "description"):
+        table.add_column(col, overflow="fold")
+    for name, s in builtin_scenarios().items():
+        table.add_row(name, s.model, f"{s.duration:g} s", str(len(s.push)),
+                      " ".join(s.description.split()))
+    _out.print(table)
+    return EXIT_OK
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    """Run a scenario; write summary.json and figures; exit 0/1 by its [expect] table."""
-    path = Path(args.scenario) if args.scenario else DEFAULT_SCENARIO
-    scenario = _load(path)
+    """Run a scenario; write its folder; exit 0/1 by its [expect] table (3: no video here)."""
+    from pushsim.sim.api import run
+
+    scenario = _load(args.scenario or DEFAULT_SCENARIO)
     model = args.model or scenario.model
-    from sim.figures import save_trace, write_figures
-    from sim.summary import build_summary, write_summary
-
-    out = _out_dir(args, scenario)
-    extra = None
-    wall0 = time.perf_counter()
+    if args.video and model != "mujoco":
+        raise BadInput([f"--video: only the whole-body robot is drawn (this run's model is "
+                        f"{model!r})"])
     with _progress(scenario) as tick:
-        if model == "mujoco":
-            from sim.wholebody import run_mujoco
+        result = run(scenario, model, args.strategy, log=not args.no_log, out=args.out,
+                     planner=args.planner, progress=tick)
+    _report(result.summary, result.out, result.files["figures"])
+    code = EXIT_OK if result.held else EXIT_EXPECTATION
+    if args.video:  # after everything else is on disk
+        return _render(result.out) or code
+    return code
 
-            result, extra = run_mujoco(scenario, progress=tick, planner_mode=args.planner,
-                                       strategy=args.strategy)
-        else:
-            from sim.lip import run_lip
 
-            result = run_lip(scenario, progress=tick, strategy=args.strategy)
-    summary = build_summary(scenario, model, result, result.wall_time)
-    summary["strategy"] = args.strategy
-    if args.strategy != "full":  # [expect] describes the paper's strategy
-        summary["expectations"] = {"held": True, "failed": [], "checked": False,
-                                   "note": f"not checked: strategy {args.strategy!r} (ablation)"}
-    if extra is not None:
-        from sim.summary import _stats
+def _render(run_dir: Path) -> int:
+    """Render run.mp4 (and add it to run.rrd); 0, or EXIT_NOT_HERE without a GL backend."""
+    from pushsim.sim.outputs.video import VideoUnavailable, add_to_rrd, render_run
 
-        summary["control_tick_ms"] = _stats(extra.tick_ms)
-        summary["landing_error_m"] = _stats(extra.landing_error)
-        summary["landing_drift_m"] = _stats(extra.landing_drift)
-        summary["planner"].update(mode=args.planner, process_faults=extra.planner_faults,
-                                  restarts=extra.planner_restarts,
-                                  latency_ms=_stats(extra.latency_ms))
-        if not args.no_log:
-            from sim.model import load_model
-            from sim.rerun_log import write_rrd
+    try:
+        path = render_run(run_dir, progress=True)
+    except VideoUnavailable as exc:
+        _err.print(Text.assemble(("no video", "bold red"), f": {exc}"), soft_wrap=True)
+        return EXIT_NOT_HERE
+    _out.print(f"wrote {path}")
+    rrd = run_dir / "run.rrd"
+    if rrd.is_file():
+        add_to_rrd(rrd, path, run_dir)
+        _out.print(f"added it to {rrd} (entity /video)")
+    return EXIT_OK
 
-            out.mkdir(parents=True, exist_ok=True)
-            write_rrd(out / "run.rrd", scenario, load_model(), result.trace, extra, extra.poses)
-        wall = time.perf_counter() - wall0  # the whole run, logging included
-        summary["wall_time"] = round(wall, 3)
-        summary["realtime_factor"] = round(summary["sim_time"] / wall, 3)
-    out.mkdir(parents=True, exist_ok=True)
-    write_summary(summary, out / "summary.json")
-    measured = None if extra is None else extra.p_meas
-    figures = write_figures(result.trace, scenario, out / "figures", model, measured)
-    save_trace(out / "trace.npz", result.trace, measured)
-    (out / "scenario.json").write_text(scenario.model_dump_json(indent=2) + "\n")
-    _report(summary, out, figures)
-    return EXIT_OK if summary["expectations"]["held"] else EXIT_EXPECTATION
+
+def cmd_render(args: argparse.Namespace) -> int:
+    """run.mp4 of a finished whole-body run, from its trace.npz (and into its run.rrd)."""
+    run_dir = Path(args.run_dir)
+    missing = [n for n in ("trace.npz", "scenario.json") if not (run_dir / n).is_file()]
+    if missing:
+        raise BadInput([f"{run_dir}: not a run folder (no {', '.join(missing)}; `pushsim run` "
+                        "writes them)"])
+    from pushsim.sim.outputs.video import check_renderable
+
+    problem = check_renderable(run_dir)
+    if problem is not None:
+        raise BadInput([f"{run_dir}: {problem}"])
+    return _render(run_dir)
 
 
 class _progress:
@@ -222,8 +231,8 @@ def _report(summary: dict, out: Path, figures: list[Path]) -> None:
 
 def cmd_capability(args: argparse.Namespace) -> int:
     """Bisect the largest survivable push at the start of single support (or its regimes)."""
-    from planner.limits import half_sine_factor
-    from sim.capability import capability, regimes
+    from pushsim.planner.limits import half_sine_factor
+    from pushsim.sim.experiments.capability import capability, regimes
 
     direction = _direction(args.direction)
     if args.regimes:
@@ -274,9 +283,9 @@ def cmd_capability(args: argparse.Namespace) -> int:
 
 def cmd_ablate(args: argparse.Namespace) -> int:
     """Each push alone under each strategy; exit 0/1 by the scenario's [expect.ablation]."""
-    from sim.ablate import ablate, check, figure
+    from pushsim.sim.experiments.ablate import ablate, check, figure
 
-    scenario = _load(Path(args.scenario))
+    scenario = _load(args.scenario)
     if not scenario.push:
         raise BadInput([f"{args.scenario}: no [[push]] to ablate"])
     if args.jobs is not None and args.jobs < 1:
@@ -342,7 +351,7 @@ def _direction(text: str) -> tuple[float, float, float]:
 
 def cmd_bench(args: argparse.Namespace) -> int:
     """Planner timing along a walking-in-place LIP run with pushes."""
-    from sim.bench import bench_planner
+    from pushsim.sim.experiments.bench import bench_planner
 
     result = bench_planner(args.solver, progress=None)
     table = Table(title=f"planner benchmark: {result['replans']} re-plans, {result['solver']}, "
@@ -366,8 +375,9 @@ def cmd_report(args: argparse.Namespace) -> int:
     """Figures like the paper's Fig. 7-9 from a finished run's folder."""
     from pydantic import ValidationError
 
-    from sim.figures import SavedTrace, write_figures
-    from sim.scenario import Scenario
+    from pushsim.sim.outputs.figures import write_figures
+    from pushsim.sim.outputs.records import SavedTrace
+    from pushsim.sim.scenario import Scenario
 
     run = Path(args.run_dir)
     needed = [run / "trace.npz", run / "scenario.json", run / "summary.json"]
@@ -401,7 +411,7 @@ def cmd_view(args: argparse.Namespace) -> int:
     if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
         _err.print(f"no display here: copy {rrd} to a machine with one and run "
                    f"`rerun {rrd.name}` (or serve it: `rerun --serve-web {rrd}`)")
-        return EXIT_NOT_BUILT
+        return EXIT_NOT_HERE
     exe = shutil.which("rerun") or str(Path(sys.executable).parent / "rerun")
     return subprocess.call([exe, str(rrd)])
 
@@ -423,8 +433,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="machine-readable output")
     p.set_defaults(func=cmd_model_info)
 
-    p = sub.add_parser("run", help="run a scenario (default: scenarios/paper_fig7.toml)")
-    p.add_argument("scenario", nargs="?", metavar="SCENARIO")
+    p = sub.add_parser("scenarios", help="list the built-in scenarios")
+    p.set_defaults(func=cmd_scenarios)
+
+    p = sub.add_parser("run", help=f"run a scenario (default: the built-in {DEFAULT_SCENARIO})")
+    p.add_argument("scenario", nargs="?", metavar="SCENARIO",
+                   help="a TOML file, or a built-in scenario's name (`pushsim scenarios`)")
     p.add_argument("--out", metavar="DIR", help="output folder (default runs/<scenario name>/)")
     p.add_argument("--model", choices=("mujoco", "lip"), default=None,
                    help="whole-body MuJoCo robot or the paper's two-LIP error model "
@@ -436,11 +450,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--planner", choices=("lockstep", "realtime", "inprocess"),
                    default="lockstep", help="planner process mode (mujoco model; default "
                    "lockstep: deterministic)")
+    p.add_argument("--video", action="store_true",
+                   help="also write run.mp4 (headless, MuJoCo's renderer) and add it to run.rrd")
     p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("render", help="write run.mp4 of a finished whole-body run")
+    p.add_argument("run_dir", metavar="RUN_DIR")
+    p.set_defaults(func=cmd_render)
 
     p = sub.add_parser("ablate", help="each push of a scenario alone, under each strategy: "
                        "which survives which impulse")
-    p.add_argument("scenario", metavar="SCENARIO")
+    p.add_argument("scenario", metavar="SCENARIO", help="a TOML file or a built-in name")
     p.add_argument("--model", choices=("mujoco", "lip"), default=None,
                    help="default: the scenario's `model`")
     p.add_argument("--out", metavar="DIR", help="output folder (default runs/<name>/ablation/)")

@@ -18,8 +18,8 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from sim.conventions import wxyz_to_xyzw
-from sim.model import ROBOT_XML
+from pushsim.sim.conventions import wxyz_to_xyzw
+from pushsim.sim.model import ROBOT_XML
 
 SOLES = ("left_sole_site", "right_sole_site")
 

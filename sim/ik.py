@@ -23,7 +23,7 @@ import math
 import mink
 import numpy as np
 
-from sim.model import HOME_KEY, load_model
+from pushsim.sim.model import HOME_KEY, load_model
 
 DT_IK = 0.002  # [s] 500 Hz
 MAX_JOINT_SPEED = 8.0  # [rad/s] joint velocity limit of the reference (drives of this class)

@@ -23,15 +23,15 @@ from typing import NamedTuple
 
 import numpy as np
 
-from planner.gait import LEFT, RIGHT, Command, Timing
-from planner.planner import Options
-from planner.support import distance_outside
-from sim.model import MASS
-from sim.scenario import Scenario
-from sim.strategy import Strategy
-from sim.strategy import apply as apply_strategy
-from sim.walker import Walker, shadow
-from stabilizer.laws import Gains, LipState, lip_step, stabilize
+from pushsim.planner.gait import LEFT, RIGHT
+from pushsim.planner.support import distance_outside
+from pushsim.sim.model import MASS
+from pushsim.sim.plant import RunResult, Trace, options_of, timing_of
+from pushsim.sim.scenario import Scenario
+from pushsim.sim.strategy import Strategy
+from pushsim.sim.strategy import apply as apply_strategy
+from pushsim.sim.walker import Walker, shadow
+from pushsim.stabilizer.laws import Gains, LipState, lip_step, stabilize
 
 G = 9.81
 DT = 0.001  # [s] physics tick
@@ -49,52 +49,6 @@ class LipParams(NamedTuple):
         return math.sqrt(G / self.height)
 
 
-def timing_of(scenario: Scenario) -> Timing:
-    """The scenario's [gait] as the planner's gait clock."""
-    g = scenario.gait
-    return Timing(g.start, g.step_time, g.double_support_time,
-                  LEFT if g.first_swing == "left" else RIGHT, g.steps,
-                  commands=tuple(Command(c.t, c.vx, c.vy, c.yaw_rate) for c in g.commands))
-
-
-def options_of(scenario: Scenario, omega: float, **overrides) -> Options:
-    """The scenario's [planner] as planner options (``overrides`` replace fields)."""
-    p = scenario.planner
-    return Options(omega, p.footstep_optimization, p.degree, p.pieces_per_step,
-                   p.horizon_steps, p.mu, p.epsilon, p.solver)._replace(**overrides)
-
-
-class Trace(NamedTuple):
-    """Per-tick and per-re-plan records of a run (arrays; what figures and summaries read)."""
-
-    t: np.ndarray  # (N,)
-    force: np.ndarray  # (N, 3) push force [N]
-    p_ref: np.ndarray  # (N, 2) ZMP reference of the plan in force
-    p_mod: np.ndarray  # (N, 2) modified ZMP, saturated (actual LIP's ZMP)
-    virt: np.ndarray  # (N, 2) virtual ZMP (37)
-    dx: np.ndarray  # (N, 2) Delta x = x_des - x_act
-    xi_act: np.ndarray  # (N, 2)
-    xi_des: np.ndarray  # (N, 2)
-    feet: np.ndarray  # (N, 2, 2) left/right ankle points
-    delta: np.ndarray  # (N, 2) footstep change of the plan in force
-    replans: list  # [Replan(t, status, solve_ms, cycle_ms, iterations)]
-    plans: list  # [(t, Plan)]: every accepted plan (for responses)
-    shadows: dict  # push index -> (t, p_ref, plans) of the unperturbed continuation
-
-
-class RunResult(NamedTuple):
-    """A finished run: its trace and verdict."""
-
-    trace: Trace
-    fell: bool
-    fall_time: float | None
-    fall_reason: str | None
-    steps_taken: int
-    wall_time: float
-    solver: str
-    mass: float
-
-
 def run_lip(scenario: Scenario, params: LipParams = LipParams(),
             options: dict | None = None, pushes=None,
             progress: Callable[[float], None] | None = None, shadows: bool = True,
@@ -102,8 +56,8 @@ def run_lip(scenario: Scenario, params: LipParams = LipParams(),
     """Run a scenario on the two-LIP model; ``pushes`` overrides the scenario's.
 
     With ``shadows``, each push also gets an unperturbed continuation from its
-    start (:func:`sim.walker.shadow`) for its response classification.
-    ``strategy``: the paper's ("full") or an ablation (:mod:`sim.strategy`).
+    start (:func:`pushsim.sim.walker.shadow`) for its response classification.
+    ``strategy``: the paper's ("full") or an ablation (:mod:`pushsim.sim.strategy`).
     """
     wall0 = time.perf_counter()
     scenario, model_zmp = apply_strategy(scenario, strategy)

@@ -1,12 +1,12 @@
-"""The E2-DR-class robot model: where it lives, how to load it, and its facts.
+"""The E2-DR-class robot model: how to load it, and its facts.
 
 The MJCF is ``models/e2dr/e2dr.xml`` (robot) with ``models/e2dr/scene.xml``
-(robot + floor + light). Both MuJoCo and Pinocchio load the same robot file.
+(robot + floor + light), package data (:mod:`pushsim.sim.resources`). Both MuJoCo
+and Pinocchio load the same robot file.
 """
 
 from __future__ import annotations
 
-import os
 from functools import cache
 from pathlib import Path
 from typing import NamedTuple
@@ -14,8 +14,8 @@ from typing import NamedTuple
 import mujoco
 import numpy as np
 
-REPO_ROOT = Path(__file__).resolve().parents[1]
-MODEL_DIR = Path(os.environ.get("PUSHSIM_MODEL_DIR", REPO_ROOT / "models" / "e2dr"))
+from pushsim.sim.resources import MODEL_DIR
+
 ROBOT_XML = MODEL_DIR / "e2dr.xml"
 SCENE_XML = MODEL_DIR / "scene.xml"
 HOME_KEY = "home"
@@ -34,8 +34,8 @@ class ModelNotFoundError(FileNotFoundError):
 def _require(path: Path) -> Path:
     if not path.is_file():
         raise ModelNotFoundError(
-            f"robot model not found at {path}; install pushsim from a checkout with "
-            "`pip install -e .` or set PUSHSIM_MODEL_DIR to the models/e2dr folder"
+            f"robot model not found at {path}; it ships inside the pushsim package "
+            "(reinstall it), or set PUSHSIM_MODEL_DIR to a models/e2dr folder"
         )
     return path
 

@@ -1,7 +1,7 @@
 """The planner in its own OS process, as in the paper's software system (its Fig. 6).
 
-The controller sends a :class:`planner.planner.Request` and receives a
-:class:`planner.planner.Plan` (NamedTuples of small numpy arrays, pickled over a
+The controller sends a :class:`pushsim.planner.planner.Request` and receives a
+:class:`pushsim.planner.planner.Plan` (NamedTuples of small numpy arrays, pickled over a
 ``multiprocessing`` pipe). Modes:
 
 * ``lockstep`` (default): the simulation waits for each plan, so a run is
@@ -18,7 +18,7 @@ returns nothing — the controller walks on the plan in force. A run never hangs
 :meth:`PlannerClient.fork` (lockstep) forks the planner process itself
 (``os.fork``): the copy holds the same warm starts, duals, cached solvers and
 adaptive rho, so it answers the same requests with bit-identical plans. A push's
-unperturbed "shadow" (sim.wholebody) plans with it; a fresh planner would differ
+unperturbed "shadow" (pushsim.sim.wholebody) plans with it; a fresh planner would differ
 from the run's by solver tolerance, millimetres, and read as a response.
 """
 
@@ -32,11 +32,15 @@ from multiprocessing import reduction
 from multiprocessing.connection import Connection
 from typing import Literal, NamedTuple
 
-from planner.gait import Timing
-from planner.planner import Options, Plan, Planner, Request
+from pushsim.planner.gait import Timing
+from pushsim.planner.planner import Options, Plan, Planner, Request
 
 Mode = Literal["lockstep", "realtime", "inprocess"]
 FIRST_TIMEOUT = 30.0  # [s] the first reply includes the child's imports and solver setup
+
+
+class PlannerStartError(RuntimeError):
+    """The planner process could not start (it exited before its first plan)."""
 
 
 class _Fork(NamedTuple):
@@ -214,6 +218,7 @@ class PlannerClient:
                 return None
             out = self._conn.recv()
         except (EOFError, OSError):
+            self._check_started()
             self._fault()
             return None
         if self.mode == "realtime":
@@ -221,6 +226,23 @@ class PlannerClient:
         self._sent = None
         self._fresh = False
         return out
+
+    def _check_started(self) -> None:
+        """A new process that exits before its first plan will not do better restarted.
+
+        Raises:
+            PlannerStartError: It exited by itself (not killed) before its first plan.
+        """
+        proc = self._proc
+        if not self._fresh or proc is None:
+            return
+        proc.join(timeout=5.0)
+        if proc.exitcode is not None and proc.exitcode > 0:
+            raise PlannerStartError(
+                f"the planner process exited with code {proc.exitcode} before its first plan "
+                "(its error is printed above). If a script started the run, the call must be "
+                "under `if __name__ == \"__main__\":`: the planner process is started with "
+                "`spawn`, which re-imports that script; or run with planner=\"inprocess\".")
 
     def _latest(self, req: Request) -> Plan | None:
         assert self._conn is not None

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 import tomllib
+from contextvars import ContextVar
 from collections.abc import Iterable
 from pathlib import Path
 from typing import Annotated, Any, Literal, Self
@@ -24,12 +25,19 @@ from pydantic import (
     ConfigDict,
     Field,
     ValidationError,
-    ValidationInfo,
     field_validator,
     model_validator,
 )
 
+from pushsim.sim.resources import builtin_scenarios
+
 Response = Literal["none", "zmp", "footstep"]
+# Set while a scenario validates: nested tables then raise pydantic's own error, which the
+# outermost call turns into one ScenarioError with every field's path.
+_VALIDATING: ContextVar[bool] = ContextVar("pushsim_validating", default=False)
+# The robot's body names while a scenario validates (None: not checked); a context variable
+# rather than pydantic's validation context, which does not reach nested tables' __init__.
+_BODIES: ContextVar[frozenset[str] | None] = ContextVar("pushsim_bodies", default=None)
 Side = Literal["left", "right"]
 
 
@@ -49,7 +57,21 @@ PositiveFloat = Annotated[float, Field(gt=0.0)]
 
 
 class _Frozen(BaseModel):
+    """Frozen, strict, no unknown keys; built in code, it fails as a TOML file would."""
+
     model_config = ConfigDict(strict=True, extra="forbid", frozen=True)
+
+    def __init__(self, **data: Any) -> None:
+        if _VALIDATING.get():  # a nested table: the outermost call reports
+            super().__init__(**data)
+            return
+        token = _VALIDATING.set(True)
+        try:
+            super().__init__(**data)
+        except ValidationError as exc:
+            raise ScenarioError(_lines(exc, f"{type(self).__name__}(...)")) from None
+        finally:
+            _VALIDATING.reset(token)
 
 
 class Command(_Frozen):
@@ -169,8 +191,8 @@ class Push(_Frozen):
 
     @field_validator("body")
     @classmethod
-    def _known_body(cls, v: str, info: ValidationInfo) -> str:
-        bodies = (info.context or {}).get("bodies")
+    def _known_body(cls, v: str) -> str:
+        bodies = _BODIES.get()
         if bodies is not None and v not in bodies:
             raise ValueError(f"unknown body {v!r}; the robot has: {', '.join(sorted(bodies))}")
         return v
@@ -221,7 +243,7 @@ class Ablation(_Frozen):
     """Per push, run alone: whether each strategy survives it (``pushsim ablate``).
 
     Attributes:
-        stabilizer: The stabilizer alone, no re-planning (sim.strategy).
+        stabilizer: The stabilizer alone, no re-planning (pushsim.sim.strategy).
         zmp: ZMP re-planning, footstep optimization off.
         full: The paper's simultaneous ZMP/footstep optimization.
     """
@@ -292,6 +314,42 @@ class Scenario(_Frozen):
                 )
         return self
 
+    def replace(self, **fields: Any) -> Scenario:
+        """A copy with ``fields`` replaced, validated like a file (``source``: its name).
+
+        Nested tables may be given as dicts or as their classes, e.g.
+        ``replace(duration=8.0, gait={"steps": 8})``.
+
+        Raises:
+            ScenarioError: The result is not a valid scenario.
+        """
+        data = self.model_dump()
+        data.update({k: v.model_dump() if isinstance(v, BaseModel) else v
+                     for k, v in fields.items()})
+        return parse_scenario(data, f"{self.name} (replace)")
+
+    def with_push(self, response: Response | None = None, **push: Any) -> Scenario:
+        """A copy with one more push, e.g. ``with_push(t=12.0, impulse=20.0)`` (:class:`Push`).
+
+        Args:
+            response: Its expected response, appended to ``[expect] responses`` when the
+                scenario has them (then it is required: one entry per push).
+            **push: The push's fields.
+
+        Raises:
+            ScenarioError: An invalid push, or a push the scenario's expectations miss.
+        """
+        data = self.model_dump()
+        data["push"] = [*data["push"], push]
+        source = f"{self.name} (with_push)"
+        responses = data["expect"]["responses"]
+        if responses is not None:  # None as the new entry: refused, naming the field
+            data["expect"]["responses"] = [*responses, response]
+        elif response is not None:
+            raise ScenarioError([f"{source}: response: the scenario expects no responses "
+                                 "for its other pushes"])
+        return parse_scenario(data, source)
+
 
 class ScenarioError(ValueError):
     """A scenario file that cannot be used; ``messages`` has one line per problem."""
@@ -341,31 +399,62 @@ def parse_scenario(data: dict[str, Any], source: str,
     Raises:
         ScenarioError: One message per problem, each naming ``source`` and the field.
     """
-    context = {"bodies": frozenset(bodies) if bodies is not None else None}
+    token = _VALIDATING.set(True)
+    known = _BODIES.set(frozenset(bodies) if bodies is not None else None)
     try:
-        return Scenario.model_validate(data, context=context)
+        return Scenario.model_validate(data)
     except ValidationError as exc:
-        lines = []
-        for err in exc.errors():
-            where, msg = _loc(err["loc"]), _message(err)
-            if msg.startswith("@"):  # a cross-field check naming its own field
-                field, msg = msg[1:].split(": ", 1)
-                where = f"{where}.{field}" if where else field
-            lines.append(f"{source}: {where or '(top level)'}: {msg}")
-        raise ScenarioError(lines) from None
+        raise ScenarioError(_lines(exc, source)) from None
+    finally:
+        _BODIES.reset(known)
+        _VALIDATING.reset(token)
 
 
-def load_scenario(path: str | Path, bodies: Iterable[str] | None = None) -> Scenario:
-    """Read and validate a scenario TOML file.
+def _lines(exc: ValidationError, source: str) -> list[str]:
+    """One ``source: field: problem`` line per validation error."""
+    lines = []
+    for err in exc.errors():
+        where, msg = _loc(err["loc"]), _message(err)
+        if msg.startswith("@"):  # a cross-field check naming its own field
+            field, msg = msg[1:].split(": ", 1)
+            where = f"{where}.{field}" if where else field
+        lines.append(f"{source}: {where or '(top level)'}: {msg}")
+    return lines
+
+
+def scenario_path(source: str | Path) -> Path:
+    """The file a scenario argument names: a path, or a built-in scenario's name.
+
+    An existing file wins; otherwise a bare name (no ``.toml``, no folder) is looked up
+    among the built-in scenarios (:func:`pushsim.sim.resources.builtin_scenarios`).
+
+    Raises:
+        ScenarioError: Neither an existing file nor a built-in name.
+    """
+    path = Path(source)
+    if path.is_file():
+        return path
+    text = str(source)
+    builtin = builtin_scenarios()
+    if path.suffix == "" and "/" not in text and "\\" not in text:
+        if text in builtin:
+            return builtin[text]
+        raise ScenarioError([f"{text}: no such file, nor a built-in scenario (built-in: "
+                             f"{', '.join(builtin)}; `pushsim scenarios` lists them)"])
+    return path  # a missing file: load_scenario says so
+
+
+def load_scenario(source: str | Path, bodies: Iterable[str] | None = None) -> Scenario:
+    """Read and validate a scenario: a TOML file, or a built-in scenario by name.
 
     Args:
-        path: The file.
+        source: A path, or a built-in name such as ``"paper_fig7"`` (:func:`scenario_path`).
         bodies: Body names a push may name (by default the robot's bodies).
 
     Raises:
-        ScenarioError: Unreadable file, TOML syntax error or invalid content.
+        ScenarioError: Unknown name, unreadable file, TOML syntax error or invalid content.
     """
-    path = Path(path)
+    path = scenario_path(source)
     try:
         text = path.read_text(encoding="utf-8")
     except OSError as exc:
@@ -375,7 +464,24 @@ def load_scenario(path: str | Path, bodies: Iterable[str] | None = None) -> Scen
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError([f"{path}: TOML syntax error: {exc}"]) from None
     if bodies is None:
-        from sim.model import robot_body_names  # imports mujoco; only when needed
-
-        bodies = robot_body_names()
+        bodies = _robot_bodies()
     return parse_scenario(data, str(path), bodies)
+
+
+def _robot_bodies() -> frozenset[str]:
+    from pushsim.sim.model import robot_body_names  # imports mujoco; only when needed
+
+    return robot_body_names()
+
+
+def check_scenario(scenario: Scenario, source: str = "scenario") -> Scenario:
+    """Validate a scenario built in code exactly as a TOML file is validated.
+
+    Construction already checks every field; this adds what needs the robot (a push's
+    ``body`` must be one of its bodies) and returns the scenario.
+
+    Raises:
+        ScenarioError: One message per problem, each naming ``source`` and the field.
+    """
+    return parse_scenario(scenario.model_dump(mode="python", exclude_unset=False), source,
+                          _robot_bodies())

@@ -17,18 +17,11 @@ from typing import NamedTuple
 import mujoco
 import numpy as np
 
-from sim.conventions import quat_to_matrix
+from pushsim.sim.conventions import quat_to_matrix
+from pushsim.stabilizer.ankle import FootWrench
 
 ANKLE_HEIGHT = 0.09  # [m] F/T sensor above the sole
 CONTACT_FORCE = 20.0  # [N] vertical force above which a foot counts as loaded
-
-
-class FootWrench(NamedTuple):
-    """A foot's measured state, world frame."""
-
-    force_z: float  # [N] vertical ground reaction (>= 0 when loaded)
-    cop: np.ndarray  # [m] (2,) centre of pressure (the ankle's ground point when unloaded)
-    loaded: bool
 
 
 class Readings(NamedTuple):

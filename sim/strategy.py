@@ -15,7 +15,7 @@ from __future__ import annotations
 
 from typing import Literal, get_args
 
-from sim.scenario import Scenario
+from pushsim.sim.scenario import Scenario
 
 Strategy = Literal["stabilizer", "zmp", "full"]
 STRATEGIES: tuple[str, ...] = get_args(Strategy)

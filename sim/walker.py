@@ -8,8 +8,8 @@ virtual ZMP (37). A re-plan the planner could not solve at all ("failed")
 leaves the plan in force, and is counted.
 
 :meth:`Walker.fork` copies it with a fresh planner: the two-LIP model's
-"unperturbed" shadow a push's response is measured against (sim.summary). The
-whole-body robot's shadow copies the whole run instead (sim.wholebody).
+"unperturbed" shadow a push's response is measured against (sim.outputs.summary). The
+whole-body robot's shadow copies the whole run instead (pushsim.sim.wholebody).
 """
 
 from __future__ import annotations
@@ -18,10 +18,10 @@ from typing import NamedTuple
 
 import numpy as np
 
-from planner.gait import LEFT, RIGHT, Phase, Timing
-from planner.planner import Options, Plan, Planner, Request
-from planner.support import Foot, polygon
-from stabilizer.laws import LipState, lip_step
+from pushsim.planner.gait import LEFT, RIGHT, Phase, Timing
+from pushsim.planner.planner import Options, Plan, Planner, Request
+from pushsim.planner.support import Foot, polygon
+from pushsim.stabilizer.laws import LipState, lip_step
 
 REPLAN_PERIOD = 0.01  # [s]
 HALF_WIDTH = 0.09  # [m] feet at y = +-0.09 when standing

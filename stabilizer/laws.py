@@ -37,7 +37,7 @@ from typing import NamedTuple
 import numpy as np
 import numpy.typing as npt
 
-from planner.support import project
+from pushsim.planner.support import project
 
 
 class Gains(NamedTuple):

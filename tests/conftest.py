@@ -5,7 +5,7 @@ from __future__ import annotations
 import mujoco
 import pytest
 
-from sim.model import home_data, load_model
+from pushsim.sim.model import home_data, load_model
 
 
 @pytest.fixture(scope="session")

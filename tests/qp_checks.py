@@ -6,8 +6,8 @@ import math
 
 import numpy as np
 
-from planner.basis import evaluate
-from planner.qp import Problem, _shift_pair
+from pushsim.planner.basis import evaluate
+from pushsim.planner.qp import Problem, _shift_pair
 
 
 def dense_check(problem: Problem, w, delta, n=200):

@@ -7,15 +7,15 @@ import json
 import numpy as np
 import pytest
 
-from sim.ablate import AFTER, Outcome, check, one_push
-from sim.capability import base_scenario
-from sim.cli import main
-from sim.lip import run_lip
-from sim.model import REPO_ROOT
-from sim.scenario import load_scenario
-from sim.strategy import apply
+from pushsim.sim.experiments.ablate import AFTER, Outcome, check, one_push
+from pushsim.sim.experiments.capability import base_scenario
+from pushsim.sim.cli import main
+from pushsim.sim.lip import run_lip
+from pushsim.sim.resources import SCENARIO_DIR
+from pushsim.sim.scenario import load_scenario
+from pushsim.sim.strategy import apply
 
-ABLATION = REPO_ROOT / "scenarios" / "ablation_forward.toml"
+ABLATION = SCENARIO_DIR / "ablation_forward.toml"
 
 
 def test_unknown_strategy_is_refused():
@@ -77,7 +77,7 @@ def test_ablation_scenario_holds_and_footsteps_extend_survival(tmp_path):
 
 
 def test_ablate_refuses_a_scenario_without_pushes(tmp_path, capsys):
-    assert main(["ablate", str(REPO_ROOT / "scenarios" / "stand.toml"),
+    assert main(["ablate", str(SCENARIO_DIR / "stand.toml"),
                  "--out", str(tmp_path / "x")]) == 2
     assert "no [[push]] to ablate" in capsys.readouterr().err
     assert not (tmp_path / "x").exists()

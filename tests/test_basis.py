@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
-from planner.basis import bernstein_to_monomial, evaluate, h_bar, subdivision, time_row
+from pushsim.planner.basis import bernstein_to_monomial, evaluate, h_bar, subdivision, time_row
 
 
 @pytest.mark.parametrize("degree", [3, 5, 9])

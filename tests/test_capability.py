@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from sim.capability import base_scenario, bisect
+from pushsim.sim.experiments.capability import base_scenario, bisect
 
 
 def test_bisection_brackets_the_threshold():

@@ -10,9 +10,11 @@ from pathlib import Path
 
 import pytest
 
-from sim.cli import main
-from sim.figures import SavedTrace
-from sim.model import REPO_ROOT
+from pushsim.sim.cli import main
+from pushsim.sim.outputs.records import SavedTrace
+
+
+REPO_ROOT = Path(__file__).resolve().parents[1]  # the checkout (README.md, .ci/run)
 
 
 def test_model_info_table(capsys):
@@ -76,7 +78,7 @@ def test_report_redraws_a_runs_figures(tmp_path, capsys):
 
 
 def test_capability_direction_names_and_bad_direction(capsys):
-    from sim.cli import _direction
+    from pushsim.sim.cli import _direction
 
     assert _direction("backward") == (-1.0, 0.0, 0.0) and _direction("0,3,4") == (0.0, 0.6, 0.8)
     assert main(["capability", "--direction", "up-ish"]) == 2

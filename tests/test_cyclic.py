@@ -7,7 +7,7 @@ import math
 import numpy as np
 from scipy.integrate import quad
 
-from planner.cyclic import in_place_xi, segment_xi, tail_xi
+from pushsim.planner.cyclic import in_place_xi, segment_xi, tail_xi
 
 OMEGA = math.sqrt(9.81 / 0.87)
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from scipy.integrate import quad, solve_ivp
 
-from planner.dcm import (
+from pushsim.planner.dcm import (
     MAX_DEGREE,
     a_cyc,
     eulerian,

@@ -6,8 +6,8 @@ import math
 
 import pytest
 
-from planner.gait import LEFT, RIGHT, Command, Timing
-from planner.support import Foot
+from pushsim.planner.gait import LEFT, RIGHT, Command, Timing
+from pushsim.planner.support import Foot
 
 
 def test_phases_follow_the_design_clock():

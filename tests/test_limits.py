@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
-from planner.limits import forward_push_limits, half_sine_factor
-from stabilizer.laws import LipState, lip_step
+from pushsim.planner.limits import forward_push_limits, half_sine_factor
+from pushsim.stabilizer.laws import LipState, lip_step
 
 OMEGA_085 = math.sqrt(9.81 / 0.85)
 

@@ -8,22 +8,22 @@ import tomllib
 import numpy as np
 import pytest
 
-from planner.support import Foot, Sole, polygon
-from sim.capability import base_scenario
-from sim.cli import main
-from sim.lip import run_lip, timing_of
-from sim.model import REPO_ROOT
-from sim.scenario import Push, load_scenario
-from sim.summary import build_summary
+from pushsim.planner.support import Foot, Sole, polygon
+from pushsim.sim.experiments.capability import base_scenario
+from pushsim.sim.cli import main
+from pushsim.sim.lip import run_lip, timing_of
+from pushsim.sim.resources import SCENARIO_DIR
+from pushsim.sim.scenario import Push, load_scenario
+from pushsim.sim.outputs.summary import build_summary
 
-SCENARIOS = sorted((REPO_ROOT / "scenarios").glob("*.toml"))
+SCENARIOS = sorted((SCENARIO_DIR).glob("*.toml"))
 LIP_SCENARIOS = [p for p in SCENARIOS if tomllib.loads(p.read_text()).get("model") == "lip"]
 
 
 @pytest.fixture(scope="module")
 def in_place():
     """44 steps on the spot, no push (scenarios/walk_in_place.toml on the LIP model)."""
-    sc = load_scenario(REPO_ROOT / "scenarios" / "walk_in_place.toml")
+    sc = load_scenario(SCENARIO_DIR / "walk_in_place.toml")
     return sc, run_lip(sc)
 
 

@@ -9,13 +9,13 @@ import numpy as np
 import pytest
 from qp_checks import dense_check, xi_end_of
 
-from planner.basis import evaluate
-from planner.gait import Command, Timing
-from planner.planner import Options, Planner, Request
-from planner.qp import assemble, reduce, unpack
-from planner.solvers import make_backend
-from planner.support import Foot
-from sim.walker import Walker
+from pushsim.planner.basis import evaluate
+from pushsim.planner.gait import Command, Timing
+from pushsim.planner.planner import Options, Planner, Request
+from pushsim.planner.qp import assemble, reduce, unpack
+from pushsim.planner.solvers import make_backend
+from pushsim.planner.support import Foot
+from pushsim.sim.walker import Walker
 
 OMEGA = math.sqrt(9.81 / 0.871)
 LEFT, RIGHT = Foot(0.0, 0.09), Foot(0.0, -0.09)
@@ -104,8 +104,8 @@ def test_walking_and_turning_horizons_solve_with_zero_change():
 
 def test_refreshed_qp_equals_a_fresh_one(walked):
     """The cached-matrices path (vectors only) builds exactly the QP a full assembly builds."""
-    from planner.planner import _matrix_key
-    from planner.qp import refresh
+    from pushsim.planner.planner import _matrix_key
+    from pushsim.planner.qp import refresh
 
     planner = Planner(Timing(steps=6), Options(OMEGA))
     req = walked[1.3]

@@ -5,17 +5,17 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from sim.lip import options_of, timing_of
-from sim.model import REPO_ROOT
-from sim.planner_process import PlannerClient
-from sim.scenario import load_scenario
-from sim.walker import Walker
+from pushsim.sim.lip import options_of, timing_of
+from pushsim.sim.resources import SCENARIO_DIR
+from pushsim.sim.planner_process import PlannerClient
+from pushsim.sim.scenario import load_scenario
+from pushsim.sim.walker import Walker
 
 
 @pytest.fixture(scope="module")
 def requests_and_setup():
     """Requests a walk in place sends, one per 10 ms over 2 s, and its timing/options."""
-    sc = load_scenario(REPO_ROOT / "scenarios" / "walk_in_place.toml")
+    sc = load_scenario(SCENARIO_DIR / "walk_in_place.toml")
     timing = timing_of(sc)
     opts = options_of(sc, np.sqrt(9.81 / 0.871))
     walker = Walker(timing, opts, 3.36)

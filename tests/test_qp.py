@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 from qp_checks import dense_check, xi_end_of
 
-from planner.cyclic import in_place_xi, tail_xi
-from planner.qp import (
+from pushsim.planner.cyclic import in_place_xi, tail_xi
+from pushsim.planner.qp import (
     Landing,
     Piece,
     Pin,
@@ -21,8 +21,8 @@ from planner.qp import (
     structure_key,
     unpack,
 )
-from planner.solvers import make_backend
-from planner.support import Foot, Sole, region
+from pushsim.planner.solvers import make_backend
+from pushsim.planner.support import Foot, Sole, region
 
 OMEGA = math.sqrt(9.81 / 0.87)
 T_SS, T_DS = 0.5, 0.25

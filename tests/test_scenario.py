@@ -9,13 +9,13 @@ import sys
 import numpy as np
 import pytest
 
-from planner.gait import LEFT, RIGHT
-from sim.cli import main
-from sim.lip import timing_of
-from sim.model import REPO_ROOT
-from sim.scenario import ScenarioError, load_scenario
+from pushsim.planner.gait import LEFT, RIGHT
+from pushsim.sim.cli import main
+from pushsim.sim.lip import timing_of
+from pushsim.sim.resources import SCENARIO_DIR
+from pushsim.sim.scenario import ScenarioError, load_scenario
 
-SCENARIOS = sorted((REPO_ROOT / "scenarios").glob("*.toml"))
+SCENARIOS = sorted((SCENARIO_DIR).glob("*.toml"))
 HEAD = 'name = "bad"\nduration = 36.0\n'
 PUSH = '[[push]]\nt = 12.0\nimpulse = 16.5\n'
 
@@ -75,7 +75,7 @@ def test_shipped_scenarios_are_valid(path):
 
 
 def test_walk_in_place_is_the_papers_gait():
-    s = load_scenario(REPO_ROOT / "scenarios" / "walk_in_place.toml")
+    s = load_scenario(SCENARIO_DIR / "walk_in_place.toml")
     assert (s.gait.steps, s.gait.step_time, s.gait.double_support_time) == (44, 0.75, 0.25)
     assert s.gait.step_start(44) <= s.duration
     assert not s.push and s.expect.fall is False
@@ -115,8 +115,8 @@ def test_missing_file(tmp_path, capsys):
 def test_cli_bad_input_has_no_traceback(tmp_path):
     path = tmp_path / "bad.toml"
     path.write_text(HEAD + "[[push]]\nt = 12.0\nimpulse = -1.0\n")
-    res = subprocess.run([sys.executable, "-m", "sim.cli", "check", str(path)],
-                         check=False, capture_output=True, text=True, cwd=REPO_ROOT)
+    res = subprocess.run([sys.executable, "-m", "pushsim", "check", str(path)],
+                         check=False, capture_output=True, text=True, cwd=SCENARIO_DIR)
     assert res.returncode == 2
     assert "push[0].impulse" in res.stderr and "Traceback" not in res.stderr
 
@@ -158,7 +158,7 @@ def test_impulse_and_peak_give_a_rigid_bar_push(tmp_path):
 
 
 def test_gait_clock():
-    s = load_scenario(REPO_ROOT / "scenarios" / "walk_in_place.toml")
+    s = load_scenario(SCENARIO_DIR / "walk_in_place.toml")
     g = s.gait
     assert g.step_start(0) == 1.0 and g.step_start(1) == 1.75
     assert g.step_start(2) + g.double_support_time == pytest.approx(1.25 + 0.75 * 2)

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from planner.planner import _virtual_xi
-from planner.support import Foot, Sole, polygon
-from stabilizer.laws import Gains, LipState, lip_step, stabilize
+from pushsim.planner.planner import _virtual_xi
+from pushsim.planner.support import Foot, Sole, polygon
+from pushsim.stabilizer.laws import Gains, LipState, lip_step, stabilize
 
 OMEGA = math.sqrt(9.81 / 0.871)
 

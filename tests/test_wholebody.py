@@ -12,16 +12,18 @@ import mujoco
 import numpy as np
 import pytest
 
-from planner.gait import LEFT, RIGHT
-from sim.cli import main
-from sim.estimator import ComEstimator
-from sim.ik import WholeBodyIK
-from sim.model import REPO_ROOT, home_data, load_model
-from sim.scenario import Push, load_scenario
-from sim.sensors import SensorMap
-from sim.summary import build_summary
-from sim.swing import Swing, quintic_step
-from sim.wholebody import ForceDifference, WholeBodyParams, run_mujoco
+from pushsim.planner.gait import LEFT, RIGHT
+from pushsim.sim.cli import main
+from pushsim.sim.estimator import ComEstimator
+from pushsim.sim.ik import WholeBodyIK
+from pushsim.sim.model import home_data, load_model
+from pushsim.sim.resources import SCENARIO_DIR
+from pushsim.sim.scenario import Push, load_scenario
+from pushsim.sim.sensors import SensorMap
+from pushsim.sim.outputs.summary import build_summary
+from pushsim.sim.swing import Swing, quintic_step
+from pushsim.sim.controller import WholeBodyParams
+from pushsim.sim.wholebody import run_mujoco
 
 
 def _settled():
@@ -93,7 +95,7 @@ def test_swing_lands_at_rest_on_a_moving_target():
     assert vel[0] == pytest.approx(1.0, abs=1e-4)  # starts from the current velocity
 
 
-MUJOCO_SCENARIOS = [p for p in sorted((REPO_ROOT / "scenarios").glob("*.toml"))
+MUJOCO_SCENARIOS = [p for p in sorted((SCENARIO_DIR).glob("*.toml"))
                     if load_scenario(p).model == "mujoco"]
 
 
@@ -131,9 +133,10 @@ def test_mujoco_scenario_expectations_hold(path, tmp_path):
 def test_lockstep_runs_are_bit_identical():
     """Two runs with a push agree bit for bit, shadows included; and a shadow is the run
     itself until the push has reached a plan (one 10 ms re-plan period)."""
-    sc = load_scenario(REPO_ROOT / "scenarios" / "walk_in_place.toml")
+    sc = load_scenario(SCENARIO_DIR / "walk_in_place.toml")
     sc = sc.model_copy(update={"duration": 3.0, "push": (Push(t=1.25, impulse=10.0),)})
-    (a, ea), (b, eb) = run_mujoco(sc), run_mujoco(sc)
+    a, b = run_mujoco(sc), run_mujoco(sc)
+    ea, eb = a.wholebody, b.wholebody
     s_t, s_ref, _ = a.trace.shadows[0]
     np.testing.assert_array_equal(s_ref, b.trace.shadows[0][1])
     k = int(np.searchsorted(a.trace.t, s_t[0] - 1e-9))
@@ -151,9 +154,10 @@ def test_lockstep_runs_are_bit_identical():
 
 
 def test_killing_the_planner_process_does_not_stop_the_run():
-    sc = load_scenario(REPO_ROOT / "scenarios" / "walk_in_place.toml")
+    sc = load_scenario(SCENARIO_DIR / "walk_in_place.toml")
     sc = sc.model_copy(update={"duration": 3.0})
-    run, extra = run_mujoco(sc, fault_at=1.5)
+    run = run_mujoco(sc, fault_at=1.5)
+    extra = run.wholebody
     assert extra.planner_faults == 1 and extra.planner_restarts == 1
     assert not run.fell and run.trace.t[-1] > 2.99  # it walked on, to the end
     assert any(t > 1.6 for t, _ in run.trace.plans)  # and re-planned after the restart
@@ -161,39 +165,21 @@ def test_killing_the_planner_process_does_not_stop_the_run():
 
 def test_a_negligible_push_is_no_response_on_the_robot():
     """The shadow copies the whole run, so everyday model errors are not read as a response."""
-    sc = load_scenario(REPO_ROOT / "scenarios" / "walk_in_place.toml")
+    sc = load_scenario(SCENARIO_DIR / "walk_in_place.toml")
     sc = sc.model_copy(update={"duration": 6.0, "push": (Push(t=4.25, impulse=0.01),)})
-    run, _ = run_mujoco(sc)
+    run = run_mujoco(sc)
     entry = build_summary(sc, "mujoco", run, 1.0)["pushes"][0]
     assert entry["response"] == "none" and entry["max_zmp_reference_shift"] < 1e-3
-
-
-def test_force_difference_moves_the_load_toward_the_modified_zmp():
-    """In double support, the foot that should carry more is lowered; in single support
-    the height difference relaxes to 0."""
-    fd = ForceDifference(damping=1.0e4, recover=0.1)
-    feet = (np.array([0.0, 0.09]), np.array([0.0, -0.09]))
-    p_mod = np.array([0.0, 0.045])  # 3/4 of the way to the left ankle: left 75 %
-    lift = fd.update(feet, p_mod, 400.0, 400.0, 0.002)  # measured 50/50
-    # dF_des = (2 * 0.75 - 1) * 800 = 400 N, measured 0: z' = 400 / 1e4 = 0.04 m/s
-    assert fd.z == pytest.approx(0.04 * 0.002)
-    assert lift[LEFT] < 0.0 < lift[RIGHT] and lift[LEFT] == -lift[RIGHT]
-    z = fd.z
-    fd.update(feet, p_mod, 600.0, 200.0, 0.002)  # the split is right: only the leak acts
-    assert fd.z == pytest.approx(z - z / 0.1 * 0.002)
-    for _ in range(500):
-        fd.update(None, p_mod, 800.0, 0.0, 0.002)
-    assert abs(fd.z) < 1e-6
 
 
 def test_weight_transfers_follow_the_modified_zmp_sideways():
     """Walking on the spot, the measured ZMP keeps up with the modified one through the
     weight transfers, so the lateral modified ZMP does not saturate (no virtual ZMP).
     Without the force difference control it saturated 30 % of the time, up to 46 mm."""
-    sc = load_scenario(REPO_ROOT / "scenarios" / "walk_in_place.toml")
+    sc = load_scenario(SCENARIO_DIR / "walk_in_place.toml")
     sc = sc.model_copy(update={"duration": 6.0})
-    run, _ = run_mujoco(sc, shadows=False)
+    run = run_mujoco(sc, shadows=False)
     lateral = np.abs(run.trace.virt[run.trace.t > 2.0, 1])
     assert not run.fell and lateral.max() < 0.005
-    off, _ = run_mujoco(sc, shadows=False, params=WholeBodyParams(force_damping=None))
+    off = run_mujoco(sc, shadows=False, params=WholeBodyParams(force_damping=None))
     assert np.abs(off.trace.virt[off.trace.t > 2.0, 1]).max() > 0.02  # what it fixes

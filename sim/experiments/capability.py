@@ -12,10 +12,10 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import NamedTuple
 
-from planner.limits import Limits, forward_push_limits
-from sim.model import MASS
-from sim.scenario import Gait, PlannerOptions, Push, Scenario
-from sim.strategy import Strategy
+from pushsim.planner.limits import Limits, forward_push_limits
+from pushsim.sim.model import MASS
+from pushsim.sim.scenario import Gait, PlannerOptions, Push, Scenario
+from pushsim.sim.strategy import Strategy
 
 
 class Capability(NamedTuple):
@@ -78,19 +78,19 @@ def _runner(model: str, shadows: bool, strategy: Strategy = "full"):
     """A function (scenario, pushes) -> RunResult for the model, and the model's mass.
 
     The whole-body runs use the lockstep planner process: its shadows (``shadows``,
-    for responses) are exact copies of the run (sim.planner_process).
+    for responses) are exact copies of the run (:mod:`pushsim.sim.planner_process`).
     """
     if model == "lip":
-        from sim.lip import LipParams, run_lip
+        from pushsim.sim.lip import LipParams, run_lip
 
         return (lambda sc, pushes: run_lip(sc, LipParams(), pushes=pushes, shadows=shadows,
                                            strategy=strategy)), LipParams().mass
 
-    from sim.wholebody import run_mujoco
+    from pushsim.sim.wholebody import run_mujoco
 
     def run(sc, pushes):
         return run_mujoco(sc.model_copy(update={"push": pushes}), shadows=shadows,
-                          strategy=strategy)[0]
+                          strategy=strategy)
 
     return run, MASS
 
@@ -99,9 +99,9 @@ def capability(model: str = "lip", direction=(1.0, 0.0, 0.0), strategy: Strategy
                tol: float = 0.5, progress=None, peak: float | None = None) -> Capability:
     """Bisection on the two-LIP model ("lip") or the whole-body robot ("mujoco").
 
-    ``strategy``: the paper's ("full") or an ablation (:mod:`sim.strategy`).
+    ``strategy``: the paper's ("full") or an ablation (:mod:`pushsim.sim.strategy`).
     """
-    from sim.lip import LipParams
+    from pushsim.sim.lip import LipParams
 
     run, mass = _runner(model, shadows=False, strategy=strategy)
     base, t_push = base_scenario(direction)
@@ -129,7 +129,7 @@ class Regimes(NamedTuple):
 def regimes(model: str = "lip", direction=(1.0, 0.0, 0.0), tol: float = 0.25,
             progress=None, peak: float | None = None) -> Regimes:
     """Bisect the response thresholds of a push at the start of single support."""
-    from sim.summary import push_response
+    from pushsim.sim.outputs.summary import push_response
 
     run, _ = _runner(model, shadows=True)
     base, t_push = base_scenario(direction, True)

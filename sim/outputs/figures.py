@@ -3,7 +3,7 @@
 * ``timeseries.png`` (Fig. 7): push force; inclination error Delta x; virtual ZMP;
   ZMP reference vs modified ZMP (x and y); footstep change; foot x positions.
 * ``push_<i>.png`` (Fig. 8, 9): the same around push i, from 0.5 s before to 2 s after,
-  with the ZMP reference of the push's unpushed shadow run (sim.summary) dashed.
+  with the ZMP reference of the push's unpushed shadow run (sim.outputs.summary) dashed.
 * ``topview.png``: footsteps as sole rectangles, ZMP reference, modified ZMP and DCM paths.
 """
 
@@ -17,7 +17,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from planner.support import Foot, Sole, corners  # noqa: E402
+from pushsim.planner.support import Foot, Sole, corners  # noqa: E402
 
 _AXES = ("x", "y")
 
@@ -118,40 +118,3 @@ def _topview(trace, scenario, path: Path) -> Path:
     fig.savefig(path, dpi=80)
     plt.close(fig)
     return path
-
-
-TRACE_FIELDS = ("t", "force", "p_ref", "p_mod", "virt", "dx", "xi_act", "xi_des", "feet", "delta")
-
-
-def save_trace(path: Path, trace, measured: np.ndarray | None = None) -> Path:
-    """The arrays the figures need, as ``trace.npz`` (what ``pushsim report`` reads)."""
-    arrays = {k: np.asarray(getattr(trace, k)) for k in TRACE_FIELDS}
-    if measured is not None:
-        arrays["p_meas"] = np.asarray(measured)
-    for i, (s_t, s_ref, *_) in (getattr(trace, "shadows", None) or {}).items():
-        arrays[f"shadow{i}_t"], arrays[f"shadow{i}_ref"] = np.asarray(s_t), np.asarray(s_ref)
-    np.savez_compressed(path, **arrays)
-    return path
-
-
-class SavedTrace:
-    """A trace read back from ``trace.npz`` (attribute access like the run's own)."""
-
-    def __init__(self, path: Path):
-        with np.load(path) as z:
-            self.__dict__.update({k: z[k] for k in z.files})
-
-    @property
-    def shadows(self) -> dict[int, tuple[np.ndarray, np.ndarray]]:
-        """Push index -> (t, ZMP reference) of its unpushed shadow run."""
-        out = {}
-        for key in self.__dict__:
-            if key.startswith("shadow") and key.endswith("_t"):
-                i = int(key[len("shadow"):-len("_t")])
-                out[i] = (self.__dict__[key], self.__dict__[f"shadow{i}_ref"])
-        return out
-
-    @property
-    def measured(self) -> np.ndarray | None:
-        """The measured ZMP, if the run had one (whole-body runs)."""
-        return self.__dict__.get("p_meas")

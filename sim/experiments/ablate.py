@@ -1,4 +1,4 @@
-"""Ablations: every push of a scenario, alone, under each strategy (sim.strategy).
+"""Ablations: every push of a scenario, alone, under each strategy (:mod:`pushsim.sim.strategy`).
 
 Each (push, strategy) pair is its own run: the scenario with only that push, cut
 ``AFTER`` seconds after it (long enough for an uncaptured push to end in a fall).
@@ -15,8 +15,8 @@ from multiprocessing import get_context
 from pathlib import Path
 from typing import NamedTuple
 
-from sim.scenario import Scenario
-from sim.strategy import STRATEGIES
+from pushsim.sim.scenario import Scenario
+from pushsim.sim.strategy import STRATEGIES
 
 AFTER = 4.0  # [s] of run after each push
 
@@ -29,7 +29,7 @@ class Outcome(NamedTuple):
     survived: bool
     fall_time: float | None
     fall_reason: str | None
-    response: str | None  # sim.summary classification (None: fell before it was measured)
+    response: str | None  # pushsim.sim.outputs.summary classification (None: fell before it was measured)
     max_zmp_reference_shift: float | None
     footstep_change: list | None
 
@@ -42,17 +42,11 @@ def one_push(scenario: Scenario, index: int) -> Scenario:
 
 
 def _run(scenario: Scenario, model: str, strategy: str, index: int) -> Outcome:
-    from sim.summary import push_response
+    from pushsim.sim.outputs.summary import push_response
+    from pushsim.sim.plant import simulate
 
     sc = one_push(scenario, index)
-    if model == "mujoco":
-        from sim.wholebody import run_mujoco
-
-        result = run_mujoco(sc, strategy=strategy)[0]
-    else:
-        from sim.lip import run_lip
-
-        result = run_lip(sc, strategy=strategy)
+    result = simulate(sc, model, strategy)
     push = sc.push[0]
     r = push_response(result.trace, 0, push, sc.gait.step_time)
     return Outcome(strategy, index, not result.fell, result.fall_time, result.fall_reason,

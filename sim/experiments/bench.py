@@ -13,9 +13,9 @@ import os
 
 import numpy as np
 
-from sim.lip import run_lip
-from sim.scenario import Gait, PlannerOptions, Push, Scenario
-from sim.summary import _stats, cpu_model
+from pushsim.sim.lip import run_lip
+from pushsim.sim.scenario import Gait, PlannerOptions, Push, Scenario
+from pushsim.sim.outputs.summary import _stats, cpu_model
 
 BENCH_IMPULSES = (5.0, 10.0, 15.0, 20.0, 25.0, 30.0, 35.0, 40.0, 45.0)  # [N·s]
 

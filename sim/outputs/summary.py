@@ -6,14 +6,14 @@ more than :data:`THRESHOLDS` ``.footstep`` from the unperturbed plan made at the
 same time; else "zmp" if the ZMP reference moved more than ``.zmp`` from the
 unperturbed one; else "none". "Unperturbed" is a shadow run forked at the push's
 start: what the plan would have been had the push not come (the two-LIP model:
-the controller driven with no virtual ZMP, sim.walker.shadow; the whole-body
-robot: the whole run copied, planner process included, sim.wholebody).
+the controller driven with no virtual ZMP, pushsim.sim.walker.shadow; the whole-body
+robot: the whole run copied, planner process included, pushsim.sim.wholebody).
 
 Moves are measured along the push's horizontal direction, as the paper reads its
 sagittal pushes in the sagittal plane (its Fig. 7 (c)-(e)): the response to a push
 is what the plan does against it. Moves across the push are reported
 (``across_push``) but do not classify. They matter when the robot's own lateral
-control saturates: before the foot force difference control (sim.wholebody), a
+control saturates: before the foot force difference control (pushsim.stabilizer), a
 4-9 N*s forward push shifted the lateral plan 2-3.5 mm a step later; with it,
 0.05 mm.
 """
@@ -28,7 +28,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from sim.scenario import Scenario
+from pushsim.sim.scenario import Scenario
 
 
 class Thresholds(NamedTuple):
@@ -110,8 +110,13 @@ def push_response(trace, index: int, push, step_time: float) -> dict:
                             "max_footstep_change": round(moved_across, 5)}}
 
 
-def build_summary(scenario: Scenario, model: str, result, wall_time: float) -> dict:
-    """The summary dict for a finished run (``result``: sim.lip.RunResult or alike)."""
+def build_summary(scenario: Scenario, model: str, result, wall_time: float,
+                  strategy: str = "full") -> dict:
+    """The summary dict of a finished run (``result``: a :class:`pushsim.sim.plant.RunResult`).
+
+    ``wall_time`` [s]: what the run cost, logging included; ``strategy``: the run's
+    (:mod:`pushsim.sim.strategy`; an ablation's ``[expect]`` is not checked).
+    """
     tr = result.trace
     sim_time = float(tr.t[-1]) + (tr.t[1] - tr.t[0] if len(tr.t) > 1 else 0.0)
     replans = tr.replans
@@ -147,6 +152,17 @@ def build_summary(scenario: Scenario, model: str, result, wall_time: float) -> d
         "machine": {"cpu": cpu_model(), "python": platform.python_version()},
     }
     summary["expectations"] = check_expectations(scenario, summary)
+    summary["strategy"] = strategy
+    if strategy != "full":  # [expect] describes the paper's strategy
+        summary["expectations"] = {"held": True, "failed": [], "checked": False,
+                                   "note": f"not checked: strategy {strategy!r} (ablation)"}
+    wb = result.wholebody
+    if wb is not None:
+        summary["control_tick_ms"] = _stats(wb.tick_ms)
+        summary["landing_error_m"] = _stats(wb.landing_error)
+        summary["landing_drift_m"] = _stats(wb.landing_drift)
+        summary["planner"].update(mode=wb.planner_mode, process_faults=wb.planner_faults,
+                                  restarts=wb.planner_restarts, latency_ms=_stats(wb.latency_ms))
     return summary
 
 

@@ -26,11 +26,11 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
-from planner.support import Foot, Sole, corners, polygon
-from sim.conventions import wxyz_to_xyzw
+from pushsim.planner.support import Foot, Sole, corners, polygon
+from pushsim.sim.conventions import wxyz_to_xyzw
+from pushsim.sim.outputs.records import plan_footsteps
 
 STATUS_CODE = {"solved": 0, "relaxed": 1, "failed": 2}
-POSE_EVERY = 15  # control ticks between logged robot poses (500 Hz / 15 = 33 Hz)
 
 
 def _geoms(rec: rr.RecordingStream, model: mujoco.MjModel) -> None:
@@ -62,6 +62,12 @@ def _geoms(rec: rr.RecordingStream, model: mujoco.MjModel) -> None:
         rec.log(path, shape, static=True)
 
 
+def _ring(foot: Foot, sole: Sole, z: float) -> np.ndarray:
+    """A sole's outline as a closed line strip at height z."""
+    c = corners(foot, sole)
+    return np.c_[np.vstack([c, c[:1]]), np.full(5, z)]
+
+
 def _series(rec: rr.RecordingStream, path: str, t: np.ndarray, values: np.ndarray) -> None:
     ok = np.isfinite(values)
     if np.any(ok):
@@ -82,9 +88,16 @@ def _blueprint() -> rrb.Blueprint:
     )
 
 
-def write_rrd(path: Path, scenario, model: mujoco.MjModel, trace, extra, poses) -> Path:
-    """Write ``path``; ``poses`` = (t, xpos, xquat, xipos) per body at the pose rate."""
-    rec = rr.RecordingStream("pushsim", recording_id=f"{scenario.name}-seed{scenario.seed}")
+def recording(name: str, seed: int) -> rr.RecordingStream:
+    """The run's recording stream (one id per scenario and seed, so later additions such as
+    the video join the same recording)."""
+    return rr.RecordingStream("pushsim", recording_id=f"{name}-seed{seed}")
+
+
+def write_rrd(path: Path, scenario, model: mujoco.MjModel, trace, extra) -> Path:
+    """Write ``path`` from a whole-body run's trace and records (``extra.poses``: (t, xpos,
+    xquat, xipos) per body at the pose rate)."""
+    rec = recording(scenario.name, scenario.seed)
     rec.save(str(path), default_blueprint=_blueprint())
     _geoms(rec, model)
     rec.log("world/floor", rr.Boxes3D(half_sizes=[[3.0, 3.0, 0.0005]], centers=[[0, 0, -0.0005]],
@@ -112,7 +125,7 @@ def write_rrd(path: Path, scenario, model: mujoco.MjModel, trace, extra, poses) 
         _series(rec, "plots/qp/status", t_rp, np.array([STATUS_CODE.get(r.status, 3)
                                                           for r in rp], float))
     # robot body transforms
-    t_pose, xpos, xquat, xipos = poses
+    t_pose, xpos, xquat, xipos = extra.poses
     for b in range(1, model.nbody):
         rec.send_columns(f"robot/{model.body(b).name}",
                          indexes=[rr.TimeColumn("sim_time", duration=t_pose)],
@@ -150,16 +163,9 @@ def write_rrd(path: Path, scenario, model: mujoco.MjModel, trace, extra, poses) 
         while j + 1 < len(plans) and plans[j + 1][0] <= tk:
             j += 1
         if plans:
-            plan = plans[j][1]
-            moved, nominal = [], []
-            for fs in plan.footsteps:
-                c = corners(fs.foot, sole)
-                moved.append(np.c_[np.vstack([c, c[:1]]), np.full(5, 0.003)])
-                changed = plan.changed_step is not None and fs.step >= plan.changed_step
-                base = Foot(fs.foot.x - plan.delta[0], fs.foot.y - plan.delta[1], fs.foot.yaw) \
-                    if changed else fs.foot
-                c = corners(base, sole)
-                nominal.append(np.c_[np.vstack([c, c[:1]]), np.full(5, 0.002)])
+            after, before = plan_footsteps(plans[j][1])
+            moved = [_ring(foot, sole, 0.003) for foot in after]
+            nominal = [_ring(foot, sole, 0.002) for foot in before]
             empty = np.zeros((0, 2, 3))
             rec.log("world/footsteps/modified", rr.LineStrips3D(moved or empty,
                                                                 colors=[(30, 120, 255)]))

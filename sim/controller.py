@@ -1,0 +1,177 @@
+"""The robot's controller, one control tick (500 Hz): sense, estimate, stabilize, feet, IK.
+
+It reads only sensors and writes only joint targets; the true state never reaches
+it. The wiring, in order:
+
+1. :class:`pushsim.sim.walker.Walker`: phase bookkeeping, re-plans (the planner
+   process), the ZMP reference; at each touch-down the foothold is re-based by leg
+   odometry;
+2. :class:`pushsim.sim.sensors.SensorMap`: IMU inclination, ankle F/T, encoders;
+3. :class:`pushsim.sim.estimator.ComEstimator`: the CoM through the measured
+   kinematics from the stance foot, so ``Delta x`` is the paper's inclination
+   error (its Fig. 4) through the whole chain;
+4. the stabilizer (:mod:`pushsim.stabilizer`): (36) with saturation and the virtual
+   ZMP (37) into the desired model; the modified ZMP distributed to per-foot CoP
+   targets; the ankle damping control tilting each loaded foot; the foot force
+   difference control in double support;
+5. the swing foot on :class:`pushsim.sim.swing.Swing` toward the plan's landing;
+6. IK (:class:`pushsim.sim.ik.WholeBodyIK`): desired CoM, upright pelvis and torso,
+   feet, posture -> joint targets for the position servos.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import NamedTuple
+
+import mujoco
+import numpy as np
+
+from pushsim.planner.gait import LEFT, RIGHT
+from pushsim.planner.support import Foot, Sole, polygon
+from pushsim.sim.estimator import ComEstimator
+from pushsim.sim.ik import WholeBodyIK, yaw_between
+from pushsim.sim.plant import options_of, timing_of
+from pushsim.sim.planner_process import Mode, PlannerClient
+from pushsim.sim.scenario import Scenario
+from pushsim.sim.sensors import SensorMap
+from pushsim.sim.swing import Swing
+from pushsim.sim.walker import Walker
+from pushsim.stabilizer import FootCompliance, ForceDifference, Gains, desired_cops, stabilize
+
+G = 9.81
+SIDE_NAME = {LEFT: "left", RIGHT: "right"}
+
+
+class WholeBodyParams(NamedTuple):
+    """Controller settings of the whole-body loop, with why each is what it is.
+
+    Attributes:
+        plan_margin: The planner plans the ZMP inside the soles shrunk by this [m], so
+            that the stabilizer has room to move it: with the full sole the plan puts
+            the ZMP 3 cm from the outer edge when walking in place and every model
+            error tips the robot over it.
+        stab_margin: The modified ZMP is saturated to the soles shrunk by this [m].
+        alpha: Second pole of the stabilizer [1/s] (None: omega; stabilizer/README.md).
+        damping: Ankle damping D of :class:`pushsim.stabilizer.FootCompliance` [N·m·s/rad].
+        velocity_filter: Time constant of the CoM-velocity estimate's low-pass [s].
+        force_damping: D of :class:`pushsim.stabilizer.ForceDifference` [N·s/m] (None: off). Without it,
+            walking on the spot the measured ZMP lagged the modified one by 40-60 ms
+            through each weight transfer, the CoM overshot 3-5 mm sideways into single
+            support, and the lateral modified ZMP saturated 30 % of the time (virtual
+            ZMP up to 46 mm); with 1e4 the lateral virtual ZMP is 0 there.
+    """
+
+    plan_margin: float = 0.03
+    stab_margin: float = 0.01
+    alpha: float | None = 8.0
+    damping: float = 150.0
+    velocity_filter: float = 0.02
+    force_damping: float | None = 1.0e4
+
+
+class Controller:
+    """The robot's controller for one control tick: sense, stabilize, place the feet, IK.
+
+    It reads only sensors (:class:`pushsim.sim.sensors.SensorMap`) and writes only joint
+    targets; the true state never reaches it.
+    """
+
+    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, scenario: Scenario,
+                 params: WholeBodyParams, planner_mode: Mode, stabilizer_on: bool,
+                 compliance_on: bool, model_zmp: bool = True):
+        self.sensors = SensorMap(model)
+        self.ik = WholeBodyIK()
+        self.omega = math.sqrt(G / self.ik.com_height)
+        self.timing = timing_of(scenario)
+        opts = options_of(scenario, self.omega, sole=Sole(margin=params.plan_margin))
+        self.sole = Sole(margin=params.stab_margin)
+        self.gains = Gains.from_poles(self.omega, params.alpha)
+        self.client = PlannerClient(self.timing, opts, planner_mode)
+        self.walker = Walker(self.timing, opts, self.gains.alpha,
+                             feet=(Foot(0.0, 0.09), Foot(0.0, -0.09)), planner=self.client,
+                             model_zmp=model_zmp)
+        self.walker.des = self.walker.des._replace(x=data.subtree_com[1][:2].copy())
+        self.estimator = ComEstimator(params.velocity_filter)
+        self.compliance = FootCompliance(params.damping)
+        self.force_diff = None if params.force_damping is None else \
+            ForceDifference(params.force_damping)
+        self.swing: Swing | None = None
+        self.swing_step: int | None = None
+        self.stabilizer_on, self.compliance_on = stabilizer_on, compliance_on
+        self.landing_error: list[float] = []
+        self.tick_ms: list[float] = []
+
+    def step(self, t: float, data: mujoco.MjData, dt: float) -> dict:
+        """One control tick at time t; sets ``data.ctrl``; returns what it decided."""
+        walker = self.walker
+        steps_before = walker.steps_taken
+        p_ref = walker.tick(t)
+        if walker.steps_taken > steps_before:
+            self._rebase()
+        tick0 = time.perf_counter()
+        r = self.sensors.read(data)
+        x_est, v_est = self.estimator.update(
+            r.quat, r.q, [walker.feet[LEFT].xy, walker.feet[RIGHT].xy], self._weights(r), dt)
+        dx, dv = walker.des.x - x_est, walker.des.v - v_est
+        if self.stabilizer_on:
+            out = stabilize(self.gains, dx, dv, p_ref, polygon(walker.support(), self.sole))
+            virt, p_mod = out.virt, out.modified
+        else:
+            virt, p_mod = np.zeros(2), p_ref.copy()
+        walker.advance(virt, dt)
+        targets = self._feet(t, r, p_mod, dt)
+        yaw = yaw_between(targets["left"][1], targets["right"][1])  # follows the swing
+        self.ik.solve(walker.des.x, targets, yaw, dt)
+        data.ctrl[:] = self.ik.joint_targets()
+        self.tick_ms.append(1e3 * (time.perf_counter() - tick0))
+        return {"p_ref": p_ref, "p_mod": p_mod, "virt": virt, "dx": dx, "x_est": x_est,
+                "readings": r}
+
+    def _rebase(self) -> None:
+        """Leg odometry at a touch-down: the foot is where the kinematics see it."""
+        walker = self.walker
+        side = self.timing.swing(walker.steps_taken - 1)
+        planned = walker.feet[side]
+        idx = {LEFT: 0, RIGHT: 1}
+        seen = walker.feet[-side].xy + self.estimator.sole_offset(idx[-side], idx[side])
+        self.landing_error.append(float(np.linalg.norm(seen - planned.xy)))
+        walker.feet[side] = Foot(float(seen[0]), float(seen[1]), planned.yaw)
+
+    def _weights(self, r) -> list[float]:
+        """How much each foot anchors the CoM estimate: the stance foot, or by load."""
+        ph = self.walker.phase
+        if ph.kind == "ss":
+            return [float(ph.stance == LEFT), float(ph.stance == RIGHT)]
+        fl, fr = r.left.force_z, r.right.force_z
+        return [fl, fr] if fl + fr > 1.0 else [0.5, 0.5]
+
+    def _feet(self, t: float, r, p_mod: np.ndarray, dt: float) -> dict:
+        """IK targets of both soles: stance feet tilted by the damping control, the swing."""
+        walker = self.walker
+        ph = walker.phase
+        cops = desired_cops(ph, walker.feet, p_mod, walker.p_ref, self.sole) \
+            if self.compliance_on else {LEFT: None, RIGHT: None}
+        lift = {LEFT: 0.0, RIGHT: 0.0}
+        if self.force_diff is not None and self.compliance_on:
+            both = (walker.feet[LEFT].xy, walker.feet[RIGHT].xy) if ph.kind == "ds" else None
+            lift = self.force_diff.update(both, p_mod, r.left.force_z, r.right.force_z, dt)
+        targets = {}
+        for side in (LEFT, RIGHT):
+            foot = walker.feet[side]
+            wrench = r.left if side == LEFT else r.right
+            if ph.kind == "ss" and side == -ph.stance:
+                if self.swing is None or self.swing_step != ph.step:
+                    self.swing = Swing(np.array([foot.x, foot.y, foot.yaw]), ph.t0, ph.t1)
+                    self.swing_step = ph.step
+                goal = walker.plan.landing(ph.step) or foot
+                xyyaw, z = self.swing.step(t, np.array([goal.x, goal.y, goal.yaw]), dt)
+                self.compliance.update(side, wrench, None, dt)
+                targets[SIDE_NAME[side]] = (np.array([xyyaw[0], xyyaw[1], z]), xyyaw[2],
+                                            0.0, 0.0)
+            else:
+                roll, pitch = self.compliance.update(side, wrench, cops[side], dt, foot.yaw)
+                targets[SIDE_NAME[side]] = (np.array([foot.x, foot.y, lift[side]]), foot.yaw,
+                                            roll, pitch)
+        return targets

@@ -1,0 +1,1 @@
+"""Experiments built on many runs: capability bisection, ablations, benchmarks."""

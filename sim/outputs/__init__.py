@@ -1,0 +1,1 @@
+"""What a run leaves: summary.json, figures, trace.npz, run.rrd, run.mp4."""

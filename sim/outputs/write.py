@@ -1,0 +1,51 @@
+"""A finished run's folder: run.rrd, summary.json, figures/, trace.npz, scenario.json.
+
+What ``pushsim run`` and ``pushsim.run`` write, in this order: the Rerun log first
+(its time counts in the summary's ``wall_time``, as logging is part of a run's
+cost), then the summary, the figures, the trace and the scenario as run. The video,
+when asked for, comes after all of them (:mod:`pushsim.sim.outputs.video`).
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+from pushsim.sim.outputs.figures import write_figures
+from pushsim.sim.outputs.records import save_trace
+from pushsim.sim.outputs.summary import build_summary, write_summary
+from pushsim.sim.plant import RunResult
+from pushsim.sim.scenario import Scenario
+
+
+def write_run(out: Path, scenario: Scenario, model: str, strategy: str, result: RunResult,
+              wall0: float, log: bool = True) -> tuple[dict, dict]:
+    """Write the folder; returns (the summary, the written files by kind).
+
+    Args:
+        out: The folder (created).
+        scenario: The scenario as run.
+        model: "mujoco" or "lip".
+        strategy: The run's strategy.
+        result: The run.
+        wall0: ``time.perf_counter()`` at the run's start (for ``wall_time``).
+        log: Write run.rrd (whole-body runs only).
+    """
+    out.mkdir(parents=True, exist_ok=True)
+    files: dict = {"rrd": None}
+    wb = result.wholebody
+    if wb is not None and log:
+        from pushsim.sim.model import load_model
+        from pushsim.sim.outputs.rerun_log import write_rrd
+
+        files["rrd"] = write_rrd(out / "run.rrd", scenario, load_model(), result.trace, wb)
+    wall = time.perf_counter() - wall0 if wb is not None else result.wall_time
+    summary = build_summary(scenario, model, result, wall, strategy)
+    files["summary"] = out / "summary.json"
+    write_summary(summary, files["summary"])
+    measured = None if wb is None else wb.p_meas
+    files["figures"] = write_figures(result.trace, scenario, out / "figures", model, measured)
+    files["trace"] = save_trace(out / "trace.npz", result.trace, wb)
+    files["scenario"] = out / "scenario.json"
+    files["scenario"].write_text(scenario.model_dump_json(indent=2) + "\n")
+    return summary, files

@@ -1,0 +1,127 @@
+"""What the two plants share: the scenario's gait and planner options, and a run's records.
+
+Two plants run a scenario behind one interface, :func:`simulate`:
+
+* ``"lip"``: the paper's Fig. 5 error model, a desired and a pushed actual LIP
+  (:func:`pushsim.sim.lip.run_lip`), seconds per run;
+* ``"mujoco"``: the 33-DoF robot in MuJoCo with its sensors, stabilizer, IK and the
+  planner in its own process (:func:`pushsim.sim.wholebody.run_mujoco`).
+
+Both return a :class:`RunResult` whose :class:`Trace` has the same fields, so the
+summary, the figures and the experiments read either; the whole-body run adds its
+own records in ``RunResult.wholebody``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any, Literal, NamedTuple, get_args
+
+import numpy as np
+
+from pushsim.planner.gait import LEFT, RIGHT, Command, Timing
+from pushsim.planner.planner import Options
+from pushsim.sim.scenario import Scenario
+from pushsim.sim.strategy import Strategy
+
+Model = Literal["mujoco", "lip"]
+MODELS: tuple[str, ...] = get_args(Model)
+
+
+def timing_of(scenario: Scenario) -> Timing:
+    """The scenario's [gait] as the planner's gait clock."""
+    g = scenario.gait
+    return Timing(g.start, g.step_time, g.double_support_time,
+                  LEFT if g.first_swing == "left" else RIGHT, g.steps,
+                  commands=tuple(Command(c.t, c.vx, c.vy, c.yaw_rate) for c in g.commands))
+
+
+def options_of(scenario: Scenario, omega: float, **overrides) -> Options:
+    """The scenario's [planner] as planner options (``overrides`` replace fields)."""
+    p = scenario.planner
+    return Options(omega, p.footstep_optimization, p.degree, p.pieces_per_step,
+                   p.horizon_steps, p.mu, p.epsilon, p.solver)._replace(**overrides)
+
+
+class Trace(NamedTuple):
+    """Per-tick and per-re-plan records of a run (arrays; what figures and summaries read)."""
+
+    t: np.ndarray  # (N,)
+    force: np.ndarray  # (N, 3) push force [N]
+    p_ref: np.ndarray  # (N, 2) ZMP reference of the plan in force
+    p_mod: np.ndarray  # (N, 2) modified ZMP, saturated (actual LIP's ZMP)
+    virt: np.ndarray  # (N, 2) virtual ZMP (37)
+    dx: np.ndarray  # (N, 2) Delta x = x_des - x_act
+    xi_act: np.ndarray  # (N, 2)
+    xi_des: np.ndarray  # (N, 2)
+    feet: np.ndarray  # (N, 2, 2) left/right ankle points
+    delta: np.ndarray  # (N, 2) footstep change of the plan in force
+    replans: list  # [Replan(t, status, solve_ms, cycle_ms, iterations)]
+    plans: list  # [(t, Plan)]: every accepted plan (for responses)
+    shadows: dict  # push index -> (t, p_ref, plans) of the unperturbed continuation
+
+
+class RunResult(NamedTuple):
+    """A finished run: its trace and verdict."""
+
+    trace: Trace
+    fell: bool
+    fall_time: float | None
+    fall_reason: str | None
+    steps_taken: int
+    wall_time: float
+    solver: str
+    mass: float
+
+
+class Trace(NamedTuple):
+    """Per-tick and per-re-plan records of a run (arrays; what figures and summaries read)."""
+
+    t: np.ndarray  # (N,)
+    force: np.ndarray  # (N, 3) push force [N]
+    p_ref: np.ndarray  # (N, 2) ZMP reference of the plan in force
+    p_mod: np.ndarray  # (N, 2) modified ZMP, saturated (actual LIP's ZMP)
+    virt: np.ndarray  # (N, 2) virtual ZMP (37)
+    dx: np.ndarray  # (N, 2) Delta x = x_des - x_act
+    xi_act: np.ndarray  # (N, 2)
+    xi_des: np.ndarray  # (N, 2)
+    feet: np.ndarray  # (N, 2, 2) left/right ankle points
+    delta: np.ndarray  # (N, 2) footstep change of the plan in force
+    replans: list  # [Replan(t, status, solve_ms, cycle_ms, iterations)]
+    plans: list  # [(t, Plan)]: every accepted plan (for responses)
+    shadows: dict  # push index -> (t, p_ref, plans) of the unperturbed continuation
+
+
+class RunResult(NamedTuple):
+    """A finished run: its trace and verdict (``wholebody``: the robot's own records)."""
+
+    trace: Trace
+    fell: bool
+    fall_time: float | None
+    fall_reason: str | None
+    steps_taken: int
+    wall_time: float
+    solver: str
+    mass: float
+    wholebody: Any = None  # pushsim.sim.wholebody.WholeBodyTrace on the robot, else None
+
+
+def simulate(scenario: Scenario, model: Model = "mujoco", strategy: Strategy = "full",
+             progress: Callable[[float], None] | None = None, shadows: bool = True,
+             **options: Any) -> RunResult:
+    """Run ``scenario`` on a plant; ``options`` go to that plant's run function.
+
+    Raises:
+        ValueError: An unknown model or strategy.
+    """
+    if model == "lip":
+        from pushsim.sim.lip import run_lip
+
+        return run_lip(scenario, progress=progress, shadows=shadows, strategy=strategy,
+                       **options)
+    if model == "mujoco":
+        from pushsim.sim.wholebody import run_mujoco
+
+        return run_mujoco(scenario, progress=progress, shadows=shadows, strategy=strategy,
+                          **options)
+    raise ValueError(f"unknown model {model!r}; one of {', '.join(MODELS)}")

@@ -1,0 +1,36 @@
+"""The namespace move changed no behaviour: a lockstep run gives the summary.json the code
+before the move wrote (tests/data/regression.<model>.summary.json), wall-clock fields aside.
+
+If a later change is meant to change behaviour, rewrite the reference files from a run of
+tests/data/regression.toml and say in the commit what moved and why.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+import pushsim
+
+DATA = Path(__file__).parent / "data"
+WALL_CLOCK = {"wall_time", "realtime_factor", "machine", "control_tick_ms", "qp_solve_ms",
+              "cycle_ms", "latency_ms"}
+
+
+def _without_wall_clock(x):
+    if isinstance(x, dict):
+        return {k: _without_wall_clock(v) for k, v in x.items() if k not in WALL_CLOCK}
+    if isinstance(x, list):
+        return [_without_wall_clock(v) for v in x]
+    return x
+
+
+@pytest.mark.parametrize("model", ["lip", "mujoco"])
+def test_summary_is_what_the_code_before_the_move_wrote(model, tmp_path):
+    result = pushsim.run(DATA / "regression.toml", model=model, log=False, out=tmp_path)
+    got = json.loads((tmp_path / "summary.json").read_text())
+    want = json.loads((DATA / f"regression.{model}.summary.json").read_text())
+    assert got["wall_time"] > 0.0 and got == dict(result)  # the API returns what it wrote
+    assert _without_wall_clock(got) == _without_wall_clock(want)
