@@ -20,7 +20,6 @@ from collections.abc import Iterable
 
 import numpy as np
 import numpy.typing as npt
-
 from pushsim.planner.dcm import xi_mon_relative
 
 

@@ -16,9 +16,8 @@ from typing import NamedTuple, Protocol
 
 import numpy as np
 import osqp
-from scipy import sparse
-
 from pushsim.planner.qp import Matrices
+from scipy import sparse
 
 MAX_SOLVERS = 600  # OSQP workspaces kept (about 0.2 MB each)
 

@@ -1,4 +1,4 @@
-"""The Python API: :func:`run` and :func:`load_scenario` (``pushsim.run``, ``pushsim.load_scenario``).
+"""The Python API: :func:`run` and :func:`load_scenario`, re-exported by ``pushsim``.
 
 A run from code is what ``pushsim run`` does, returned instead of printed::
 
@@ -33,7 +33,7 @@ from typing import Any
 
 from pushsim.sim.plant import MODELS, RunResult, Trace, simulate
 from pushsim.sim.resources import builtin_scenarios as _builtin_paths
-from pushsim.sim.scenario import Scenario, ScenarioError, check_scenario
+from pushsim.sim.scenario import Scenario, check_scenario
 from pushsim.sim.scenario import load_scenario as _load
 from pushsim.sim.strategy import STRATEGIES
 

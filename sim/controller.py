@@ -27,13 +27,12 @@ from typing import NamedTuple
 
 import mujoco
 import numpy as np
-
 from pushsim.planner.gait import LEFT, RIGHT
 from pushsim.planner.support import Foot, Sole, polygon
 from pushsim.sim.estimator import ComEstimator
 from pushsim.sim.ik import WholeBodyIK, yaw_between
-from pushsim.sim.plant import options_of, timing_of
 from pushsim.sim.planner_process import Mode, PlannerClient
+from pushsim.sim.plant import options_of, timing_of
 from pushsim.sim.scenario import Scenario
 from pushsim.sim.sensors import SensorMap
 from pushsim.sim.swing import Swing
@@ -56,11 +55,11 @@ class WholeBodyParams(NamedTuple):
         alpha: Second pole of the stabilizer [1/s] (None: omega; stabilizer/README.md).
         damping: Ankle damping D of :class:`pushsim.stabilizer.FootCompliance` [N·m·s/rad].
         velocity_filter: Time constant of the CoM-velocity estimate's low-pass [s].
-        force_damping: D of :class:`pushsim.stabilizer.ForceDifference` [N·s/m] (None: off). Without it,
-            walking on the spot the measured ZMP lagged the modified one by 40-60 ms
-            through each weight transfer, the CoM overshot 3-5 mm sideways into single
-            support, and the lateral modified ZMP saturated 30 % of the time (virtual
-            ZMP up to 46 mm); with 1e4 the lateral virtual ZMP is 0 there.
+        force_damping: D of :class:`pushsim.stabilizer.ForceDifference` [N·s/m] (None:
+            off). Without it, walking on the spot the measured ZMP lagged the modified one
+            by 40-60 ms through each weight transfer, the CoM overshot 3-5 mm sideways
+            into single support, and the lateral modified ZMP saturated 30 % of the time
+            (virtual ZMP up to 46 mm); with 1e4 the lateral virtual ZMP is 0 there.
     """
 
     plan_margin: float = 0.03

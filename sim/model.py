@@ -13,7 +13,6 @@ from typing import NamedTuple
 
 import mujoco
 import numpy as np
-
 from pushsim.sim.resources import MODEL_DIR
 
 ROBOT_XML = MODEL_DIR / "e2dr.xml"

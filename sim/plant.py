@@ -18,7 +18,6 @@ from collections.abc import Callable
 from typing import Any, Literal, NamedTuple, get_args
 
 import numpy as np
-
 from pushsim.planner.gait import LEFT, RIGHT, Command, Timing
 from pushsim.planner.planner import Options
 from pushsim.sim.scenario import Scenario
@@ -41,37 +40,6 @@ def options_of(scenario: Scenario, omega: float, **overrides) -> Options:
     p = scenario.planner
     return Options(omega, p.footstep_optimization, p.degree, p.pieces_per_step,
                    p.horizon_steps, p.mu, p.epsilon, p.solver)._replace(**overrides)
-
-
-class Trace(NamedTuple):
-    """Per-tick and per-re-plan records of a run (arrays; what figures and summaries read)."""
-
-    t: np.ndarray  # (N,)
-    force: np.ndarray  # (N, 3) push force [N]
-    p_ref: np.ndarray  # (N, 2) ZMP reference of the plan in force
-    p_mod: np.ndarray  # (N, 2) modified ZMP, saturated (actual LIP's ZMP)
-    virt: np.ndarray  # (N, 2) virtual ZMP (37)
-    dx: np.ndarray  # (N, 2) Delta x = x_des - x_act
-    xi_act: np.ndarray  # (N, 2)
-    xi_des: np.ndarray  # (N, 2)
-    feet: np.ndarray  # (N, 2, 2) left/right ankle points
-    delta: np.ndarray  # (N, 2) footstep change of the plan in force
-    replans: list  # [Replan(t, status, solve_ms, cycle_ms, iterations)]
-    plans: list  # [(t, Plan)]: every accepted plan (for responses)
-    shadows: dict  # push index -> (t, p_ref, plans) of the unperturbed continuation
-
-
-class RunResult(NamedTuple):
-    """A finished run: its trace and verdict."""
-
-    trace: Trace
-    fell: bool
-    fall_time: float | None
-    fall_reason: str | None
-    steps_taken: int
-    wall_time: float
-    solver: str
-    mass: float
 
 
 class Trace(NamedTuple):

@@ -14,11 +14,12 @@ from __future__ import annotations
 
 import math
 import tomllib
-from contextvars import ContextVar
 from collections.abc import Iterable
+from contextvars import ContextVar
 from pathlib import Path
 from typing import Annotated, Any, Literal, Self
 
+from pushsim.sim.resources import builtin_scenarios
 from pydantic import (
     BaseModel,
     BeforeValidator,
@@ -28,8 +29,6 @@ from pydantic import (
     field_validator,
     model_validator,
 )
-
-from pushsim.sim.resources import builtin_scenarios
 
 Response = Literal["none", "zmp", "footstep"]
 # Set while a scenario validates: nested tables then raise pydantic's own error, which the

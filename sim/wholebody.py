@@ -17,12 +17,11 @@ from typing import NamedTuple
 
 import mujoco
 import numpy as np
-
 from pushsim.planner.gait import LEFT, RIGHT
 from pushsim.sim.controller import Controller, WholeBodyParams
 from pushsim.sim.model import home_data, load_model
-from pushsim.sim.plant import RunResult, Trace
 from pushsim.sim.planner_process import Mode, PlannerClient
+from pushsim.sim.plant import RunResult, Trace
 from pushsim.sim.scenario import Scenario
 from pushsim.sim.strategy import Strategy
 from pushsim.sim.strategy import apply as apply_strategy

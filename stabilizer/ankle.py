@@ -27,7 +27,6 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-
 from pushsim.planner.gait import LEFT, RIGHT
 
 

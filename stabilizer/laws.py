@@ -36,7 +36,6 @@ from typing import NamedTuple
 
 import numpy as np
 import numpy.typing as npt
-
 from pushsim.planner.support import project
 
 

@@ -6,10 +6,9 @@ import json
 
 import numpy as np
 import pytest
-
+from pushsim.sim.cli import main
 from pushsim.sim.experiments.ablate import AFTER, Outcome, check, one_push
 from pushsim.sim.experiments.capability import base_scenario
-from pushsim.sim.cli import main
 from pushsim.sim.lip import run_lip
 from pushsim.sim.resources import SCENARIO_DIR
 from pushsim.sim.scenario import load_scenario

@@ -7,7 +7,6 @@ import math
 
 import numpy as np
 import pytest
-
 from pushsim.planner.gait import LEFT, RIGHT
 from pushsim.stabilizer import FootCompliance, FootWrench
 

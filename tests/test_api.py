@@ -8,9 +8,8 @@ import sys
 import textwrap
 
 import numpy as np
-import pytest
-
 import pushsim
+import pytest
 from pushsim.sim.cli import main
 from pushsim.sim.resources import builtin_scenarios
 from pushsim.sim.scenario import Push, Scenario, ScenarioError

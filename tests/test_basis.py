@@ -6,9 +6,8 @@ import math
 
 import numpy as np
 import pytest
-from scipy.integrate import quad
-
 from pushsim.planner.basis import bernstein_to_monomial, evaluate, h_bar, subdivision, time_row
+from scipy.integrate import quad
 
 
 @pytest.mark.parametrize("degree", [3, 5, 9])

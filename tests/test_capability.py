@@ -1,9 +1,9 @@
-"""Capability bisection (sim/capability.py): brackets, growing the range, the base scenario."""
+"""Capability bisection (sim/experiments/capability.py): brackets, growing the range, the
+base scenario."""
 
 from __future__ import annotations
 
 import pytest
-
 from pushsim.sim.experiments.capability import base_scenario, bisect
 
 

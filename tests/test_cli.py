@@ -9,10 +9,8 @@ import sys
 from pathlib import Path
 
 import pytest
-
 from pushsim.sim.cli import main
 from pushsim.sim.outputs.records import SavedTrace
-
 
 REPO_ROOT = Path(__file__).resolve().parents[1]  # the checkout (README.md, .ci/run)
 

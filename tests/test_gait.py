@@ -5,7 +5,6 @@ from __future__ import annotations
 import math
 
 import pytest
-
 from pushsim.planner.gait import LEFT, RIGHT, Command, Timing
 from pushsim.planner.support import Foot
 

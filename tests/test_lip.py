@@ -7,14 +7,13 @@ import tomllib
 
 import numpy as np
 import pytest
-
 from pushsim.planner.support import Foot, Sole, polygon
-from pushsim.sim.experiments.capability import base_scenario
 from pushsim.sim.cli import main
+from pushsim.sim.experiments.capability import base_scenario
 from pushsim.sim.lip import run_lip, timing_of
+from pushsim.sim.outputs.summary import build_summary
 from pushsim.sim.resources import SCENARIO_DIR
 from pushsim.sim.scenario import Push, load_scenario
-from pushsim.sim.outputs.summary import build_summary
 
 SCENARIOS = sorted((SCENARIO_DIR).glob("*.toml"))
 LIP_SCENARIOS = [p for p in SCENARIOS if tomllib.loads(p.read_text()).get("model") == "lip"]

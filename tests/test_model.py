@@ -9,8 +9,15 @@ import xml.etree.ElementTree as ET
 import mujoco
 import numpy as np
 import pytest
-
-from pushsim.sim.model import MODEL_DIR, ROBOT_XML, SIDES, SOLE_X, SOLE_Y, actuated_joints, model_info
+from pushsim.sim.model import (
+    MODEL_DIR,
+    ROBOT_XML,
+    SIDES,
+    SOLE_X,
+    SOLE_Y,
+    actuated_joints,
+    model_info,
+)
 
 LEG = ("hip_yaw", "hip_roll", "hip_pitch", "knee", "ankle_pitch", "ankle_roll")
 ARM = ("scapula_yaw", "shoulder_pitch", "shoulder_roll", "shoulder_yaw", "elbow_pitch",

@@ -4,10 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from pushsim.sim.lip import options_of, timing_of
-from pushsim.sim.resources import SCENARIO_DIR
 from pushsim.sim.planner_process import PlannerClient
+from pushsim.sim.resources import SCENARIO_DIR
 from pushsim.sim.scenario import load_scenario
 from pushsim.sim.walker import Walker
 

@@ -10,9 +10,8 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-import pytest
-
 import pushsim
+import pytest
 
 DATA = Path(__file__).parent / "data"
 WALL_CLOCK = {"wall_time", "realtime_factor", "machine", "control_tick_ms", "qp_solve_ms",

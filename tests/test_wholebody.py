@@ -11,18 +11,16 @@ from pathlib import Path
 import mujoco
 import numpy as np
 import pytest
-
-from pushsim.planner.gait import LEFT, RIGHT
 from pushsim.sim.cli import main
+from pushsim.sim.controller import WholeBodyParams
 from pushsim.sim.estimator import ComEstimator
 from pushsim.sim.ik import WholeBodyIK
 from pushsim.sim.model import home_data, load_model
+from pushsim.sim.outputs.summary import build_summary
 from pushsim.sim.resources import SCENARIO_DIR
 from pushsim.sim.scenario import Push, load_scenario
 from pushsim.sim.sensors import SensorMap
-from pushsim.sim.outputs.summary import build_summary
 from pushsim.sim.swing import Swing, quintic_step
-from pushsim.sim.controller import WholeBodyParams
 from pushsim.sim.wholebody import run_mujoco
 
 
@@ -150,7 +148,8 @@ def test_lockstep_runs_are_bit_identical():
     for s in (sa, sb):  # wall-clock fields are the only ones allowed to differ
         for key in ("qp_solve_ms", "cycle_ms"):
             s["planner"].pop(key)
-    assert sa == sb
+        s.pop("control_tick_ms")
+    assert sa == sb and sa["landing_error_m"]["max"] is not None
 
 
 def test_killing_the_planner_process_does_not_stop_the_run():

@@ -29,7 +29,7 @@ class Outcome(NamedTuple):
     survived: bool
     fall_time: float | None
     fall_reason: str | None
-    response: str | None  # pushsim.sim.outputs.summary classification (None: fell before it was measured)
+    response: str | None  # summary's classification (None: fell before it was measured)
     max_zmp_reference_shift: float | None
     footstep_change: list | None
 

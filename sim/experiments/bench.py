@@ -12,10 +12,9 @@ from __future__ import annotations
 import os
 
 import numpy as np
-
 from pushsim.sim.lip import run_lip
-from pushsim.sim.scenario import Gait, PlannerOptions, Push, Scenario
 from pushsim.sim.outputs.summary import _stats, cpu_model
+from pushsim.sim.scenario import Gait, PlannerOptions, Push, Scenario
 
 BENCH_IMPULSES = (5.0, 10.0, 15.0, 20.0, 25.0, 30.0, 35.0, 40.0, 45.0)  # [N·s]
 

@@ -25,7 +25,6 @@ import mujoco
 import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
-
 from pushsim.planner.support import Foot, Sole, corners, polygon
 from pushsim.sim.conventions import wxyz_to_xyzw
 from pushsim.sim.outputs.records import plan_footsteps
@@ -89,14 +88,19 @@ def _blueprint() -> rrb.Blueprint:
 
 
 def recording(name: str, seed: int) -> rr.RecordingStream:
-    """The run's recording stream (one id per scenario and seed, so later additions such as
-    the video join the same recording)."""
+    """The run's recording stream: one id per scenario and seed.
+
+    Later additions such as the video (:func:`pushsim.sim.outputs.video.add_to_rrd`) join
+    the same recording.
+    """
     return rr.RecordingStream("pushsim", recording_id=f"{name}-seed{seed}")
 
 
 def write_rrd(path: Path, scenario, model: mujoco.MjModel, trace, extra) -> Path:
-    """Write ``path`` from a whole-body run's trace and records (``extra.poses``: (t, xpos,
-    xquat, xipos) per body at the pose rate)."""
+    """Write ``path`` from a whole-body run's trace and records.
+
+    ``extra.poses``: (t, xpos, xquat, xipos) of every body at the pose rate.
+    """
     rec = recording(scenario.name, scenario.seed)
     rec.save(str(path), default_blueprint=_blueprint())
     _geoms(rec, model)

@@ -27,7 +27,6 @@ from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
-
 from pushsim.sim.scenario import Scenario
 
 

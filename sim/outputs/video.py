@@ -98,7 +98,7 @@ def _lowpass(t: np.ndarray, x: np.ndarray, tau: float) -> np.ndarray:
 
 
 def _configuration(trace, t: float) -> np.ndarray:
-    """qpos at time t, interpolated (the base quaternion renormalised)."""
+    """Qpos at time t, interpolated (the base quaternion renormalised)."""
     ts, q = trace.qpos_t, trace.qpos.astype(float)
     i = int(np.clip(np.searchsorted(ts, t, side="right") - 1, 0, len(ts) - 1))
     if i + 1 >= len(ts):
@@ -149,7 +149,6 @@ def _arrow(scene, start, end, rgba, width=0.02) -> None:
 
 def _soles(scene, steps: np.ndarray, rgba, z: float) -> None:
     import mujoco
-
     from pushsim.planner.support import Sole
 
     sole = Sole()
@@ -184,7 +183,6 @@ def _render(run_dir: Path, out: Path) -> int:
     """Child process: draw every frame and encode run.mp4; progress lines on stdout."""
     try:
         import mujoco
-
         from pushsim.sim.model import load_model
         from pushsim.sim.outputs.records import SavedTrace
         from pushsim.sim.scenario import Scenario
@@ -309,8 +307,13 @@ def _child(run_dir: Path, out: Path, env: dict, progress: bool) -> tuple[int, st
     try:
         if progress:
             from rich.console import Console
-            from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
-            from rich.progress import TimeRemainingColumn
+            from rich.progress import (
+                BarColumn,
+                MofNCompleteColumn,
+                Progress,
+                TextColumn,
+                TimeRemainingColumn,
+            )
 
             bar = Progress(TextColumn(f"rendering {out.name} ({env['MUJOCO_GL']})"), BarColumn(),
                            MofNCompleteColumn(), TimeRemainingColumn(),
@@ -337,7 +340,6 @@ def add_to_rrd(rrd: Path, mp4: Path, run_dir: Path) -> Path:
     then merges into ``rrd`` (an .rrd cannot be appended to in place).
     """
     import rerun as rr
-
     from pushsim.sim.outputs.rerun_log import recording
     from pushsim.sim.scenario import Scenario
 
