@@ -20,6 +20,7 @@ from collections.abc import Iterable
 
 import numpy as np
 import numpy.typing as npt
+
 from pushsim.planner.dcm import xi_mon_relative
 
 

@@ -24,6 +24,7 @@ import math
 from typing import Literal, NamedTuple
 
 import numpy as np
+
 from pushsim.planner.support import Foot
 
 LEFT, RIGHT = 1, -1  # side signs: +1 left, -1 right (y of the foot relative to the body)

@@ -31,6 +31,7 @@ from typing import NamedTuple
 
 import numpy as np
 import numpy.typing as npt
+
 from pushsim.planner.basis import subdivision, subdivision_cached, time_row
 from pushsim.planner.cyclic import tail_xi
 from pushsim.planner.gait import Phase, Timing, stand_point

@@ -33,6 +33,7 @@ from typing import Literal, NamedTuple
 
 import numpy as np
 import numpy.typing as npt
+
 from pushsim.planner.basis import bernstein_to_monomial, h_bar, subdivision, time_row
 from pushsim.planner.dcm import a_cyc
 from pushsim.planner.support import HalfPlanes

@@ -16,8 +16,9 @@ from typing import NamedTuple, Protocol
 
 import numpy as np
 import osqp
-from pushsim.planner.qp import Matrices
 from scipy import sparse
+
+from pushsim.planner.qp import Matrices
 
 MAX_SOLVERS = 600  # OSQP workspaces kept (about 0.2 MB each)
 

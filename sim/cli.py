@@ -15,13 +15,14 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from rich.console import Console
+from rich.table import Table
+from rich.text import Text
+
 from pushsim.sim.model import MASS, ModelNotFoundError, model_info
 from pushsim.sim.resources import DEFAULT_SCENARIO
 from pushsim.sim.scenario import Scenario, ScenarioError, load_scenario
 from pushsim.sim.strategy import STRATEGIES
-from rich.console import Console
-from rich.table import Table
-from rich.text import Text
 
 EXIT_OK, EXIT_EXPECTATION, EXIT_BAD_INPUT, EXIT_NOT_HERE = 0, 1, 2, 3
 
@@ -371,10 +372,11 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
 def cmd_report(args: argparse.Namespace) -> int:
     """Figures like the paper's Fig. 7-9 from a finished run's folder."""
+    from pydantic import ValidationError
+
     from pushsim.sim.outputs.figures import write_figures
     from pushsim.sim.outputs.records import SavedTrace
     from pushsim.sim.scenario import Scenario
-    from pydantic import ValidationError
 
     run = Path(args.run_dir)
     needed = [run / "trace.npz", run / "scenario.json", run / "summary.json"]

@@ -27,6 +27,7 @@ from typing import NamedTuple
 
 import mujoco
 import numpy as np
+
 from pushsim.planner.gait import LEFT, RIGHT
 from pushsim.planner.support import Foot, Sole, polygon
 from pushsim.sim.estimator import ComEstimator

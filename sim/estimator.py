@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 import pinocchio as pin
+
 from pushsim.sim.conventions import wxyz_to_xyzw
 from pushsim.sim.model import ROBOT_XML
 

@@ -22,6 +22,7 @@ import math
 
 import mink
 import numpy as np
+
 from pushsim.sim.model import HOME_KEY, load_model
 
 DT_IK = 0.002  # [s] 500 Hz

@@ -22,6 +22,7 @@ from collections.abc import Callable
 from typing import NamedTuple
 
 import numpy as np
+
 from pushsim.planner.gait import LEFT, RIGHT
 from pushsim.planner.support import distance_outside
 from pushsim.sim.model import MASS

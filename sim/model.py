@@ -13,6 +13,7 @@ from typing import NamedTuple
 
 import mujoco
 import numpy as np
+
 from pushsim.sim.resources import MODEL_DIR
 
 ROBOT_XML = MODEL_DIR / "e2dr.xml"

@@ -18,6 +18,7 @@ from collections.abc import Callable
 from typing import Any, Literal, NamedTuple, get_args
 
 import numpy as np
+
 from pushsim.planner.gait import LEFT, RIGHT, Command, Timing
 from pushsim.planner.planner import Options
 from pushsim.sim.scenario import Scenario

@@ -19,7 +19,6 @@ from contextvars import ContextVar
 from pathlib import Path
 from typing import Annotated, Any, Literal, Self
 
-from pushsim.sim.resources import builtin_scenarios
 from pydantic import (
     BaseModel,
     BeforeValidator,
@@ -29,6 +28,8 @@ from pydantic import (
     field_validator,
     model_validator,
 )
+
+from pushsim.sim.resources import builtin_scenarios
 
 Response = Literal["none", "zmp", "footstep"]
 # Set while a scenario validates: nested tables then raise pydantic's own error, which the

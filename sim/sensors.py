@@ -16,6 +16,7 @@ from typing import NamedTuple
 
 import mujoco
 import numpy as np
+
 from pushsim.sim.conventions import quat_to_matrix
 from pushsim.stabilizer.ankle import FootWrench
 

@@ -17,6 +17,7 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
+
 from pushsim.planner.gait import LEFT, RIGHT, Phase, Timing
 from pushsim.planner.planner import Options, Plan, Planner, Request
 from pushsim.planner.support import Foot, polygon

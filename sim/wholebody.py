@@ -17,6 +17,7 @@ from typing import NamedTuple
 
 import mujoco
 import numpy as np
+
 from pushsim.planner.gait import LEFT, RIGHT
 from pushsim.sim.controller import Controller, WholeBodyParams
 from pushsim.sim.model import home_data, load_model

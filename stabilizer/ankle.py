@@ -27,6 +27,7 @@ import math
 from typing import NamedTuple
 
 import numpy as np
+
 from pushsim.planner.gait import LEFT, RIGHT
 
 

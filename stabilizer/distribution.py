@@ -12,6 +12,7 @@
 from __future__ import annotations
 
 import numpy as np
+
 from pushsim.planner.gait import LEFT, RIGHT, Phase
 from pushsim.planner.support import Foot, Sole, polygon, project
 

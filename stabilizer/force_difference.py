@@ -23,6 +23,7 @@ lowered foot presses harder).
 from __future__ import annotations
 
 import numpy as np
+
 from pushsim.planner.gait import LEFT, RIGHT
 
 

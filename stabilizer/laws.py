@@ -36,6 +36,7 @@ from typing import NamedTuple
 
 import numpy as np
 import numpy.typing as npt
+
 from pushsim.planner.support import project
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import mujoco
 import pytest
+
 from pushsim.sim.model import home_data, load_model
 
 

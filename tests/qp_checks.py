@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+
 from pushsim.planner.basis import evaluate
 from pushsim.planner.qp import Problem, _shift_pair
 

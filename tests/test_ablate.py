@@ -6,6 +6,7 @@ import json
 
 import numpy as np
 import pytest
+
 from pushsim.sim.cli import main
 from pushsim.sim.experiments.ablate import AFTER, Outcome, check, one_push
 from pushsim.sim.experiments.capability import base_scenario

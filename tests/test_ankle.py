@@ -7,6 +7,7 @@ import math
 
 import numpy as np
 import pytest
+
 from pushsim.planner.gait import LEFT, RIGHT
 from pushsim.stabilizer import FootCompliance, FootWrench
 

@@ -8,8 +8,9 @@ import sys
 import textwrap
 
 import numpy as np
-import pushsim
 import pytest
+
+import pushsim
 from pushsim.sim.cli import main
 from pushsim.sim.resources import builtin_scenarios
 from pushsim.sim.scenario import Push, Scenario, ScenarioError

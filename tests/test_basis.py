@@ -6,8 +6,9 @@ import math
 
 import numpy as np
 import pytest
-from pushsim.planner.basis import bernstein_to_monomial, evaluate, h_bar, subdivision, time_row
 from scipy.integrate import quad
+
+from pushsim.planner.basis import bernstein_to_monomial, evaluate, h_bar, subdivision, time_row
 
 
 @pytest.mark.parametrize("degree", [3, 5, 9])

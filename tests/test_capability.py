@@ -4,6 +4,7 @@ base scenario."""
 from __future__ import annotations
 
 import pytest
+
 from pushsim.sim.experiments.capability import base_scenario, bisect
 
 

@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 
 import pytest
+
 from pushsim.sim.cli import main
 from pushsim.sim.outputs.records import SavedTrace
 

@@ -5,8 +5,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from pushsim.planner.cyclic import in_place_xi, segment_xi, tail_xi
 from scipy.integrate import quad
+
+from pushsim.planner.cyclic import in_place_xi, segment_xi, tail_xi
 
 OMEGA = math.sqrt(9.81 / 0.87)
 

@@ -6,6 +6,8 @@ import math
 
 import numpy as np
 import pytest
+from scipy.integrate import quad, solve_ivp
+
 from pushsim.planner.dcm import (
     MAX_DEGREE,
     a_cyc,
@@ -19,7 +21,6 @@ from pushsim.planner.dcm import (
     xi_poly,
     z_monomial,
 )
-from scipy.integrate import quad, solve_ivp
 
 OMEGAS = [2.5, math.sqrt(9.81 / 0.87), 4.5]
 TIMES = [0.01, 0.1, 0.25, 0.5, 0.75, 1.5]

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
 from pushsim.planner.gait import LEFT, RIGHT, Phase
 from pushsim.planner.support import Foot, Sole, polygon
 from pushsim.stabilizer import desired_cops

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
 from pushsim.planner.gait import LEFT, RIGHT
 from pushsim.stabilizer import ForceDifference
 

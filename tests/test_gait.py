@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import pytest
+
 from pushsim.planner.gait import LEFT, RIGHT, Command, Timing
 from pushsim.planner.support import Foot
 

@@ -6,9 +6,10 @@ import math
 
 import numpy as np
 import pytest
+from scipy.integrate import quad
+
 from pushsim.planner.limits import forward_push_limits, half_sine_factor
 from pushsim.stabilizer.laws import LipState, lip_step
-from scipy.integrate import quad
 
 OMEGA_085 = math.sqrt(9.81 / 0.85)
 

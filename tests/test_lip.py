@@ -7,6 +7,7 @@ import tomllib
 
 import numpy as np
 import pytest
+
 from pushsim.planner.support import Foot, Sole, polygon
 from pushsim.sim.cli import main
 from pushsim.sim.experiments.capability import base_scenario

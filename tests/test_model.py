@@ -9,6 +9,7 @@ import xml.etree.ElementTree as ET
 import mujoco
 import numpy as np
 import pytest
+
 from pushsim.sim.model import (
     MODEL_DIR,
     ROBOT_XML,

@@ -6,6 +6,7 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 import pytest
+
 from pushsim.sim.conventions import (
     mj_to_pin_q,
     mj_to_pin_v,

@@ -7,6 +7,8 @@ import math
 
 import numpy as np
 import pytest
+from qp_checks import dense_check, xi_end_of
+
 from pushsim.planner.basis import evaluate
 from pushsim.planner.gait import Command, Timing
 from pushsim.planner.planner import Options, Planner, Request
@@ -14,7 +16,6 @@ from pushsim.planner.qp import assemble, reduce, unpack
 from pushsim.planner.solvers import make_backend
 from pushsim.planner.support import Foot
 from pushsim.sim.walker import Walker
-from qp_checks import dense_check, xi_end_of
 
 OMEGA = math.sqrt(9.81 / 0.871)
 LEFT, RIGHT = Foot(0.0, 0.09), Foot(0.0, -0.09)

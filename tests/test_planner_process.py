@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
 from pushsim.sim.lip import options_of, timing_of
 from pushsim.sim.planner_process import PlannerClient
 from pushsim.sim.resources import SCENARIO_DIR

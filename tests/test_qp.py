@@ -7,6 +7,8 @@ import math
 
 import numpy as np
 import pytest
+from qp_checks import dense_check, xi_end_of
+
 from pushsim.planner.cyclic import in_place_xi, tail_xi
 from pushsim.planner.qp import (
     Landing,
@@ -21,7 +23,6 @@ from pushsim.planner.qp import (
 )
 from pushsim.planner.solvers import make_backend
 from pushsim.planner.support import Foot, Sole, region
-from qp_checks import dense_check, xi_end_of
 
 OMEGA = math.sqrt(9.81 / 0.87)
 T_SS, T_DS = 0.5, 0.25

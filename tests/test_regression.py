@@ -10,8 +10,9 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-import pushsim
 import pytest
+
+import pushsim
 
 DATA = Path(__file__).parent / "data"
 WALL_CLOCK = {"wall_time", "realtime_factor", "machine", "control_tick_ms", "qp_solve_ms",

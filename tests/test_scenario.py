@@ -8,6 +8,7 @@ import sys
 
 import numpy as np
 import pytest
+
 from pushsim.planner.gait import LEFT, RIGHT
 from pushsim.sim.cli import main
 from pushsim.sim.lip import timing_of

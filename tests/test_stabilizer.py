@@ -6,10 +6,11 @@ import math
 
 import numpy as np
 import pytest
+from scipy.integrate import solve_ivp
+
 from pushsim.planner.planner import _virtual_xi
 from pushsim.planner.support import Foot, Sole, polygon
 from pushsim.stabilizer.laws import Gains, LipState, lip_step, stabilize
-from scipy.integrate import solve_ivp
 
 OMEGA = math.sqrt(9.81 / 0.871)
 

@@ -12,6 +12,7 @@ from pathlib import Path
 import av
 import numpy as np
 import pytest
+
 from pushsim.sim.cli import main
 from pushsim.sim.outputs.video import FPS, SLOW, frame_times, slow_windows
 from pushsim.sim.scenario import Push

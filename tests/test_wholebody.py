@@ -11,6 +11,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 import pytest
+
 from pushsim.sim.cli import main
 from pushsim.sim.controller import WholeBodyParams
 from pushsim.sim.estimator import ComEstimator

@@ -12,6 +12,7 @@ from __future__ import annotations
 import os
 
 import numpy as np
+
 from pushsim.sim.lip import run_lip
 from pushsim.sim.outputs.summary import _stats, cpu_model
 from pushsim.sim.scenario import Gait, PlannerOptions, Push, Scenario

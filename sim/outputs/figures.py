@@ -16,6 +16,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+
 from pushsim.planner.support import Foot, Sole, corners  # noqa: E402
 
 _AXES = ("x", "y")

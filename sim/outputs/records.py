@@ -15,6 +15,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+
 from pushsim.planner.support import Foot
 
 TRACE_FIELDS = ("t", "force", "p_ref", "p_mod", "virt", "dx", "xi_act", "xi_des", "feet", "delta")

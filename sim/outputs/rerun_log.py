@@ -25,6 +25,7 @@ import mujoco
 import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
+
 from pushsim.planner.support import Foot, Sole, corners, polygon
 from pushsim.sim.conventions import wxyz_to_xyzw
 from pushsim.sim.outputs.records import plan_footsteps

@@ -27,6 +27,7 @@ from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
+
 from pushsim.sim.scenario import Scenario
 
 

@@ -149,6 +149,7 @@ def _arrow(scene, start, end, rgba, width=0.02) -> None:
 
 def _soles(scene, steps: np.ndarray, rgba, z: float) -> None:
     import mujoco
+
     from pushsim.planner.support import Sole
 
     sole = Sole()
@@ -183,6 +184,7 @@ def _render(run_dir: Path, out: Path) -> int:
     """Child process: draw every frame and encode run.mp4; progress lines on stdout."""
     try:
         import mujoco
+
         from pushsim.sim.model import load_model
         from pushsim.sim.outputs.records import SavedTrace
         from pushsim.sim.scenario import Scenario
@@ -340,6 +342,7 @@ def add_to_rrd(rrd: Path, mp4: Path, run_dir: Path) -> Path:
     then merges into ``rrd`` (an .rrd cannot be appended to in place).
     """
     import rerun as rr
+
     from pushsim.sim.outputs.rerun_log import recording
     from pushsim.sim.scenario import Scenario
 
