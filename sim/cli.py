@@ -142,18 +142,18 @@ def cmd_run(args: argparse.Namespace) -> int:
     return code
 
 
-def _render(run_dir: Path) -> int:
-    """Render run.mp4 (and add it to run.rrd); 0, or EXIT_NOT_HERE without a GL backend."""
+def _render(run_dir: Path, still: float | None = None) -> int:
+    """Render run.mp4 (and add it to run.rrd), or one still; 0, or EXIT_NOT_HERE without GL."""
     from pushsim.sim.outputs.video import VideoUnavailable, add_to_rrd, render_run
 
     try:
-        path = render_run(run_dir, progress=True)
+        path = render_run(run_dir, progress=True, still=still)
     except VideoUnavailable as exc:
         _err.print(Text.assemble(("no video", "bold red"), f": {exc}"), soft_wrap=True)
         return EXIT_NOT_HERE
     _out.print(f"wrote {path}")
     rrd = run_dir / "run.rrd"
-    if rrd.is_file():
+    if still is None and rrd.is_file():
         add_to_rrd(rrd, path, run_dir)
         _out.print(f"added it to {rrd} (entity /video)")
     return EXIT_OK
@@ -171,7 +171,7 @@ def cmd_render(args: argparse.Namespace) -> int:
     problem = check_renderable(run_dir)
     if problem is not None:
         raise BadInput([f"{run_dir}: {problem}"])
-    return _render(run_dir)
+    return _render(run_dir, args.still)
 
 
 class _progress:
@@ -455,6 +455,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("render", help="write run.mp4 of a finished whole-body run")
     p.add_argument("run_dir", metavar="RUN_DIR")
+    p.add_argument("--still", type=float, default=None, metavar="T",
+                   help="only the frame at simulated time T [s], as RUN_DIR/frame_<T>.png")
     p.set_defaults(func=cmd_render)
 
     p = sub.add_parser("ablate", help="each push of a scenario alone, under each strategy: "

@@ -3,7 +3,7 @@
 Per control tick, :class:`pushsim.sim.controller.Controller` (sensors -> estimator
 -> stabilizer -> swing + IK) sets the joint targets, then MuJoCo takes two physics
 steps with the pushes applied at their bodies' CoMs. The true state is read only
-for the records and the verdicts. Fall criterion (:func:`fall`): pelvis below 0.5 m
+for the records and the verdicts. Fall criterion (:func:`_fall`): pelvis below 0.5 m
 or trunk tilted more than 45 degrees.
 """
 

@@ -14,7 +14,8 @@ loop nothing but storing body poses at 33 Hz. Entities (timeline ``sim_time``):
   ZMP x and y (reference, modified, measured), footstep change, foot x — and the QP's
   solve time and status (0 solved, 1 relaxed, 2 failed).
 
-A default blueprint opens on the 3-D view beside the plots.
+A default blueprint opens on the 3-D view beside the plots, with the video (entity
+``video``, added by :func:`pushsim.sim.outputs.video.add_to_rrd`) in a tab behind it.
 """
 
 from __future__ import annotations
@@ -80,7 +81,12 @@ def _blueprint() -> rrb.Blueprint:
              "foot_x", "qp"]
     return rrb.Blueprint(
         rrb.Horizontal(
-            rrb.Spatial3DView(origin="/", contents=["/world/**", "/robot/**"], name="robot"),
+            rrb.Tabs(  # the video tab is filled by --video or `pushsim render`
+                rrb.Spatial3DView(origin="/", contents=["/world/**", "/robot/**"],
+                                  name="robot"),
+                rrb.Spatial2DView(origin="/video", name="video"),
+                active_tab=0,
+            ),
             rrb.Vertical(*[rrb.TimeSeriesView(origin=f"/plots/{p}", name=p) for p in plots]),
             column_shares=[3, 2],
         ),

@@ -44,7 +44,9 @@ FPS = 30
 SLOW = 4  # slow motion: 1/SLOW of real speed
 BEFORE, AFTER = 0.25, 1.25  # [s] slow-motion window about each push (before it, after it ends)
 VIEW_W, VIEW_H = 480, 360
-VIEWS = (("side", 90.0), ("front quarter", 225.0))  # camera azimuth [deg] from the heading
+# (name, azimuth from the heading, elevation) [deg]: the side view shows the pendulum, the
+# front quarter, from higher up, the footsteps on the ground
+VIEWS = (("side", 90.0, -8.0), ("front quarter", 225.0, -28.0))
 EXIT_NO_GL = 3
 PIN = 0.15  # [m] height of the ZMP and DCM pins
 
@@ -153,7 +155,7 @@ def _soles(scene, steps: np.ndarray, rgba, z: float) -> None:
     from pushsim.planner.support import Sole
 
     sole = Sole()
-    half = np.array([0.5 * (sole.front + sole.back), sole.half_width, 0.0015])
+    half = np.array([0.5 * (sole.front + sole.back), sole.half_width, 0.002])
     for x, y, yaw in steps:
         if not np.isfinite(x):
             continue
@@ -180,8 +182,9 @@ def _caption(frame: np.ndarray, lines: list[str]) -> np.ndarray:
     return np.asarray(img)
 
 
-def _render(run_dir: Path, out: Path) -> int:
-    """Child process: draw every frame and encode run.mp4; progress lines on stdout."""
+def _render(run_dir: Path, out: Path, at: float | None = None) -> int:
+    """Child process: draw every frame and encode run.mp4 (progress lines on stdout), or
+    only the frame at time ``at`` [s] as a PNG."""
     try:
         import mujoco
 
@@ -202,6 +205,9 @@ def _render(run_dir: Path, out: Path) -> int:
     data = mujoco.MjData(model)
     duration = float(trace.qpos_t[-1]) if len(trace.qpos_t) else 0.0
     times, slow = frame_times(scenario.push, duration)
+    if at is not None:
+        k = int(np.argmin(np.abs(times - at)))
+        times, slow = times[k:k + 1], slow[k:k + 1]
     bodies = [model.body(p.body).id for p in scenario.push]
     # camera: the pelvis position and heading, low-passed
     base = trace.qpos[:, :7].astype(float)
@@ -211,13 +217,14 @@ def _render(run_dir: Path, out: Path) -> int:
     heading = _lowpass(trace.qpos_t, yaw, 1.0)
     cam = mujoco.MjvCamera()
     cam.type = mujoco.mjtCamera.mjCAMERA_FREE
-    cam.distance, cam.elevation = 3.0, -12.0
+    cam.distance = 2.9
     opt = mujoco.MjvOption()
     dt = float(trace.t[1] - trace.t[0]) if len(trace.t) > 1 else 0.002
-    container = av.open(str(out), mode="w")
-    stream = container.add_stream("libx264", rate=FPS)
-    stream.width, stream.height, stream.pix_fmt = 2 * VIEW_W, VIEW_H, "yuv420p"
-    stream.options = {"crf": "23", "preset": "veryfast", "bf": "0"}
+    container = None if at is not None else av.open(str(out), mode="w")
+    if container is not None:
+        stream = container.add_stream("libx264", rate=FPS)
+        stream.width, stream.height, stream.pix_fmt = 2 * VIEW_W, VIEW_H, "yuv420p"
+        stream.options = {"crf": "23", "preset": "veryfast", "bf": "0"}
     for n, (t, is_slow) in enumerate(zip(times, slow, strict=True)):
         data.qpos[:] = _configuration(trace, t)
         mujoco.mj_kinematics(model, data)
@@ -226,16 +233,17 @@ def _render(run_dir: Path, out: Path) -> int:
         j = int(np.searchsorted(trace.plan_t, t, side="right")) - 1
         force = trace.force[i]
         views = []
-        for _, azimuth in VIEWS:
+        for _, azimuth, elevation in VIEWS:
             cam.lookat[:] = [*(np.interp(t, trace.qpos_t, look[:, k]) for k in (0, 1)), 0.8]
             cam.azimuth = math.degrees(float(np.interp(t, trace.qpos_t, heading))) + azimuth
+            cam.elevation = elevation
             renderer.update_scene(data, camera=cam, scene_option=opt)
             scene = renderer.scene
             for flag in (mujoco.mjtRndFlag.mjRND_SHADOW, mujoco.mjtRndFlag.mjRND_REFLECTION):
                 scene.flags[flag] = 0  # software GL: each multiplies a frame's cost
             if j >= 0:
-                _soles(scene, trace.plan_nominal[j], (0.55, 0.55, 0.55, 0.55), 0.0016)
-                _soles(scene, trace.plan_steps[j], (0.12, 0.47, 1.0, 0.55), 0.0035)
+                _soles(scene, trace.plan_nominal[j], (0.75, 0.75, 0.75, 0.9), 0.002)
+                _soles(scene, trace.plan_steps[j], (0.15, 0.55, 1.0, 0.9), 0.005)
             for p, rgba in ((trace.p_ref[i], (0.12, 0.47, 1.0, 1)),
                             (trace.p_mod[i], (1.0, 0.55, 0.0, 1)),
                             (trace.xi_act[i], (0.0, 0.67, 0.0, 1))):
@@ -257,21 +265,28 @@ def _render(run_dir: Path, out: Path) -> int:
             lines.append(f"slow motion x{1 / SLOW:g}" + "".join(
                 f", push {p.magnitude:g} N*s" for p in near[:1]))
         frame = _caption(frame, lines)
+        if container is None:
+            from PIL import Image
+
+            Image.fromarray(frame).save(out)
+            continue
         for packet in stream.encode(av.VideoFrame.from_ndarray(frame, format="rgb24")):
             container.mux(packet)
         if n % 10 == 0 or n == len(times) - 1:
             print(json.dumps({"done": n + 1, "total": len(times)}), flush=True)
-    for packet in stream.encode():
-        container.mux(packet)
-    container.close()
+    if container is not None:
+        for packet in stream.encode():
+            container.mux(packet)
+        container.close()
     return 0
 
 
 # --- the parent: choose a backend, show progress ------------------------------------------
 
 
-def render_run(run_dir: Path, progress: bool = True) -> Path:
-    """Write ``run_dir/run.mp4`` (module docstring); returns its path.
+def render_run(run_dir: Path, progress: bool = True, still: float | None = None) -> Path:
+    """Write ``run_dir/run.mp4`` (module docstring), or with ``still`` only the frame
+    nearest that time [s] as ``run_dir/frame_<t>.png``; returns the path.
 
     Raises:
         ValueError: The folder cannot be drawn (:func:`check_renderable`).
@@ -281,14 +296,14 @@ def render_run(run_dir: Path, progress: bool = True) -> Path:
     problem = check_renderable(run_dir)
     if problem is not None:
         raise ValueError(problem)
-    out = run_dir / "run.mp4"
+    out = run_dir / ("run.mp4" if still is None else f"frame_{still:.2f}.png")
     backends = os.environ.get("PUSHSIM_VIDEO_GL", "egl,osmesa").split(",")
     answers = []
     for backend in (b.strip() for b in backends if b.strip()):
         env = {**os.environ, "MUJOCO_GL": backend}
         if backend in ("egl", "osmesa"):
             env["PYOPENGL_PLATFORM"] = backend
-        code, err = _child(run_dir, out, env, progress)
+        code, err = _child(run_dir, out, env, progress, still)
         if code == 0:
             return out
         if code != EXIT_NO_GL:
@@ -300,8 +315,10 @@ def render_run(run_dir: Path, progress: bool = True) -> Path:
         "written.")
 
 
-def _child(run_dir: Path, out: Path, env: dict, progress: bool) -> tuple[int, str]:
-    cmd = [sys.executable, "-m", "pushsim.sim.outputs.video", str(run_dir), str(out)]
+def _child(run_dir: Path, out: Path, env: dict, progress: bool,
+           still: float | None = None) -> tuple[int, str]:
+    cmd = [sys.executable, "-m", "pushsim.sim.outputs.video", str(run_dir), str(out),
+           *([] if still is None else [repr(still)])]
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True)
     assert proc.stdout is not None and proc.stderr is not None
@@ -380,4 +397,5 @@ def _rerun_exe() -> str:
 
 
 if __name__ == "__main__":
-    sys.exit(_render(Path(sys.argv[1]), Path(sys.argv[2])))
+    sys.exit(_render(Path(sys.argv[1]), Path(sys.argv[2]),
+                     float(sys.argv[3]) if len(sys.argv) > 3 else None))
