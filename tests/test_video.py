@@ -73,6 +73,9 @@ def test_render_redraws_a_run_folder(rendered):
     (rendered / "run.mp4").unlink()
     assert main(["render", str(rendered)]) == 0
     assert (rendered / "run.mp4").stat().st_size == pytest.approx(first, rel=0.01)
+    assert main(["render", str(rendered), "--still", "1.02"]) == 0  # one frame, as a PNG
+    with av.open(str(rendered / "frame_1.02.png")) as c:
+        assert next(c.decode(video=0)).to_ndarray().shape[:2] == (360, 960)
 
 
 def test_without_a_gl_backend_it_says_why_and_exits_3(rendered, tmp_path):
