@@ -1,4 +1,4 @@
-"""Physical push limits of the LIP for a forward push at the start of single support.
+"""Physical push limits of the LIP: forward at the start of single support, and any cell.
 
 The yardstick for capability figures (DESIGN.md's table is these formulas at
 h = 0.85 m). A forward impulse J moves the DCM by ``J / (m omega)``; walking in
@@ -16,7 +16,14 @@ d, grows as ``d e^(omega t)``:
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from typing import NamedTuple
+
+import numpy as np
+import numpy.typing as npt
+
+from pushsim.planner.gait import LEFT, RIGHT, Timing
+from pushsim.planner.support import Foot, Sole, hull_vertices, polygon
 
 
 class Limits(NamedTuple):
@@ -61,3 +68,143 @@ def half_sine_factor(duration: float, omega: float) -> float:
     a = math.pi / duration
     return a * (1.0 + math.exp(-omega * duration)) / (a * a + omega * omega) / (2.0 * duration
                                                                                / math.pi)
+
+
+# --- any direction, any phase: the capture region --------------------------------------
+#
+# With the ZMP p(s) anywhere in the support polygon P(s) of the gait (fixed timing), the
+# DCM stays bounded iff it equals  omega * int_0^inf e^(-omega s) p(s) ds  (DESIGN.md), so
+# the DCMs that can be captured form the weighted Minkowski sum
+#
+#     C = sum_i (e^(-omega t0_i) - e^(-omega t1_i)) P_i        (supports i, times from now)
+#
+# A footstep change d_j of landing j that moves it and every later foothold (what the
+# planner's change does) adds e^(-omega t_j) d_j; when each landing may change within its
+# region relative to the previous one, the changes are independent (landing_j -
+# landing_(j-1) = nominal step + d_j), so  C_steps = C + sum_j e^(-omega t_j) D_j.  A kick J
+# along u moves the DCM by J u / (m omega): the largest J keeps xi0 + J u / (m omega) in C.
+
+
+class Support(NamedTuple):
+    """The support polygon over [t0, t1) from the push [s] (CCW vertices [m])."""
+
+    t0: float
+    t1: float
+    polygon: np.ndarray
+
+
+class StepChange(NamedTuple):
+    """The region of a landing's change d [m] (CCW vertices), landing at t [s] from the push."""
+
+    t: float
+    region: np.ndarray
+
+
+def minkowski(a: npt.ArrayLike, b: npt.ArrayLike) -> np.ndarray:
+    """CCW vertices of the Minkowski sum of two convex polygons."""
+    a, b = np.atleast_2d(a), np.atleast_2d(b)
+    return hull_vertices((a[:, None, :] + b[None, :, :]).reshape(-1, 2))
+
+
+def capture_region(omega: float, supports: Sequence[Support],
+                   changes: Sequence[StepChange] = ()) -> np.ndarray:
+    """The DCMs that can be captured now (module notes), CCW vertices [m].
+
+    Args:
+        omega: LIP natural frequency [1/s].
+        supports: Consecutive supports from now on (the last may end at inf; a
+            truncated horizon leaves out weight e^(-omega t1) of the last).
+        changes: Footstep changes the strategy may make.
+    """
+    region = np.zeros((1, 2))
+    for s in supports:
+        w = math.exp(-omega * s.t0) - (0.0 if math.isinf(s.t1) else math.exp(-omega * s.t1))
+        region = minkowski(region, w * np.asarray(s.polygon, float))
+    for c in changes:
+        region = minkowski(region, math.exp(-omega * c.t) * np.asarray(c.region, float))
+    return region
+
+
+def ray_exit(origin: npt.ArrayLike, direction: npt.ArrayLike, polygon: npt.ArrayLike) -> float:
+    """How far [m] from ``origin`` along unit ``direction`` the convex ``polygon`` extends
+    (0 when the origin is outside it)."""
+    o, u, ring = np.asarray(origin, float), np.asarray(direction, float), np.asarray(polygon)
+    reach = math.inf
+    for a, b in zip(ring, np.roll(ring, -1, axis=0), strict=True):
+        n = np.array([b[1] - a[1], a[0] - b[0]])  # outward normal of a CCW edge
+        n /= np.linalg.norm(n)
+        slack = float(n @ (a - o))
+        if slack < -1e-12:
+            return 0.0
+        rate = float(n @ u)
+        if rate > 1e-12:
+            reach = min(reach, slack / rate)
+    return reach
+
+
+def push_bounds(mass: float, omega: float, xi0: npt.ArrayLike, direction: npt.ArrayLike,
+                supports: Sequence[Support], changes: Sequence[StepChange] = ()) -> Limits:
+    """The largest kicks [N·s] along ``direction`` a LIP at DCM ``xi0`` can capture.
+
+    ``no_step``: footholds as planned (the ZMP only); ``one_step``: the first change of
+    ``changes`` too; ``steps``: all of them.
+    """
+    k = mass * omega
+    return Limits(*(k * ray_exit(xi0, direction, capture_region(omega, supports, ch))
+                    for ch in ((), tuple(changes[:1]), tuple(changes))))
+
+
+def step_region(stance: Foot, side: int, nominal: Foot, max_reach: float = 0.4,
+                min_lateral: float = 0.16) -> np.ndarray:
+    """The changes d [m] (CCW vertices) of a landing that the planner's QP allows.
+
+    The landing must lie in the octagon of circumradius ``max_reach`` about the stance
+    foot and on its own side of it, ``min_lateral`` to ``max_reach`` across (no crossing;
+    :func:`pushsim.planner.qp._landing_rows`), in the stance foot's frame.
+    """
+    c, s = math.cos(stance.yaw), math.sin(stance.yaw)
+    rot = np.array([[c, -s], [s, c]])
+    octagon = [max_reach * np.array([math.cos(a), math.sin(a)])
+               for a in (math.pi / 8 + k * math.pi / 4 for k in range(8))]
+    lo, hi = min_lateral, max_reach
+    pts = [q for q in octagon if lo - 1e-12 <= side * q[1] <= hi + 1e-12]
+    ring = hull_vertices(octagon)
+    for a, b in zip(ring, np.roll(ring, -1, axis=0), strict=True):  # edges across the band
+        for y in (side * lo, side * hi):
+            if (a[1] - y) * (b[1] - y) < 0.0:
+                pts.append(a + (y - a[1]) / (b[1] - a[1]) * (b - a))
+    local = hull_vertices(np.array(pts))
+    rel = rot.T @ (nominal.xy - stance.xy)
+    return (rot @ (local - rel).T).T
+
+
+def gait_bounds(mass: float, omega: float, timing: Timing, t: float, feet: dict[int, Foot],
+                xi0: npt.ArrayLike, direction: npt.ArrayLike, sole: Sole = Sole(),
+                max_reach: float = 0.4, min_lateral: float = 0.16,
+                horizon: float = 8.0) -> Limits:
+    """Kick bounds [N·s] of a push at time t along ``direction`` on a LIP walking the gait.
+
+    The supports and the nominal landings follow ``timing`` from ``feet`` (the footholds
+    at t) for ``horizon`` seconds (e^(-omega horizon) of the weight is left out); each
+    landing may change within :func:`step_region` of its stance foot. Standing phases
+    count as double support.
+    """
+    feet = dict(feet)
+    supports, changes = [], []
+    ph = timing.phase_at(t)
+    while ph is not None and ph.t0 - t < horizon:
+        t0, t1 = max(ph.t0, t) - t, ph.t1 - t
+        if ph.kind == "ss":
+            poly = polygon((feet[ph.stance],), sole)
+        else:
+            poly = polygon((feet[LEFT], feet[RIGHT]), sole)
+        supports.append(Support(t0, t1, poly))
+        if ph.kind == "ss" and math.isfinite(ph.t1):
+            side = timing.swing(ph.step)
+            stance = feet[-side]
+            nominal = timing.landing(ph.step, stance)
+            changes.append(StepChange(t1, step_region(stance, side, nominal, max_reach,
+                                                      min_lateral)))
+            feet[side] = nominal
+        ph = timing.next_phase(ph)
+    return push_bounds(mass, omega, xi0, direction, supports, changes)

@@ -24,6 +24,7 @@ from typing import NamedTuple
 import numpy as np
 
 from pushsim.planner.gait import LEFT, RIGHT
+from pushsim.planner.planner import Options
 from pushsim.planner.support import distance_outside
 from pushsim.sim.model import MASS
 from pushsim.sim.plant import RunResult, Trace, options_of, timing_of
@@ -49,6 +50,17 @@ class LipParams(NamedTuple):
         return math.sqrt(G / self.height)
 
 
+def lip_fall(act: LipState, poly: np.ndarray, opts: Options) -> str | None:
+    """The fall criterion (module docstring) on the actual LIP: why it fell, or None."""
+    if not np.all(np.isfinite(act.x)):
+        return "state not finite"
+    outside = distance_outside(act.dcm(opts.omega), poly)
+    if outside > opts.max_reach + opts.sole.front:
+        return (f"DCM {outside:.2f} m outside the support polygon (> max step "
+                f"{opts.max_reach:g} m + sole front {opts.sole.front:g} m): not capturable")
+    return None
+
+
 def run_lip(scenario: Scenario, params: LipParams = LipParams(),
             options: dict | None = None, pushes=None,
             progress: Callable[[float], None] | None = None, shadows: bool = True,
@@ -66,7 +78,6 @@ def run_lip(scenario: Scenario, params: LipParams = LipParams(),
     opts = options_of(scenario, omega, **(options or {}))
     gains = Gains.from_poles(omega)
     walker = Walker(timing, opts, gains.alpha, model_zmp=model_zmp)
-    sole = opts.sole
     pushes = scenario.push if pushes is None else pushes
     pending = sorted(range(len(pushes)), key=lambda i: pushes[i].t) if shadows else []
     shadow_runs: dict[int, tuple] = {}
@@ -94,14 +105,9 @@ def run_lip(scenario: Scenario, params: LipParams = LipParams(),
         rec["delta"][k] = walker.plan.delta
         force_rec[k] = f
         feet_rec[k] = [walker.feet[LEFT].xy, walker.feet[RIGHT].xy]
-        outside = distance_outside(act.dcm(omega), poly)
-        if outside > opts.max_reach + sole.front:
+        fall_reason = lip_fall(act, poly, opts)
+        if fall_reason is not None:
             fell, fall_time, last = True, t, k + 1
-            fall_reason = (f"DCM {outside:.2f} m outside the support polygon (> max step "
-                           f"{opts.max_reach:g} m + sole front {sole.front:g} m): not capturable")
-            break
-        if not np.all(np.isfinite(act.x)):
-            fell, fall_time, last, fall_reason = True, t, k + 1, "state not finite"
             break
         act = lip_step(act, out.modified, DT, omega, f[:2] / params.mass)
         walker.advance(out.virt, DT)

@@ -55,6 +55,43 @@ class WholeBodyTrace(NamedTuple):
     planner_mode: str = "lockstep"
 
 
+def copy_run(ctl: Controller, model: mujoco.MjModel, data: mujoco.MjData
+             ) -> tuple[Controller, mujoco.MjData]:
+    """A copy of the run as it is now: the controller, the simulation and the planner.
+
+    In lockstep the planner process is forked (:meth:`PlannerClient.fork`), so the copy
+    plans bit for bit as the run would; otherwise it gets a fresh in-process planner,
+    which differs from the run's by solver tolerance (millimetres). The copy's records
+    start empty.
+    """
+    client, planner = ctl.client, ctl.walker.planner
+    ctl.client = ctl.walker.planner = None  # a process and a pipe do not copy
+    try:
+        twin = copy.deepcopy(ctl)
+    finally:
+        ctl.client, ctl.walker.planner = client, planner
+    if client.mode == "lockstep":  # an exact copy of the planner process, request in flight
+        twin.client = client.fork()
+    else:
+        twin.client = PlannerClient(twin.timing, twin.walker.options, "inprocess")
+        if ctl.walker.pending_request is not None and twin.walker._pending is not None:
+            twin.client.submit(ctl.walker.pending_request)  # the plan the run waits for
+    twin.walker.planner = twin.client
+    twin.walker.replans, twin.walker.plans = [], []
+    twin_data = mujoco.MjData(model)
+    mujoco.mj_copyData(twin_data, model, data)
+    return twin, twin_data
+
+
+def physics(model: mujoco.MjModel, data: mujoco.MjData, pushes, bodies: list[int]) -> None:
+    """The physics steps of one control tick, each push's force at its body's CoM."""
+    for _ in range(CONTROL_EVERY):
+        data.xfrc_applied[:] = 0.0
+        for p, b in zip(pushes, bodies, strict=True):
+            data.xfrc_applied[b, :3] += p.force(data.time)
+        mujoco.mj_step(model, data)
+
+
 def _shadow(ctl: Controller, model: mujoco.MjModel, data: mujoco.MjData, t0: float,
             duration: float, dt: float) -> tuple[np.ndarray, np.ndarray, list]:
     """The whole robot's unperturbed continuation from t0: (t, p_ref, plans).
@@ -66,22 +103,7 @@ def _shadow(ctl: Controller, model: mujoco.MjModel, data: mujoco.MjData, t0: flo
     errors (its small virtual ZMP) go on in it as in the run, so a push's response
     is what the push changed, not what walking does anyway.
     """
-    client, planner = ctl.client, ctl.walker.planner
-    ctl.client = ctl.walker.planner = None  # a process and a pipe do not copy
-    try:
-        twin = copy.deepcopy(ctl)
-    finally:
-        ctl.client, ctl.walker.planner = client, planner
-    if client.mode == "lockstep":  # an exact copy of the planner process, request in flight
-        twin.client = client.fork()
-    else:  # a fresh planner: differs from the run's by solver tolerance (millimetres)
-        twin.client = PlannerClient(twin.timing, twin.walker.options, "inprocess")
-        if ctl.walker.pending_request is not None and twin.walker._pending is not None:
-            twin.client.submit(ctl.walker.pending_request)  # the plan the run waits for
-    twin.walker.planner = twin.client
-    twin.walker.replans, twin.walker.plans = [], []
-    shadow_data = mujoco.MjData(model)
-    mujoco.mj_copyData(shadow_data, model, data)
+    twin, shadow_data = copy_run(ctl, model, data)
     n = int(round(duration / dt))
     ts = t0 + dt * np.arange(n)
     refs = np.zeros((n, 2))
@@ -90,9 +112,7 @@ def _shadow(ctl: Controller, model: mujoco.MjModel, data: mujoco.MjData, t0: flo
             refs[k] = twin.step(float(t), shadow_data, dt)["p_ref"]
             if _fall(model, shadow_data) is not None:
                 return ts[:k + 1], refs[:k + 1], twin.walker.plans
-            shadow_data.xfrc_applied[:] = 0.0
-            for _ in range(CONTROL_EVERY):
-                mujoco.mj_step(model, shadow_data)
+            physics(model, shadow_data, (), [])
     finally:
         twin.client.close()
     return ts, refs, twin.walker.plans
@@ -191,11 +211,7 @@ def run_mujoco(scenario: Scenario, progress: Callable[[float], None] | None = No
             if fall_reason is not None:
                 fell, fall_time, last = True, t, k + 1
                 break
-            for _ in range(CONTROL_EVERY):
-                data.xfrc_applied[:] = 0.0
-                for p, b in zip(pushes, push_bodies, strict=True):
-                    data.xfrc_applied[b, :3] += p.force(data.time)
-                mujoco.mj_step(model, data)
+            physics(model, data, pushes, push_bodies)
             if progress is not None and k % 50 == 0:
                 progress(t)
     finally:

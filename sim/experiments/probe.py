@@ -1,0 +1,181 @@
+"""Probes of a push-recovery map: one push from a snapshot of the run, until it is decided.
+
+A snapshot is the run (no pushes) stopped just before a cell's push time: on the
+two-LIP model the walker and the actual LIP, on the whole-body robot the controller,
+the simulation and the lockstep planner process. Each probe starts from a copy of it
+(:meth:`pushsim.sim.walker.Walker.fork`, :func:`pushsim.sim.wholebody.copy_run`), so a
+phase's snapshot is made once and serves every probe of that phase; copies are exact
+and deterministic, so a probe's verdict does not depend on what ran before it.
+
+A probe stops as soon as it is decided:
+
+* it **fell** (the plant's own fall criterion), or
+* it **settled**: from ``SETTLE_STEPS`` steps after the push ended, for the last
+  ``SETTLE_WINDOW`` seconds the virtual ZMP stayed below ``SETTLE_VIRT`` (the desired
+  model no longer absorbs anything the feet cannot do) and the true DCM stayed within
+  ``SETTLE_XI`` of the desired model's (the robot tracks its plan again; walking
+  unpushed its error is at most 1.7 cm on the spot and 2.6 cm at 0.3 m/s), or
+* it reached ``AFTER`` seconds after the push: then it survived if it did not fall.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+
+import numpy as np
+
+from pushsim.sim.scenario import Push, Scenario
+from pushsim.sim.strategy import Strategy
+
+PUSH_DURATION = 0.05  # [s] the maps' half-sine pushes
+AFTER = 4.0  # [s] the longest a probe runs after its push
+SETTLE_STEPS = 2
+SETTLE_WINDOW = 0.25  # [s]
+SETTLE_VIRT = 0.002  # [m]
+SETTLE_XI = 0.04  # [m]
+
+
+class _Settle:
+    """The settled test of the module docstring over a sliding window."""
+
+    def __init__(self, t_from: float, dt: float):
+        self.t_from = t_from
+        self.window: deque[bool] = deque(maxlen=max(1, int(round(SETTLE_WINDOW / dt))))
+
+    def update(self, t: float, virt: np.ndarray, xi_err: np.ndarray) -> bool:
+        self.window.append(bool(np.linalg.norm(virt) <= SETTLE_VIRT and
+                                np.linalg.norm(xi_err) <= SETTLE_XI))
+        return t >= self.t_from and len(self.window) == self.window.maxlen and \
+            all(self.window)
+
+
+class LipSnapshot:
+    """The two-LIP model walking the scenario, stopped at ``t_push`` (no pushes)."""
+
+    def __init__(self, scenario: Scenario, strategy: Strategy, t_push: float):
+        from pushsim.sim.lip import DT, LipParams
+        from pushsim.sim.plant import options_of, timing_of
+        from pushsim.sim.strategy import apply
+        from pushsim.sim.walker import Walker
+        from pushsim.stabilizer.laws import Gains, LipState, lip_step, stabilize
+
+        scenario, model_zmp = apply(scenario, strategy)
+        self.params = LipParams()
+        omega = self.params.omega
+        self.timing = timing_of(scenario)
+        self.opts = options_of(scenario, omega)
+        self.gains = Gains.from_poles(omega)
+        walker = Walker(self.timing, self.opts, self.gains.alpha, model_zmp=model_zmp)
+        act = LipState(walker.des.x.copy(), np.zeros(2))
+        self.k0 = int(round(t_push / DT))
+        for k in range(self.k0):
+            t = k * DT
+            p_ref = walker.tick(t)
+            des = walker.des
+            out = stabilize(self.gains, des.x - act.x, des.v - act.v, p_ref, walker.polygon())
+            act = lip_step(act, out.modified, DT, omega)
+            walker.advance(out.virt, DT)
+        self.walker, self.act, self.dt = walker, act, DT
+
+    def state(self) -> tuple[np.ndarray, dict, float]:
+        """The desired model's DCM, the footholds and the heading [rad] at the push."""
+        w = self.walker
+        return w.des.dcm(w.omega), dict(w.feet), 0.5 * (w.feet[1].yaw + w.feet[-1].yaw)
+
+    def probe(self, push: Push) -> bool:
+        """Whether the LIP survives ``push`` from this snapshot."""
+        from pushsim.sim.lip import lip_fall
+        from pushsim.stabilizer.laws import lip_step, stabilize
+
+        w, act, dt = self.walker.fork(), self.act, self.dt
+        omega, mass = self.params.omega, self.params.mass
+        settle = _Settle(push.t + push.duration + SETTLE_STEPS * self.timing.step_time, dt)
+        for k in range(self.k0, self.k0 + int(round((AFTER + push.duration) / dt))):
+            t = k * dt
+            p_ref = w.tick(t)
+            des, poly = w.des, w.polygon()
+            out = stabilize(self.gains, des.x - act.x, des.v - act.v, p_ref, poly)
+            if lip_fall(act, poly, self.opts) is not None:
+                return False
+            if settle.update(t, out.virt, act.dcm(omega) - des.dcm(omega)):
+                return True
+            f = push.force(t)
+            act = lip_step(act, out.modified, dt, omega, np.array(f[:2]) / mass)
+            w.advance(out.virt, dt)
+        return True
+
+    def close(self) -> None:
+        """Nothing to release."""
+
+
+class RobotSnapshot:
+    """The whole-body robot walking the scenario, stopped at ``t_push`` (no pushes)."""
+
+    def __init__(self, scenario: Scenario, strategy: Strategy, t_push: float):
+        import mujoco
+
+        from pushsim.sim.controller import Controller, WholeBodyParams
+        from pushsim.sim.model import home_data, load_model
+        from pushsim.sim.strategy import apply
+        from pushsim.sim.wholebody import CONTROL_EVERY, physics
+
+        scenario, model_zmp = apply(scenario, strategy)
+        self.model = load_model()
+        self.data = home_data(self.model)
+        mujoco.mj_forward(self.model, self.data)
+        self.ctl = Controller(self.model, self.data, scenario, WholeBodyParams(), "lockstep",
+                              True, True, model_zmp)
+        self.dt = CONTROL_EVERY * self.model.opt.timestep
+        self.k0 = int(round(t_push / self.dt))
+        for k in range(self.k0):
+            self.ctl.step(k * self.dt, self.data, self.dt)
+            physics(self.model, self.data, (), [])
+        self.timing = self.ctl.timing
+
+    def state(self) -> tuple[np.ndarray, dict, float]:
+        """The desired model's DCM, the footholds and the heading [rad] at the push."""
+        w = self.ctl.walker
+        return w.des.dcm(w.omega), dict(w.feet), 0.5 * (w.feet[1].yaw + w.feet[-1].yaw)
+
+    def probe(self, push: Push) -> bool:
+        """Whether the robot survives ``push`` from this snapshot."""
+        import mujoco
+
+        from pushsim.sim.wholebody import _fall, copy_run, physics
+
+        model = self.model
+        ctl, data = copy_run(self.ctl, model, self.data)
+        body = [model.body(push.body).id]
+        omega = ctl.omega
+        settle = _Settle(push.t + push.duration + SETTLE_STEPS * self.timing.step_time, self.dt)
+        try:
+            for k in range(self.k0, self.k0 + int(round((AFTER + push.duration) / self.dt))):
+                t = k * self.dt
+                out = ctl.step(t, data, self.dt)
+                if _fall(model, data) is not None:
+                    return False
+                mujoco.mj_subtreeVel(model, data)
+                xi = data.subtree_com[1][:2] + data.subtree_linvel[1][:2] / omega
+                if settle.update(t, out["virt"], xi - ctl.walker.des.dcm(omega)):
+                    return True
+                physics(model, data, (push,), body)
+            return True
+        finally:
+            ctl.client.close()
+
+    def close(self) -> None:
+        """Stop the snapshot's planner process."""
+        self.ctl.client.close()
+
+
+def snapshot(model: str, scenario: Scenario, strategy: Strategy, t_push: float):
+    """A :class:`LipSnapshot` or a :class:`RobotSnapshot`."""
+    cls = LipSnapshot if model == "lip" else RobotSnapshot
+    return cls(scenario, strategy, t_push)
+
+
+def heading_direction(heading: float, angle_deg: float) -> tuple[float, float, float]:
+    """World-frame unit vector ``angle_deg`` counter-clockwise from the heading."""
+    a = heading + math.radians(angle_deg)
+    return (math.cos(a), math.sin(a), 0.0)
