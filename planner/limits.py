@@ -126,8 +126,10 @@ def capture_region(omega: float, supports: Sequence[Support],
 
 
 def ray_exit(origin: npt.ArrayLike, direction: npt.ArrayLike, polygon: npt.ArrayLike) -> float:
-    """How far [m] from ``origin`` along unit ``direction`` the convex ``polygon`` extends
-    (0 when the origin is outside it)."""
+    """How far [m] from ``origin`` along unit ``direction`` the convex ``polygon`` extends.
+
+    0 when the origin is outside it.
+    """
     o, u, ring = np.asarray(origin, float), np.asarray(direction, float), np.asarray(polygon)
     reach = math.inf
     for a, b in zip(ring, np.roll(ring, -1, axis=0), strict=True):

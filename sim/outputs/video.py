@@ -183,8 +183,10 @@ def _caption(frame: np.ndarray, lines: list[str]) -> np.ndarray:
 
 
 def _render(run_dir: Path, out: Path, at: float | None = None) -> int:
-    """Child process: draw every frame and encode run.mp4 (progress lines on stdout), or
-    only the frame at time ``at`` [s] as a PNG."""
+    """Child process: draw every frame and encode run.mp4 (progress lines on stdout).
+
+    With ``at`` [s], only the frame nearest that time, as a PNG.
+    """
     try:
         import mujoco
 
@@ -285,8 +287,9 @@ def _render(run_dir: Path, out: Path, at: float | None = None) -> int:
 
 
 def render_run(run_dir: Path, progress: bool = True, still: float | None = None) -> Path:
-    """Write ``run_dir/run.mp4`` (module docstring), or with ``still`` only the frame
-    nearest that time [s] as ``run_dir/frame_<t>.png``; returns the path.
+    """Write ``run_dir/run.mp4`` (module docstring) and return its path.
+
+    With ``still`` [s], only the frame nearest that time, as ``run_dir/frame_<t>.png``.
 
     Raises:
         ValueError: The folder cannot be drawn (:func:`check_renderable`).
