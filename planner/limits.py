@@ -180,11 +180,10 @@ def step_region(stance: Foot, side: int, nominal: Foot, max_reach: float = 0.4,
     return (rot @ (local - rel).T).T
 
 
-def gait_bounds(mass: float, omega: float, timing: Timing, t: float, feet: dict[int, Foot],
-                xi0: npt.ArrayLike, direction: npt.ArrayLike, sole: Sole = Sole(),
-                max_reach: float = 0.4, min_lateral: float = 0.16,
-                horizon: float = 8.0) -> Limits:
-    """Kick bounds [N·s] of a push at time t along ``direction`` on a LIP walking the gait.
+def gait_pieces(timing: Timing, t: float, feet: dict[int, Foot], sole: Sole = Sole(),
+                max_reach: float = 0.4, min_lateral: float = 0.16, horizon: float = 8.0
+                ) -> tuple[list[Support], list[StepChange]]:
+    """The supports and the landings' change regions of the gait from time t.
 
     The supports and the nominal landings follow ``timing`` from ``feet`` (the footholds
     at t) for ``horizon`` seconds (e^(-omega horizon) of the weight is left out); each
@@ -195,18 +194,29 @@ def gait_bounds(mass: float, omega: float, timing: Timing, t: float, feet: dict[
     supports, changes = [], []
     ph = timing.phase_at(t)
     while ph is not None and ph.t0 - t < horizon:
-        t0, t1 = max(ph.t0, t) - t, ph.t1 - t
         if ph.kind == "ss":
             poly = polygon((feet[ph.stance],), sole)
         else:
             poly = polygon((feet[LEFT], feet[RIGHT]), sole)
-        supports.append(Support(t0, t1, poly))
+        supports.append(Support(max(ph.t0, t) - t, ph.t1 - t, poly))
         if ph.kind == "ss" and math.isfinite(ph.t1):
             side = timing.swing(ph.step)
             stance = feet[-side]
             nominal = timing.landing(ph.step, stance)
-            changes.append(StepChange(t1, step_region(stance, side, nominal, max_reach,
-                                                      min_lateral)))
+            changes.append(StepChange(ph.t1 - t, step_region(stance, side, nominal, max_reach,
+                                                             min_lateral)))
             feet[side] = nominal
         ph = timing.next_phase(ph)
+    return supports, changes
+
+
+def gait_bounds(mass: float, omega: float, timing: Timing, t: float, feet: dict[int, Foot],
+                xi0: npt.ArrayLike, direction: npt.ArrayLike, sole: Sole = Sole(),
+                max_reach: float = 0.4, min_lateral: float = 0.16,
+                horizon: float = 8.0) -> Limits:
+    """Kick bounds [N·s] of a push at time t along ``direction``, from DCM ``xi0``.
+
+    The LIP walks the gait of :func:`gait_pieces`; the bounds are :func:`push_bounds`.
+    """
+    supports, changes = gait_pieces(timing, t, feet, sole, max_reach, min_lateral, horizon)
     return push_bounds(mass, omega, xi0, direction, supports, changes)

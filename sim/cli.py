@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -330,6 +331,93 @@ def cmd_ablate(args: argparse.Namespace) -> int:
     return EXIT_OK if not failed else EXIT_EXPECTATION
 
 
+def cmd_map(args: argparse.Namespace) -> int:
+    """A push-recovery map: capability over direction x phase, against the LIP bound."""
+    from pushsim.sim.experiments.pushmap import PHASES, make_map, push_step, write_map
+
+    scenario = _load(args.scenario or "walk_in_place")
+    phases = tuple(args.phases.split(",")) if args.phases else PHASES
+    problems = [f"--phases: unknown phase {p!r}; any of {', '.join(PHASES)}"
+                for p in phases if p not in PHASES]
+    if args.directions < 1:
+        problems.append(f"--directions: must be >= 1 (got {args.directions})")
+    if not args.tol > 0:
+        problems.append(f"--tol: must be > 0 [N*s] (got {args.tol:g})")
+    if args.jobs is not None and args.jobs < 1:
+        problems.append(f"--jobs: must be >= 1 (got {args.jobs})")
+    if args.address and args.backend != "ray":
+        problems.append("--address: only with --backend ray")
+    try:
+        push_step(scenario)
+    except ValueError as exc:
+        problems.append(str(exc))
+    if problems:
+        raise BadInput(problems)
+    if args.backend == "ray":  # refuse before anything is written
+        from pushsim.sim.experiments.backends import BackendError, connect_ray
+
+        try:
+            connect_ray(args.address, args.jobs or os.cpu_count() or 1)
+        except BackendError as exc:
+            raise BadInput([str(exc)]) from None
+    out = Path(args.out) if args.out else Path("runs") / scenario.name / \
+        f"map_{args.model}_{args.strategy}"
+    kw = dict(scenario=scenario, strategy=args.strategy, directions=args.directions,
+              phases=phases, tol=args.tol, jobs=args.jobs, backend=args.backend,
+              address=args.address)
+    lip = None
+    if args.model == "mujoco" and not args.no_lip:  # the LIP map beside it: seconds
+        with _cells_bar(f"{scenario.name} two-LIP map") as bar:
+            lip = make_map(model="lip", out=out, progress=bar, **kw)
+    with _cells_bar(f"{scenario.name} {args.model} map") as bar:
+        result = make_map(model=args.model, out=out, progress=bar, **kw)
+    paths = write_map(result, out, lip)
+    table = Table(title=f"{scenario.name} ({args.model}, {args.strategy}): largest 50 ms push "
+                  f"survived [N·s], step {result.meta['step']}; {result.meta['wall_time']:g} s")
+    table.add_column("direction")
+    for ph in phases:
+        table.add_column(ph, justify="right")
+    for angle in sorted({c["angle"] for c in result.cells}):
+        row = [f"{angle:g}° " + next(c["name"] for c in result.cells if c["angle"] == angle)]
+        for ph in phases:
+            c = result.cell(ph, angle)
+            if c is None or c.get("status") != "done":
+                row.append("[red]failed[/red]")
+                continue
+            ref = lip.cell(ph, angle) if lip is not None else None
+            extra = f" / LIP {ref['survived']:.1f}" if ref and ref.get("survived") else ""
+            row.append(f"{c['survived']:.1f}{extra} (bound {c['lip_bound']['steps']:.1f})")
+        table.add_row(*row)
+    _out.print(table)
+    if result.meta["failed_cells"]:
+        _out.print(f"[red]failed cells[/red]: {result.meta['failed_cells']}")
+    if args.json:
+        Path(args.json).write_text(json.dumps({**result.meta, "cells": result.cells},
+                                              indent=1) + "\n")
+    _out.print(f"wrote {paths[0]}, {paths[1]} and {len(paths) - 2} figures")
+    return EXIT_OK
+
+
+class _cells_bar:
+    """A rich progress bar over a map's cells (cells done, ETA)."""
+
+    def __init__(self, title: str):
+        from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
+        from rich.progress import TimeRemainingColumn
+
+        self._bar = Progress(TextColumn(title), BarColumn(), MofNCompleteColumn(),
+                             TextColumn("cells"), TimeRemainingColumn(), console=_err,
+                             transient=True)
+
+    def __enter__(self):
+        self._bar.__enter__()
+        task = self._bar.add_task("cells", total=None)
+        return lambda done, total: self._bar.update(task, completed=done, total=total)
+
+    def __exit__(self, *exc):
+        return self._bar.__exit__(*exc)
+
+
 NAMED_DIRECTIONS = {"forward": (1.0, 0.0, 0.0), "backward": (-1.0, 0.0, 0.0),
                     "left": (0.0, 1.0, 0.0), "right": (0.0, -1.0, 0.0)}
 
@@ -498,6 +586,30 @@ def build_parser() -> argparse.ArgumentParser:
                    "needs (rigid-bar pushes); default: 50 ms long")
     p.add_argument("--json", metavar="PATH", help="also write the result as JSON")
     p.set_defaults(func=cmd_capability)
+
+    p = sub.add_parser("map", help="push-recovery map: capability over direction x gait phase, "
+                       "against the LIP bound")
+    p.add_argument("scenario", nargs="?", metavar="SCENARIO",
+                   help="its gait (default walk_in_place; e.g. walk_forward for 0.3 m/s)")
+    p.add_argument("--model", choices=("lip", "mujoco"), default="lip")
+    p.add_argument("--strategy", choices=STRATEGIES, default="full")
+    p.add_argument("--directions", type=int, default=8, metavar="N",
+                   help="evenly spaced from forward, relative to the heading (default 8)")
+    p.add_argument("--phases", default=None, metavar="P[,P...]",
+                   help="any of ds, ss_start, ss_mid, ss_late (default all four)")
+    p.add_argument("--tol", type=float, default=1.0, help="bisection bracket [N*s] (default 1)")
+    p.add_argument("--regimes", action="store_true", help=argparse.SUPPRESS)
+    p.add_argument("--jobs", type=int, default=None, metavar="N",
+                   help="workers (default: one per core)")
+    p.add_argument("--backend", choices=("local", "ray"), default="local")
+    p.add_argument("--address", default=None, metavar="ADDR",
+                   help="a Ray cluster to join (--backend ray; default: start a local one)")
+    p.add_argument("--out", metavar="DIR",
+                   help="output folder (default runs/<scenario>/map_<model>_<strategy>/)")
+    p.add_argument("--no-lip", action="store_true",
+                   help="with --model mujoco, skip the two-LIP map drawn beside it")
+    p.add_argument("--json", metavar="PATH", help="also write the cells as JSON here")
+    p.set_defaults(func=cmd_map)
 
     p = sub.add_parser("bench", help="benchmarks")
     bench = p.add_subparsers(dest="what", required=True, metavar="WHAT")

@@ -1,4 +1,5 @@
-"""Physical push limits (planner/limits.py) against DESIGN.md's table and LIP integration."""
+"""Physical push limits (planner/limits.py) against DESIGN.md's table, LIP integration and
+an explicit ZMP plan (any direction and phase)."""
 
 from __future__ import annotations
 
@@ -8,7 +9,17 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
-from pushsim.planner.limits import forward_push_limits, half_sine_factor
+from pushsim.planner.gait import LEFT, RIGHT, Timing
+from pushsim.planner.limits import (
+    capture_region,
+    forward_push_limits,
+    gait_bounds,
+    gait_pieces,
+    half_sine_factor,
+    minkowski,
+    ray_exit,
+)
+from pushsim.planner.support import Foot
 from pushsim.stabilizer.laws import LipState, lip_step
 
 OMEGA_085 = math.sqrt(9.81 / 0.85)
@@ -47,3 +58,90 @@ def test_half_sine_factor_against_quadrature():
     omega, d = 3.36, 0.05
     num, _ = quad(lambda s: math.sin(math.pi * s / d) * math.exp(-omega * s), 0, d)
     assert half_sine_factor(d, omega) == pytest.approx(num / (2 * d / math.pi), rel=1e-10)
+
+
+# --- any direction and phase: gait_bounds against an explicit ZMP plan ------------------
+
+
+
+def _plan(omega, supports, changes, target):
+    """A ZMP in each support and a change in each region whose capture point is ``target``
+    (an LP), or None when there is none."""
+    from scipy.optimize import linprog
+
+    blocks = [(math.exp(-omega * s.t0) - (0 if math.isinf(s.t1) else math.exp(-omega * s.t1)),
+               s.polygon) for s in supports] + [(math.exp(-omega * c.t), c.region)
+                                                for c in changes]
+    n = sum(len(v) for _, v in blocks)
+    a_eq = np.zeros((2 + len(blocks), n))
+    col = 0
+    for i, (w, verts) in enumerate(blocks):
+        a_eq[:2, col:col + len(verts)] = w * np.asarray(verts).T
+        a_eq[2 + i, col:col + len(verts)] = 1.0
+        col += len(verts)
+    b_eq = np.r_[target, np.ones(len(blocks))]
+    res = linprog(np.zeros(n), A_eq=a_eq, b_eq=b_eq, bounds=(0, None), method="highs")
+    if res.status != 0:
+        return None
+    out, col = [], 0
+    for _, verts in blocks:
+        out.append(res.x[col:col + len(verts)] @ np.asarray(verts))
+        col += len(verts)
+    return out[:len(supports)], out[len(supports):]
+
+
+@pytest.mark.parametrize("phase_offset", [0.125, 0.25, 0.5])  # ds, ss start, ss middle
+@pytest.mark.parametrize("angle", [0.0, 60.0, 90.0, 180.0, 270.0])
+def test_gait_bounds_against_an_explicit_zmp_plan(phase_offset, angle):
+    """Just inside the bound a ZMP plan within the supports (and changes within the
+    planner's regions) captures the pushed DCM: the LIP integrated with it stays bounded,
+    and its capture point, by quadrature, is the pushed DCM. Just outside there is none."""
+    timing = Timing(1.0, 0.75, 0.25, LEFT, None)
+    feet = {LEFT: Foot(0.0, 0.09), RIGHT: Foot(0.0, -0.09)}
+    t = 1.0 + 4 * 0.75 + phase_offset
+    xi0 = np.array([0.01, -0.05])
+    u = np.array([math.cos(math.radians(angle)), math.sin(math.radians(angle))])
+    lim = gait_bounds(85.0, OMEGA_085, timing, t, feet, xi0, u)
+    supports, changes = gait_pieces(timing, t, feet)
+    for which, ch in (("no_step", ()), ("steps", changes)):
+        bound = getattr(lim, which)
+        inside = xi0 + 0.995 * bound / (85.0 * OMEGA_085) * u
+        outside = xi0 + 1.005 * bound / (85.0 * OMEGA_085) * u
+        assert _plan(OMEGA_085, supports, ch, outside) is None
+        zmps, moves = _plan(OMEGA_085, supports, ch, inside)
+        shift = lambda s: sum((d for c, d in zip(ch, moves, strict=True) if c.t <= s),  # noqa: E731
+                              np.zeros(2))
+        pieces = [(sp.t0, sp.t1, z) for sp, z in zip(supports, zmps, strict=True)]
+
+        def p_at(s):
+            for t0, t1, z in pieces:
+                if t0 <= s < t1:
+                    return z + shift(s)
+            return pieces[-1][2] + shift(s)
+
+        def capture_point(t0: float) -> np.ndarray:
+            """omega int_t0^inf e^(-omega (s - t0)) p(s) ds, by quadrature (plan to 12 s)."""
+            edges = sorted({t0, *(max(t0, e) for sp in supports for e in (sp.t0, sp.t1)
+                                  if math.isfinite(e)), *(c.t for c in ch if c.t > t0), 12.0})
+            return np.array([sum(OMEGA_085 * quad(
+                lambda s, k=k: math.exp(-OMEGA_085 * (s - t0)) * p_at(s)[k], a, b)[0]
+                for a, b in zip(edges[:-1], edges[1:], strict=True) if b > a)
+                for k in (0, 1)])
+
+        np.testing.assert_allclose(capture_point(0.0), inside, atol=1e-6)
+        s = LipState(inside.copy(), np.zeros(2))  # x = xi with v = 0: only the DCM matters
+        dt = 1e-3
+        for k in range(int(1.5 / dt)):
+            s = lip_step(s, p_at(k * dt), dt, OMEGA_085)
+        # integrated 1.5 s along the plan, the DCM is still the capture point of what is
+        # left of it: it stays on a bounded path (an error would have grown 150-fold)
+        np.testing.assert_allclose(s.dcm(OMEGA_085), capture_point(1.5), atol=1e-3)
+
+
+def test_minkowski_and_ray_exit():
+    square = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], float)
+    both = minkowski(square, 0.5 * square)
+    assert ray_exit([0.0, 0.0], [1.0, 0.0], both) == pytest.approx(1.5)
+    assert ray_exit([2.0, 2.0], [1.0, 0.0], both) == 0.0
+    region = capture_region(1.0, [], [])
+    np.testing.assert_array_equal(region, np.zeros((1, 2)))

@@ -51,9 +51,14 @@ def base_scenario(direction=(1.0, 0.0, 0.0), footsteps: bool = True, step: int =
 
 
 def bisect(survives: Callable[[float], bool], lo: float = 0.0, hi: float = 120.0,
-           tol: float = 0.5, progress: Callable[[float, bool], None] | None = None
-           ) -> tuple[float, float, list]:
-    """Bracket [survived, failed] of width <= tol; ``hi`` is raised until a probe fails."""
+           tol: float = 0.5, progress: Callable[[float, bool], None] | None = None,
+           guess: float | None = None) -> tuple[float, float, list]:
+    """Bracket [survived, failed] of width <= tol; ``hi`` is raised until a probe fails.
+
+    ``guess`` (in (lo, hi)): a likely survived impulse, probed first; if it survives the
+    bracket starts at [guess, hi], else at [lo, guess] (one probe instead of several
+    when the guess is close, as a cell's neighbour or its LIP bound gives it).
+    """
     probes = []
 
     def probe(j: float) -> bool:
@@ -63,8 +68,22 @@ def bisect(survives: Callable[[float], bool], lo: float = 0.0, hi: float = 120.0
             progress(j, ok)
         return ok
 
-    while probe(hi):
-        lo, hi = hi, 2.0 * hi
+    if guess is not None and lo < guess < hi:
+        step = 4.0 * tol  # expect the threshold within a few tol of a good guess
+        if probe(guess):
+            lo, hi = guess, guess + step
+            while probe(hi):
+                lo, step = hi, 2.0 * step
+                hi = lo + step
+        else:
+            hi, cand = guess, guess - step
+            while cand > lo and not probe(cand):
+                hi, step = cand, 2.0 * step
+                cand = hi - step
+            lo = max(lo, cand)
+    else:
+        while probe(hi):
+            lo, hi = hi, 2.0 * hi
     while hi - lo > tol:
         mid = 0.5 * (lo + hi)
         if probe(mid):

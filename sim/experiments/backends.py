@@ -1,0 +1,157 @@
+"""Where a map's tasks run: a local process pool (default) or a Ray cluster.
+
+Both run the same function, :func:`pushsim.sim.experiments.pushmap.run_task`, on the
+same tasks, and a cell's result depends only on its task's inputs (lockstep probes
+from a deterministic snapshot), so the backends give the same cells bit for bit.
+
+* ``local``: ``jobs`` worker processes (``spawn``); each task reports its cells one
+  by one through a queue, so they are cached and counted as they finish.
+* ``ray``: the tasks as Ray tasks (``pip install "pushsim[cluster]"``), on the
+  cluster at ``address`` or, with none, on a local Ray instance of ``jobs`` CPUs;
+  cells are cached and counted as their task finishes.
+
+A task that fails because its worker died (or a Ray node went away) is retried once
+with the cells it had not reported; a second failure is returned with its reason.
+"""
+
+from __future__ import annotations
+
+import queue as queue_mod
+from collections.abc import Callable
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
+from multiprocessing import get_context
+
+from pushsim.sim.scenario import Scenario
+
+Task = tuple[str, list[float]]
+RETRIES = 1
+
+
+class BackendError(RuntimeError):
+    """The backend cannot run here (Ray missing, or its cluster unreachable)."""
+
+
+def _worker(args: tuple, q) -> list[dict]:
+    from pushsim.sim.experiments.pushmap import run_task
+
+    scenario, model, strategy, phase, angles, tol = args
+    return run_task(scenario, model, strategy, phase, angles, tol,
+                    report=None if q is None else q.put)
+
+
+def run_tasks(tasks: list[Task], scenario: Scenario, model: str, strategy: str, tol: float,
+              jobs: int, backend: str, address: str | None,
+              record: Callable[[dict], None]) -> list[tuple[Task, str]]:
+    """Run every task, calling ``record`` with each finished cell; the tasks that failed."""
+    if not tasks:
+        return []
+    if backend == "ray":
+        return _ray(tasks, scenario, model, strategy, tol, jobs, address, record)
+    return _local(tasks, scenario, model, strategy, tol, jobs, record)
+
+
+def _remaining(task: Task, seen: set) -> Task:
+    phase, angles = task
+    return phase, [a for a in angles if (phase, a) not in seen]
+
+
+def _local(tasks, scenario, model, strategy, tol, jobs, record) -> list[tuple[Task, str]]:
+    ctx = get_context("spawn")
+    seen: set = set()
+    failed: list[tuple[Task, str]] = []
+    attempts = {i: 0 for i in range(len(tasks))}
+    todo = dict(enumerate(tasks))
+    with ctx.Manager() as manager:
+        q = manager.Queue()
+
+        def drain() -> None:
+            while True:
+                try:
+                    cell = q.get_nowait()
+                except queue_mod.Empty:
+                    return
+                if (cell["phase"], cell["angle"]) not in seen:
+                    seen.add((cell["phase"], cell["angle"]))
+                    record(cell)
+
+        while todo:
+            broken: str | None = None
+            with ProcessPoolExecutor(min(jobs, len(todo)), mp_context=ctx) as pool:
+                futures = {pool.submit(_worker, (scenario, model, strategy, *t, tol), q): i
+                           for i, t in todo.items()}
+                pending = set(futures)
+                while pending:
+                    finished, pending = wait(pending, timeout=0.5, return_when=FIRST_COMPLETED)
+                    drain()
+                    for f in finished:
+                        i = futures[f]
+                        try:
+                            cells = f.result()
+                        except BrokenProcessPool as exc:
+                            broken = f"worker died: {exc}"
+                            continue
+                        except Exception as exc:  # noqa: BLE001 - a cell's own error
+                            broken = broken or f"{type(exc).__name__}: {exc}"
+                            attempts[i] = RETRIES  # not a dead worker: do not retry
+                            failed.append((todo.pop(i), broken))
+                            continue
+                        for cell in cells:
+                            if (cell["phase"], cell["angle"]) not in seen:
+                                seen.add((cell["phase"], cell["angle"]))
+                                record(cell)
+                        todo.pop(i, None)
+            drain()
+            for i in list(todo):
+                rest = _remaining(todo[i], seen)
+                if not rest[1]:
+                    todo.pop(i)
+                elif attempts[i] >= RETRIES:
+                    failed.append((rest, broken or "worker died"))
+                    todo.pop(i)
+                else:
+                    attempts[i] += 1
+                    todo[i] = rest
+    return failed
+
+
+def connect_ray(address: str | None, jobs: int):
+    """Start or join Ray; the module, ready.
+
+    Raises:
+        BackendError: Ray is not installed, or the cluster at ``address`` cannot be reached.
+    """
+    try:
+        import ray
+    except ImportError:
+        raise BackendError("--backend ray needs Ray: pip install \"pushsim[cluster]\" "
+                           "(or pip install -e \".[cluster]\" in a checkout)") from None
+    if not ray.is_initialized():
+        try:
+            if address:
+                ray.init(address=address, log_to_driver=False)
+            else:
+                ray.init(num_cpus=jobs, include_dashboard=False, log_to_driver=False)
+        except Exception as exc:  # noqa: BLE001 - Ray raises several kinds here
+            raise BackendError(f"--address {address}: cannot reach a Ray cluster there "
+                               f"({type(exc).__name__}: {exc})") from None
+    return ray
+
+
+def _ray(tasks, scenario, model, strategy, tol, jobs, address, record):
+    ray = connect_ray(address, jobs)
+    remote = ray.remote(num_cpus=1, max_retries=RETRIES)(_worker)
+    refs = {remote.remote((scenario, model, strategy, *t, tol), None): t for t in tasks}
+    failed = []
+    pending = list(refs)
+    while pending:
+        finished, pending = ray.wait(pending, num_returns=1)
+        for ref in finished:
+            try:
+                cells = ray.get(ref)
+            except Exception as exc:  # noqa: BLE001 - a lost node or a cell's own error
+                failed.append((refs[ref], f"{type(exc).__name__}: {exc}"))
+                continue
+            for cell in cells:
+                record(cell)
+    return failed

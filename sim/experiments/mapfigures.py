@@ -1,0 +1,95 @@
+"""A map's pictures: capability against direction per phase (polar), and robot / bound.
+
+* ``map_<phase>.png``: the map's largest survived push per direction, with the LIP
+  model's map (when at hand) and the closed-form bounds (``steps`` solid, ``no_step``
+  dotted) in the same polar axes; 0 degrees is forward, 90 left.
+* ``map_ratio.png``: direction x phase heat map of survived / ``steps`` bound.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+PHASE_TITLE = {"ds": "double support (middle)", "ss_start": "start of single support",
+               "ss_mid": "middle of single support", "ss_late": "late single support (3/4)"}
+
+
+def _closed(values: list[float], angles: list[float]) -> tuple[np.ndarray, np.ndarray]:
+    a = np.radians(np.array([*angles, angles[0]]))
+    return a, np.array([*values, values[0]], float)
+
+
+def polar(result, out: Path, lip=None) -> list[Path]:
+    """One polar plot per phase; the paths."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    paths = []
+    for phase in result.meta["phases"]:
+        cells = [c for c in result.cells if c["phase"] == phase]
+        if not cells:
+            continue
+        angles = [c["angle"] for c in cells]
+        fig = plt.figure(figsize=(5.2, 5.2))
+        ax = fig.add_subplot(projection="polar")
+
+        def line(values, **kw):
+            vals = [np.nan if v is None else v for v in values]
+            ax.plot(*_closed(vals, angles), **kw)
+
+        bounds = [c.get("lip_bound") or {} for c in cells]
+        line([b.get("steps") for b in bounds], color="0.2", lw=1.2, label="LIP bound, steps")
+        line([b.get("no_step") for b in bounds], color="0.5", lw=1.0, ls=":",
+             label="LIP bound, no step")
+        if lip is not None and lip is not result:
+            other = [lip.cell(phase, a) for a in angles]
+            line([None if o is None else o.get("survived") for o in other], color="tab:blue",
+                 marker="o", ms=3, label="two-LIP model")
+        line([c.get("survived") for c in cells], color="tab:red", marker="o", ms=4,
+             label=f"{result.meta['model']} ({result.meta['strategy']})")
+        ax.set_theta_zero_location("N")  # forward up, left to the left
+        ax.set_theta_direction(1)
+        ax.set_title(f"{result.meta['scenario']}: {PHASE_TITLE.get(phase, phase)}\n"
+                     "largest 50 ms push survived [N·s]", fontsize=9)
+        ax.legend(loc="lower center", bbox_to_anchor=(0.5, -0.32), fontsize=7, ncol=2)
+        fig.tight_layout()
+        path = out / f"map_{phase}.png"
+        fig.savefig(path, dpi=100)
+        plt.close(fig)
+        paths.append(path)
+    return paths
+
+
+def heatmap(result, path: Path) -> Path:
+    """Survived / steps bound per (direction, phase)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    phases = result.meta["phases"]
+    angles = sorted({c["angle"] for c in result.cells})
+    grid = np.full((len(phases), len(angles)), np.nan)
+    for c in result.cells:
+        if c.get("robot_over_bound") is not None:
+            grid[phases.index(c["phase"]), angles.index(c["angle"])] = c["robot_over_bound"]
+    fig, ax = plt.subplots(figsize=(1.2 + 0.75 * len(angles), 1.2 + 0.6 * len(phases)))
+    im = ax.imshow(grid, vmin=0.0, vmax=1.0, cmap="RdYlGn", aspect="auto")
+    for i in range(len(phases)):
+        for j in range(len(angles)):
+            if np.isfinite(grid[i, j]):
+                ax.text(j, i, f"{100 * grid[i, j]:.0f}%", ha="center", va="center", fontsize=8)
+    ax.set_xticks(range(len(angles)), [f"{a:g}°" for a in angles])
+    ax.set_yticks(range(len(phases)), phases)
+    ax.set_xlabel("push direction from the heading (0 forward, 90 left)")
+    ax.set_title(f"{result.meta['scenario']} ({result.meta['model']}): survived / LIP bound",
+                 fontsize=9)
+    fig.colorbar(im, ax=ax, fraction=0.04)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path

@@ -1,0 +1,289 @@
+"""Push-recovery maps: the largest survived push over direction x gait phase, against the LIP bound.
+
+A cell is a direction (``angle`` degrees counter-clockwise from the robot's heading,
+0 forward, 90 left) and a phase of one step in the middle of the run (:func:`push_step`,
+a step that swings the scenario's ``first_swing`` foot): ``ds`` the middle of double
+support, ``ss_start``, ``ss_mid`` and ``ss_late`` (0, 1/2 and 3/4 into single support).
+Its value is the largest 50 ms half-sine push on the torso that the model survives,
+by bisection to ``tol`` (survival taken as monotone in the impulse), each probe from
+the phase's snapshot (:mod:`pushsim.sim.experiments.probe`). Beside it, the cell's
+closed-form LIP bounds (:func:`pushsim.planner.limits.gait_bounds`) for the state the
+snapshot is in, as the impulse of the same 50 ms push: ``no_step`` (the footholds as
+planned), ``one_step`` (the next landing changed within the planner's region) and
+``steps`` (every landing so).
+
+Work is split into tasks of one phase and some directions, so that a phase's
+snapshot is made once per task; a task reports each cell as it finishes. Finished
+cells are cached in ``OUT/cells/`` under a key of what decides them (code version,
+scenario, model, strategy, phase, angle, tolerance), so an interrupted map computes
+only what is missing when run again. A task whose worker dies is retried once; its
+cells then fail with the reason, and the map says which.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+import time
+from collections.abc import Callable, Iterable
+from pathlib import Path
+from typing import Any, NamedTuple
+
+from pushsim.sim.experiments.capability import bisect
+from pushsim.sim.experiments.probe import PUSH_DURATION, heading_direction, snapshot
+from pushsim.sim.scenario import Push, Scenario
+
+PHASES = ("ds", "ss_start", "ss_mid", "ss_late")
+FIRST_HI = 60.0  # [N·s] first bracket top where no bound is known
+# The first cell's guess, as a share of its LIP bound (each next cell in a task guesses the
+# share its predecessor reached): the LIP model reaches about 95 %, the robot 43-70 %.
+GUESS = {"lip": 0.93, "mujoco": 0.6}
+
+
+class Cell(NamedTuple):
+    """One map cell."""
+
+    phase: str
+    angle: float  # [deg] from the heading, counter-clockwise
+
+
+def phase_time(scenario: Scenario, step: int, phase: str) -> float:
+    """The push time [s] of ``phase`` in step ``step``."""
+    g = scenario.gait
+    t0, ds, ss = g.step_start(step), g.double_support_time, g.single_support_time
+    return {"ds": t0 + 0.5 * ds, "ss_start": t0 + ds, "ss_mid": t0 + ds + 0.5 * ss,
+            "ss_late": t0 + ds + 0.75 * ss}[phase]
+
+
+def push_step(scenario: Scenario) -> int:
+    """The step the map pushes in: the middle of the run, swinging ``first_swing``.
+
+    Raises:
+        ValueError: The scenario has too few steps (at least 6 are needed: the gait
+            settles, then two steps after the push).
+    """
+    g = scenario.gait
+    n = g.steps if g.steps is not None else int((scenario.duration - g.start) // g.step_time)
+    if n < 6:
+        raise ValueError(f"{scenario.name}: a map needs a walking gait of at least 6 steps "
+                         f"(this one has {n})")
+    k = n // 2
+    return k - (k % 2)
+
+
+def probe_scenario(scenario: Scenario) -> Scenario:
+    """The scenario without pushes or expectations, long enough for any probe."""
+    from pushsim.sim.experiments.probe import AFTER
+
+    k = push_step(scenario)
+    end = phase_time(scenario, k, "ss_late") + PUSH_DURATION + AFTER + 0.1
+    return scenario.replace(push=[], expect={}, duration=max(scenario.duration, end))
+
+
+def swing_side_name(scenario: Scenario, angle: float) -> str:
+    """The direction's name relative to the step's feet (the step swings first_swing)."""
+    lateral = math.sin(math.radians(angle))
+    along = math.cos(math.radians(angle))
+    if abs(lateral) < 1e-9:
+        return "forward" if along > 0 else "backward"
+    left = lateral > 0
+    swing_left = scenario.gait.first_swing == "left"
+    side = "toward the swing side" if left == swing_left else "toward the stance side"
+    return f"{side} ({'left' if left else 'right'})"
+
+
+def code_version() -> str:
+    """A digest of pushsim's code and model: a cached cell is reused only by the same."""
+    from pushsim.sim.resources import PACKAGE_ROOT
+
+    h = hashlib.sha256()
+    for folder in ("planner", "stabilizer", "sim", "models/e2dr"):
+        for p in sorted((PACKAGE_ROOT / folder).rglob("*")):
+            if p.suffix in (".py", ".xml"):
+                h.update(p.relative_to(PACKAGE_ROOT).as_posix().encode())
+                h.update(p.read_bytes())
+    return h.hexdigest()[:16]
+
+
+def cell_key(version: str, scenario: Scenario, model: str, strategy: str, cell: Cell,
+             tol: float) -> str:
+    """The cache key of a cell: what decides its result."""
+    text = json.dumps([version, scenario.model_dump(mode="json"), model, strategy,
+                       cell.phase, round(cell.angle, 9), tol], sort_keys=True)
+    return hashlib.sha256(text.encode()).hexdigest()[:24]
+
+
+def run_task(scenario: Scenario, model: str, strategy: str, phase: str,
+             angles: list[float], tol: float, report: Callable[[dict], None] | None = None
+             ) -> list[dict]:
+    """One task: the phase's snapshot, then each direction's bisection (cell dicts)."""
+    from pushsim.planner.limits import gait_bounds, half_sine_factor
+    from pushsim.sim.model import MASS
+
+    sc = probe_scenario(scenario)
+    step = push_step(scenario)
+    t_push = phase_time(scenario, step, phase)
+    wall0 = time.perf_counter()
+    snap = snapshot(model, sc, strategy, t_push)
+    snap_s = time.perf_counter() - wall0
+    xi0, feet, heading = snap.state()
+    omega = math.sqrt(9.81 / 0.871)
+    factor = half_sine_factor(PUSH_DURATION, omega)
+    ratio = GUESS[model]
+    out = []
+    try:
+        for angle in angles:
+            cell0 = time.perf_counter()
+            direction = heading_direction(heading, angle)
+            kick = gait_bounds(MASS, omega, snap.timing, t_push, feet, xi0, direction[:2])
+            bound = {k: round(v / factor, 3) for k, v in kick._asdict().items()}
+            known = bound["steps"] > 1.0
+            hi = 2.0 * bound["steps"] if known else FIRST_HI
+
+            def survives(j: float, direction=direction) -> bool:
+                return snap.probe(Push(t=t_push, impulse=j, duration=PUSH_DURATION,
+                                       direction=direction))
+
+            lo, up, probes = bisect(survives, hi=hi, tol=tol,
+                                    guess=ratio * bound["steps"] if known else None)
+            if known and lo > 0:  # the next direction's guess: this one's share of its bound
+                ratio = lo / bound["steps"]
+            cell = {"phase": phase, "angle": angle, "name": swing_side_name(scenario, angle),
+                    "step": step, "t": round(t_push, 6),
+                    "direction": [round(c, 9) for c in direction],
+                    "survived": round(lo, 4), "failed": round(up, 4),
+                    "survived_delta_v": round(lo / MASS, 4),
+                    "probes": [[j, ok] for j, ok in probes], "lip_bound": bound,
+                    "robot_over_bound": round(lo / bound["steps"], 4) if bound["steps"] > 0
+                    else None,
+                    "wall_time": round(time.perf_counter() - cell0 +
+                                       (snap_s if not out else 0.0), 3),
+                    "status": "done"}
+            out.append(cell)
+            if report is not None:
+                report(cell)
+    finally:
+        snap.close()
+    return out
+
+
+def tasks_for(cells: Iterable[Cell], jobs: int, phases: tuple[str, ...]
+              ) -> list[tuple[str, list[float]]]:
+    """Cells grouped into tasks: per phase, as few chunks as keep ``jobs`` workers busy."""
+    by_phase: dict[str, list[float]] = {}
+    for c in cells:
+        by_phase.setdefault(c.phase, []).append(c.angle)
+    chunks = max(1, math.ceil(jobs / max(1, len(by_phase))))
+    tasks = []
+    for phase in phases:
+        angles = by_phase.get(phase, [])
+        if not angles:
+            continue
+        n = min(chunks, len(angles))
+        size = math.ceil(len(angles) / n)
+        tasks += [(phase, angles[i:i + size]) for i in range(0, len(angles), size)]
+    return tasks
+
+
+class MapResult(NamedTuple):
+    """A finished map."""
+
+    meta: dict
+    cells: list[dict]  # in (phase, angle) order
+
+    def cell(self, phase: str, angle: float) -> dict | None:
+        """The cell at (phase, angle), if there is one."""
+        return next((c for c in self.cells if c["phase"] == phase and
+                     abs(c["angle"] - angle) < 1e-9), None)
+
+
+def angles_of(n: int) -> list[float]:
+    """``n`` directions evenly spaced from forward [deg]."""
+    return [round(360.0 * i / n, 6) for i in range(n)]
+
+
+def make_map(scenario: Scenario, model: str = "lip", strategy: str = "full",
+             directions: int = 8, phases: tuple[str, ...] = PHASES, tol: float = 1.0,
+             jobs: int | None = None, backend: str = "local", address: str | None = None,
+             out: Path | None = None, progress: Callable[[int, int], None] | None = None
+             ) -> MapResult:
+    """Every cell of the map, from the cache where it has them (module docstring)."""
+    from pushsim.sim.experiments.backends import run_tasks
+
+    wall0 = time.perf_counter()
+    jobs = jobs or os.cpu_count() or 1
+    version = code_version()
+    cells = [Cell(p, a) for p in phases for a in angles_of(directions)]
+    cache = None if out is None else out / "cells"
+    if cache is not None:
+        cache.mkdir(parents=True, exist_ok=True)
+    done: dict[Cell, dict] = {}
+    keys = {c: cell_key(version, scenario, model, strategy, c, tol) for c in cells}
+    for c in cells:
+        path = None if cache is None else cache / f"{keys[c]}.json"
+        if path is not None and path.is_file():
+            done[c] = json.loads(path.read_text())
+    cached = len(done)
+
+    def record(cell: dict) -> None:
+        c = Cell(cell["phase"], cell["angle"])
+        done[c] = cell
+        if cache is not None and cell.get("status") == "done":
+            tmp = cache / f"{keys[c]}.tmp"
+            tmp.write_text(json.dumps(cell, indent=1) + "\n")
+            tmp.replace(cache / f"{keys[c]}.json")  # whole or not at all
+        if progress is not None:
+            progress(len(done), len(cells))
+
+    if progress is not None:
+        progress(len(done), len(cells))
+    missing = [c for c in cells if c not in done]
+    tasks = tasks_for(missing, jobs, phases)
+    failures = run_tasks(tasks, scenario, model, strategy, tol, jobs, backend, address,
+                         record)
+    for (phase, angles), reason in failures:
+        for a in angles:
+            if Cell(phase, a) not in done:
+                record({"phase": phase, "angle": a, "name": swing_side_name(scenario, a),
+                        "status": "failed", "reason": reason})
+    ordered = [done[c] for c in cells]
+    meta = {"scenario": scenario.name, "model": model, "strategy": strategy,
+            "directions": directions, "phases": list(phases), "tol": tol,
+            "push": {"profile": "half sine", "duration": PUSH_DURATION, "body": "torso"},
+            "step": push_step(scenario), "code_version": version, "backend": backend,
+            "jobs": jobs, "cells_from_cache": cached,
+            "failed_cells": [[c["phase"], c["angle"]] for c in ordered
+                             if c.get("status") != "done"],
+            "wall_time": round(time.perf_counter() - wall0, 2)}
+    return MapResult(meta, ordered)
+
+
+def write_map(result: MapResult, out: Path, lip: MapResult | None = None) -> list[Path]:
+    """map.json, map.csv and the figures into ``out``; returns the paths."""
+    out.mkdir(parents=True, exist_ok=True)
+    doc: dict[str, Any] = {**result.meta, "cells": result.cells}
+    if lip is not None:
+        doc["lip_map"] = {"meta": lip.meta, "cells": [
+            {k: c.get(k) for k in ("phase", "angle", "survived", "failed", "status")}
+            for c in lip.cells]}
+    paths = [out / "map.json", out / "map.csv"]
+    paths[0].write_text(json.dumps(doc, indent=1) + "\n")
+    rows = ["phase,angle_deg,name,survived_Ns,failed_Ns,delta_v_mps,lip_no_step_Ns,"
+            "lip_one_step_Ns,lip_steps_Ns,robot_over_bound,lip_map_Ns,wall_time_s,status"]
+    for c in result.cells:
+        b = c.get("lip_bound") or {}
+        other = None if lip is None else lip.cell(c["phase"], c["angle"])
+        rows.append(",".join(str(v) for v in (
+            c["phase"], c["angle"], f'"{c["name"]}"', c.get("survived", ""),
+            c.get("failed", ""), c.get("survived_delta_v", ""), b.get("no_step", ""),
+            b.get("one_step", ""), b.get("steps", ""), c.get("robot_over_bound", ""),
+            "" if other is None else other.get("survived", ""), c.get("wall_time", ""),
+            c.get("status", ""))))
+    paths[1].write_text("\n".join(rows) + "\n")
+    from pushsim.sim.experiments.mapfigures import heatmap, polar
+
+    paths += polar(result, out, lip)
+    paths.append(heatmap(result, out / "map_ratio.png"))
+    return paths

@@ -1,0 +1,109 @@
+"""Push-recovery maps (pushsim map): cells against `pushsim capability` and the closed-form
+bounds, the backends agree, an interrupted map resumes, bad input is refused."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from pushsim.sim.cli import main
+from pushsim.sim.experiments.capability import capability
+from pushsim.sim.experiments.pushmap import Cell, make_map, swing_side_name, tasks_for
+from pushsim.sim.scenario import load_scenario
+
+SCENARIO = load_scenario("walk_in_place")
+SMALL = dict(directions=2, phases=("ss_start",), tol=2.0)
+
+
+def _cells(result) -> list[dict]:
+    return [{k: v for k, v in c.items() if k != "wall_time"} for c in result.cells]
+
+
+@pytest.fixture(scope="module")
+def lip_map(tmp_path_factory):
+    """A 4-direction LIP map at two phases."""
+    out = tmp_path_factory.mktemp("lipmap")
+    return make_map(SCENARIO, "lip", directions=4, phases=("ds", "ss_start"), tol=1.0,
+                    jobs=2, out=out)
+
+
+def test_forward_cell_agrees_with_capability(lip_map):
+    forward = lip_map.cell("ss_start", 0.0)
+    cap = capability("lip", (1.0, 0.0, 0.0), tol=1.0)
+    assert abs(forward["survived"] - cap.survived) <= 1.0
+    assert forward["name"] == "forward" and forward["status"] == "done"
+
+
+def test_no_lip_cell_exceeds_its_bound(lip_map):
+    for c in lip_map.cells:
+        bound = c["lip_bound"]
+        assert bound["no_step"] <= bound["one_step"] <= bound["steps"]
+        assert c["survived"] <= bound["steps"], c
+        # the planner steps: beyond what the ZMP alone can do, in every direction
+        assert c["survived"] > 0.5 * bound["no_step"], c
+    assert lip_map.meta["failed_cells"] == []
+
+
+def test_directions_are_named_against_the_swinging_foot():
+    assert swing_side_name(SCENARIO, 0.0) == "forward"
+    assert swing_side_name(SCENARIO, 90.0) == "toward the swing side (left)"  # left swings
+    assert swing_side_name(SCENARIO, 270.0) == "toward the stance side (right)"
+    right_first = SCENARIO.replace(gait={**SCENARIO.gait.model_dump(), "first_swing": "right"})
+    assert swing_side_name(right_first, 90.0) == "toward the stance side (left)"
+
+
+def test_tasks_keep_a_phase_together_when_workers_are_few():
+    cells = [Cell(p, a) for p in ("ds", "ss_mid") for a in (0.0, 90.0, 180.0, 270.0)]
+    assert tasks_for(cells, 2, ("ds", "ss_mid")) == [("ds", [0.0, 90.0, 180.0, 270.0]),
+                                                      ("ss_mid", [0.0, 90.0, 180.0, 270.0])]
+    assert len(tasks_for(cells, 8, ("ds", "ss_mid"))) == 8
+
+
+@pytest.fixture(scope="module")
+def small_local(tmp_path_factory):
+    return make_map(SCENARIO, "lip", jobs=2, out=tmp_path_factory.mktemp("local"), **SMALL)
+
+
+def test_ray_backend_gives_the_same_cells(small_local, tmp_path):
+    pytest.importorskip("ray")
+    on_ray = make_map(SCENARIO, "lip", jobs=2, backend="ray", out=tmp_path, **SMALL)
+    assert _cells(on_ray) == _cells(small_local)
+
+
+def test_an_interrupted_map_resumes_with_the_same_cells(small_local, tmp_path):
+    out = tmp_path / "map"
+    cmd = [sys.executable, "-m", "pushsim", "map", "--directions", "2", "--phases", "ss_start",
+           "--tol", "2", "--jobs", "1", "--out", str(out)]
+    proc = subprocess.Popen(cmd, start_new_session=True, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)
+    deadline = time.time() + 240
+    while time.time() < deadline and not list((out / "cells").glob("*.json")):
+        time.sleep(0.2)
+    os.killpg(proc.pid, signal.SIGKILL)  # the map and its workers, halfway
+    proc.wait()
+    assert len(list((out / "cells").glob("*.json"))) == 1 and not (out / "map.json").exists()
+    assert main(cmd[3:]) == 0  # run again: one cell from the cache, one computed
+    doc = json.loads((out / "map.json").read_text())
+    assert doc["cells_from_cache"] == 1
+    assert [{k: v for k, v in c.items() if k != "wall_time"} for c in doc["cells"]] == \
+        _cells(small_local)
+
+
+@pytest.mark.parametrize(("args", "message"), [
+    (["--phases", "ss_early"], "unknown phase 'ss_early'"),
+    (["--directions", "0"], "--directions: must be >= 1"),
+    (["--tol", "0"], "--tol: must be > 0"),
+    (["--jobs", "0"], "--jobs: must be >= 1"),
+    (["--backend", "ray", "--address", "127.0.0.1:1"], "cannot reach a Ray cluster"),
+])
+def test_bad_input_is_refused_and_nothing_written(args, message, tmp_path, capsys):
+    out = tmp_path / "out"
+    assert main(["map", *args, "--out", str(out)]) == 2
+    assert message in capsys.readouterr().err
+    assert not out.exists()
