@@ -272,10 +272,10 @@ def cmd_capability(args: argparse.Namespace) -> int:
             k: round(v / factor, 2) for k, v in zip(("no_step", "one_step", "steps"), lim,
                                                     strict=True)}
     _out.print(f"largest push survived: {cap.survived:.2f} N·s (Δv {cap.survived / cap.mass:.3f}"
-               f" m/s); fell at {cap.failed:.2f} N·s. LIP limits for a kick: no step "
-               f"{lim.no_step:.1f}, one 0.4 m step {lim.one_step:.1f}, 0.4 m steps "
-               f"{lim.steps:.1f} N·s" + ("" if factor is None else
-                                          f" (x{1 / factor:.3f} for a 50 ms half-sine push)"))
+               f" m/s); fell at {cap.failed:.2f} N·s. LIP bounds of this direction for a "
+               f"kick: footholds as planned {lim.no_step:.1f}, the next landing moved "
+               f"{lim.one_step:.1f}, every landing moved {lim.steps:.1f} N·s" +
+               ("" if factor is None else f" (x{1 / factor:.3f} for a 50 ms half-sine push)"))
     if args.json:
         Path(args.json).write_text(json.dumps(result, indent=2) + "\n")
     return EXIT_OK
@@ -372,21 +372,24 @@ def cmd_map(args: argparse.Namespace) -> int:
     with _cells_bar(f"{scenario.name} {args.model} map") as bar:
         result = make_map(model=args.model, out=out, progress=bar, **kw)
     paths = write_map(result, out, lip)
-    table = Table(title=f"{scenario.name} ({args.model}, {args.strategy}): largest 50 ms push "
-                  f"survived [N·s], step {result.meta['step']}; {result.meta['wall_time']:g} s")
+    table = Table(title=f"{scenario.name} ({args.model}, {args.strategy}), step "
+                  f"{result.meta['step']}: largest 50 ms push survived"
+                  f"{' (two-LIP model)' if lip is not None else ''} / LIP bound [N·s]; "
+                  f"{result.meta['wall_time']:g} s")
     table.add_column("direction")
     for ph in phases:
         table.add_column(ph, justify="right")
     for angle in sorted({c["angle"] for c in result.cells}):
-        row = [f"{angle:g}° " + next(c["name"] for c in result.cells if c["angle"] == angle)]
+        name = next(c["name"] for c in result.cells if c["angle"] == angle)
+        row = [f"{angle:g}° " + name.replace("toward the ", "").replace(" side", "")]
         for ph in phases:
             c = result.cell(ph, angle)
             if c is None or c.get("status") != "done":
                 row.append("[red]failed[/red]")
                 continue
             ref = lip.cell(ph, angle) if lip is not None else None
-            extra = f" / LIP {ref['survived']:.1f}" if ref and ref.get("survived") else ""
-            row.append(f"{c['survived']:.1f}{extra} (bound {c['lip_bound']['steps']:.1f})")
+            extra = f" ({ref['survived']:.1f})" if ref and ref.get("survived") else ""
+            row.append(f"{c['survived']:.1f}{extra} / {c['lip_bound']['steps']:.1f}")
         table.add_row(*row)
     _out.print(table)
     if result.meta["failed_cells"]:
@@ -402,8 +405,13 @@ class _cells_bar:
     """A rich progress bar over a map's cells (cells done, ETA)."""
 
     def __init__(self, title: str):
-        from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
-        from rich.progress import TimeRemainingColumn
+        from rich.progress import (
+            BarColumn,
+            MofNCompleteColumn,
+            Progress,
+            TextColumn,
+            TimeRemainingColumn,
+        )
 
         self._bar = Progress(TextColumn(title), BarColumn(), MofNCompleteColumn(),
                              TextColumn("cells"), TimeRemainingColumn(), console=_err,
@@ -598,7 +606,6 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--phases", default=None, metavar="P[,P...]",
                    help="any of ds, ss_start, ss_mid, ss_late (default all four)")
     p.add_argument("--tol", type=float, default=1.0, help="bisection bracket [N*s] (default 1)")
-    p.add_argument("--regimes", action="store_true", help=argparse.SUPPRESS)
     p.add_argument("--jobs", type=int, default=None, metavar="N",
                    help="workers (default: one per core)")
     p.add_argument("--backend", choices=("local", "ray"), default="local")

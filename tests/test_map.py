@@ -107,3 +107,11 @@ def test_bad_input_is_refused_and_nothing_written(args, message, tmp_path, capsy
     assert main(["map", *args, "--out", str(out)]) == 2
     assert message in capsys.readouterr().err
     assert not out.exists()
+
+
+def test_ray_backend_without_ray_names_the_extra(monkeypatch, tmp_path, capsys):
+    monkeypatch.setitem(sys.modules, "ray", None)  # as if not installed
+    out = tmp_path / "out"
+    assert main(["map", "--backend", "ray", "--out", str(out)]) == 2
+    assert 'pip install "pushsim[cluster]"' in capsys.readouterr().err
+    assert not out.exists()

@@ -12,7 +12,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import NamedTuple
 
-from pushsim.planner.limits import Limits, forward_push_limits
+from pushsim.planner.limits import Limits
 from pushsim.sim.model import MASS
 from pushsim.sim.scenario import Gait, PlannerOptions, Push, Scenario
 from pushsim.sim.strategy import Strategy
@@ -24,7 +24,7 @@ class Capability(NamedTuple):
     survived: float  # [N·s] largest impulse survived
     failed: float  # [N·s] smallest impulse that failed (bracket top)
     probes: list  # [(impulse, survived)]
-    limits: Limits  # physical limits of the LIP (planner.limits)
+    limits: Limits  # the LIP's kick bounds for this direction (direction_limits)
     mass: float
 
 
@@ -120,8 +120,6 @@ def capability(model: str = "lip", direction=(1.0, 0.0, 0.0), strategy: Strategy
 
     ``strategy``: the paper's ("full") or an ablation (:mod:`pushsim.sim.strategy`).
     """
-    from pushsim.sim.lip import LipParams
-
     run, mass = _runner(model, shadows=False, strategy=strategy)
     base, t_push = base_scenario(direction)
 
@@ -130,11 +128,25 @@ def capability(model: str = "lip", direction=(1.0, 0.0, 0.0), strategy: Strategy
 
     lo, hi, probes = bisect(survives, hi=120.0 if model == "lip" else 60.0, tol=tol,
                             progress=progress)
-    g = base.gait
-    params = LipParams()
-    limits = forward_push_limits(mass, params.omega, 0.14, 0.4, g.single_support_time,
-                                 g.step_time)
-    return Capability(lo, hi, probes, limits, mass)
+    return Capability(lo, hi, probes, direction_limits(base, t_push, direction), mass)
+
+
+def direction_limits(scenario: Scenario, t_push: float, direction) -> Limits:
+    """The LIP's kick bounds [N·s] of a push along ``direction`` at ``t_push``.
+
+    Forward from the start of single support walking in place these are the closed
+    forms of :func:`pushsim.planner.limits.forward_push_limits` with the planner's step
+    region; any other direction or phase, :func:`pushsim.planner.limits.gait_bounds`
+    from the state the two-LIP model walks into unpushed.
+    """
+    from pushsim.planner.limits import gait_bounds
+    from pushsim.sim.experiments.probe import LipSnapshot
+    from pushsim.sim.lip import LipParams
+
+    snap = LipSnapshot(scenario.replace(push=[]), "full", t_push)
+    xi0, feet, _ = snap.state()
+    return gait_bounds(MASS, LipParams().omega, snap.timing, t_push, feet, xi0,
+                       direction[:2])
 
 
 class Regimes(NamedTuple):

@@ -2,7 +2,8 @@
 
 * ``map_<phase>.png``: the map's largest survived push per direction, with the LIP
   model's map (when at hand) and the closed-form bounds (``steps`` solid, ``no_step``
-  dotted) in the same polar axes; 0 degrees is forward, 90 left.
+  dotted) in the same polar axes; 0 degrees is forward, 90 left. ``map_polar.png``:
+  all phases side by side.
 * ``map_ratio.png``: direction x phase heat map of survived / ``steps`` bound.
 """
 
@@ -21,46 +22,66 @@ def _closed(values: list[float], angles: list[float]) -> tuple[np.ndarray, np.nd
     return a, np.array([*values, values[0]], float)
 
 
+def _draw(ax, result, phase: str, lip=None, legend: bool = True) -> bool:
+    """One phase's polar plot into ``ax``; False if the map has no cell there."""
+    cells = [c for c in result.cells if c["phase"] == phase]
+    if not cells:
+        return False
+    angles = [c["angle"] for c in cells]
+
+    def line(values, **kw):
+        ax.plot(*_closed([np.nan if v is None else v for v in values], angles), **kw)
+
+    bounds = [c.get("lip_bound") or {} for c in cells]
+    line([b.get("steps") for b in bounds], color="0.2", lw=1.2, label="LIP bound, steps")
+    line([b.get("no_step") for b in bounds], color="0.5", lw=1.0, ls=":",
+         label="LIP bound, no step")
+    if lip is not None and lip is not result:
+        other = [lip.cell(phase, a) for a in angles]
+        line([None if o is None else o.get("survived") for o in other], color="tab:blue",
+             marker="o", ms=3, label="two-LIP model")
+    line([c.get("survived") for c in cells], color="tab:red", marker="o", ms=4,
+         label=f"{result.meta['model']} ({result.meta['strategy']})")
+    ax.set_theta_zero_location("N")  # forward up, left to the left
+    ax.set_theta_direction(1)
+    ax.set_title(PHASE_TITLE.get(phase, phase), fontsize=9)
+    ax.tick_params(labelsize=7)
+    if legend:
+        ax.legend(loc="lower center", bbox_to_anchor=(0.5, -0.35), fontsize=7, ncol=2)
+    return True
+
+
 def polar(result, out: Path, lip=None) -> list[Path]:
-    """One polar plot per phase; the paths."""
+    """``map_<phase>.png`` per phase and ``map_polar.png`` with all of them; the paths."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     paths = []
-    for phase in result.meta["phases"]:
-        cells = [c for c in result.cells if c["phase"] == phase]
-        if not cells:
-            continue
-        angles = [c["angle"] for c in cells]
+    phases = result.meta["phases"]
+    for phase in phases:
         fig = plt.figure(figsize=(5.2, 5.2))
         ax = fig.add_subplot(projection="polar")
-
-        def line(values, **kw):
-            vals = [np.nan if v is None else v for v in values]
-            ax.plot(*_closed(vals, angles), **kw)
-
-        bounds = [c.get("lip_bound") or {} for c in cells]
-        line([b.get("steps") for b in bounds], color="0.2", lw=1.2, label="LIP bound, steps")
-        line([b.get("no_step") for b in bounds], color="0.5", lw=1.0, ls=":",
-             label="LIP bound, no step")
-        if lip is not None and lip is not result:
-            other = [lip.cell(phase, a) for a in angles]
-            line([None if o is None else o.get("survived") for o in other], color="tab:blue",
-                 marker="o", ms=3, label="two-LIP model")
-        line([c.get("survived") for c in cells], color="tab:red", marker="o", ms=4,
-             label=f"{result.meta['model']} ({result.meta['strategy']})")
-        ax.set_theta_zero_location("N")  # forward up, left to the left
-        ax.set_theta_direction(1)
-        ax.set_title(f"{result.meta['scenario']}: {PHASE_TITLE.get(phase, phase)}\n"
-                     "largest 50 ms push survived [N·s]", fontsize=9)
-        ax.legend(loc="lower center", bbox_to_anchor=(0.5, -0.32), fontsize=7, ncol=2)
-        fig.tight_layout()
-        path = out / f"map_{phase}.png"
-        fig.savefig(path, dpi=100)
+        if _draw(ax, result, phase, lip):
+            fig.suptitle(f"{result.meta['scenario']}: largest 50 ms push survived [N·s]",
+                         fontsize=9)
+            fig.tight_layout()
+            paths.append(out / f"map_{phase}.png")
+            fig.savefig(paths[-1], dpi=100)
         plt.close(fig)
-        paths.append(path)
+    fig = plt.figure(figsize=(3.4 * len(phases), 4.3))
+    for k, phase in enumerate(phases):
+        ax = fig.add_subplot(1, len(phases), k + 1, projection="polar")
+        _draw(ax, result, phase, lip, legend=False)
+    handles, labels = fig.axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=len(labels), fontsize=8)
+    fig.suptitle(f"{result.meta['scenario']} ({result.meta['model']}): largest 50 ms push "
+                 "survived [N·s] by direction (0° forward, 90° left) and phase", fontsize=10)
+    fig.tight_layout(rect=(0, 0.07, 1, 0.95))
+    paths.append(out / "map_polar.png")
+    fig.savefig(paths[-1], dpi=90)
+    plt.close(fig)
     return paths
 
 

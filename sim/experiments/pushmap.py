@@ -14,10 +14,11 @@ planned), ``one_step`` (the next landing changed within the planner's region) an
 
 Work is split into tasks of one phase and some directions, so that a phase's
 snapshot is made once per task; a task reports each cell as it finishes. Finished
-cells are cached in ``OUT/cells/`` under a key of what decides them (code version,
-scenario, model, strategy, phase, angle, tolerance), so an interrupted map computes
-only what is missing when run again. A task whose worker dies is retried once; its
-cells then fail with the reason, and the map says which.
+cells are cached in ``OUT/cells/`` under a key of what decides them (the digest of
+the code that does, :func:`code_version`; scenario, model, strategy, phase, angle,
+tolerance), so an interrupted map computes only what is missing when run again. A
+task whose worker dies is retried once; its cells then fail with the reason, and the
+map says which.
 """
 
 from __future__ import annotations
@@ -94,16 +95,25 @@ def swing_side_name(scenario: Scenario, angle: float) -> str:
     return f"{side} ({'left' if left else 'right'})"
 
 
+# What a cell's result depends on: the planner, the stabilizer, the model, the plants and
+# the controller, and the map's probes and bisection; not the CLI, the API or the outputs.
+DECIDING = ("planner/*.py", "stabilizer/*.py", "models/e2dr/*.xml", "sim/*.py",
+            "sim/experiments/probe.py", "sim/experiments/pushmap.py",
+            "sim/experiments/capability.py")
+NOT_DECIDING = ("sim/cli.py", "sim/api.py")
+
+
 def code_version() -> str:
-    """A digest of pushsim's code and model: a cached cell is reused only by the same."""
+    """A digest of the code and model that decide a cell (``DECIDING``)."""
     from pushsim.sim.resources import PACKAGE_ROOT
 
     h = hashlib.sha256()
-    for folder in ("planner", "stabilizer", "sim", "models/e2dr"):
-        for p in sorted((PACKAGE_ROOT / folder).rglob("*")):
-            if p.suffix in (".py", ".xml"):
-                h.update(p.relative_to(PACKAGE_ROOT).as_posix().encode())
-                h.update(p.read_bytes())
+    files = {p for pattern in DECIDING for p in PACKAGE_ROOT.glob(pattern)}
+    for p in sorted(files):
+        rel = p.relative_to(PACKAGE_ROOT).as_posix()
+        if rel not in NOT_DECIDING:
+            h.update(rel.encode())
+            h.update(p.read_bytes())
     return h.hexdigest()[:16]
 
 
