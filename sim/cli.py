@@ -364,7 +364,7 @@ def cmd_map(args: argparse.Namespace) -> int:
         f"map_{args.model}_{args.strategy}"
     kw = dict(scenario=scenario, strategy=args.strategy, directions=args.directions,
               phases=phases, tol=args.tol, jobs=args.jobs, backend=args.backend,
-              address=args.address)
+              address=args.address, regimes=args.regimes)
     lip = None
     if args.model == "mujoco" and not args.no_lip:  # the LIP map beside it: seconds
         with _cells_bar(f"{scenario.name} two-LIP map") as bar:
@@ -606,6 +606,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--phases", default=None, metavar="P[,P...]",
                    help="any of ds, ss_start, ss_mid, ss_late (default all four)")
     p.add_argument("--tol", type=float, default=1.0, help="bisection bracket [N*s] (default 1)")
+    p.add_argument("--regimes", action="store_true",
+                   help="also bisect the none -> zmp and zmp -> footstep thresholds per cell")
     p.add_argument("--jobs", type=int, default=None, metavar="N",
                    help="workers (default: one per core)")
     p.add_argument("--backend", choices=("local", "ray"), default="local")

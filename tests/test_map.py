@@ -27,16 +27,17 @@ def _cells(result) -> list[dict]:
 
 @pytest.fixture(scope="module")
 def lip_map(tmp_path_factory):
-    """A 4-direction LIP map at two phases."""
+    """A 4-direction LIP map at two phases (tol 2 N*s, to keep CI short)."""
     out = tmp_path_factory.mktemp("lipmap")
-    return make_map(SCENARIO, "lip", directions=4, phases=("ds", "ss_start"), tol=1.0,
+    return make_map(SCENARIO, "lip", directions=4, phases=("ds", "ss_start"), tol=2.0,
                     jobs=2, out=out)
 
 
 def test_forward_cell_agrees_with_capability(lip_map):
+    """The map's probes (from a snapshot, stopped when settled) against full runs."""
     forward = lip_map.cell("ss_start", 0.0)
-    cap = capability("lip", (1.0, 0.0, 0.0), tol=1.0)
-    assert abs(forward["survived"] - cap.survived) <= 1.0
+    cap = capability("lip", (1.0, 0.0, 0.0), tol=2.0)
+    assert abs(forward["survived"] - cap.survived) <= 2.0
     assert forward["name"] == "forward" and forward["status"] == "done"
 
 
@@ -115,3 +116,16 @@ def test_ray_backend_without_ray_names_the_extra(monkeypatch, tmp_path, capsys):
     assert main(["map", "--backend", "ray", "--out", str(out)]) == 2
     assert 'pip install "pushsim[cluster]"' in capsys.readouterr().err
     assert not out.exists()
+
+
+def test_regimes_bracket_the_response_thresholds(tmp_path):
+    """The none -> zmp and zmp -> footstep thresholds of the forward cell, below its
+    capability, each bracket holding the response change."""
+    m = make_map(SCENARIO, "lip", directions=1, phases=("ss_start",), tol=2.0, jobs=1,
+                 out=tmp_path, regimes=True)
+    cell = m.cells[0]
+    zmp, step = cell["thresholds"]["none_to_zmp"], cell["thresholds"]["zmp_to_footstep"]
+    assert 0.0 < zmp[0] < zmp[1] <= step[0] < step[1] <= cell["survived"]
+    assert zmp[1] - zmp[0] <= 2.0 and step[1] - step[0] <= 2.0
+    seen = dict((j, r) for j, r in cell["threshold_probes"])
+    assert seen[zmp[1]] in ("zmp", "footstep") and seen[step[1]] == "footstep"

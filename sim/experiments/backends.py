@@ -35,20 +35,22 @@ class BackendError(RuntimeError):
 def _worker(args: tuple, q) -> list[dict]:
     from pushsim.sim.experiments.pushmap import run_task
 
-    scenario, model, strategy, phase, angles, tol = args
+    scenario, model, strategy, phase, angles, tol, regimes = args
     return run_task(scenario, model, strategy, phase, angles, tol,
-                    report=None if q is None else q.put)
+                    report=None if q is None else q.put, regimes=regimes)
 
 
 def run_tasks(tasks: list[Task], scenario: Scenario, model: str, strategy: str, tol: float,
               jobs: int, backend: str, address: str | None,
-              record: Callable[[dict], None]) -> list[tuple[Task, str]]:
+              record: Callable[[dict], None], regimes: bool = False
+              ) -> list[tuple[Task, str]]:
     """Run every task, calling ``record`` with each finished cell; the tasks that failed."""
     if not tasks:
         return []
+    extra = (tol, regimes)
     if backend == "ray":
-        return _ray(tasks, scenario, model, strategy, tol, jobs, address, record)
-    return _local(tasks, scenario, model, strategy, tol, jobs, record)
+        return _ray(tasks, scenario, model, strategy, extra, jobs, address, record)
+    return _local(tasks, scenario, model, strategy, extra, jobs, record)
 
 
 def _remaining(task: Task, seen: set) -> Task:
@@ -56,7 +58,7 @@ def _remaining(task: Task, seen: set) -> Task:
     return phase, [a for a in angles if (phase, a) not in seen]
 
 
-def _local(tasks, scenario, model, strategy, tol, jobs, record) -> list[tuple[Task, str]]:
+def _local(tasks, scenario, model, strategy, extra, jobs, record) -> list[tuple[Task, str]]:
     ctx = get_context("spawn")
     seen: set = set()
     failed: list[tuple[Task, str]] = []
@@ -78,7 +80,7 @@ def _local(tasks, scenario, model, strategy, tol, jobs, record) -> list[tuple[Ta
         while todo:
             broken: str | None = None
             with ProcessPoolExecutor(min(jobs, len(todo)), mp_context=ctx) as pool:
-                futures = {pool.submit(_worker, (scenario, model, strategy, *t, tol), q): i
+                futures = {pool.submit(_worker, (scenario, model, strategy, *t, *extra), q): i
                            for i, t in todo.items()}
                 pending = set(futures)
                 while pending:
@@ -126,6 +128,8 @@ def connect_ray(address: str | None, jobs: int):
     except ImportError:
         raise BackendError("--backend ray needs Ray: pip install \"pushsim[cluster]\" "
                            "(or pip install -e \".[cluster]\" in a checkout)") from None
+    if address and address != "auto":
+        _check_reachable(address)
     if not ray.is_initialized():
         try:
             if address:
@@ -138,20 +142,43 @@ def connect_ray(address: str | None, jobs: int):
     return ray
 
 
-def _ray(tasks, scenario, model, strategy, tol, jobs, address, record):
+def _check_reachable(address: str, timeout: float = 3.0) -> None:
+    """Fail fast on a cluster address nothing listens on (``ray.init`` retries for minutes).
+
+    Raises:
+        BackendError: No TCP connection to the address within ``timeout`` seconds.
+    """
+    import socket
+
+    hostport = address.split("://", 1)[-1]
+    host, _, port = hostport.rpartition(":")
+    try:
+        with socket.create_connection((host or "127.0.0.1", int(port)), timeout=timeout):
+            return
+    except (OSError, ValueError) as exc:
+        raise BackendError(f"--address {address}: cannot reach a Ray cluster there "
+                           f"({type(exc).__name__}: {exc})") from None
+
+
+def _ray(tasks, scenario, model, strategy, extra, jobs, address, record):
     ray = connect_ray(address, jobs)
-    remote = ray.remote(num_cpus=1, max_retries=RETRIES)(_worker)
-    refs = {remote.remote((scenario, model, strategy, *t, tol), None): t for t in tasks}
-    failed = []
-    pending = list(refs)
-    while pending:
-        finished, pending = ray.wait(pending, num_returns=1)
-        for ref in finished:
-            try:
-                cells = ray.get(ref)
-            except Exception as exc:  # noqa: BLE001 - a lost node or a cell's own error
-                failed.append((refs[ref], f"{type(exc).__name__}: {exc}"))
-                continue
-            for cell in cells:
-                record(cell)
-    return failed
+    try:
+        remote = ray.remote(num_cpus=1, max_retries=RETRIES)(_worker)
+        refs = {remote.remote((scenario, model, strategy, *t, *extra), None): t
+                for t in tasks}
+        failed = []
+        pending = list(refs)
+        while pending:
+            finished, pending = ray.wait(pending, num_returns=1)
+            for ref in finished:
+                try:
+                    cells = ray.get(ref)
+                except Exception as exc:  # noqa: BLE001 - a lost node or a cell's own error
+                    failed.append((refs[ref], f"{type(exc).__name__}: {exc}"))
+                    continue
+                for cell in cells:
+                    record(cell)
+        return failed
+    finally:
+        if not address:  # the local instance this map started
+            ray.shutdown()

@@ -105,6 +105,34 @@ class LipSnapshot:
             w.advance(out.virt, dt)
         return True
 
+    def respond(self, push: Push) -> str:
+        """The response class of ``push`` (:func:`pushsim.sim.outputs.summary.push_response`).
+
+        Measured against the snapshot's unpushed shadow, the two-LIP model's as in
+        ``run_lip`` (the controller driven with no virtual ZMP).
+        """
+        from pushsim.sim.lip import lip_fall
+        from pushsim.sim.walker import shadow
+        from pushsim.stabilizer.laws import lip_step, stabilize
+
+        t0, window = self.k0 * self.dt, 2.0 * self.timing.step_time
+        if getattr(self, "_shadow", None) is None:
+            self._shadow = shadow(self.walker.fork(), t0, window, self.dt)
+        w, act, dt = self.walker.fork(), self.act, self.dt
+        omega, mass = self.params.omega, self.params.mass
+        rec = []
+        for k in range(self.k0, self.k0 + int(round(window / dt))):
+            t = k * dt
+            p_ref = w.tick(t)
+            des, poly = w.des, w.polygon()
+            out = stabilize(self.gains, des.x - act.x, des.v - act.v, p_ref, poly)
+            rec.append((t, p_ref, out.virt))
+            if lip_fall(act, poly, self.opts) is not None:
+                break
+            act = lip_step(act, out.modified, dt, omega, np.array(push.force(t)[:2]) / mass)
+            w.advance(out.virt, dt)
+        return _classify(rec, w.plans, self._shadow, push, self.timing.step_time)
+
     def close(self) -> None:
         """Nothing to release."""
 
@@ -164,9 +192,49 @@ class RobotSnapshot:
         finally:
             ctl.client.close()
 
+    def respond(self, push: Push) -> str:
+        """The response class of ``push``.
+
+        Measured against the snapshot's unpushed shadow: the whole run continued without
+        the push, as the robot's runs measure responses.
+        """
+        from pushsim.sim.wholebody import _fall, _shadow, copy_run, physics
+
+        model, dt = self.model, self.dt
+        t0, window = self.k0 * dt, 2.0 * self.timing.step_time
+        if getattr(self, "_shadow", None) is None:
+            self._shadow = _shadow(self.ctl, model, self.data, t0, window, dt)
+        ctl, data = copy_run(self.ctl, model, self.data)
+        body = [model.body(push.body).id]
+        rec = []
+        try:
+            for k in range(self.k0, self.k0 + int(round(window / dt))):
+                t = k * dt
+                out = ctl.step(t, data, dt)
+                rec.append((t, out["p_ref"], out["virt"]))
+                if _fall(model, data) is not None:
+                    break
+                physics(model, data, (push,), body)
+        finally:
+            ctl.client.close()
+        return _classify(rec, ctl.walker.plans, self._shadow, push, self.timing.step_time)
+
     def close(self) -> None:
         """Stop the snapshot's planner process."""
         self.ctl.client.close()
+
+
+def _classify(rec: list, plans: list, shadow: tuple, push: Push, step_time: float) -> str:
+    """push_response on the probe's own records."""
+    from types import SimpleNamespace
+
+    from pushsim.sim.outputs.summary import push_response
+
+    trace = SimpleNamespace(t=np.array([r[0] for r in rec]),
+                            p_ref=np.array([r[1] for r in rec]),
+                            virt=np.array([r[2] for r in rec]), plans=plans,
+                            shadows={0: shadow})
+    return push_response(trace, 0, push, step_time)["response"]
 
 
 def snapshot(model: str, scenario: Scenario, strategy: Strategy, t_push: float):

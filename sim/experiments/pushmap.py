@@ -118,17 +118,54 @@ def code_version() -> str:
 
 
 def cell_key(version: str, scenario: Scenario, model: str, strategy: str, cell: Cell,
-             tol: float) -> str:
+             tol: float, regimes: bool = False) -> str:
     """The cache key of a cell: what decides its result."""
     text = json.dumps([version, scenario.model_dump(mode="json"), model, strategy,
-                       cell.phase, round(cell.angle, 9), tol], sort_keys=True)
+                       cell.phase, round(cell.angle, 9), tol] + (["regimes"] if regimes else []),
+                      sort_keys=True)
     return hashlib.sha256(text.encode()).hexdigest()[:24]
 
 
+def thresholds(respond: Callable[[float], str], survived: float, tol: float
+               ) -> tuple[dict, list]:
+    """The none -> zmp and zmp -> footstep thresholds [N·s] below ``survived``, bisected.
+
+    Each is a bracket [largest below, smallest at or above], or None when the level is
+    not reached by the largest survived push.
+    """
+    rank = {"none": 0, "zmp": 1, "footstep": 2}
+    probes: list = []
+    seen: dict[float, int] = {}
+
+    def level(j: float) -> int:
+        if j not in seen:
+            r = respond(j)
+            probes.append([round(j, 4), r])
+            seen[j] = rank[r]
+        return seen[j]
+
+    out: dict = {}
+    lo = 0.0
+    for name, want in (("none_to_zmp", 1), ("zmp_to_footstep", 2)):
+        if survived <= 0.0 or level(survived) < want:
+            out[name] = None
+            continue
+        a, b = lo, survived
+        while b - a > tol:
+            mid = 0.5 * (a + b)
+            a, b = (a, mid) if level(mid) >= want else (mid, b)
+        out[name] = [round(a, 4), round(b, 4)]
+        lo = a
+    return out, probes
+
+
 def run_task(scenario: Scenario, model: str, strategy: str, phase: str,
-             angles: list[float], tol: float, report: Callable[[dict], None] | None = None
-             ) -> list[dict]:
-    """One task: the phase's snapshot, then each direction's bisection (cell dicts)."""
+             angles: list[float], tol: float, report: Callable[[dict], None] | None = None,
+             regimes: bool = False) -> list[dict]:
+    """One task: the phase's snapshot, then each direction's bisection (cell dicts).
+
+    With ``regimes``, also the response thresholds below the capability (:func:`thresholds`).
+    """
     from pushsim.planner.limits import gait_bounds, half_sine_factor
     from pushsim.sim.model import MASS
 
@@ -171,6 +208,14 @@ def run_task(scenario: Scenario, model: str, strategy: str, phase: str,
                     "wall_time": round(time.perf_counter() - cell0 +
                                        (snap_s if not out else 0.0), 3),
                     "status": "done"}
+            if regimes:
+                def respond(j: float, direction=direction) -> str:
+                    return snap.respond(Push(t=t_push, impulse=j, duration=PUSH_DURATION,
+                                             direction=direction))
+
+                cell["thresholds"], cell["threshold_probes"] = thresholds(respond, lo, tol)
+                cell["wall_time"] = round(time.perf_counter() - cell0 +
+                                          (snap_s if not out else 0.0), 3)
             out.append(cell)
             if report is not None:
                 report(cell)
@@ -217,8 +262,8 @@ def angles_of(n: int) -> list[float]:
 def make_map(scenario: Scenario, model: str = "lip", strategy: str = "full",
              directions: int = 8, phases: tuple[str, ...] = PHASES, tol: float = 1.0,
              jobs: int | None = None, backend: str = "local", address: str | None = None,
-             out: Path | None = None, progress: Callable[[int, int], None] | None = None
-             ) -> MapResult:
+             out: Path | None = None, progress: Callable[[int, int], None] | None = None,
+             regimes: bool = False) -> MapResult:
     """Every cell of the map, from the cache where it has them (module docstring)."""
     from pushsim.sim.experiments.backends import run_tasks
 
@@ -230,7 +275,7 @@ def make_map(scenario: Scenario, model: str = "lip", strategy: str = "full",
     if cache is not None:
         cache.mkdir(parents=True, exist_ok=True)
     done: dict[Cell, dict] = {}
-    keys = {c: cell_key(version, scenario, model, strategy, c, tol) for c in cells}
+    keys = {c: cell_key(version, scenario, model, strategy, c, tol, regimes) for c in cells}
     for c in cells:
         path = None if cache is None else cache / f"{keys[c]}.json"
         if path is not None and path.is_file():
@@ -252,7 +297,7 @@ def make_map(scenario: Scenario, model: str = "lip", strategy: str = "full",
     missing = [c for c in cells if c not in done]
     tasks = tasks_for(missing, jobs, phases)
     failures = run_tasks(tasks, scenario, model, strategy, tol, jobs, backend, address,
-                         record)
+                         record, regimes)
     for (phase, angles), reason in failures:
         for a in angles:
             if Cell(phase, a) not in done:
@@ -260,7 +305,7 @@ def make_map(scenario: Scenario, model: str = "lip", strategy: str = "full",
                         "status": "failed", "reason": reason})
     ordered = [done[c] for c in cells]
     meta = {"scenario": scenario.name, "model": model, "strategy": strategy,
-            "directions": directions, "phases": list(phases), "tol": tol,
+            "directions": directions, "phases": list(phases), "tol": tol, "regimes": regimes,
             "push": {"profile": "half sine", "duration": PUSH_DURATION, "body": "torso"},
             "step": push_step(scenario), "code_version": version, "backend": backend,
             "jobs": jobs, "cells_from_cache": cached,
