@@ -129,3 +129,17 @@ def test_regimes_bracket_the_response_thresholds(tmp_path):
     assert zmp[1] - zmp[0] <= 2.0 and step[1] - step[0] <= 2.0
     seen = dict((j, r) for j, r in cell["threshold_probes"])
     assert seen[zmp[1]] in ("zmp", "footstep") and seen[step[1]] == "footstep"
+
+
+def test_a_task_whose_worker_dies_is_retried_once_then_marked_failed(small_local, tmp_path,
+                                                                     monkeypatch):
+    from pushsim.sim.experiments.backends import FAULT_ENV
+
+    monkeypatch.setenv(FAULT_ENV, f"once:{tmp_path / 'died'}")  # the first worker dies
+    retried = make_map(SCENARIO, "lip", jobs=1, out=tmp_path / "a", **SMALL)
+    assert (tmp_path / "died").exists() and retried.meta["failed_cells"] == []
+    assert _cells(retried) == _cells(small_local)
+    monkeypatch.setenv(FAULT_ENV, "always")  # every worker dies: after one retry, failed
+    failed = make_map(SCENARIO, "lip", jobs=1, out=tmp_path / "b", **SMALL)
+    assert failed.meta["failed_cells"] == [["ss_start", 0.0], ["ss_start", 180.0]]
+    assert all(c["status"] == "failed" and "worker died" in c["reason"] for c in failed.cells)

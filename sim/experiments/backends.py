@@ -16,11 +16,13 @@ with the cells it had not reported; a second failure is returned with its reason
 
 from __future__ import annotations
 
+import os
 import queue as queue_mod
 from collections.abc import Callable
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from multiprocessing import get_context
+from pathlib import Path
 
 from pushsim.sim.scenario import Scenario
 
@@ -32,9 +34,27 @@ class BackendError(RuntimeError):
     """The backend cannot run here (Ray missing, or its cluster unreachable)."""
 
 
+FAULT_ENV = "PUSHSIM_MAP_FAULT"  # fault injection for tests: "always", or "once:<marker file>"
+
+
+def _inject_fault() -> None:
+    """Die like a killed worker when ``PUSHSIM_MAP_FAULT`` asks (tests of the retry)."""
+    fault = os.environ.get(FAULT_ENV, "")
+    if fault == "always":
+        os._exit(70)
+    if fault.startswith("once:"):
+        marker = Path(fault[len("once:"):])
+        try:
+            marker.touch(exist_ok=False)
+        except FileExistsError:
+            return
+        os._exit(70)
+
+
 def _worker(args: tuple, q) -> list[dict]:
     from pushsim.sim.experiments.pushmap import run_task
 
+    _inject_fault()
     scenario, model, strategy, phase, angles, tol, regimes = args
     return run_task(scenario, model, strategy, phase, angles, tol,
                     report=None if q is None else q.put, regimes=regimes)
