@@ -9,12 +9,14 @@ and deterministic, so a probe's verdict does not depend on what ran before it.
 
 A probe stops as soon as it is decided:
 
-* it **fell** (the plant's own fall criterion), or
-* it **settled**: from ``SETTLE_STEPS`` steps after the push ended, for the last
-  ``SETTLE_WINDOW`` seconds the virtual ZMP stayed below ``SETTLE_VIRT`` (the desired
-  model no longer absorbs anything the feet cannot do) and the true DCM stayed within
-  ``SETTLE_XI`` of the desired model's (the robot tracks its plan again; walking
-  unpushed its error is at most 1.7 cm on the spot and 2.6 cm at 0.3 m/s), or
+* it **fell** (the plant's own fall criterion; on the LIP also as soon as its DCM has
+  left the capture region, from which it cannot be brought back), or
+* it **settled**: from ``SETTLE_STEPS`` steps after the push ended (on the two-LIP
+  model, ``LIP_SETTLE_STEPS``), for the last ``SETTLE_WINDOW`` seconds the virtual
+  ZMP stayed below ``SETTLE_VIRT`` (the desired model no longer absorbs anything the
+  feet cannot do) and the true DCM stayed within ``SETTLE_XI`` of the desired model's
+  (the robot tracks its plan again; walking unpushed its error is at most 1.7 cm on
+  the spot and 2.6 cm at 0.3 m/s); on the LIP its re-plans solved too, or
 * it reached ``AFTER`` seconds after the push: then it survived if it did not fall.
 """
 
@@ -31,6 +33,18 @@ from pushsim.sim.strategy import Strategy
 PUSH_DURATION = 0.05  # [s] the maps' half-sine pushes
 AFTER = 4.0  # [s] the longest a probe runs after its push
 SETTLE_STEPS = 2
+# The two-LIP model has no model error: once its virtual ZMP is back to zero, its DCM on the
+# desired model's and its plans solved, it walks a feasible plan, so it has settled as soon
+# as the window after the push shows it (checked against full runs: the same verdicts at
+# and 0.3 N*s around each threshold of an 8-direction map).
+LIP_SETTLE_STEPS = 0
+# ... and on the LIP a probe has fallen as soon as its DCM leaves the capture region of the
+# gait from now (pushsim.planner.limits.capture_region, with every landing free to change
+# in the planner's region): no ZMP and no step can bring it back, and it diverges past the
+# fall criterion within the probe (1 mm outside grows to 0.5 m in 1.9 s). Checked every
+# CAPTURE_CHECK [s] from the push's end (3.8 ms a check), CAPTURE_MARGIN [m] beyond it.
+CAPTURE_CHECK = 0.1
+CAPTURE_MARGIN = 0.002
 SETTLE_WINDOW = 0.25  # [s]
 SETTLE_VIRT = 0.002  # [m]
 SETTLE_XI = 0.04  # [m]
@@ -85,12 +99,15 @@ class LipSnapshot:
 
     def probe(self, push: Push) -> bool:
         """Whether the LIP survives ``push`` from this snapshot."""
+        from pushsim.planner.limits import capture_region, gait_pieces
+        from pushsim.planner.support import distance_outside
         from pushsim.sim.lip import lip_fall
         from pushsim.stabilizer.laws import lip_step, stabilize
 
         w, act, dt = self.walker.fork(), self.act, self.dt
         omega, mass = self.params.omega, self.params.mass
-        settle = _Settle(push.t + push.duration + SETTLE_STEPS * self.timing.step_time, dt)
+        check = push.t + push.duration
+        settle = _Settle(push.t + push.duration + LIP_SETTLE_STEPS * self.timing.step_time, dt)
         for k in range(self.k0, self.k0 + int(round((AFTER + push.duration) / dt))):
             t = k * dt
             p_ref = w.tick(t)
@@ -98,7 +115,16 @@ class LipSnapshot:
             out = stabilize(self.gains, des.x - act.x, des.v - act.v, p_ref, poly)
             if lip_fall(act, poly, self.opts) is not None:
                 return False
-            if settle.update(t, out.virt, act.dcm(omega) - des.dcm(omega)):
+            if t >= check:  # decided early: no ZMP and no landing can capture it any more
+                check = t + CAPTURE_CHECK
+                supports, changes = gait_pieces(self.timing, t, w.feet, self.opts.sole,
+                                                self.opts.max_reach, self.opts.min_lateral)
+                region = capture_region(omega, supports, changes)
+                if distance_outside(act.dcm(omega), region) > CAPTURE_MARGIN:
+                    return False
+            solved = bool(w.replans) and w.replans[-1].status == "solved"
+            if settle.update(t, out.virt if solved else np.full(2, np.inf),
+                             act.dcm(omega) - des.dcm(omega)):
                 return True
             f = push.force(t)
             act = lip_step(act, out.modified, dt, omega, np.array(f[:2]) / mass)
