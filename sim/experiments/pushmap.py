@@ -167,6 +167,7 @@ def run_task(scenario: Scenario, model: str, strategy: str, phase: str,
     With ``regimes``, also the response thresholds below the capability (:func:`thresholds`).
     """
     from pushsim.planner.limits import gait_bounds, half_sine_factor
+    from pushsim.sim.lip import LipParams
     from pushsim.sim.model import MASS
 
     sc = probe_scenario(scenario)
@@ -176,7 +177,7 @@ def run_task(scenario: Scenario, model: str, strategy: str, phase: str,
     snap = snapshot(model, sc, strategy, t_push)
     snap_s = time.perf_counter() - wall0
     xi0, feet, heading = snap.state()
-    omega = math.sqrt(9.81 / 0.871)
+    omega = LipParams().omega  # the bounds are the two-LIP model's
     factor = half_sine_factor(PUSH_DURATION, omega)
     ratio = GUESS[model]
     out = []
