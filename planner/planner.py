@@ -68,7 +68,7 @@ class Options(NamedTuple):
     horizon_steps: int = 2
     mu: float = 1.0e3
     epsilon: float = 1.0e3
-    solver: str = "osqp"
+    solver: str = "daqp"
     subdivisions: int = 2
     freeze: float = 0.05  # [s] landing fixed this close to touch-down
     sole: Sole = Sole()
@@ -414,7 +414,7 @@ class Planner:
         skey = (pkey, mkey) if cached is not None else pkey
         if not mats.consistent:
             return Solution(False, None, "ZMP state outside its support region", 0, 0.0), mats
-        x0 = self._guess(prob, pkey, mats)
+        x0 = self._guess(prob, pkey, mats) if backend.primal_guess else None
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # the status is returned and counted instead
             y0 = self._duals[1] if self._duals[0] == pkey else None  # same rows as 10 ms ago

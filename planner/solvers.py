@@ -1,10 +1,11 @@
 """QP solver backends behind one interface (qpsolvers' shape: a Solution that says if it found).
 
-OSQP is the default: set up once per problem structure (one solver kept per structure:
-the horizon alternates between a few), then updated (P, A values, q, l, u)
-and warm-started; polishing gives the exact active set, so an unused footstep change is
-exactly zero. DAQP (a dual active-set solver, installed with mink) is offered for
-comparison. The status is read at every solve; a solve that is not "solved" is reported
+DAQP (a dual active-set solver) is the default: one workspace per problem structure,
+updated and warm-started from its last active set, it solves a re-plan in one iteration
+at the median and proves a pushed QP infeasible in a few, and its solution is exact (an
+unused footstep change is exactly zero). OSQP (ADMM) is kept for comparison: set up once
+per structure, then updated (P, A values, q, l, u) and warm-started; polishing recovers
+the exact active set. The status is read at every solve; a solve that is not "solved" is reported
 as not found, with the solver's own status text, for the caller's documented fallback.
 """
 
@@ -14,6 +15,7 @@ import time
 import warnings
 from typing import NamedTuple, Protocol
 
+import daqp
 import numpy as np
 import osqp
 from scipy import sparse
@@ -39,6 +41,7 @@ class Backend(Protocol):
     """A QP solver: ``solve`` never raises on a failed solve, it says so in the Solution."""
 
     name: str
+    primal_guess: bool  # whether solve uses x0 (else the caller need not compute one)
 
     def solve(self, mats: Matrices, key: object, pattern: tuple[np.ndarray, np.ndarray],
               x0: np.ndarray | None = None, same_matrices: bool = False,
@@ -68,6 +71,7 @@ class OsqpBackend:
     """OSQP with a fixed sparsity pattern per structure, warm-started between re-plans."""
 
     name = "osqp"
+    primal_guess = True
 
     def __init__(self, eps: float = 1e-3, max_iter: int = 4000, polish: bool = True,
                  refine_eps: float = 1e-4):
@@ -119,26 +123,48 @@ class OsqpBackend:
 
 
 class DaqpBackend:
-    """DAQP on the dense problem (no structure to keep)."""
+    """DAQP (dual active set) on the dense problem, one workspace per structure, warm-started.
+
+    A structure's workspace is set up once and then updated: DAQP keeps the working set
+    of its last solve, so a re-plan 10 ms after the last starts from its active set
+    (typically 0-3 iterations). A primal guess is not used: the active set is the better
+    start. It detects infeasibility in as many iterations as it solves, where OSQP needs
+    hundreds, so a pushed re-plan whose strict QP has no solution costs little.
+    """
 
     name = "daqp"
+    primal_guess = False
+    BIG = 1e20  # an infinite bound
+
+    def __init__(self):
+        self._models: dict[object, tuple[object, np.ndarray]] = {}
 
     def solve(self, mats: Matrices, key: object, pattern: tuple[np.ndarray, np.ndarray],
               x0: np.ndarray | None = None, same_matrices: bool = False,
               y0: np.ndarray | None = None) -> Solution:
-        """See :class:`Backend` (DAQP has no structure to keep; key and pattern unused)."""
-        from ctypes import c_int
-
-        import daqp
-
-        del key, pattern, x0, same_matrices, y0
-        big = 1e20
-        lower = np.where(np.isfinite(mats.l), mats.l, -big)
-        upper = np.where(np.isfinite(mats.u), mats.u, big)
-        sense = np.where(lower == upper, 5, 0).astype(c_int)  # 5: equality (immutable)
+        """See :class:`Backend` (pattern, x0 and y0 unused: the workspace keeps its active set)."""
+        del pattern, x0, y0
+        lower = np.where(np.isfinite(mats.l), mats.l, -self.BIG)
+        upper = np.where(np.isfinite(mats.u), mats.u, self.BIG)
+        equal = lower == upper
         t0 = time.perf_counter()
-        x, _, exitflag, info = daqp.solve(mats.P + 1e-9 * np.eye(len(mats.q)), mats.q,
-                                          mats.A, upper, lower, sense)
+        entry = self._models.get(key) if key is not None else None
+        if entry is None or not np.array_equal(entry[1], equal):
+            model = daqp.Model()
+            model.setup(mats.P + 1e-9 * np.eye(len(mats.q)), mats.q, mats.A, upper, lower,
+                        np.where(equal, 5, 0).astype(np.intc))
+            if key is not None:
+                self._models[key] = (model, equal)
+                if len(self._models) > MAX_SOLVERS:
+                    self._models.pop(next(iter(self._models)))
+        else:
+            model = entry[0]
+            if same_matrices:
+                model.update(f=mats.q, bupper=upper, blower=lower)
+            else:
+                model.update(H=mats.P + 1e-9 * np.eye(len(mats.q)), f=mats.q, A=mats.A,
+                             bupper=upper, blower=lower)
+        x, _, exitflag, info = model.solve()
         ms = 1e3 * (time.perf_counter() - t0)
         found = exitflag >= 1
         if not found:
@@ -148,9 +174,9 @@ class DaqpBackend:
 
 
 def make_backend(name: str) -> Backend:
-    """Backend by name: "osqp" (default) or "daqp"."""
+    """Backend by name: "daqp" (default) or "osqp"."""
     if name == "osqp":
         return OsqpBackend()
     if name == "daqp":
         return DaqpBackend()
-    raise ValueError(f"unknown QP solver {name!r} (choose osqp or daqp)")
+    raise ValueError(f"unknown QP solver {name!r} (choose daqp or osqp)")

@@ -623,7 +623,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("bench", help="benchmarks")
     bench = p.add_subparsers(dest="what", required=True, metavar="WHAT")
     p = bench.add_parser("planner", help="re-plan timing (>= 1000 re-plans, pushes)")
-    p.add_argument("--solver", choices=("osqp", "daqp"), default="osqp")
+    p.add_argument("--solver", choices=("osqp", "daqp"), default="daqp")
     p.add_argument("--json", metavar="PATH", help="also write the result as JSON")
     p.set_defaults(func=cmd_bench)
     return parser

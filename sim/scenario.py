@@ -155,7 +155,7 @@ class PlannerOptions(_Frozen):
     horizon_steps: Annotated[int, Field(ge=1, le=6)] = 2
     mu: PositiveFloat = 1.0e3
     epsilon: Annotated[float, Field(ge=0.0)] = 1.0e3
-    solver: Literal["osqp", "daqp"] = "osqp"
+    solver: Literal["osqp", "daqp"] = "daqp"
 
 
 class Push(_Frozen):

@@ -1,8 +1,12 @@
-"""The namespace move changed no behaviour: a lockstep run gives the summary.json the code
-before the move wrote (tests/data/regression.<model>.summary.json), wall-clock fields aside.
+"""No change moves behaviour unnoticed: a lockstep run gives the reference summary.json
+(tests/data/regression.<model>.summary.json), wall-clock fields aside.
 
-If a later change is meant to change behaviour, rewrite the reference files from a run of
-tests/data/regression.toml and say in the commit what moved and why.
+The references were written before the namespace move (which changed nothing), and
+rewritten when the planner's default QP solver became DAQP (exact active set: the
+LIP's 20 N*s push no longer moves its footstep by 0.2 mm of OSQP tolerance; the robot's
+footstep changes moved by at most 4 mm). If a later change is meant to change behaviour,
+rewrite them from a run of tests/data/regression.toml and say in the commit what moved
+and why.
 """
 
 from __future__ import annotations
@@ -28,7 +32,7 @@ def _without_wall_clock(x):
 
 
 @pytest.mark.parametrize("model", ["lip", "mujoco"])
-def test_summary_is_what_the_code_before_the_move_wrote(model, tmp_path):
+def test_summary_is_the_reference(model, tmp_path):
     result = pushsim.run(DATA / "regression.toml", model=model, log=False, out=tmp_path)
     got = json.loads((tmp_path / "summary.json").read_text())
     want = json.loads((DATA / f"regression.{model}.summary.json").read_text())

@@ -20,7 +20,7 @@ from pushsim.sim.scenario import Gait, PlannerOptions, Push, Scenario
 BENCH_IMPULSES = (5.0, 10.0, 15.0, 20.0, 25.0, 30.0, 35.0, 40.0, 45.0)  # [N·s]
 
 
-def bench_scenario(solver: str = "osqp") -> Scenario:
+def bench_scenario(solver: str = "daqp") -> Scenario:
     """44 steps in place with the nine pushes of BENCH_IMPULSES."""
     gait = Gait(steps=44)
     pushes = tuple(Push(t=gait.step_start(4 * (i + 1)) + gait.double_support_time, impulse=j)
@@ -29,7 +29,7 @@ def bench_scenario(solver: str = "osqp") -> Scenario:
                     planner=PlannerOptions(solver=solver), push=pushes)
 
 
-def bench_planner(solver: str = "osqp", progress=None) -> dict:
+def bench_planner(solver: str = "daqp", progress=None) -> dict:
     """Run the benchmark; the dict has DESIGN.md's keys plus iterations and machine facts."""
     result = run_lip(bench_scenario(solver), progress=progress)
     rp = result.trace.replans
