@@ -21,6 +21,7 @@ from rich.table import Table
 from rich.text import Text
 
 from pushsim.sim.model import MASS, ModelNotFoundError, model_info
+from pushsim.sim.outputs.fall import why_lines
 from pushsim.sim.resources import DEFAULT_SCENARIO
 from pushsim.sim.scenario import Scenario, ScenarioError, load_scenario
 from pushsim.sim.strategy import STRATEGIES
@@ -221,6 +222,8 @@ def _report(summary: dict, out: Path, figures: list[Path]) -> None:
                           "-" if change is None else f"{1e3 * change[0]:.0f},{1e3 * change[1]:.0f}",
                           "yes" if p["survived"] else "[red]no[/red]")
         _out.print(table)
+    for line in why_lines(summary.get("fall_analysis")):
+        _out.print(line, highlight=False, markup=False)
     exp = summary["expectations"]
     if exp["held"]:
         _out.print("expectations: held")

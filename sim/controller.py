@@ -102,6 +102,9 @@ class Controller:
         self.stabilizer_on, self.compliance_on = stabilizer_on, compliance_on
         self.landing_error: list[float] = []
         self.tick_ms: list[float] = []
+        # the swing's demand this tick: (peak speed, peak acceleration, landing-stance
+        # distance) of the horizontal motion still to go; nan when no foot swings
+        self.swing_demand = (math.nan, math.nan, math.nan)
 
     def step(self, t: float, data: mujoco.MjData, dt: float) -> dict:
         """One control tick at time t; sets ``data.ctrl``; returns what it decided."""
@@ -158,6 +161,7 @@ class Controller:
             both = (walker.feet[LEFT].xy, walker.feet[RIGHT].xy) if ph.kind == "ds" else None
             lift = self.force_diff.update(both, p_mod, r.left.force_z, r.right.force_z, dt)
         targets = {}
+        self.swing_demand = (math.nan, math.nan, math.nan)
         for side in (LEFT, RIGHT):
             foot = walker.feet[side]
             wrench = r.left if side == LEFT else r.right
@@ -167,6 +171,9 @@ class Controller:
                     self.swing_step = ph.step
                 goal = walker.plan.landing(ph.step) or foot
                 xyyaw, z = self.swing.step(t, np.array([goal.x, goal.y, goal.yaw]), dt)
+                speed, acc = self.swing.demand(t + dt, np.array([goal.x, goal.y]))
+                self.swing_demand = (speed, acc, float(np.hypot(goal.x - walker.feet[-side].x,
+                                                                goal.y - walker.feet[-side].y)))
                 self.compliance.update(side, wrench, None, dt)
                 targets[SIDE_NAME[side]] = (np.array([xyyaw[0], xyyaw[1], z]), xyyaw[2],
                                             0.0, 0.0)

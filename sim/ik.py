@@ -56,6 +56,10 @@ class WholeBodyIK:
                        mink.VelocityLimit(self.model, speeds)]
         data = self.cfg.data
         self.com_height = float(data.subtree_com[1][2])
+        self._sites = {s: self.model.site(f"{s}_sole_site").id for s in ("left", "right")}
+        # after each solve: how far the reference misses its targets [m] (CoM in x, y;
+        # each sole's position), the IK's own tracking error
+        self.errors = {"com": 0.0, "left": 0.0, "right": 0.0}
 
     def com_position(self) -> np.ndarray:
         """CoM of the IK's reference configuration [m], (3,)."""
@@ -73,6 +77,10 @@ class WholeBodyIK:
         vel = mink.solve_ik(self.cfg, self.tasks, dt, self.solver, damping=1e-3,
                             limits=self.limits)
         self.cfg.integrate_inplace(vel, dt)
+        data = self.cfg.data
+        self.errors = {"com": float(np.hypot(*(data.subtree_com[1][:2] - com_xy[:2]))),
+                       **{side: float(np.linalg.norm(data.site_xpos[self._sites[side]] - pos))
+                          for side, (pos, *_r) in feet.items()}}
         return self.cfg.q.copy()
 
     def joint_targets(self) -> np.ndarray:

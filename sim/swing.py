@@ -25,12 +25,22 @@ class SwingParams(NamedTuple):
     move_end: float = 0.95  # fraction at which it is above its landing point
 
 
-def quintic_step(p: np.ndarray, v: np.ndarray, a: np.ndarray, target: np.ndarray,
-                 remaining: float, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Advance (p, v, a) by dt along the quintic reaching ``target`` at rest after ``remaining``."""
-    if remaining <= dt:
-        return target.copy(), np.zeros_like(v), np.zeros_like(a)
-    T = remaining
+class SwingLimits(NamedTuple):
+    """What the leg can do with its foot, from the robot model (a test recomputes them).
+
+    ``max_speed``: the IK's joint speed limit (8 rad/s) at the hip pitch, times the
+    hip-to-sole distance at the home pose (0.82 m). ``max_acc``: the hip pitch's torque
+    limit (300 N·m) over the leg's inertia about that axis (2.82 kg·m², 13.5 kg), times
+    the same lever, gravity and the other joints aside. Both are upper bounds of one
+    joint's reach: a landing that needs more cannot be made.
+    """
+
+    max_speed: float = 6.56  # [m/s]
+    max_acc: float = 87.4  # [m/s²]
+
+
+def _quintic(p: np.ndarray, v: np.ndarray, a: np.ndarray, target: np.ndarray, T: float):
+    """Coefficients c0..c5 of the quintic from (p, v, a) to ``target`` at rest after T."""
     # p(s) = c0 + c1 s + c2 s^2 + c3 s^3 + c4 s^4 + c5 s^5 with end conditions at T
     c0, c1, c2 = p, v, a / 2.0
     d = target - (c0 + c1 * T + c2 * T**2)
@@ -39,6 +49,35 @@ def quintic_step(p: np.ndarray, v: np.ndarray, a: np.ndarray, target: np.ndarray
     c3 = (10 * d - 4 * dv * T + 0.5 * da * T**2) / T**3
     c4 = (-15 * d + 7 * dv * T - da * T**2) / T**4
     c5 = (6 * d - 3 * dv * T + 0.5 * da * T**2) / T**5
+    return c0, c1, c2, c3, c4, c5
+
+
+def quintic_demand(p: np.ndarray, v: np.ndarray, a: np.ndarray, target: np.ndarray,
+                   remaining: float, samples: int = 24) -> tuple[float, float]:
+    """Peak speed [m/s] and acceleration [m/s²] of the horizontal quintic still to go.
+
+    ``p, v, a`` and ``target`` are (x, y) (yaw is left out); sampled at ``samples``
+    instants over ``remaining``. With no time left, a target not yet reached needs
+    infinite acceleration.
+    """
+    p, v, a, target = (np.asarray(x, float)[:2] for x in (p, v, a, target))
+    if remaining <= 1e-9:
+        off = float(np.linalg.norm(target - p)) > 1e-6
+        return (math.inf, math.inf) if off else (float(np.linalg.norm(v)),
+                                                 float(np.linalg.norm(a)))
+    _, c1, c2, c3, c4, c5 = _quintic(p, v, a, target, remaining)
+    s = np.linspace(0.0, remaining, samples)[:, None]
+    vel = c1 + 2 * c2 * s + 3 * c3 * s**2 + 4 * c4 * s**3 + 5 * c5 * s**4
+    acc = 2 * c2 + 6 * c3 * s + 12 * c4 * s**2 + 20 * c5 * s**3
+    return float(np.linalg.norm(vel, axis=1).max()), float(np.linalg.norm(acc, axis=1).max())
+
+
+def quintic_step(p: np.ndarray, v: np.ndarray, a: np.ndarray, target: np.ndarray,
+                 remaining: float, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Advance (p, v, a) by dt along the quintic reaching ``target`` at rest after ``remaining``."""
+    if remaining <= dt:
+        return target.copy(), np.zeros_like(v), np.zeros_like(a)
+    c0, c1, c2, c3, c4, c5 = _quintic(p, v, a, target, remaining)
     s = dt
     pos = c0 + c1 * s + c2 * s**2 + c3 * s**3 + c4 * s**4 + c5 * s**5
     vel = c1 + 2 * c2 * s + 3 * c3 * s**2 + 4 * c4 * s**3 + 5 * c5 * s**4
@@ -66,3 +105,9 @@ class Swing:
                                                   max(move1 - t, 0.0), dt)
         z = self.params.height * math.sin(math.pi * min(max(s, 0.0), 1.0)) ** 2
         return self.p.copy(), z
+
+    def demand(self, t: float, target: np.ndarray) -> tuple[float, float]:
+        """Peak foot speed and acceleration the horizontal motion still needs from t."""
+        T = self.t1 - self.t0
+        move0, move1 = self.t0 + self.params.move_start * T, self.t0 + self.params.move_end * T
+        return quintic_demand(self.p, self.v, self.a, target, max(move1 - max(t, move0), 0.0))

@@ -20,6 +20,7 @@ import numpy as np
 
 from pushsim.planner.gait import LEFT, RIGHT
 from pushsim.sim.controller import Controller, WholeBodyParams
+from pushsim.sim.health import Health, HealthRecorder, empty
 from pushsim.sim.model import home_data, load_model
 from pushsim.sim.planner_process import Mode, PlannerClient
 from pushsim.sim.plant import RunResult, Trace
@@ -53,6 +54,7 @@ class WholeBodyTrace(NamedTuple):
     latency_ms: np.ndarray = np.zeros(0)  # realtime mode: request -> plan applied [ms]
     qpos: tuple = (np.zeros(0), np.zeros((0, 0)))  # (t, qpos) at 125 Hz, for the video
     planner_mode: str = "lockstep"
+    health: Health = empty()  # what the fall analysis reads (pushsim.sim.health)
 
 
 def copy_run(ctl: Controller, model: mujoco.MjModel, data: mujoco.MjData
@@ -170,6 +172,7 @@ def run_mujoco(scenario: Scenario, progress: Callable[[float], None] | None = No
     configs: list[tuple[float, np.ndarray]] = []
     drift: list[float] = []
     soles = {LEFT: model.site("left_sole_site").id, RIGHT: model.site("right_sole_site").id}
+    health = HealthRecorder(model, n)
     wall_start = time.perf_counter()
     try:
         for k in range(n):
@@ -203,6 +206,7 @@ def run_mujoco(scenario: Scenario, progress: Callable[[float], None] | None = No
             rec3["force"][k] = np.sum([p.force(t) for p in pushes], axis=0) if pushes else 0.0
             rec3["com"][k], rec3["com_ik"][k] = com, ctl.ik.com_position()
             feet_rec[k] = [walker.feet[LEFT].xy, walker.feet[RIGHT].xy]
+            health.record(k, t, data, ctl, r, rec["xi_act"][k])
             if k % POSE_EVERY == 0:
                 poses.append((t, data.xpos.copy(), data.xquat.copy(), data.xipos.copy()))
             if k % QPOS_EVERY == 0:
@@ -225,7 +229,8 @@ def run_mujoco(scenario: Scenario, progress: Callable[[float], None] | None = No
         rec["est"][sl], np.array(ctl.tick_ms), np.array(ctl.landing_error), np.array(drift),
         (np.array([p[0] for p in poses]), *(np.array([p[i] for p in poses]) for i in (1, 2, 3))),
         ctl.client.faults, ctl.client.restarts, 1e3 * np.array(ctl.client.latencies),
-        (np.array([c[0] for c in configs]), np.array([c[1] for c in configs])), planner_mode)
+        (np.array([c[0] for c in configs]), np.array([c[1] for c in configs])), planner_mode,
+        health.result(trace.t))
     return RunResult(trace, fell, fall_time, fall_reason, walker.steps_taken,
                      time.perf_counter() - wall0, ctl.client.solver_name,
                      float(np.sum(model.body_mass)), extra)

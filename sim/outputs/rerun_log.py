@@ -85,6 +85,7 @@ def _blueprint() -> rrb.Blueprint:
                 rrb.Spatial3DView(origin="/", contents=["/world/**", "/robot/**"],
                                   name="robot"),
                 rrb.Spatial2DView(origin="/video", name="video"),
+                rrb.TextLogView(origin="/fall", name="why it fell"),  # a fall's causes
                 active_tab=0,
             ),
             rrb.Vertical(*[rrb.TimeSeriesView(origin=f"/plots/{p}", name=p) for p in plots]),
@@ -103,10 +104,13 @@ def recording(name: str, seed: int) -> rr.RecordingStream:
     return rr.RecordingStream("pushsim", recording_id=f"{name}-seed{seed}")
 
 
-def write_rrd(path: Path, scenario, model: mujoco.MjModel, trace, extra) -> Path:
+def write_rrd(path: Path, scenario, model: mujoco.MjModel, trace, extra,
+              analysis: dict | None = None) -> Path:
     """Write ``path`` from a whole-body run's trace and records.
 
-    ``extra.poses``: (t, xpos, xquat, xipos) of every body at the pose rate.
+    ``extra.poses``: (t, xpos, xquat, xipos) of every body at the pose rate;
+    ``analysis``: a fall's causes (:func:`pushsim.sim.outputs.fall.analyse`), logged as
+    text at ``fall/why``.
     """
     rec = recording(scenario.name, scenario.seed)
     rec.save(str(path), default_blueprint=_blueprint())
@@ -182,6 +186,18 @@ def write_rrd(path: Path, scenario, model: mujoco.MjModel, trace, extra) -> Path
                                                                 colors=[(30, 120, 255)]))
             rec.log("world/footsteps/nominal", rr.LineStrips3D(nominal or empty,
                                                                colors=[(150, 150, 150)]))
+    _fall_log(rec, analysis)
     rec.flush()
     rec.disconnect()
     return path
+
+
+def _fall_log(rec: rr.RecordingStream, analysis: dict | None) -> None:
+    """A fall's causes (:mod:`pushsim.sim.outputs.fall`) as text entries at their times."""
+    if not analysis:
+        return
+    for e in analysis["events"]:
+        rec.set_time("sim_time", duration=e["t"])
+        rec.log("fall/why", rr.TextLog(f"{e['cause']}: {e['detail']}", level="WARN"))
+    rec.set_time("sim_time", duration=analysis["fall"]["t"])
+    rec.log("fall/why", rr.TextLog(f"fell: {analysis['fall']['reason']}", level="ERROR"))

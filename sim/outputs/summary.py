@@ -28,6 +28,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from pushsim.sim.outputs.fall import analyse
 from pushsim.sim.scenario import Scenario
 
 
@@ -149,6 +150,7 @@ def build_summary(scenario: Scenario, model: str, result, wall_time: float,
             "iterations": _stats([r[4] for r in replans]),
         },
         "pushes": pushes,
+        "fall_analysis": analyse(result, scenario),
         "machine": {"cpu": cpu_model(), "python": platform.python_version()},
     }
     summary["expectations"] = check_expectations(scenario, summary)

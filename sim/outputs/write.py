@@ -11,6 +11,7 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
+from pushsim.sim.outputs.fall import analyse
 from pushsim.sim.outputs.figures import write_figures
 from pushsim.sim.outputs.records import save_trace
 from pushsim.sim.outputs.summary import build_summary, write_summary
@@ -38,7 +39,8 @@ def write_run(out: Path, scenario: Scenario, model: str, strategy: str, result: 
         from pushsim.sim.model import load_model
         from pushsim.sim.outputs.rerun_log import write_rrd
 
-        files["rrd"] = write_rrd(out / "run.rrd", scenario, load_model(), result.trace, wb)
+        files["rrd"] = write_rrd(out / "run.rrd", scenario, load_model(), result.trace, wb,
+                                 analyse(result, scenario))
     wall = time.perf_counter() - wall0 if wb is not None else result.wall_time
     summary = build_summary(scenario, model, result, wall, strategy)
     files["summary"] = out / "summary.json"

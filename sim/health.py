@@ -1,0 +1,102 @@
+"""What a whole-body run records for its fall analysis (:mod:`pushsim.sim.outputs.fall`).
+
+Per control tick, from the true state (these records never reach the controller) and
+from the controller's own outputs:
+
+* each sole's true position and tilt from the vertical, and each foot's measured
+  normal force (F/T);
+* the IK reference's misses: CoM in x, y and each sole's position [m];
+* the largest actuator force as a share of its limit, and which actuator;
+* the swing's demand: the peak speed and acceleration the rest of its horizontal
+  motion needs, and the landing's distance from the stance foot;
+* every ``CAPTURE_EVERY`` ticks, how far the true DCM is outside the capture region
+  of the gait from then (:func:`pushsim.planner.limits.capture_region`: the ZMP
+  anywhere in the full soles, every landing free to change within the planner's
+  step region), 0 inside.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import mujoco
+import numpy as np
+
+from pushsim.planner.gait import LEFT, RIGHT
+from pushsim.planner.limits import capture_region, gait_pieces
+from pushsim.planner.support import Sole, distance_outside
+
+CAPTURE_EVERY = 50  # control ticks (0.1 s at 500 Hz) between capture-region checks
+
+
+class Health(NamedTuple):
+    """A run's health records (module docstring); per-tick arrays, time ``t``."""
+
+    t: np.ndarray  # (N,) [s]
+    sole: np.ndarray  # (N, 2, 3) true sole positions, left and right [m]
+    sole_tilt: np.ndarray  # (N, 2) true sole tilt from the vertical [rad]
+    force_z: np.ndarray  # (N, 2) measured normal force per foot [N]
+    ik_error: np.ndarray  # (N, 3) IK misses: CoM (x, y), left sole, right sole [m]
+    torque_share: np.ndarray  # (N,) largest |actuator force| / its limit
+    torque_actuator: np.ndarray  # (N,) which actuator (index)
+    swing: np.ndarray  # (N, 3) swing demand: peak speed, peak acc, landing reach; nan
+    capture: np.ndarray  # (M, 2) (t, DCM distance outside the capture region [m])
+    actuators: tuple[str, ...] = ()
+    weight: float = 0.0  # [N] the robot's weight
+
+
+def empty() -> Health:
+    """No records (the two-LIP model, or a run from before the records existed)."""
+    z = np.zeros(0)
+    return Health(z, np.zeros((0, 2, 3)), np.zeros((0, 2)), np.zeros((0, 2)),
+                  np.zeros((0, 3)), z, np.zeros(0, int), np.zeros((0, 3)), np.zeros((0, 2)))
+
+
+class HealthRecorder:
+    """Fills a :class:`Health` tick by tick."""
+
+    def __init__(self, model: mujoco.MjModel, n: int):
+        self.sites = [model.site("left_sole_site").id, model.site("right_sole_site").id]
+        limit = np.abs(model.actuator_forcerange).max(axis=1)
+        self.limit = np.where(model.actuator_forcelimited.astype(bool) & (limit > 0), limit,
+                              np.inf)
+        self.names = tuple(model.actuator(i).name for i in range(model.nu))
+        self.weight = float(np.sum(model.body_mass)) * 9.81
+        self.sole = np.full((n, 2, 3), np.nan)
+        self.tilt = np.full((n, 2), np.nan)
+        self.fz = np.full((n, 2), np.nan)
+        self.ik = np.full((n, 3), np.nan)
+        self.share = np.zeros(n)
+        self.which = np.zeros(n, int)
+        self.swing = np.full((n, 3), np.nan)
+        self.capture: list[tuple[float, float]] = []
+
+    def record(self, k: int, t: float, data: mujoco.MjData, ctl, readings,
+               xi_true: np.ndarray) -> None:
+        """Tick k at time t: the true state in ``data``, the controller ``ctl`` after its step."""
+        for j, site in enumerate(self.sites):
+            self.sole[k, j] = data.site_xpos[site]
+            self.tilt[k, j] = math.acos(max(-1.0, min(1.0, float(data.site_xmat[site][8]))))
+        self.fz[k] = readings.left.force_z, readings.right.force_z
+        e = ctl.ik.errors
+        self.ik[k] = e["com"], e["left"], e["right"]
+        share = np.abs(data.actuator_force) / self.limit
+        self.which[k] = int(np.argmax(share))
+        self.share[k] = float(share[self.which[k]])
+        self.swing[k] = ctl.swing_demand
+        if k % CAPTURE_EVERY == 0:
+            w = ctl.walker
+            opts = w.options
+            supports, changes = gait_pieces(ctl.timing, t, {LEFT: w.feet[LEFT],
+                                                            RIGHT: w.feet[RIGHT]}, Sole(),
+                                            opts.max_reach, opts.min_lateral)
+            region = capture_region(ctl.omega, supports, changes)
+            self.capture.append((t, float(distance_outside(xi_true, region))))
+
+    def result(self, t: np.ndarray) -> Health:
+        """The records of the ticks at times ``t`` (the run's first len(t) ticks)."""
+        n = len(t)
+        return Health(t, self.sole[:n], self.tilt[:n], self.fz[:n], self.ik[:n],
+                      self.share[:n], self.which[:n], self.swing[:n],
+                      np.array(self.capture, float).reshape(-1, 2), self.names, self.weight)

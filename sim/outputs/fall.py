@@ -1,0 +1,279 @@
+"""Why a run fell: what failed first, in time order.
+
+For a fall, :func:`analyse` looks at the window from the start of the last push before
+it (the run's start if none) to the fall, and names every cause that shows, by the
+time it first showed:
+
+* ``zmp_saturated``: the modified ZMP at the edge of its support (the virtual ZMP
+  above ``saturation``): the feet cannot do what the stabilizer asks, and the
+  rest goes to the desired model;
+* ``dcm_error``: once no push acts, the true DCM more than ``dcm_error`` from the
+  desired model's: the robot no longer follows its own plan (walking unpushed: at
+  most 1.7 cm on the spot, 2.6 cm at 0.3 m/s; while a push acts, the gap is the push);
+* ``qp_relaxed`` / ``qp_failed``: the first re-plan whose strict QP had no solution
+  (the relaxed fallback), or none at all (the plan in force kept);
+* ``landing_unreachable``: the planned landing of the foot in the air needs more
+  than the leg has in the swing time left (peak speed or acceleration above
+  :class:`pushsim.sim.swing.SwingLimits`), or lies beyond the step reach;
+* ``ik_error``: the IK reference misses the desired CoM or a sole target by more
+  than ``ik``;
+* ``foot_tipping`` / ``foot_slipping`` / ``foot_contact_lost``: a stance sole
+  tilted more than ``tilt`` from the ground, slid more than ``slip`` since its
+  stance began (after ``settle``), or carries less than ``contact`` of the weight
+  for ``contact_time`` (single support, but for its first and last ``settle``, when
+  the weight is still going over; in double support both together);
+* ``torque_limit``: an actuator at ``torque`` of its force limit or more, for
+  ``torque_time`` or longer;
+* ``dcm_outside_capture_region``: the true DCM left the capture region of the gait
+  (:mod:`pushsim.sim.health`) by more than ``capture``: from there no ZMP in the
+  soles and no step in the planner's region can bring it back.
+
+Each cause comes with the length of its first stretch and a sentence. Causes are
+symptoms in a chain, not a verdict: the first is where to look first. The thresholds
+are chosen above what unpushed walking shows (a test walks on the spot and at
+0.3 m/s and finds none of them).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+from pushsim.sim.swing import SwingLimits
+
+
+class FallThresholds(NamedTuple):
+    """When each cause counts (module docstring)."""
+
+    saturation: float = 0.01  # [m] virtual ZMP (unpushed walking at 0.3 m/s: up to 4 mm)
+    dcm_error: float = 0.05  # [m] true DCM against the desired model's
+    ik: float = 0.01  # [m]
+    tilt: float = math.radians(5.0)  # [rad]
+    slip: float = 0.01  # [m]
+    settle: float = 0.05  # [s] into a stance before slip is measured
+    contact: float = 0.05  # share of the weight
+    contact_time: float = 0.01  # [s] a loss of contact shorter than this does not count
+    torque: float = 0.99  # share of the force limit
+    torque_time: float = 0.01  # [s]
+    capture: float = 0.002  # [m]
+    reach_margin: float = 0.01  # [m] beyond the planner's max step reach
+    swing: SwingLimits = SwingLimits()
+
+
+THRESHOLDS = FallThresholds()
+
+CAUSES = ("zmp_saturated", "dcm_error", "qp_relaxed", "qp_failed", "landing_unreachable",
+          "ik_error", "foot_tipping", "foot_slipping", "foot_contact_lost", "torque_limit",
+          "dcm_outside_capture_region")
+SIDES = ("left", "right")
+
+
+def _first(t: np.ndarray, flag: np.ndarray, min_len: float = 0.0) -> tuple[int, float] | None:
+    """Start index and length [s] of the first stretch of True at least ``min_len`` long."""
+    dt = float(t[1] - t[0]) if len(t) > 1 else 0.0
+    f = np.concatenate([[False], np.asarray(flag, bool), [False]])
+    starts = np.flatnonzero(f[1:] & ~f[:-1])
+    ends = np.flatnonzero(~f[1:] & f[:-1])
+    for i, j in zip(starts, ends, strict=True):
+        if (j - i) * dt >= min_len - 1e-12:
+            return int(i), (j - i) * dt
+    return None
+
+
+def _event(cause: str, t: float, duration: float | None, detail: str) -> dict:
+    return {"cause": cause, "t": round(float(t), 4),
+            "duration": None if duration is None else round(float(duration), 4),
+            "detail": detail}
+
+
+def events(result, scenario, t0: float, t1: float,
+           thresholds: FallThresholds = THRESHOLDS) -> list[dict]:
+    """Every cause of the module docstring that shows in [t0, t1], by its first time."""
+    from pushsim.planner.gait import LEFT
+    from pushsim.sim.plant import options_of, timing_of
+
+    th = thresholds
+    tr = result.trace
+    inside = (tr.t >= t0 - 1e-9) & (tr.t <= t1 + 1e-9)
+    t = tr.t[inside]
+    out: list[dict] = []
+    if len(t) == 0:
+        return out
+    virt = np.linalg.norm(tr.virt[inside], axis=1)
+    hit = _first(t, virt > th.saturation)
+    if hit is not None:
+        i, dur = hit
+        peak = virt[i:i + max(1, int(round(dur / (t[1] - t[0])))) if len(t) > 1 else 1].max()
+        out.append(_event("zmp_saturated", t[i], dur,
+                          f"modified ZMP saturated at the support's edge for {dur:.3f} s "
+                          f"(virtual ZMP up to {1e3 * peak:.0f} mm)"))
+    err = np.linalg.norm(tr.xi_act[inside] - tr.xi_des[inside], axis=1)
+    pushed = np.zeros(len(t), bool)
+    for p in scenario.push:
+        pushed |= (t >= p.t - 1e-9) & (t < p.t + p.duration - 1e-9)
+    hit = _first(t, (err > th.dcm_error) & ~pushed)
+    if hit is not None:
+        i, dur = hit
+        out.append(_event("dcm_error", t[i], dur,
+                          f"true DCM {1e3 * err[i]:.0f} mm from the desired model's (> "
+                          f"{1e3 * th.dcm_error:.0f} mm): the robot no longer follows its plan"))
+    for status, cause in (("relaxed", "qp_relaxed"), ("failed", "qp_failed")):
+        rp = [r for r in tr.replans if t0 - 1e-9 <= r.t <= t1 + 1e-9 and r.status == status]
+        if rp:
+            n = sum(1 for r in tr.replans if t0 - 1e-9 <= r.t <= t1 + 1e-9)
+            what = "strict QP infeasible, cyclic criterion relaxed" if status == "relaxed" \
+                else "no solution at all, plan in force kept"
+            out.append(_event(cause, rp[0].t, None,
+                              f"first {status} re-plan ({what}); {len(rp)} of {n} re-plans "
+                              "in the window"))
+    wb = result.wholebody
+    health = None if wb is None else wb.health
+    if health is None or len(health.t) == 0:
+        return sorted(out, key=lambda e: e["t"])
+    sel = (health.t >= t0 - 1e-9) & (health.t <= t1 + 1e-9)
+    ht = health.t[sel]
+    if len(ht) == 0:
+        return sorted(out, key=lambda e: e["t"])
+    opts = options_of(scenario, 1.0)  # omega does not matter for the step reach
+    timing = timing_of(scenario)
+    # the swing
+    sw = health.swing[sel]
+    lim = th.swing
+    with np.errstate(invalid="ignore"):
+        bad = (sw[:, 0] > lim.max_speed) | (sw[:, 1] > lim.max_acc) | \
+            (sw[:, 2] > opts.max_reach + th.reach_margin)
+    hit = _first(ht, bad)
+    if hit is not None:
+        i, dur = hit
+        speed, acc, reach = sw[i]
+        why = []
+        if speed > lim.max_speed:
+            why.append(f"peak foot speed {speed:.1f} m/s > {lim.max_speed:g}")
+        if acc > lim.max_acc:
+            why.append(f"peak foot acceleration {acc:.0f} m/s² > {lim.max_acc:g}")
+        if reach > opts.max_reach + th.reach_margin:
+            why.append(f"{reach:.2f} m from the stance foot > reach {opts.max_reach:g} m")
+        out.append(_event("landing_unreachable", ht[i], dur,
+                          "the planned landing needs more than the leg has: " + ", ".join(why)))
+    # the IK
+    ik = health.ik_error[sel]
+    hit = _first(ht, np.nanmax(ik, axis=1) > th.ik)
+    if hit is not None:
+        i, dur = hit
+        names = ("CoM", "left sole", "right sole")
+        j = int(np.nanargmax(ik[i]))
+        out.append(_event("ik_error", ht[i], dur,
+                          f"IK reference misses its {names[j]} target by "
+                          f"{1e3 * ik[i, j]:.0f} mm (> {1e3 * th.ik:.0f} mm)"))
+    # the feet
+    stance = np.zeros((len(ht), 2), bool)
+    single = np.zeros(len(ht), bool)
+    started = np.full((len(ht), 2), np.nan)  # when each foot's stance began
+    for k, tk in enumerate(ht):
+        ph = timing.phase_at(float(tk))
+        if ph.kind == "ss":
+            stance[k, 0 if ph.stance == LEFT else 1] = True
+            single[k] = True
+        else:
+            stance[k] = True
+    for j in range(2):  # stance start per foot: the first tick of each stance stretch
+        start = math.nan
+        for k in range(len(ht)):
+            if stance[k, j] and (k == 0 or not stance[k - 1, j]):
+                start = ht[k]
+            started[k, j] = start if stance[k, j] else math.nan
+    tilt = health.sole_tilt[sel]
+    fz = health.force_z[sel]
+    sole = health.sole[sel]
+    feet_causes = []
+    flag = stance & (tilt > th.tilt)
+    hit = _first(ht, flag.any(axis=1))
+    if hit is not None:
+        i, dur = hit
+        j = int(np.argmax(np.where(flag[i], tilt[i], -1.0)))
+        feet_causes.append(_event("foot_tipping", ht[i], dur,
+                                  f"{SIDES[j]} stance sole tilted "
+                                  f"{math.degrees(tilt[i, j]):.1f}° (> "
+                                  f"{math.degrees(th.tilt):.0f}°): rolling on its edge"))
+    drift = np.zeros((len(ht), 2))
+    for j in range(2):
+        ref = None
+        for k in range(len(ht)):
+            if not stance[k, j] or ht[k] - started[k, j] < th.settle:
+                ref = None if not stance[k, j] else ref
+                continue
+            if ref is None:
+                ref = sole[k, j, :2].copy()
+            drift[k, j] = float(np.linalg.norm(sole[k, j, :2] - ref))
+    hit = _first(ht, (drift > th.slip).any(axis=1))
+    if hit is not None:
+        i, dur = hit
+        j = int(np.argmax(drift[i]))
+        feet_causes.append(_event("foot_slipping", ht[i], dur,
+                                  f"{SIDES[j]} stance sole slid {1e3 * drift[i, j]:.0f} mm "
+                                  f"(> {1e3 * th.slip:.0f} mm)"))
+    weight = health.weight or 1.0
+    sidx = np.where(stance[:, 0] & single, 0, 1)
+    load = np.where(single, fz[np.arange(len(ht)), sidx], np.nansum(fz, axis=1))
+    # the first and last ``settle`` of single support: the weight still going over
+    ending = np.array([single[k] and min(tk - timing.phase_at(float(tk)).t0,
+                                         timing.phase_at(float(tk)).t1 - tk) < th.settle
+                       for k, tk in enumerate(ht)], bool)
+    hit = _first(ht, (load < th.contact * weight) & ~ending, th.contact_time)
+    if hit is not None:
+        i, dur = hit
+        who = f"{SIDES[sidx[i]]} stance foot" if single[i] else "both feet"
+        feet_causes.append(_event("foot_contact_lost", ht[i], dur,
+                                  f"{who} carrying {load[i]:.0f} N (< "
+                                  f"{100 * th.contact:.0f} % of the weight)"))
+    out += feet_causes
+    # the actuators
+    share = health.torque_share[sel]
+    hit = _first(ht, share >= th.torque, th.torque_time)
+    if hit is not None:
+        i, dur = hit
+        name = health.actuators[health.torque_actuator[sel][i]] if health.actuators else "?"
+        out.append(_event("torque_limit", ht[i], dur,
+                          f"{name} at {100 * share[i]:.0f} % of its force limit"))
+    # the DCM
+    cap = health.capture
+    cap = cap[(cap[:, 0] >= t0 - 1e-9) & (cap[:, 0] <= t1 + 1e-9)] if len(cap) else cap
+    if len(cap):
+        idx = np.flatnonzero(cap[:, 1] > th.capture)
+        if idx.size:
+            i = int(idx[0])
+            out.append(_event("dcm_outside_capture_region", cap[i, 0], None,
+                              f"true DCM {1e3 * cap[i, 1]:.0f} mm outside the capture region "
+                              "(no ZMP in the soles and no step in the planner's region "
+                              "brings it back)"))
+    return sorted(out, key=lambda e: e["t"])
+
+
+def analyse(result, scenario, thresholds: FallThresholds = THRESHOLDS) -> dict | None:
+    """The fall analysis (module docstring) of a run that fell; None if it did not."""
+    if not result.fell or result.fall_time is None:
+        return None
+    tf = float(result.fall_time)
+    before = [p for p in scenario.push if p.t <= tf + 1e-9]
+    t0 = max((p.t for p in before), default=0.0)
+    found = events(result, scenario, t0, tf, thresholds)
+    return {"window": [round(t0, 4), round(tf, 4)],
+            "since": "the last push" if before else "the start",
+            "first": found[0]["cause"] if found else None,
+            "events": found,
+            "fall": {"t": round(tf, 4), "reason": result.fall_reason}}
+
+
+def why_lines(analysis: dict | None) -> list[str]:
+    """The "why it fell" block as lines (empty when the run did not fall)."""
+    if not analysis:
+        return []
+    t0, tf = analysis["window"]
+    lines = [f"why it fell (from {analysis['since']} at {t0:.3f} s, in time order):"]
+    for e in analysis["events"]:
+        dur = f" for {e['duration']:.3f} s" if e["duration"] else ""
+        lines.append(f"  {e['t'] - t0:+.3f} s  {e['cause']}{dur}: {e['detail']}")
+    lines.append(f"  {tf - t0:+.3f} s  fell: {analysis['fall']['reason']}")
+    return lines

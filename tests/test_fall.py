@@ -1,0 +1,108 @@
+"""A fall explains itself: the fall analysis names the right first cause on constructed
+cases, and unpushed walking shows none of its causes."""
+
+from __future__ import annotations
+
+import json
+
+import mujoco
+import numpy as np
+import pytest
+
+import pushsim
+from pushsim.sim.model import home_data, load_model
+from pushsim.sim.outputs.fall import CAUSES, analyse, events, why_lines
+from pushsim.sim.scenario import load_scenario
+from pushsim.sim.swing import SwingLimits, quintic_demand
+from pushsim.sim.wholebody import run_mujoco
+
+
+def _short(name: str, duration: float, steps: int, **gait):
+    sc = load_scenario(name)
+    return sc.replace(duration=duration, push=[], expect={},
+                      gait=sc.gait.model_dump() | {"steps": steps} | gait)
+
+
+@pytest.mark.parametrize("name", ["walk_in_place", "walk_forward"])
+def test_unpushed_walking_shows_no_cause(name):
+    """The thresholds sit above what walking itself does: no cause in 8 steps."""
+    sc = _short(name, 8.5, 8)
+    result = run_mujoco(sc, shadows=False)
+    assert not result.fell
+    assert events(result, sc, 0.0, sc.duration) == []
+    assert analyse(result, sc) is None
+
+
+def test_a_push_far_beyond_capability_saturates_first(tmp_path):
+    """60 N*s forward at the start of single support: the modified ZMP saturates at once,
+    the DCM leaves the capture region before the fall; summary.json and run.rrd say so."""
+    summary = pushsim.run("push_beyond_capability", out=tmp_path)
+    fa = summary["fall_analysis"]
+    assert summary["fell"] and fa["first"] == "zmp_saturated"
+    assert fa["window"][0] == pytest.approx(summary["pushes"][0]["t"])
+    causes = [e["cause"] for e in fa["events"]]
+    assert "dcm_outside_capture_region" in causes and set(causes) <= set(CAUSES)
+    times = [e["t"] for e in fa["events"]]
+    assert times == sorted(times) and times[-1] <= summary["fall_time"]
+    assert json.loads((tmp_path / "summary.json").read_text())["fall_analysis"] == fa
+    assert b"fall/why" in (tmp_path / "run.rrd").read_bytes()
+    lines = why_lines(fa)
+    assert lines[0].startswith("why it fell") and "fell:" in lines[-1]
+
+
+def test_an_impossible_step_is_named_first():
+    """Steps of 0.25 s (0.15 s single support) at 1.6 m/s: the first swing must carry the
+    foot 0.4 m in 0.135 s, 127 m/s² at its peak, more than the leg's 87 m/s²."""
+    sc = _short("walk_forward", 4.0, 10, step_time=0.25, double_support_time=0.1,
+                commands=[{"t": 0.0, "vx": 1.6}])
+    result = run_mujoco(sc, shadows=False)
+    fa = analyse(result, sc)
+    assert result.fell and fa["first"] == "landing_unreachable"
+    assert fa["events"][0]["t"] == pytest.approx(sc.gait.start + sc.gait.double_support_time,
+                                                 abs=0.02)
+
+
+def test_with_the_stabilizer_off_the_robot_leaves_its_plan_first():
+    """20 N*s (survived with the stabilizer) with (36)-(37) switched off: nothing brings
+    the DCM back to the desired model's, and that is the first cause named."""
+    sc = _short("walk_in_place", 8.0, 8).with_push(t=4.25, impulse=20.0, duration=0.05)
+    result = run_mujoco(sc, shadows=False, stabilizer_on=False)
+    fa = analyse(result, sc)
+    assert result.fell and fa["first"] == "dcm_error"
+    assert "zmp_saturated" not in [e["cause"] for e in fa["events"]]  # no stabilizer, no edge
+
+
+def test_swing_limits_come_from_the_model():
+    """SwingLimits' numbers are the model's: joint speed limit and hip-pitch torque over the
+    leg's inertia, times the hip-to-sole lever."""
+    from pushsim.sim.ik import MAX_JOINT_SPEED
+
+    model = load_model()
+    data = home_data(model)
+    mujoco.mj_forward(model, data)
+    j = model.joint("left_hip_pitch").id
+    anchor, axis = data.xanchor[j], data.xaxis[j]
+    inertia = 0.0
+    for name in ("left_thigh", "left_shank", "left_ankle_link", "left_foot"):
+        b = model.body(name).id
+        r = data.xipos[b] - anchor
+        r_perp = r - axis * (r @ axis)
+        rot = data.ximat[b].reshape(3, 3)
+        inertia += axis @ rot @ np.diag(model.body_inertia[b]) @ rot.T @ axis + \
+            model.body_mass[b] * (r_perp @ r_perp)
+    sole = data.site_xpos[model.site("left_sole_site").id] - anchor
+    lever = np.linalg.norm(sole - axis * (sole @ axis))
+    torque = model.actuator_forcerange[model.actuator("left_hip_pitch").id, 1]
+    lim = SwingLimits()
+    assert lim.max_speed == pytest.approx(MAX_JOINT_SPEED * lever, rel=0.01)
+    assert lim.max_acc == pytest.approx(torque / inertia * lever, rel=0.01)
+
+
+def test_quintic_demand_of_a_rest_to_rest_move():
+    """From rest to rest over d in T: peaks 15/8 d/T and 10/sqrt(3) d/T² (closed form)."""
+    d, T = 0.3, 0.4
+    speed, acc = quintic_demand(np.zeros(2), np.zeros(2), np.zeros(2), np.array([d, 0.0]), T)
+    assert speed == pytest.approx(15 / 8 * d / T, rel=0.01)
+    assert acc == pytest.approx(10 / np.sqrt(3) * d / T**2, rel=0.01)
+    assert quintic_demand(np.zeros(2), np.zeros(2), np.zeros(2), np.array([d, 0.0]), 0.0) == \
+        (np.inf, np.inf)
