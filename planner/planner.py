@@ -86,6 +86,9 @@ class Request(NamedTuple):
         left, right: Where the feet are (the last landings) [m, rad].
         swing_landing: Landing in force for the foot swinging now (used once frozen).
         virt: Virtual ZMP now [m], (2,), and ``virt_rate`` its predicted decay [1/s] (38).
+        swing_box: (lo, hi) [m], where the foot swinging now can still land within its
+            speed and acceleration limits (:meth:`pushsim.sim.swing.Swing.reachable`); it
+            bounds that landing's change. None: no foot in the air.
     """
 
     t: float
@@ -96,6 +99,7 @@ class Request(NamedTuple):
     swing_landing: Foot | None = None
     virt: np.ndarray = np.zeros(2)
     virt_rate: float = 0.0
+    swing_box: tuple[np.ndarray, np.ndarray] | None = None
 
 
 class Footstep(NamedTuple):
@@ -210,9 +214,11 @@ class Planner:
                        zip(prob.pieces[:n_cur], spans, strict=True)) + prob.pieces[n_cur:]
         t_h = sum(pc.duration for pc in pieces)
         virt_xi = _virtual_xi(req.virt, req.virt_rate, t_h, self.options.omega)
+        in_air = current.kind == "ss" and built.changeable == current.step and \
+            prob.landing is not None and req.swing_box is not None
         return built._replace(problem=prob._replace(
             pieces=pieces, p0=np.asarray(req.p0), xi0=np.asarray(req.xi, float),
-            xi_p_virt=virt_xi))
+            xi_p_virt=virt_xi, landing_box=req.swing_box if in_air else None))
 
     def _current_spans(self, phase: Phase, t: float, n: int) -> list[tuple[float, float]]:
         if phase.kind == "stand" and phase.t1 == math.inf:

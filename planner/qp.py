@@ -106,6 +106,9 @@ class Problem(NamedTuple):
         landing: The changeable landing, or None (footsteps fixed).
         mu: l2 weight of (35).
         epsilon: l1 weight of (35).
+        landing_box: (lo, hi) [m], world: where the changeable landing may be, when its
+            foot is in the air (what the swing can still reach); None: anywhere the
+            step limits allow.
         subdivisions: Sub-intervals of the first piece whose Bernstein control points
             carry its support rows (1: its own control points; more: tighter, which
             is where a push needs the ZMP at the sole's edge soon). Later pieces use
@@ -126,6 +129,7 @@ class Problem(NamedTuple):
     mu: float = 1.0e3
     epsilon: float = 1.0e3
     subdivisions: int = 2
+    landing_box: tuple[np.ndarray, np.ndarray] | None = None
 
 
 class Matrices(NamedTuple):
@@ -150,10 +154,17 @@ def structure_key(problem: Problem) -> tuple:
             tuple(len(pc.region.d) for pc in problem.pieces))
 
 
+LANDING_ROWS = 14  # octagon 8, no-crossing 2, the swing's reachable box 4
+
+
 def _landing_rows(landing: Landing | None) -> tuple[np.ndarray, np.ndarray]:
-    """Rows G (10, 4) and bounds h with ``G w_f <= h``: octagon reach and no-crossing."""
-    g = np.zeros((10, 4))
-    h = np.full(10, 1e6)
+    """Rows G (14, 4) and bounds h with ``G w_f <= h``: reach, no-crossing, swing box.
+
+    The octagon reach (8 rows), no crossing and not too wide (2), and the rows of the
+    swing's reachable box (4; bounds open here, set per re-plan by :func:`_box_bounds`).
+    """
+    g = np.zeros((LANDING_ROWS, 4))
+    h = np.full(LANDING_ROWS, 1e6)
     if landing is None:
         return g, h
     c, s = math.cos(landing.stance_yaw), math.sin(landing.stance_yaw)
@@ -169,7 +180,20 @@ def _landing_rows(landing: Landing | None) -> tuple[np.ndarray, np.ndarray]:
     h[8] = -landing.min_lateral - lat @ rel0
     g[9] = -g[8]  # and not absurdly wide
     h[9] = landing.max_reach + lat @ rel0
+    g[10:14] = np.vstack([S[0], -S[0], S[1], -S[1]])  # the landing point nominal + S w_f
     return g, h
+
+
+def _box_bounds(problem: Problem, h_land: np.ndarray) -> np.ndarray:
+    """``h_land`` with the swing's reachable box (``problem.landing_box``) in its last 4 rows."""
+    box, land = problem.landing_box, problem.landing
+    if box is None or land is None:
+        return h_land
+    lo, hi = (np.asarray(b, float) for b in box)
+    h = h_land.copy()
+    h[10:14] = [hi[0] - land.nominal[0], land.nominal[0] - lo[0],
+                hi[1] - land.nominal[1], land.nominal[1] - lo[1]]
+    return h
 
 
 @cache
@@ -293,6 +317,7 @@ def assemble(problem: Problem, relax: float | None = None, static: dict | None =
     else:
         rows = static["rows"]
     a_in, u_in, a_land, h_land, a_wf, wf_max = rows
+    h_land = _box_bounds(problem, h_land)
 
     a = np.vstack([a_eq, a_in, a_land, a_wf])
     lower = np.concatenate([b_eq, np.full(len(u_in) + len(h_land), -np.inf), np.zeros(4)])
@@ -540,6 +565,9 @@ def refresh(problem: Problem, full: Matrices, red: Matrices, static: dict,
             np.concatenate([b_eq, np.full(len(u_in) + len(h_land), -np.inf), np.zeros(4)]),
             np.concatenate([b_eq, u_in, h_land, np.full(4, wf_max)]))
     lower, upper = (b.copy() for b in static["bounds"])
+    u_in, h_land = static["rows"][1], static["rows"][3]
+    first_land = 2 * full.n_eq_axis + len(u_in)
+    upper[first_land:first_land + len(h_land)] = _box_bounds(problem, h_land)
     for axis in range(2):  # the cyclic criterion's right-hand side (31), (38)
         row = axis * full.n_eq_axis + len(problem.pins)
         lower[row] = upper[row] = -problem.xi0[axis] + decay * problem.xi_target[axis] \

@@ -36,7 +36,6 @@ from pushsim.sim.planner_process import Mode, PlannerClient
 from pushsim.sim.plant import options_of, timing_of
 from pushsim.sim.scenario import Scenario
 from pushsim.sim.sensors import SensorMap
-from pushsim.sim.swing import Swing
 from pushsim.sim.walker import Walker
 from pushsim.stabilizer import FootCompliance, ForceDifference, Gains, desired_cops, stabilize
 
@@ -109,8 +108,6 @@ class Controller:
         self.compliance = FootCompliance(params.damping)
         self.force_diff = None if params.force_damping is None else \
             ForceDifference(params.force_damping)
-        self.swing: Swing | None = None
-        self.swing_step: int | None = None
         self.stabilizer_on, self.compliance_on = stabilizer_on, compliance_on
         self.landing_error: list[float] = []
         self.tick_ms: list[float] = []
@@ -198,12 +195,9 @@ class Controller:
             foot = walker.feet[side]
             wrench = r.left if side == LEFT else r.right
             if ph.kind == "ss" and side == -ph.stance:
-                if self.swing is None or self.swing_step != ph.step:
-                    self.swing = Swing(np.array([foot.x, foot.y, foot.yaw]), ph.t0, ph.t1)
-                    self.swing_step = ph.step
                 goal = walker.plan.landing(ph.step) or foot
-                xyyaw, z = self.swing.step(t, np.array([goal.x, goal.y, goal.yaw]), dt)
-                speed, acc = self.swing.demand(t + dt, np.array([goal.x, goal.y]))
+                xyyaw, z = walker.swing_out  # moved by walker.advance, toward the plan
+                speed, acc = walker.swing.demand(t + dt, np.array([goal.x, goal.y]))
                 self.swing_demand = (speed, acc, float(np.hypot(goal.x - walker.feet[-side].x,
                                                                 goal.y - walker.feet[-side].y)))
                 self.compliance.update(side, wrench, None, dt)

@@ -72,6 +72,48 @@ def quintic_demand(p: np.ndarray, v: np.ndarray, a: np.ndarray, target: np.ndarr
     return float(np.linalg.norm(vel, axis=1).max()), float(np.linalg.norm(acc, axis=1).max())
 
 
+def reachable_box(p: np.ndarray, v: np.ndarray, a: np.ndarray, remaining: float,
+                  limits: SwingLimits = SwingLimits(), samples: int = 24
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """Landing points (x, y) the horizontal quintic from (p, v, a) reaches within the limits.
+
+    The quintic is linear in its target, so each axis's speed and acceleration at each
+    sampled instant is ``k(s) B + c(s)`` in the target B: every ``|.| <= limit`` bounds B
+    to an interval, and their intersection is the axis's reachable interval (per axis,
+    as the hip's pitch and roll joints drive x and y). With no time left: the foot where
+    it is. Returns (lo, hi), (2,) each; lo > hi on an axis the motion cannot keep.
+    """
+    p, v, a = (np.asarray(x, float)[:2] for x in (p, v, a))
+    if remaining <= 1e-9:
+        return p.copy(), p.copy()
+    s = np.linspace(0.0, remaining, samples + 1)[1:, None]
+    lo, hi = np.full(2, -np.inf), np.full(2, np.inf)
+    c = _quintic(p, v, a, np.zeros(2), remaining)
+    one = _quintic(p, v, a, np.ones(2), remaining)
+
+    def rows(cf):
+        _, c1, c2, c3, c4, c5 = cf
+        vel = c1 + 2 * c2 * s + 3 * c3 * s**2 + 4 * c4 * s**3 + 5 * c5 * s**4
+        acc = 2 * c2 + 6 * c3 * s + 12 * c4 * s**2 + 20 * c5 * s**3
+        return vel, acc
+
+    for (v0, k1), limit in zip(zip(rows(c), rows(one)), (limits.max_speed, limits.max_acc)):
+        k = k1 - v0  # d(speed or acceleration)/d(target), per sample and axis
+        ok = np.abs(k) > 1e-9
+        with np.errstate(divide="ignore", invalid="ignore"):
+            b1 = np.where(ok, (limit - v0) / k, np.inf)
+            b2 = np.where(ok, (-limit - v0) / k, -np.inf)
+        upper = np.where(k > 0, b1, np.where(ok, b2, np.inf))
+        lower = np.where(k > 0, b2, np.where(ok, b1, -np.inf))
+        # a sample with k = 0 whose offset alone breaks the limit: nothing is reachable
+        bad = ~ok & (np.abs(v0) > limit)
+        upper = np.where(bad, -np.inf, upper)
+        lower = np.where(bad, np.inf, lower)
+        hi = np.minimum(hi, upper.min(axis=0))
+        lo = np.maximum(lo, lower.max(axis=0))
+    return lo, hi
+
+
 def quintic_step(p: np.ndarray, v: np.ndarray, a: np.ndarray, target: np.ndarray,
                  remaining: float, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Advance (p, v, a) by dt along the quintic reaching ``target`` at rest after ``remaining``."""
@@ -105,6 +147,22 @@ class Swing:
                                                   max(move1 - t, 0.0), dt)
         z = self.params.height * math.sin(math.pi * min(max(s, 0.0), 1.0)) ** 2
         return self.p.copy(), z
+
+    def remaining(self, t: float) -> float:
+        """Time [s] the horizontal motion still has from t (all of it before it starts)."""
+        T = self.t1 - self.t0
+        move0, move1 = self.t0 + self.params.move_start * T, self.t0 + self.params.move_end * T
+        return max(move1 - max(t, move0), 0.0)
+
+    def reachable(self, t: float, target: np.ndarray,
+                  limits: SwingLimits = SwingLimits()) -> tuple[np.ndarray, np.ndarray]:
+        """The landing box (x, y) this swing can still make from t (:func:`reachable_box`).
+
+        Widened to hold ``target`` if the motion toward it already breaks the limits.
+        """
+        lo, hi = reachable_box(self.p, self.v, self.a, self.remaining(t), limits)
+        tgt = np.asarray(target, float)[:2]
+        return np.minimum(lo, tgt), np.maximum(hi, tgt)
 
     def demand(self, t: float, target: np.ndarray) -> tuple[float, float]:
         """Peak foot speed and acceleration the horizontal motion still needs from t."""

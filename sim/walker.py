@@ -14,6 +14,7 @@ whole-body robot's shadow copies the whole run instead (pushsim.sim.wholebody).
 
 from __future__ import annotations
 
+import copy
 from typing import NamedTuple
 
 import numpy as np
@@ -21,6 +22,7 @@ import numpy as np
 from pushsim.planner.gait import LEFT, RIGHT, Phase, Timing
 from pushsim.planner.planner import Options, Plan, Planner, Request
 from pushsim.planner.support import Foot, polygon
+from pushsim.sim.swing import Swing
 from pushsim.stabilizer.laws import LipState, lip_step
 
 REPLAN_PERIOD = 0.01  # [s]
@@ -68,6 +70,12 @@ class Walker:
             getattr(self.planner, "mode", "") != "realtime"
         self._pending: float | None = None
         self.pending_request: Request | None = None
+        # the foot in the air (both plants): its horizontal quintic toward the plan's
+        # landing, what bounds a late landing change (Request.swing_box)
+        self.swing: Swing | None = None
+        self.swing_step: int | None = None
+        self.swing_out: tuple[np.ndarray, float] | None = None  # (x, y, yaw), height
+        self._t = 0.0
 
     @property
     def omega(self) -> float:
@@ -81,6 +89,7 @@ class Walker:
         w.planner = Planner(self.timing, self.options)
         w._pipelined, w._pending = False, None
         w.feet = dict(self.feet)
+        w.swing = copy.copy(self.swing)
         w.replans, w.plans = [], []
         return w
 
@@ -95,6 +104,11 @@ class Walker:
                     self.phase.step, self.feet[-side])
                 self.steps_taken += 1
             self.phase = now
+        self._t = t
+        if now.kind == "ss" and (self.swing is None or self.swing_step != now.step):
+            foot = self.feet[self.timing.swing(now.step)]
+            self.swing = Swing(np.array([foot.x, foot.y, foot.yaw]), now.t0, now.t1)
+            self.swing_step = now.step
         if self._pending is not None and t >= self._pending + self.plan_delay - 1e-9:
             self._accept(self.planner.collect(), self._pending)
             self._pending = None
@@ -118,8 +132,12 @@ class Walker:
         p0 = plan.state(t) if plan is not None else np.array([self.p_ref, [0, 0], [0, 0]])
         swing = plan.landing(self.phase.step) if plan is not None and \
             self.phase.kind == "ss" else None
+        box = None
+        if self.phase.kind == "ss" and self.swing is not None:
+            goal = swing or self.feet[self.timing.swing(self.phase.step)]
+            box = self.swing.reachable(t, goal.xy)
         return Request(t, self.des.dcm(self.omega), p0, self.feet[LEFT], self.feet[RIGHT],
-                       swing, self.virt, self.virt_rate)
+                       swing, self.virt, self.virt_rate, box)
 
     def _replan(self, t: float) -> None:
         self._next_replan = t + REPLAN_PERIOD
@@ -148,12 +166,18 @@ class Walker:
         return polygon(self.support(), self.options.sole)
 
     def advance(self, virt: np.ndarray, dt: float) -> None:
-        """Integrate the desired LIP over dt with ``p_ref + virt`` (37).
+        """Integrate the desired LIP over dt with ``p_ref + virt`` (37); move the swing.
 
-        Without the model ZMP control (``model_zmp`` False) virt is taken as 0.
+        Without the model ZMP control (``model_zmp`` False) virt is taken as 0. The foot
+        in the air follows its quintic toward the plan's landing (``swing_out``).
         """
         self.virt = np.asarray(virt, float) if self.model_zmp else np.zeros(2)
         self.des = lip_step(self.des, self.p_ref + self.virt, dt, self.omega)
+        self.swing_out = None
+        if self.phase.kind == "ss" and self.swing is not None:
+            goal = self.plan.landing(self.phase.step) or \
+                self.feet[self.timing.swing(self.phase.step)]
+            self.swing_out = self.swing.step(self._t, np.array([goal.x, goal.y, goal.yaw]), dt)
 
 
 def shadow(walker: Walker, t0: float, duration: float, dt: float) -> tuple[np.ndarray, np.ndarray,

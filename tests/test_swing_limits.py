@@ -1,0 +1,80 @@
+"""The planner only asks for steps the swing can make: the reachable box of a swing (closed
+forms, the quintic's own demand at its edges), the QP holding a landing in the air to it,
+and the two-LIP model obeying the same limit."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from pushsim.planner.gait import Timing
+from pushsim.planner.planner import Options, Planner, Request
+from pushsim.planner.qp import assemble, reduce
+from pushsim.planner.support import Foot
+from pushsim.sim.lip import run_lip
+from pushsim.sim.scenario import load_scenario
+from pushsim.sim.swing import SwingLimits, quintic_demand, reachable_box
+
+OMEGA = math.sqrt(9.81 / 0.871)
+LEFT, RIGHT = Foot(0.0, 0.09), Foot(0.0, -0.09)
+LIM = SwingLimits()
+
+
+@pytest.mark.parametrize("remaining", [0.45, 0.2, 0.1, 0.05])
+def test_box_from_rest_is_the_closed_form(remaining):
+    """From rest, each axis reaches min(a_max T² sqrt(3)/10, v_max T 8/15) either way."""
+    lo, hi = reachable_box(np.zeros(2), np.zeros(2), np.zeros(2), remaining)
+    half = min(LIM.max_acc * remaining**2 * math.sqrt(3) / 10, LIM.max_speed * remaining * 8 / 15)
+    np.testing.assert_allclose(hi, half, rtol=0.01)
+    np.testing.assert_allclose(lo, -half, rtol=0.01)
+
+
+def test_box_edges_are_where_the_demand_meets_the_limits():
+    """A swing already moving: landing at the box's edge needs the limit (to sampling),
+    a little beyond it needs more. The axes are independent: checked one at a time."""
+    p, v, a, T = np.array([0.1, 0.2]), np.array([1.2, -0.3]), np.array([-4.0, 2.0]), 0.15
+    lo, hi = reachable_box(p, v, a, T)
+    assert np.all(lo < hi)
+    for axis in range(2):
+        only = np.eye(2)[axis]
+        for edge, past in ((hi[axis], 0.01), (lo[axis], -0.01)):
+            speed, acc = quintic_demand(p * only, v * only, a * only, edge * only, T, 400)
+            assert speed <= LIM.max_speed * 1.01 and acc <= LIM.max_acc * 1.01  # 24 samples
+            assert max(speed / LIM.max_speed, acc / LIM.max_acc) == pytest.approx(1.0, abs=0.02)
+            speed, acc = quintic_demand(p * only, v * only, a * only, (edge + past) * only, T,
+                                        400)
+            assert max(speed / LIM.max_speed, acc / LIM.max_acc) > 1.0
+
+
+def test_a_landing_in_the_air_stays_in_the_box():
+    """A 60 N*s kick forward late in single support: the QP moves the landing only as far as
+    the swing's box allows; without the box it goes to the octagon's 0.4 m."""
+    planner = Planner(Timing(), Options(OMEGA))
+    t = 1.62  # 0.13 s before touch-down of step 0 (left swings, right stance)
+    box = (np.array([-0.05, 0.05]), np.array([0.12, 0.13]))
+    req = Request(t, np.array([60.0, 0.0]) / (85.0 * OMEGA), np.array([RIGHT.xy, [0, 0], [0, 0]]),
+                  LEFT, RIGHT, Foot(0.0, 0.09), swing_box=box)
+    plan = planner.plan(req)
+    assert plan.status in ("solved", "relaxed")
+    land = plan.landing(0)
+    assert box[0][0] - 1e-6 <= land.x <= box[1][0] + 1e-6
+    assert box[0][1] - 1e-6 <= land.y <= box[1][1] + 1e-6
+    assert land.x == pytest.approx(box[1][0], abs=1e-6)  # it wants more: at the edge
+    free = Planner(Timing(), Options(OMEGA)).plan(req._replace(swing_box=None)).landing(0)
+    assert free.x > box[1][0] + 0.1
+    # the box's rows are in the QP the solver sees, with the box's bounds
+    prob = planner.build(req).problem
+    mats = reduce(assemble(prob), prob)
+    assert prob.landing_box is not None and np.isfinite(mats.u).sum() > 0
+
+
+def test_the_lip_no_longer_survives_what_no_swing_can_do():
+    """Walking on the spot, forward 0.1 s before touch-down: without swing limits the LIP
+    survived 119 N*s by moving the landing 0.53 m in 0.1 s; with them it falls at 100."""
+    sc = load_scenario("walk_in_place")
+    t = sc.gait.step_start(22) + sc.gait.step_time - 0.1
+    sc = sc.with_push(t=t, impulse=100.0, duration=0.05).replace(expect={})
+    result = run_lip(sc, shadows=False)
+    assert result.fell
