@@ -51,6 +51,22 @@ def test_no_lip_cell_exceeds_its_bound(lip_map):
     assert lip_map.meta["failed_cells"] == []
 
 
+def test_a_cell_runs_again_as_recorded(lip_map):
+    """map.json holds the exact impulses, time and direction: probed again from a fresh
+    snapshot, the survived one survives and the failed one falls (near the robot's limit
+    1e-5 N*s can flip a verdict, so nothing is rounded)."""
+    from pushsim.sim.experiments.probe import PUSH_DURATION, LipSnapshot
+    from pushsim.sim.experiments.pushmap import probe_scenario
+    from pushsim.sim.scenario import Push
+
+    c = lip_map.cell("ss_start", 90.0)
+    snap = LipSnapshot(probe_scenario(SCENARIO), "full", c["t"])
+    for impulse, survives in ((c["survived"], True), (c["failed"], False)):
+        push = Push(t=c["t"], impulse=impulse, duration=PUSH_DURATION, direction=c["direction"])
+        assert snap.probe(push) is survives
+    assert [c["survived"], True] in c["probes"] and [c["failed"], False] in c["probes"]
+
+
 def test_directions_are_named_against_the_swinging_foot():
     assert swing_side_name(SCENARIO, 0.0) == "forward"
     assert swing_side_name(SCENARIO, 90.0) == "toward the swing side (left)"  # left swings

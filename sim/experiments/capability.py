@@ -63,7 +63,7 @@ def bisect(survives: Callable[[float], bool], lo: float = 0.0, hi: float = 120.0
 
     def probe(j: float) -> bool:
         ok = survives(j)
-        probes.append((round(j, 4), ok))
+        probes.append((j, ok))  # exact: near a robot's limit 1e-5 N*s flips a verdict
         if progress is not None:
             progress(j, ok)
         return ok
@@ -170,7 +170,7 @@ def regimes(model: str = "lip", direction=(1.0, 0.0, 0.0), tol: float = 0.25,
     def response(j: float) -> int:
         push = make_push(t_push, j, direction, peak)
         r = push_response(run(base, (push,)).trace, 0, push, base.gait.step_time)["response"]
-        probes.append((round(j, 4), r))
+        probes.append((j, r))
         if progress is not None:
             progress(j, r)
         return rank[r]

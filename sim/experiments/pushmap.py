@@ -140,7 +140,7 @@ def thresholds(respond: Callable[[float], str], survived: float, tol: float
     def level(j: float) -> int:
         if j not in seen:
             r = respond(j)
-            probes.append([round(j, 4), r])
+            probes.append([j, r])
             seen[j] = rank[r]
         return seen[j]
 
@@ -154,7 +154,7 @@ def thresholds(respond: Callable[[float], str], survived: float, tol: float
         while b - a > tol:
             mid = 0.5 * (a + b)
             a, b = (a, mid) if level(mid) >= want else (mid, b)
-        out[name] = [round(a, 4), round(b, 4)]
+        out[name] = [a, b]
         lo = a
     return out, probes
 
@@ -199,9 +199,10 @@ def run_task(scenario: Scenario, model: str, strategy: str, phase: str,
             if known and lo > 0:  # the next direction's guess: this one's share of its bound
                 ratio = lo / bound["steps"]
             cell = {"phase": phase, "angle": angle, "name": swing_side_name(scenario, angle),
-                    "step": step, "t": round(t_push, 6),
-                    "direction": [round(c, 9) for c in direction],
-                    "survived": round(lo, 4), "failed": round(up, 4),
+                    # exact values, so that a cell's probes can be run again as they were:
+                    # near the robot's limit survival flips with 1e-5 N*s (README)
+                    "step": step, "t": t_push, "direction": list(direction),
+                    "survived": lo, "failed": up,
                     "survived_delta_v": round(lo / MASS, 4),
                     "probes": [[j, ok] for j, ok in probes], "lip_bound": bound,
                     "robot_over_bound": round(lo / bound["steps"], 4) if bound["steps"] > 0
