@@ -23,7 +23,7 @@ import numpy as np
 import numpy.typing as npt
 
 from pushsim.planner.gait import LEFT, RIGHT, Timing
-from pushsim.planner.support import Foot, Sole, hull_vertices, polygon
+from pushsim.planner.support import Foot, Sole, distance_outside, hull_vertices, polygon
 
 
 class Limits(NamedTuple):
@@ -208,6 +208,18 @@ def gait_pieces(timing: Timing, t: float, feet: dict[int, Foot], sole: Sole = So
             feet[side] = nominal
         ph = timing.next_phase(ph)
     return supports, changes
+
+
+def capture_distance(omega: float, timing: Timing, t: float, feet: dict[int, Foot],
+                     xi: npt.ArrayLike, sole: Sole = Sole(), max_reach: float = 0.4,
+                     min_lateral: float = 0.16) -> float:
+    """How far [m] the DCM ``xi`` is outside the capture region of the gait from t (0 in it).
+
+    The region of :func:`capture_region` over :func:`gait_pieces`: outside it no ZMP in
+    the supports and no landing change in the step regions brings the DCM back.
+    """
+    supports, changes = gait_pieces(timing, t, feet, sole, max_reach, min_lateral)
+    return distance_outside(xi, capture_region(omega, supports, changes))
 
 
 def gait_bounds(mass: float, omega: float, timing: Timing, t: float, feet: dict[int, Foot],

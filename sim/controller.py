@@ -29,7 +29,7 @@ import mujoco
 import numpy as np
 
 from pushsim.planner.gait import LEFT, RIGHT
-from pushsim.planner.support import Foot, Sole, polygon, project
+from pushsim.planner.support import Foot, Sole, polygon
 from pushsim.sim.estimator import ComEstimator
 from pushsim.sim.ik import WholeBodyIK, yaw_between
 from pushsim.sim.planner_process import Mode, PlannerClient
@@ -60,16 +60,6 @@ class WholeBodyParams(NamedTuple):
             by 40-60 ms through each weight transfer, the CoM overshot 3-5 mm sideways
             into single support, and the lateral modified ZMP saturated 30 % of the time
             (virtual ZMP up to 46 mm); with 1e4 the lateral virtual ZMP is 0 there.
-        momentum_ff: Share of the reference motion's angular-momentum rate fed forward
-            into the stance CoP target, ``p_cop = p_mod + k (-L'_y, L'_x) / (m g)`` (the
-            CoP that gives the CoM the LIP's acceleration despite the swing leg; clipped
-            to the soles shrunk by 5 mm). The swing leg asks for up to +-8 cm in x at
-            0.3 m/s. Measured with 1.0, walking at 0.3 m/s unpushed: the modified ZMP's
-            closest approach to its limit in single support 0.0 -> 6.3 mm, the CoM's
-            error against the desired model 10.0 -> 6.9 mm; but the map's start of
-            single support walking (0/90/180/270°) went 16.3/20.2/43.9/7.6 ->
-            16.0/20.7/41.1/7.3 N·s. No capability gained, so off (0) by default.
-        momentum_filter: Time constant of that rate's low-pass [s].
     """
 
     plan_margin: float = 0.03
@@ -78,8 +68,6 @@ class WholeBodyParams(NamedTuple):
     damping: float = 150.0
     velocity_filter: float = 0.02
     force_damping: float | None = 1.0e4
-    momentum_ff: float = 0.0
-    momentum_filter: float = 0.01
 
 
 class Controller:
@@ -111,12 +99,6 @@ class Controller:
         self.stabilizer_on, self.compliance_on = stabilizer_on, compliance_on
         self.landing_error: list[float] = []
         self.tick_ms: list[float] = []
-        # the swing's demand this tick: (peak speed, peak acceleration, landing-stance
-        # distance) of the horizontal motion still to go; nan when no foot swings
-        self.swing_demand = (math.nan, math.nan, math.nan)
-        self.params = params
-        self._momentum: np.ndarray | None = None
-        self.momentum_zmp = np.zeros(2)  # the reference's angular momentum rate as a ZMP shift
 
     def step(self, t: float, data: mujoco.MjData, dt: float) -> dict:
         """One control tick at time t; sets ``data.ctrl``; returns what it decided."""
@@ -140,22 +122,9 @@ class Controller:
         yaw = yaw_between(targets["left"][1], targets["right"][1])  # follows the swing
         self.ik.solve(walker.des.x, targets, yaw, dt)
         data.ctrl[:] = self.ik.joint_targets()
-        self._momentum_rate(dt)
         self.tick_ms.append(1e3 * (time.perf_counter() - tick0))
         return {"p_ref": p_ref, "p_mod": p_mod, "virt": virt, "dx": dx, "x_est": x_est,
                 "readings": r}
-
-    def _momentum_rate(self, dt: float) -> None:
-        """The ZMP shift the reference's angular momentum rate asks for (low-passed)."""
-        L = self.ik.angular_momentum
-        if self._momentum is None:
-            self._momentum = L.copy()
-        rate = (L - self._momentum) / dt
-        self._momentum = L.copy()
-        shift = np.array([-rate[1], rate[0]]) / (self.ik.mass * G)
-        shift = np.clip(shift, -0.1, 0.1)
-        a = dt / (self.params.momentum_filter + dt)
-        self.momentum_zmp = (1 - a) * self.momentum_zmp + a * shift
 
     def _rebase(self) -> None:
         """Leg odometry at a touch-down: the foot is where the kinematics see it."""
@@ -179,27 +148,18 @@ class Controller:
         """IK targets of both soles: stance feet tilted by the damping control, the swing."""
         walker = self.walker
         ph = walker.phase
-        p_cop = p_mod
-        if self.params.momentum_ff:  # the CoP that gives the LIP's CoM acceleration
-            p_cop = project(p_mod + self.params.momentum_ff * self.momentum_zmp,
-                            polygon(walker.support(), Sole(margin=0.005)))
-        cops = desired_cops(ph, walker.feet, p_cop, walker.p_ref, self.sole) \
+        cops = desired_cops(ph, walker.feet, p_mod, walker.p_ref, self.sole) \
             if self.compliance_on else {LEFT: None, RIGHT: None}
         lift = {LEFT: 0.0, RIGHT: 0.0}
         if self.force_diff is not None and self.compliance_on:
             both = (walker.feet[LEFT].xy, walker.feet[RIGHT].xy) if ph.kind == "ds" else None
             lift = self.force_diff.update(both, p_mod, r.left.force_z, r.right.force_z, dt)
         targets = {}
-        self.swing_demand = (math.nan, math.nan, math.nan)
         for side in (LEFT, RIGHT):
             foot = walker.feet[side]
             wrench = r.left if side == LEFT else r.right
             if ph.kind == "ss" and side == -ph.stance:
-                goal = walker.plan.landing(ph.step) or foot
                 xyyaw, z = walker.swing_out  # moved by walker.advance, toward the plan
-                speed, acc = walker.swing.demand(t + dt, np.array([goal.x, goal.y]))
-                self.swing_demand = (speed, acc, float(np.hypot(goal.x - walker.feet[-side].x,
-                                                                goal.y - walker.feet[-side].y)))
                 self.compliance.update(side, wrench, None, dt)
                 targets[SIDE_NAME[side]] = (np.array([xyyaw[0], xyyaw[1], z]), xyyaw[2],
                                             0.0, 0.0)

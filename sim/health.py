@@ -23,9 +23,8 @@ from typing import NamedTuple
 import mujoco
 import numpy as np
 
-from pushsim.planner.gait import LEFT, RIGHT
-from pushsim.planner.limits import capture_region, gait_pieces
-from pushsim.planner.support import Sole, distance_outside
+from pushsim.planner.limits import capture_distance
+from pushsim.planner.support import Sole
 
 CAPTURE_EVERY = 50  # control ticks (0.1 s at 500 Hz) between capture-region checks
 
@@ -72,9 +71,12 @@ class HealthRecorder:
         self.swing = np.full((n, 3), np.nan)
         self.capture: list[tuple[float, float]] = []
 
-    def record(self, k: int, t: float, data: mujoco.MjData, ctl, readings,
+    def record(self, k: int, t: float, dt: float, data: mujoco.MjData, ctl, readings,
                xi_true: np.ndarray) -> None:
-        """Tick k at time t: the true state in ``data``, the controller ``ctl`` after its step."""
+        """Tick k at time t: the true state in ``data``, the controller after its step.
+
+        ``dt``: the step's length (the swing is then at t + dt).
+        """
         for j, site in enumerate(self.sites):
             self.sole[k, j] = data.site_xpos[site]
             self.tilt[k, j] = math.acos(max(-1.0, min(1.0, float(data.site_xmat[site][8]))))
@@ -84,15 +86,17 @@ class HealthRecorder:
         share = np.abs(data.actuator_force) / self.limit
         self.which[k] = int(np.argmax(share))
         self.share[k] = float(share[self.which[k]])
-        self.swing[k] = ctl.swing_demand
+        w = ctl.walker
+        goal = w.swing_goal()
+        if goal is not None:
+            stance = w.feet[w.phase.stance]
+            self.swing[k] = (*w.swing.demand(t + dt, goal.xy),
+                             float(np.hypot(goal.x - stance.x, goal.y - stance.y)))
         if k % CAPTURE_EVERY == 0:
-            w = ctl.walker
             opts = w.options
-            supports, changes = gait_pieces(ctl.timing, t, {LEFT: w.feet[LEFT],
-                                                            RIGHT: w.feet[RIGHT]}, Sole(),
-                                            opts.max_reach, opts.min_lateral)
-            region = capture_region(ctl.omega, supports, changes)
-            self.capture.append((t, float(distance_outside(xi_true, region))))
+            self.capture.append((t, capture_distance(ctl.omega, ctl.timing, t, w.feet, xi_true,
+                                                     Sole(), opts.max_reach,
+                                                     opts.min_lateral)))
 
     def result(self, t: np.ndarray) -> Health:
         """The records of the ticks at times ``t`` (the run's first len(t) ticks)."""

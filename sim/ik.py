@@ -21,7 +21,6 @@ from __future__ import annotations
 import math
 
 import mink
-import mujoco
 import numpy as np
 
 from pushsim.sim.model import HOME_KEY, load_model
@@ -57,12 +56,10 @@ class WholeBodyIK:
                        mink.VelocityLimit(self.model, speeds)]
         data = self.cfg.data
         self.com_height = float(data.subtree_com[1][2])
-        self.mass = float(np.sum(self.model.body_mass))
         self._sites = {s: self.model.site(f"{s}_sole_site").id for s in ("left", "right")}
         # after each solve: how far the reference misses its targets [m] (CoM in x, y;
         # each sole's position), the IK's own tracking error
         self.errors = {"com": 0.0, "left": 0.0, "right": 0.0}
-        self.angular_momentum = np.zeros(3)  # of the reference about its CoM [kg m²/s]
 
     def com_position(self) -> np.ndarray:
         """CoM of the IK's reference configuration [m], (3,)."""
@@ -81,10 +78,6 @@ class WholeBodyIK:
                             limits=self.limits)
         self.cfg.integrate_inplace(vel, dt)
         data = self.cfg.data
-        data.qvel[:] = vel  # the reference's own velocity: its centroidal angular momentum
-        mujoco.mj_comVel(self.model, data)
-        mujoco.mj_subtreeVel(self.model, data)
-        self.angular_momentum = data.subtree_angmom[1].copy()
         self.errors = {"com": float(np.hypot(*(data.subtree_com[1][:2] - com_xy[:2]))),
                        **{side: float(np.linalg.norm(data.site_xpos[self._sites[side]] - pos))
                           for side, (pos, *_r) in feet.items()}}

@@ -52,6 +52,14 @@ def _quintic(p: np.ndarray, v: np.ndarray, a: np.ndarray, target: np.ndarray, T:
     return c0, c1, c2, c3, c4, c5
 
 
+def _rates(coefficients: tuple, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Velocity and acceleration of the quintic ``coefficients`` at times ``s``."""
+    _, c1, c2, c3, c4, c5 = coefficients
+    vel = c1 + 2 * c2 * s + 3 * c3 * s**2 + 4 * c4 * s**3 + 5 * c5 * s**4
+    acc = 2 * c2 + 6 * c3 * s + 12 * c4 * s**2 + 20 * c5 * s**3
+    return vel, acc
+
+
 def quintic_demand(p: np.ndarray, v: np.ndarray, a: np.ndarray, target: np.ndarray,
                    remaining: float, samples: int = 24) -> tuple[float, float]:
     """Peak speed [m/s] and acceleration [m/s²] of the horizontal quintic still to go.
@@ -65,10 +73,8 @@ def quintic_demand(p: np.ndarray, v: np.ndarray, a: np.ndarray, target: np.ndarr
         off = float(np.linalg.norm(target - p)) > 1e-6
         return (math.inf, math.inf) if off else (float(np.linalg.norm(v)),
                                                  float(np.linalg.norm(a)))
-    _, c1, c2, c3, c4, c5 = _quintic(p, v, a, target, remaining)
-    s = np.linspace(0.0, remaining, samples)[:, None]
-    vel = c1 + 2 * c2 * s + 3 * c3 * s**2 + 4 * c4 * s**3 + 5 * c5 * s**4
-    acc = 2 * c2 + 6 * c3 * s + 12 * c4 * s**2 + 20 * c5 * s**3
+    vel, acc = _rates(_quintic(p, v, a, target, remaining),
+                      np.linspace(0.0, remaining, samples)[:, None])
     return float(np.linalg.norm(vel, axis=1).max()), float(np.linalg.norm(acc, axis=1).max())
 
 
@@ -88,16 +94,9 @@ def reachable_box(p: np.ndarray, v: np.ndarray, a: np.ndarray, remaining: float,
         return p.copy(), p.copy()
     s = np.linspace(0.0, remaining, samples + 1)[1:, None]
     lo, hi = np.full(2, -np.inf), np.full(2, np.inf)
-    c = _quintic(p, v, a, np.zeros(2), remaining)
-    one = _quintic(p, v, a, np.ones(2), remaining)
-
-    def rows(cf):
-        _, c1, c2, c3, c4, c5 = cf
-        vel = c1 + 2 * c2 * s + 3 * c3 * s**2 + 4 * c4 * s**3 + 5 * c5 * s**4
-        acc = 2 * c2 + 6 * c3 * s + 12 * c4 * s**2 + 20 * c5 * s**3
-        return vel, acc
-
-    for (v0, k1), limit in zip(zip(rows(c), rows(one)), (limits.max_speed, limits.max_acc)):
+    at_zero = _rates(_quintic(p, v, a, np.zeros(2), remaining), s)
+    at_one = _rates(_quintic(p, v, a, np.ones(2), remaining), s)
+    for v0, k1, limit in zip(at_zero, at_one, (limits.max_speed, limits.max_acc), strict=True):
         k = k1 - v0  # d(speed or acceleration)/d(target), per sample and axis
         ok = np.abs(k) > 1e-9
         with np.errstate(divide="ignore", invalid="ignore"):
@@ -166,6 +165,4 @@ class Swing:
 
     def demand(self, t: float, target: np.ndarray) -> tuple[float, float]:
         """Peak foot speed and acceleration the horizontal motion still needs from t."""
-        T = self.t1 - self.t0
-        move0, move1 = self.t0 + self.params.move_start * T, self.t0 + self.params.move_end * T
-        return quintic_demand(self.p, self.v, self.a, target, max(move1 - max(t, move0), 0.0))
+        return quintic_demand(self.p, self.v, self.a, target, self.remaining(t))

@@ -132,10 +132,8 @@ class Walker:
         p0 = plan.state(t) if plan is not None else np.array([self.p_ref, [0, 0], [0, 0]])
         swing = plan.landing(self.phase.step) if plan is not None and \
             self.phase.kind == "ss" else None
-        box = None
-        if self.phase.kind == "ss" and self.swing is not None:
-            goal = swing or self.feet[self.timing.swing(self.phase.step)]
-            box = self.swing.reachable(t, goal.xy)
+        goal = self.swing_goal()
+        box = None if goal is None else self.swing.reachable(t, goal.xy)
         return Request(t, self.des.dcm(self.omega), p0, self.feet[LEFT], self.feet[RIGHT],
                        swing, self.virt, self.virt_rate, box)
 
@@ -173,11 +171,16 @@ class Walker:
         """
         self.virt = np.asarray(virt, float) if self.model_zmp else np.zeros(2)
         self.des = lip_step(self.des, self.p_ref + self.virt, dt, self.omega)
-        self.swing_out = None
-        if self.phase.kind == "ss" and self.swing is not None:
-            goal = self.plan.landing(self.phase.step) or \
-                self.feet[self.timing.swing(self.phase.step)]
-            self.swing_out = self.swing.step(self._t, np.array([goal.x, goal.y, goal.yaw]), dt)
+        goal = self.swing_goal()
+        self.swing_out = None if goal is None else \
+            self.swing.step(self._t, np.array([goal.x, goal.y, goal.yaw]), dt)
+
+    def swing_goal(self) -> Foot | None:
+        """Where the foot in the air is headed: the plan's landing (None: no foot in the air)."""
+        if self.phase.kind != "ss" or self.swing is None:
+            return None
+        landing = self.plan.landing(self.phase.step) if self.plan is not None else None
+        return landing or self.feet[self.timing.swing(self.phase.step)]
 
 
 def shadow(walker: Walker, t0: float, duration: float, dt: float) -> tuple[np.ndarray, np.ndarray,

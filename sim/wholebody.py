@@ -206,7 +206,7 @@ def run_mujoco(scenario: Scenario, progress: Callable[[float], None] | None = No
             rec3["force"][k] = np.sum([p.force(t) for p in pushes], axis=0) if pushes else 0.0
             rec3["com"][k], rec3["com_ik"][k] = com, ctl.ik.com_position()
             feet_rec[k] = [walker.feet[LEFT].xy, walker.feet[RIGHT].xy]
-            health.record(k, t, data, ctl, r, rec["xi_act"][k])
+            health.record(k, t, dt_c, data, ctl, r, rec["xi_act"][k])
             if k % POSE_EVERY == 0:
                 poses.append((t, data.xpos.copy(), data.xquat.copy(), data.xipos.copy()))
             if k % QPOS_EVERY == 0:

@@ -99,8 +99,7 @@ class LipSnapshot:
 
     def probe(self, push: Push) -> bool:
         """Whether the LIP survives ``push`` from this snapshot."""
-        from pushsim.planner.limits import capture_region, gait_pieces
-        from pushsim.planner.support import distance_outside
+        from pushsim.planner.limits import capture_distance
         from pushsim.sim.lip import lip_fall
         from pushsim.stabilizer.laws import lip_step, stabilize
 
@@ -117,10 +116,9 @@ class LipSnapshot:
                 return False
             if t >= check:  # decided early: no ZMP and no landing can capture it any more
                 check = t + CAPTURE_CHECK
-                supports, changes = gait_pieces(self.timing, t, w.feet, self.opts.sole,
-                                                self.opts.max_reach, self.opts.min_lateral)
-                region = capture_region(omega, supports, changes)
-                if distance_outside(act.dcm(omega), region) > CAPTURE_MARGIN:
+                if capture_distance(omega, self.timing, t, w.feet, act.dcm(omega),
+                                    self.opts.sole, self.opts.max_reach,
+                                    self.opts.min_lateral) > CAPTURE_MARGIN:
                     return False
             solved = bool(w.replans) and w.replans[-1].status == "solved"
             if settle.update(t, out.virt if solved else np.full(2, np.inf),

@@ -91,7 +91,7 @@ def _event(cause: str, t: float, duration: float | None, detail: str) -> dict:
 def events(result, scenario, t0: float, t1: float,
            thresholds: FallThresholds = THRESHOLDS) -> list[dict]:
     """Every cause of the module docstring that shows in [t0, t1], by its first time."""
-    from pushsim.planner.gait import LEFT
+    from pushsim.planner.gait import LEFT, RIGHT
     from pushsim.sim.plant import options_of, timing_of
 
     th = thresholds
@@ -167,42 +167,36 @@ def events(result, scenario, t0: float, t1: float,
         out.append(_event("ik_error", ht[i], dur,
                           f"IK reference misses its {names[j]} target by "
                           f"{1e3 * ik[i, j]:.0f} mm (> {1e3 * th.ik:.0f} mm)"))
-    # the feet
-    stance = np.zeros((len(ht), 2), bool)
-    single = np.zeros(len(ht), bool)
-    started = np.full((len(ht), 2), np.nan)  # when each foot's stance began
-    for k, tk in enumerate(ht):
-        ph = timing.phase_at(float(tk))
-        if ph.kind == "ss":
-            stance[k, 0 if ph.stance == LEFT else 1] = True
-            single[k] = True
-        else:
-            stance[k] = True
-    for j in range(2):  # stance start per foot: the first tick of each stance stretch
-        start = math.nan
-        for k in range(len(ht)):
-            if stance[k, j] and (k == 0 or not stance[k - 1, j]):
-                start = ht[k]
-            started[k, j] = start if stance[k, j] else math.nan
+    # the feet: which stand, and since when, from the gait clock
+    phases = [timing.phase_at(float(tk)) for tk in ht]
+    single = np.array([ph.kind == "ss" for ph in phases])
+    stance = np.array([[ph.kind != "ss" or ph.stance == side for side in (LEFT, RIGHT)]
+                       for ph in phases])
+    # the first and last ``settle`` of single support: the weight still going over
+    transfer = np.array([ph.kind == "ss" and min(tk - ph.t0, ph.t1 - tk) < th.settle
+                         for ph, tk in zip(phases, ht, strict=True)])
     tilt = health.sole_tilt[sel]
     fz = health.force_z[sel]
     sole = health.sole[sel]
-    feet_causes = []
     flag = stance & (tilt > th.tilt)
     hit = _first(ht, flag.any(axis=1))
     if hit is not None:
         i, dur = hit
         j = int(np.argmax(np.where(flag[i], tilt[i], -1.0)))
-        feet_causes.append(_event("foot_tipping", ht[i], dur,
+        out.append(_event("foot_tipping", ht[i], dur,
                                   f"{SIDES[j]} stance sole tilted "
                                   f"{math.degrees(tilt[i, j]):.1f}° (> "
                                   f"{math.degrees(th.tilt):.0f}°): rolling on its edge"))
-    drift = np.zeros((len(ht), 2))
+    drift = np.zeros((len(ht), 2))  # since ``settle`` into each stance stretch
     for j in range(2):
-        ref = None
+        start, ref = math.nan, None
         for k in range(len(ht)):
-            if not stance[k, j] or ht[k] - started[k, j] < th.settle:
-                ref = None if not stance[k, j] else ref
+            if not stance[k, j]:
+                start, ref = math.nan, None
+                continue
+            if math.isnan(start):
+                start = ht[k]
+            if ht[k] - start < th.settle:
                 continue
             if ref is None:
                 ref = sole[k, j, :2].copy()
@@ -211,24 +205,19 @@ def events(result, scenario, t0: float, t1: float,
     if hit is not None:
         i, dur = hit
         j = int(np.argmax(drift[i]))
-        feet_causes.append(_event("foot_slipping", ht[i], dur,
+        out.append(_event("foot_slipping", ht[i], dur,
                                   f"{SIDES[j]} stance sole slid {1e3 * drift[i, j]:.0f} mm "
                                   f"(> {1e3 * th.slip:.0f} mm)"))
     weight = health.weight or 1.0
     sidx = np.where(stance[:, 0] & single, 0, 1)
     load = np.where(single, fz[np.arange(len(ht)), sidx], np.nansum(fz, axis=1))
-    # the first and last ``settle`` of single support: the weight still going over
-    ending = np.array([single[k] and min(tk - timing.phase_at(float(tk)).t0,
-                                         timing.phase_at(float(tk)).t1 - tk) < th.settle
-                       for k, tk in enumerate(ht)], bool)
-    hit = _first(ht, (load < th.contact * weight) & ~ending, th.contact_time)
+    hit = _first(ht, (load < th.contact * weight) & ~transfer, th.contact_time)
     if hit is not None:
         i, dur = hit
         who = f"{SIDES[sidx[i]]} stance foot" if single[i] else "both feet"
-        feet_causes.append(_event("foot_contact_lost", ht[i], dur,
+        out.append(_event("foot_contact_lost", ht[i], dur,
                                   f"{who} carrying {load[i]:.0f} N (< "
                                   f"{100 * th.contact:.0f} % of the weight)"))
-    out += feet_causes
     # the actuators
     share = health.torque_share[sel]
     hit = _first(ht, share >= th.torque, th.torque_time)

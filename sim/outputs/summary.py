@@ -112,11 +112,13 @@ def push_response(trace, index: int, push, step_time: float) -> dict:
 
 
 def build_summary(scenario: Scenario, model: str, result, wall_time: float,
-                  strategy: str = "full") -> dict:
+                  strategy: str = "full", fall_analysis: dict | None = None) -> dict:
     """The summary dict of a finished run (``result``: a :class:`pushsim.sim.plant.RunResult`).
 
     ``wall_time`` [s]: what the run cost, logging included; ``strategy``: the run's
-    (:mod:`pushsim.sim.strategy`; an ablation's ``[expect]`` is not checked).
+    (:mod:`pushsim.sim.strategy`; an ablation's ``[expect]`` is not checked);
+    ``fall_analysis``: :func:`pushsim.sim.outputs.fall.analyse` of the run, if the caller
+    has it already.
     """
     tr = result.trace
     sim_time = float(tr.t[-1]) + (tr.t[1] - tr.t[0] if len(tr.t) > 1 else 0.0)
@@ -150,7 +152,8 @@ def build_summary(scenario: Scenario, model: str, result, wall_time: float,
             "iterations": _stats([r[4] for r in replans]),
         },
         "pushes": pushes,
-        "fall_analysis": analyse(result, scenario),
+        "fall_analysis": fall_analysis if fall_analysis is not None else
+        analyse(result, scenario),
         "machine": {"cpu": cpu_model(), "python": platform.python_version()},
     }
     summary["expectations"] = check_expectations(scenario, summary)

@@ -35,14 +35,15 @@ def write_run(out: Path, scenario: Scenario, model: str, strategy: str, result: 
     out.mkdir(parents=True, exist_ok=True)
     files: dict = {"rrd": None}
     wb = result.wholebody
+    analysis = analyse(result, scenario)  # into run.rrd and summary.json
     if wb is not None and log:
         from pushsim.sim.model import load_model
         from pushsim.sim.outputs.rerun_log import write_rrd
 
         files["rrd"] = write_rrd(out / "run.rrd", scenario, load_model(), result.trace, wb,
-                                 analyse(result, scenario))
+                                 analysis)
     wall = time.perf_counter() - wall0 if wb is not None else result.wall_time
-    summary = build_summary(scenario, model, result, wall, strategy)
+    summary = build_summary(scenario, model, result, wall, strategy, analysis)
     files["summary"] = out / "summary.json"
     write_summary(summary, files["summary"])
     measured = None if wb is None else wb.p_meas
