@@ -30,6 +30,7 @@ import numpy as np
 
 from pushsim.planner.gait import LEFT, RIGHT
 from pushsim.planner.support import Foot, Sole, polygon
+from pushsim.sim.conventions import quat_to_matrix
 from pushsim.sim.estimator import ComEstimator
 from pushsim.sim.ik import WholeBodyIK, yaw_between
 from pushsim.sim.planner_process import Mode, PlannerClient
@@ -38,9 +39,11 @@ from pushsim.sim.scenario import Scenario
 from pushsim.sim.sensors import SensorMap
 from pushsim.sim.walker import Walker
 from pushsim.stabilizer import FootCompliance, ForceDifference, Gains, desired_cops, stabilize
+from pushsim.stabilizer.level import level_swing
 
 G = 9.81
 SIDE_NAME = {LEFT: "left", RIGHT: "right"}
+LANDED_Z_DECAY = 0.1  # [s] a landed foot's levelled height returns to the floor's
 
 
 class WholeBodyParams(NamedTuple):
@@ -60,6 +63,11 @@ class WholeBodyParams(NamedTuple):
             by 40-60 ms through each weight transfer, the CoM overshot 3-5 mm sideways
             into single support, and the lateral modified ZMP saturated 30 % of the time
             (virtual ZMP up to 46 mm); with 1e4 the lateral virtual ZMP is 0 there.
+        swing_level: The swing foot's target turned against the measured lean
+            (:mod:`pushsim.stabilizer.level`), so it lands flat where planned. Without
+            it, pushes in the middle and late in single support made the foot strike toe
+            or edge first and bounce the robot off the floor; with it the robot's map on
+            the spot rose by up to 30.7 N·s in those cells (README).
     """
 
     plan_margin: float = 0.03
@@ -68,6 +76,7 @@ class WholeBodyParams(NamedTuple):
     damping: float = 150.0
     velocity_filter: float = 0.02
     force_damping: float | None = 1.0e4
+    swing_level: bool = True
 
 
 class Controller:
@@ -97,6 +106,9 @@ class Controller:
         self.force_diff = None if params.force_damping is None else \
             ForceDifference(params.force_damping)
         self.stabilizer_on, self.compliance_on = stabilizer_on, compliance_on
+        self.swing_level = params.swing_level
+        self._imu_ik = self.ik.model.site("imu").id
+        self._landed_z = {LEFT: 0.0, RIGHT: 0.0}  # levelled height at touch-down, decaying
         self.landing_error: list[float] = []
         self.tick_ms: list[float] = []
 
@@ -161,10 +173,22 @@ class Controller:
             if ph.kind == "ss" and side == -ph.stance:
                 xyyaw, z = walker.swing_out  # moved by walker.advance, toward the plan
                 self.compliance.update(side, wrench, None, dt)
-                targets[SIDE_NAME[side]] = (np.array([xyyaw[0], xyyaw[1], z]), xyyaw[2],
-                                            0.0, 0.0)
+                pos, yaw, roll, pitch = np.array([xyyaw[0], xyyaw[1], z]), xyyaw[2], 0.0, 0.0
+                if self.swing_level:
+                    stance = walker.feet[ph.stance]
+                    ref = self.ik.cfg.data.site_xmat[self._imu_ik].reshape(3, 3)
+                    pos, yaw, roll, pitch = level_swing(quat_to_matrix(r.quat), ref,
+                                                        np.array([stance.x, stance.y, 0.0]),
+                                                        pos, yaw)
+                    # the foot lands as levelled: the ankle control and the height go on
+                    # from there (no jump of the target at touch-down)
+                    self.compliance.tilt[side] = np.array([roll, pitch])
+                    self._landed_z[side] = pos[2] - z
+                targets[SIDE_NAME[side]] = (pos, yaw, roll, pitch)
             else:
                 roll, pitch = self.compliance.update(side, wrench, cops[side], dt, foot.yaw)
-                targets[SIDE_NAME[side]] = (np.array([foot.x, foot.y, lift[side]]), foot.yaw,
-                                            roll, pitch)
+                self._landed_z[side] *= 1.0 - dt / (LANDED_Z_DECAY + dt)
+                targets[SIDE_NAME[side]] = (
+                    np.array([foot.x, foot.y, lift[side] + self._landed_z[side]]), foot.yaw,
+                    roll, pitch)
         return targets

@@ -5,7 +5,9 @@ The references were written before the namespace move (which changed nothing), a
 rewritten when the planner's default QP solver became DAQP (exact active set: the
 LIP's 20 N*s push no longer moves its footstep by 0.2 mm of OSQP tolerance; the robot's
 footstep changes moved by at most 4 mm), and again when summary.json gained
-``fall_analysis`` (nothing else moved). If a later change is meant to change behaviour,
+``fall_analysis`` (nothing else moved), and for the robot when the swing foot was
+levelled against the measured lean (its second push still makes it fall, at 5.17 s instead
+of 5.33 s). If a later change is meant to change behaviour,
 rewrite them from a run of tests/data/regression.toml and say in the commit what moved
 and why.
 """
