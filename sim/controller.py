@@ -44,6 +44,13 @@ from pushsim.stabilizer.level import level_swing
 G = 9.81
 SIDE_NAME = {LEFT: "left", RIGHT: "right"}
 LANDED_Z_DECAY = 0.1  # [s] a landed foot's levelled height returns to the floor's
+LEVEL_IN = 0.25  # fraction of single support over which the swing foot is levelled in
+
+
+def _smoothstep(s: float) -> float:
+    """0 below 0, 1 above 1, C1 in between."""
+    s = min(max(s, 0.0), 1.0)
+    return s * s * (3.0 - 2.0 * s)
 
 
 class WholeBodyParams(NamedTuple):
@@ -172,19 +179,25 @@ class Controller:
             wrench = r.left if side == LEFT else r.right
             if ph.kind == "ss" and side == -ph.stance:
                 xyyaw, z = walker.swing_out  # moved by walker.advance, toward the plan
-                self.compliance.update(side, wrench, None, dt)
-                pos, yaw, roll, pitch = np.array([xyyaw[0], xyyaw[1], z]), xyyaw[2], 0.0, 0.0
+                tilt = self.compliance.update(side, wrench, None, dt)  # relaxing to flat
+                pos, yaw = np.array([xyyaw[0], xyyaw[1], z]), xyyaw[2]
                 if self.swing_level:
                     stance = walker.feet[ph.stance]
                     ref = self.ik.cfg.data.site_xmat[self._imu_ik].reshape(3, 3)
-                    pos, yaw, roll, pitch = level_swing(quat_to_matrix(r.quat), ref,
-                                                        np.array([stance.x, stance.y, 0.0]),
-                                                        pos, yaw)
-                    # the foot lands as levelled: the ankle control and the height go on
-                    # from there (no jump of the target at touch-down)
-                    self.compliance.tilt[side] = np.array([roll, pitch])
+                    lpos, lyaw, lroll, lpitch = level_swing(
+                        quat_to_matrix(r.quat), ref, np.array([stance.x, stance.y, 0.0]),
+                        pos, yaw)
+                    # from lift-off (the foot as the stance left it) into the levelled pose
+                    # over the first LEVEL_IN of the swing; the foot lands as levelled, the
+                    # ankle control and the height go on from there (no jump at either end)
+                    w = _smoothstep((t - ph.t0) / (LEVEL_IN * (ph.t1 - ph.t0)))
+                    pos, yaw = pos + w * (lpos - pos), yaw + w * (lyaw - yaw)
+                    tilt = (1.0 - w) * tilt + w * np.array([lroll, lpitch])
+                    self.compliance.tilt[side] = tilt
                     self._landed_z[side] = pos[2] - z
-                targets[SIDE_NAME[side]] = (pos, yaw, roll, pitch)
+                else:
+                    tilt = np.zeros(2)
+                targets[SIDE_NAME[side]] = (pos, yaw, float(tilt[0]), float(tilt[1]))
             else:
                 roll, pitch = self.compliance.update(side, wrench, cops[side], dt, foot.yaw)
                 self._landed_z[side] *= 1.0 - dt / (LANDED_Z_DECAY + dt)
