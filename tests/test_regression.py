@@ -6,7 +6,7 @@ rewritten when the planner's default QP solver became DAQP (exact active set: th
 LIP's 20 N*s push no longer moves its footstep by 0.2 mm of OSQP tolerance; the robot's
 footstep changes moved by at most 4 mm), and again when summary.json gained
 ``fall_analysis`` (nothing else moved), and for the robot when the swing foot was
-levelled against the measured lean (its second push still makes it fall, at 5.17 s instead
+levelled against the measured lean (its second push still makes it fall, at 5.27 s instead
 of 5.33 s). If a later change is meant to change behaviour,
 rewrite them from a run of tests/data/regression.toml and say in the commit what moved
 and why.
