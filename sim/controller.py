@@ -191,7 +191,8 @@ class Controller:
                     # over the first LEVEL_IN of the swing; the foot lands as levelled, the
                     # ankle control and the height go on from there (no jump at either end)
                     w = _smoothstep((t - ph.t0) / (LEVEL_IN * (ph.t1 - ph.t0)))
-                    pos, yaw = pos + w * (lpos - pos), yaw + w * (lyaw - yaw)
+                    turn = math.remainder(lyaw - yaw, math.tau)  # across +-pi
+                    pos, yaw = pos + w * (lpos - pos), yaw + w * turn
                     tilt = (1.0 - w) * tilt + w * np.array([lroll, lpitch])
                     self.compliance.tilt[side] = tilt
                     self._landed_z[side] = pos[2] - z

@@ -175,11 +175,14 @@ def test_a_negligible_push_is_no_response_on_the_robot():
 def test_weight_transfers_follow_the_modified_zmp_sideways():
     """Walking on the spot, the measured ZMP keeps up with the modified one through the
     weight transfers, so the lateral modified ZMP does not saturate (no virtual ZMP).
-    Without the force difference control it saturated 30 % of the time, up to 46 mm."""
+    Without the force difference control it saturated 32 % of the time, up to 44 mm; since
+    the swing foot is levelled against the measured lean (which takes part of the same
+    error), 12 % of the time, up to 10 mm: still twice what the test allows with it."""
     sc = load_scenario(SCENARIO_DIR / "walk_in_place.toml")
     sc = sc.model_copy(update={"duration": 6.0})
     run = run_mujoco(sc, shadows=False)
     lateral = np.abs(run.trace.virt[run.trace.t > 2.0, 1])
     assert not run.fell and lateral.max() < 0.005
     off = run_mujoco(sc, shadows=False, params=WholeBodyParams(force_damping=None))
-    assert np.abs(off.trace.virt[off.trace.t > 2.0, 1]).max() > 0.02  # what it fixes
+    off_lateral = np.abs(off.trace.virt[off.trace.t > 2.0, 1])
+    assert off_lateral.max() > 0.008 and (off_lateral > 1e-4).mean() > 0.05  # what it fixes
