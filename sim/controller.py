@@ -14,7 +14,8 @@ it. The wiring, in order:
    ZMP (37) into the desired model; the modified ZMP distributed to per-foot CoP
    targets; the ankle damping control tilting each loaded foot; the foot force
    difference control in double support;
-5. the swing foot on :class:`pushsim.sim.swing.Swing` toward the plan's landing;
+5. the swing foot on :class:`pushsim.sim.swing.Swing` toward the plan's landing,
+   levelled against the measured lean (:mod:`pushsim.stabilizer.level`);
 6. IK (:class:`pushsim.sim.ik.WholeBodyIK`): desired CoM, upright pelvis and torso,
    feet, posture -> joint targets for the position servos.
 """
@@ -30,7 +31,6 @@ import numpy as np
 
 from pushsim.planner.gait import LEFT, RIGHT
 from pushsim.planner.support import Foot, Sole, polygon
-from pushsim.sim.conventions import quat_to_matrix
 from pushsim.sim.estimator import ComEstimator
 from pushsim.sim.ik import WholeBodyIK, yaw_between
 from pushsim.sim.planner_process import Mode, PlannerClient
@@ -73,8 +73,9 @@ class WholeBodyParams(NamedTuple):
         swing_level: The swing foot's target turned against the measured lean
             (:mod:`pushsim.stabilizer.level`), so it lands flat where planned. Without
             it, pushes in the middle and late in single support made the foot strike toe
-            or edge first and bounce the robot off the floor; with it the robot's map on
-            the spot rose by up to 30.7 N·s in those cells (README).
+            or edge first and bounce the robot off the floor; with it the robot's
+            middle-of-single-support cells on the spot rose from 15-29 to 39-64 N·s
+            (forward, toward the swing side, backward; README).
     """
 
     plan_margin: float = 0.03
@@ -185,7 +186,7 @@ class Controller:
                     stance = walker.feet[ph.stance]
                     ref = self.ik.cfg.data.site_xmat[self._imu_ik].reshape(3, 3)
                     lpos, lyaw, lroll, lpitch = level_swing(
-                        quat_to_matrix(r.quat), ref, np.array([stance.x, stance.y, 0.0]),
+                        r.attitude, ref, np.array([stance.x, stance.y, 0.0]),
                         pos, yaw)
                     # from lift-off (the foot as the stance left it) into the levelled pose
                     # over the first LEVEL_IN of the swing; the foot lands as levelled, the
