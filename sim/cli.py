@@ -337,6 +337,7 @@ def cmd_ablate(args: argparse.Namespace) -> int:
 def cmd_map(args: argparse.Namespace) -> int:
     """A push-recovery map: capability over direction x phase, against the LIP bound."""
     from pushsim.sim.experiments.pushmap import PHASES, make_map, push_step, write_map
+    from pushsim.sim.model import robot_body_names
 
     scenario = _load(args.scenario or "walk_in_place")
     phases = tuple(args.phases.split(",")) if args.phases else PHASES
@@ -350,6 +351,8 @@ def cmd_map(args: argparse.Namespace) -> int:
         problems.append(f"--jobs: must be >= 1 (got {args.jobs})")
     if args.address and args.backend != "ray":
         problems.append("--address: only with --backend ray")
+    if args.body not in robot_body_names():
+        problems.append(f"--body: no robot body {args.body!r}; e.g. torso, pelvis")
     try:
         push_step(scenario)
     except ValueError as exc:
@@ -364,10 +367,10 @@ def cmd_map(args: argparse.Namespace) -> int:
         except BackendError as exc:
             raise BadInput([str(exc)]) from None
     out = Path(args.out) if args.out else Path("runs") / scenario.name / \
-        f"map_{args.model}_{args.strategy}"
+        f"map_{args.model}_{args.strategy}{'' if args.body == 'torso' else '_' + args.body}"
     kw = dict(scenario=scenario, strategy=args.strategy, directions=args.directions,
               phases=phases, tol=args.tol, jobs=args.jobs, backend=args.backend,
-              address=args.address, regimes=args.regimes)
+              address=args.address, regimes=args.regimes, body=args.body)
     lip = None
     if args.model == "mujoco" and not args.no_lip:  # the LIP map beside it: seconds
         with _cells_bar(f"{scenario.name} two-LIP map") as bar:
@@ -376,7 +379,7 @@ def cmd_map(args: argparse.Namespace) -> int:
         result = make_map(model=args.model, out=out, progress=bar, **kw)
     paths = write_map(result, out, lip)
     table = Table(title=f"{scenario.name} ({args.model}, {args.strategy}), step "
-                  f"{result.meta['step']}: largest 50 ms push survived"
+                  f"{result.meta['step']}: largest 50 ms push on the {args.body} survived"
                   f"{' (two-LIP model)' if lip is not None else ''} / LIP bound [N·s]; "
                   f"{result.meta['wall_time']:g} s")
     table.add_column("direction")
@@ -609,6 +612,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--phases", default=None, metavar="P[,P...]",
                    help="any of ds, ss_start, ss_mid, ss_late (default all four)")
     p.add_argument("--tol", type=float, default=1.0, help="bisection bracket [N*s] (default 1)")
+    p.add_argument("--body", default="torso", metavar="BODY",
+                   help="the robot body pushed, at its CoM (default torso, 0.29 m above the "
+                   "robot's CoM; pelvis is at its height, as on the two-LIP model)")
     p.add_argument("--regimes", action="store_true",
                    help="also bisect the none -> zmp and zmp -> footstep thresholds per cell")
     p.add_argument("--jobs", type=int, default=None, metavar="N",

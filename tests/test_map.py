@@ -117,6 +117,7 @@ def test_an_interrupted_map_resumes_with_the_same_cells(small_local, tmp_path):
     (["--directions", "0"], "--directions: must be >= 1"),
     (["--tol", "0"], "--tol: must be > 0"),
     (["--jobs", "0"], "--jobs: must be >= 1"),
+    (["--body", "nosuch"], "--body: no robot body 'nosuch'"),
     (["--backend", "ray", "--address", "127.0.0.1:1"], "cannot reach a Ray cluster"),
 ])
 def test_bad_input_is_refused_and_nothing_written(args, message, tmp_path, capsys):
@@ -159,3 +160,31 @@ def test_a_task_whose_worker_dies_is_retried_once_then_marked_failed(small_local
     failed = make_map(SCENARIO, "lip", jobs=1, out=tmp_path / "b", **SMALL)
     assert failed.meta["failed_cells"] == [["ss_start", 0.0], ["ss_start", 180.0]]
     assert all(c["status"] == "failed" and "worker died" in c["reason"] for c in failed.cells)
+
+
+def test_the_pushed_body_reaches_every_probe_and_the_cache_key(monkeypatch):
+    """--body pelvis: each probe's push acts on the pelvis; the cell is cached apart."""
+    from pushsim.sim.experiments import pushmap
+    from pushsim.sim.experiments.pushmap import cell_key, code_version, run_task
+
+    bodies = []
+    real = pushmap.snapshot
+
+    def recording(*args, **kwargs):
+        snap = real(*args, **kwargs)
+        probe = snap.probe
+
+        def spy(push):
+            bodies.append(push.body)
+            return probe(push)
+        snap.probe = spy
+        return snap
+
+    monkeypatch.setattr(pushmap, "snapshot", recording)
+    cells = run_task(SCENARIO, "lip", "full", "ss_start", [0.0], 4.0, body="pelvis")
+    assert bodies and set(bodies) == {"pelvis"} and cells[0]["survived"] > 0
+    v, c = code_version(), Cell("ss_start", 0.0)
+    assert cell_key(v, SCENARIO, "lip", "full", c, 1.0) == \
+        cell_key(v, SCENARIO, "lip", "full", c, 1.0, body="torso")  # old caches stay valid
+    assert cell_key(v, SCENARIO, "lip", "full", c, 1.0, body="pelvis") != \
+        cell_key(v, SCENARIO, "lip", "full", c, 1.0)

@@ -24,6 +24,7 @@ from concurrent.futures.process import BrokenProcessPool
 from multiprocessing import get_context
 from pathlib import Path
 
+from pushsim.sim.experiments.probe import PUSH_BODY
 from pushsim.sim.scenario import Scenario
 
 Task = tuple[str, list[float]]
@@ -55,19 +56,19 @@ def _worker(args: tuple, q) -> list[dict]:
     from pushsim.sim.experiments.pushmap import run_task
 
     _inject_fault()
-    scenario, model, strategy, phase, angles, tol, regimes = args
+    scenario, model, strategy, phase, angles, tol, regimes, body = args
     return run_task(scenario, model, strategy, phase, angles, tol,
-                    report=None if q is None else q.put, regimes=regimes)
+                    report=None if q is None else q.put, regimes=regimes, body=body)
 
 
 def run_tasks(tasks: list[Task], scenario: Scenario, model: str, strategy: str, tol: float,
               jobs: int, backend: str, address: str | None,
-              record: Callable[[dict], None], regimes: bool = False
+              record: Callable[[dict], None], regimes: bool = False, body: str = PUSH_BODY
               ) -> list[tuple[Task, str]]:
     """Run every task, calling ``record`` with each finished cell; the tasks that failed."""
     if not tasks:
         return []
-    extra = (tol, regimes)
+    extra = (tol, regimes, body)
     if backend == "ray":
         return _ray(tasks, scenario, model, strategy, extra, jobs, address, record)
     return _local(tasks, scenario, model, strategy, extra, jobs, record)

@@ -31,6 +31,7 @@ from pushsim.sim.scenario import Push, Scenario
 from pushsim.sim.strategy import Strategy
 
 PUSH_DURATION = 0.05  # [s] the maps' half-sine pushes
+PUSH_BODY = "torso"  # the maps' pushes act at its CoM, 0.29 m above the robot's (on the back)
 AFTER = 4.0  # [s] the longest a probe runs after its push
 SETTLE_STEPS = 2
 # The two-LIP model has no model error: once its virtual ZMP is back to zero, its DCM on the

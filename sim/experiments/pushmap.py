@@ -4,7 +4,7 @@ A cell is a direction (``angle`` degrees counter-clockwise from the robot's head
 0 forward, 90 left) and a phase of one step in the middle of the run (:func:`push_step`,
 a step that swings the scenario's ``first_swing`` foot): ``ds`` the middle of double
 support, ``ss_start``, ``ss_mid`` and ``ss_late`` (0, 1/2 and 3/4 into single support).
-Its value is the largest 50 ms half-sine push on the torso that the model survives,
+Its value is the largest 50 ms half-sine push on the torso (or ``body``) that the model survives,
 by bisection to ``tol`` (survival taken as monotone in the impulse), each probe from
 the phase's snapshot (:mod:`pushsim.sim.experiments.probe`). Beside it, the cell's
 closed-form LIP bounds (:func:`pushsim.planner.limits.gait_bounds`) for the state the
@@ -33,7 +33,7 @@ from pathlib import Path
 from typing import Any, NamedTuple
 
 from pushsim.sim.experiments.capability import bisect
-from pushsim.sim.experiments.probe import PUSH_DURATION, heading_direction, snapshot
+from pushsim.sim.experiments.probe import PUSH_BODY, PUSH_DURATION, heading_direction, snapshot
 from pushsim.sim.scenario import Push, Scenario
 
 PHASES = ("ds", "ss_start", "ss_mid", "ss_late")
@@ -118,11 +118,11 @@ def code_version() -> str:
 
 
 def cell_key(version: str, scenario: Scenario, model: str, strategy: str, cell: Cell,
-             tol: float, regimes: bool = False) -> str:
+             tol: float, regimes: bool = False, body: str = PUSH_BODY) -> str:
     """The cache key of a cell: what decides its result."""
     text = json.dumps([version, scenario.model_dump(mode="json"), model, strategy,
-                       cell.phase, round(cell.angle, 9), tol] + (["regimes"] if regimes else []),
-                      sort_keys=True)
+                       cell.phase, round(cell.angle, 9), tol] + (["regimes"] if regimes else [])
+                      + ([body] if body != PUSH_BODY else []), sort_keys=True)
     return hashlib.sha256(text.encode()).hexdigest()[:24]
 
 
@@ -161,10 +161,11 @@ def thresholds(respond: Callable[[float], str], survived: float, tol: float
 
 def run_task(scenario: Scenario, model: str, strategy: str, phase: str,
              angles: list[float], tol: float, report: Callable[[dict], None] | None = None,
-             regimes: bool = False) -> list[dict]:
+             regimes: bool = False, body: str = PUSH_BODY) -> list[dict]:
     """One task: the phase's snapshot, then each direction's bisection (cell dicts).
 
     With ``regimes``, also the response thresholds below the capability (:func:`thresholds`).
+    ``body``: the robot body the pushes act on (the two-LIP model has none: a point mass).
     """
     from pushsim.planner.limits import gait_bounds, half_sine_factor
     from pushsim.sim.lip import LipParams
@@ -192,7 +193,7 @@ def run_task(scenario: Scenario, model: str, strategy: str, phase: str,
 
             def survives(j: float, direction=direction) -> bool:
                 return snap.probe(Push(t=t_push, impulse=j, duration=PUSH_DURATION,
-                                       direction=direction))
+                                       direction=direction, body=body))
 
             lo, up, probes = bisect(survives, hi=hi, tol=tol,
                                     guess=ratio * bound["steps"] if known else None)
@@ -213,7 +214,7 @@ def run_task(scenario: Scenario, model: str, strategy: str, phase: str,
             if regimes:
                 def respond(j: float, direction=direction) -> str:
                     return snap.respond(Push(t=t_push, impulse=j, duration=PUSH_DURATION,
-                                             direction=direction))
+                                             direction=direction, body=body))
 
                 cell["thresholds"], cell["threshold_probes"] = thresholds(respond, lo, tol)
                 cell["wall_time"] = round(time.perf_counter() - cell0 +
@@ -265,7 +266,7 @@ def make_map(scenario: Scenario, model: str = "lip", strategy: str = "full",
              directions: int = 8, phases: tuple[str, ...] = PHASES, tol: float = 1.0,
              jobs: int | None = None, backend: str = "local", address: str | None = None,
              out: Path | None = None, progress: Callable[[int, int], None] | None = None,
-             regimes: bool = False) -> MapResult:
+             regimes: bool = False, body: str = PUSH_BODY) -> MapResult:
     """Every cell of the map, from the cache where it has them (module docstring)."""
     from pushsim.sim.experiments.backends import run_tasks
 
@@ -277,7 +278,8 @@ def make_map(scenario: Scenario, model: str = "lip", strategy: str = "full",
     if cache is not None:
         cache.mkdir(parents=True, exist_ok=True)
     done: dict[Cell, dict] = {}
-    keys = {c: cell_key(version, scenario, model, strategy, c, tol, regimes) for c in cells}
+    keys = {c: cell_key(version, scenario, model, strategy, c, tol, regimes, body)
+            for c in cells}
     for c in cells:
         path = None if cache is None else cache / f"{keys[c]}.json"
         if path is not None and path.is_file():
@@ -299,7 +301,7 @@ def make_map(scenario: Scenario, model: str = "lip", strategy: str = "full",
     missing = [c for c in cells if c not in done]
     tasks = tasks_for(missing, jobs, phases)
     failures = run_tasks(tasks, scenario, model, strategy, tol, jobs, backend, address,
-                         record, regimes)
+                         record, regimes, body)
     for (phase, angles), reason in failures:
         for a in angles:
             if Cell(phase, a) not in done:
@@ -308,7 +310,7 @@ def make_map(scenario: Scenario, model: str = "lip", strategy: str = "full",
     ordered = [done[c] for c in cells]
     meta = {"scenario": scenario.name, "model": model, "strategy": strategy,
             "directions": directions, "phases": list(phases), "tol": tol, "regimes": regimes,
-            "push": {"profile": "half sine", "duration": PUSH_DURATION, "body": "torso"},
+            "push": {"profile": "half sine", "duration": PUSH_DURATION, "body": body},
             "step": push_step(scenario), "code_version": version, "backend": backend,
             "jobs": jobs, "cells_from_cache": cached,
             "failed_cells": [[c["phase"], c["angle"]] for c in ordered
