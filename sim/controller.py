@@ -39,6 +39,7 @@ from pushsim.sim.scenario import Scenario
 from pushsim.sim.sensors import SensorMap
 from pushsim.sim.walker import Walker
 from pushsim.stabilizer import FootCompliance, ForceDifference, Gains, desired_cops, stabilize
+from pushsim.stabilizer.laws import handover_pole
 from pushsim.stabilizer.level import level_swing
 
 G = 9.81
@@ -62,7 +63,22 @@ class WholeBodyParams(NamedTuple):
             the ZMP 3 cm from the outer edge when walking in place and every model
             error tips the robot over it.
         stab_margin: The modified ZMP is saturated to the soles shrunk by this [m].
-        alpha: Second pole of the stabilizer [1/s] (None: omega; stabilizer/README.md).
+        alpha: A fixed second pole of the stabilizer [1/s] (stabilizer/README.md); None:
+            scheduled by the time to the next touch-down
+            (:func:`pushsim.stabilizer.laws.handover_pole`), from omega, as on the two-LIP
+            model, up to ``alpha_max``. It was a fixed 8 /s while the robot's everyday
+            model errors were large (walking forward fell after 13 steps at omega); with
+            the foot force difference control and swing-foot levelling every walking
+            scenario walks at omega. Measured on the maps: at omega the pushes survived in
+            double support and early in single support rose by 1-7 N·s, but late ones
+            toward the stance side fell (walking, diagonally backward late in single
+            support, 32 -> 22 N·s): the error reached the planner too late to move the
+            landing. The schedule keeps both (README).
+        alpha_max: The fastest scheduled pole [1/s] (the old fixed one).
+        handover: Time constants of the pole before the touch-down: the pole is omega
+            until 1/omega = 0.3 s before it, then rises to hand the error over (measured on
+            walking cells at 0.3 m/s, 2 was worse early in single support, by up to
+            5 N·s sideways, and no better late).
         damping: Ankle damping D of :class:`pushsim.stabilizer.FootCompliance` [N·m·s/rad].
         velocity_filter: Time constant of the CoM-velocity estimate's low-pass [s].
         force_damping: D of :class:`pushsim.stabilizer.ForceDifference` [N·s/m] (None:
@@ -80,7 +96,9 @@ class WholeBodyParams(NamedTuple):
 
     plan_margin: float = 0.03
     stab_margin: float = 0.01
-    alpha: float | None = 8.0
+    alpha: float | None = None
+    alpha_max: float = 8.0
+    handover: float = 1.0
     damping: float = 150.0
     velocity_filter: float = 0.02
     force_damping: float | None = 1.0e4
@@ -103,7 +121,9 @@ class Controller:
         self.timing = timing_of(scenario)
         opts = options_of(scenario, self.omega, sole=Sole(margin=params.plan_margin))
         self.sole = Sole(margin=params.stab_margin)
-        self.gains = Gains.from_poles(self.omega, params.alpha)
+        self.params = params
+        self.gains = Gains.from_poles(self.omega, params.alpha if params.alpha is not None
+                                      else self.omega)
         self.client = PlannerClient(self.timing, opts, planner_mode)
         self.walker = Walker(self.timing, opts, self.gains.alpha,
                              feet=(Foot(0.0, 0.09), Foot(0.0, -0.09)), planner=self.client,
@@ -132,6 +152,11 @@ class Controller:
         x_est, v_est = self.estimator.update(
             r.quat, r.q, [walker.feet[LEFT].xy, walker.feet[RIGHT].xy], self._weights(r), dt)
         dx, dv = walker.des.x - x_est, walker.des.v - v_est
+        if self.params.alpha is None:  # the pole that hands a push over before the landing
+            self.gains = Gains.from_poles(self.omega, handover_pole(
+                self.omega, self._time_to_landing(t), self.params.handover,
+                self.params.alpha_max))
+            walker.virt_rate = self.gains.alpha
         if self.stabilizer_on:
             out = stabilize(self.gains, dx, dv, p_ref, polygon(walker.support(), self.sole))
             virt, p_mod = out.virt, out.modified
@@ -145,6 +170,15 @@ class Controller:
         self.tick_ms.append(1e3 * (time.perf_counter() - tick0))
         return {"p_ref": p_ref, "p_mod": p_mod, "virt": virt, "dx": dx, "x_est": x_est,
                 "readings": r}
+
+    def _time_to_landing(self, t: float) -> float:
+        """Time [s] to the next touch-down whose landing the planner can move (inf: none)."""
+        ph, timing = self.walker.phase, self.timing
+        if ph.kind == "ss":
+            return ph.t1 - t
+        if ph.kind == "ds" and (timing.steps is None or ph.step < timing.steps):
+            return ph.t1 - t + timing.single_support_time
+        return math.inf
 
     def _rebase(self) -> None:
         """Leg odometry at a touch-down: the foot is where the kinematics see it."""

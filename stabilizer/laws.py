@@ -56,6 +56,23 @@ class Gains(NamedTuple):
         return cls(1.0 + a / omega, (omega + a) / omega**2, a)
 
 
+def handover_pole(omega: float, time_left: float, handover: float, alpha_max: float) -> float:
+    """The second pole [1/s] that hands an error to the planner before the foot lands.
+
+    The virtual ZMP (37) carries the part of a DCM error the soles cannot take to the
+    desired model, and from there to the planner, at the rate ``alpha``: after a time
+    ``T`` a share ``e^(-alpha T)`` of it is still unseen. With ``time_left`` until the
+    next touch-down whose landing the planner can still move, ``alpha = handover /
+    time_left`` leaves ``e^(-handover)`` of it unseen then; it is kept within
+    ``[omega, alpha_max]`` (a slow pole uses the soles longer, a fast one asks more ZMP
+    of them on every push). Not a standing gait: ``time_left`` inf gives omega.
+    """
+    if not (omega > 0 and handover > 0 and alpha_max >= omega):
+        raise ValueError("need omega > 0, handover > 0 and alpha_max >= omega "
+                         f"(got {omega}, {handover}, {alpha_max})")
+    return min(max(handover / max(time_left, 1e-9), omega), alpha_max)
+
+
 class Output(NamedTuple):
     """One stabilizer tick (world frame, [m])."""
 

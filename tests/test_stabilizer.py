@@ -10,7 +10,7 @@ from scipy.integrate import solve_ivp
 
 from pushsim.planner.planner import _virtual_xi
 from pushsim.planner.support import Foot, Sole, polygon
-from pushsim.stabilizer.laws import Gains, LipState, lip_step, stabilize
+from pushsim.stabilizer.laws import Gains, LipState, handover_pole, lip_step, stabilize
 
 OMEGA = math.sqrt(9.81 / 0.871)
 
@@ -73,3 +73,20 @@ def test_virtual_prediction_closed_form():
     f = np.exp(-OMEGA * s) * np.exp(-rate * s)
     num = -OMEGA * np.trapezoid(f, s) * v0
     np.testing.assert_allclose(_virtual_xi(v0, rate, T, OMEGA), num, rtol=1e-7)
+
+
+def test_handover_pole_leaves_the_stated_share_unseen_at_the_landing():
+    """alpha = handover / time left, within [omega, alpha_max]: an error handed over at
+    that rate is e^-handover unseen when the foot lands (integrated, not assumed)."""
+    omega, amax = 3.36, 8.0
+    assert handover_pole(omega, math.inf, 1.0, amax) == omega  # standing: the slow pole
+    assert handover_pole(omega, 0.6, 1.0, amax) == omega  # time enough
+    assert handover_pole(omega, 0.01, 1.0, amax) == amax  # capped
+    t_left = 0.2
+    a = handover_pole(omega, t_left, 1.0, amax)
+    assert a == pytest.approx(5.0)
+    sol = solve_ivp(lambda t, e: -a * e, (0.0, t_left), [1.0], rtol=1e-10, atol=1e-12)
+    assert sol.y[0, -1] == pytest.approx(math.exp(-1.0), rel=1e-6)
+    for bad in ((0.0, 0.2, 1.0, amax), (omega, 0.2, 0.0, amax), (omega, 0.2, 1.0, 1.0)):
+        with pytest.raises(ValueError):
+            handover_pole(*bad)

@@ -174,15 +174,59 @@ def test_a_negligible_push_is_no_response_on_the_robot():
 
 def test_weight_transfers_follow_the_modified_zmp_sideways():
     """Walking on the spot, the measured ZMP keeps up with the modified one through the
-    weight transfers, so the lateral modified ZMP does not saturate (no virtual ZMP).
-    Without the force difference control it saturated 32 % of the time, up to 44 mm; since
-    the swing foot is levelled against the measured lean (which takes part of the same
-    error), 12 % of the time, up to 10 mm: still twice what the test allows with it."""
+    weight transfers (double support), so the lateral modified ZMP does not saturate (no
+    virtual ZMP). Measured with the scheduled stabilizer pole: the lateral gap between the
+    measured and the modified ZMP in double support has a median of 3.4 mm with the foot
+    force difference control and 21.5 mm without, and without it the modified ZMP
+    saturates 45 % of the time (virtual ZMP up to 4.6 mm; it was 32 %, up to 44 mm, with
+    the fixed 8 /s pole and without swing-foot levelling)."""
+    from pushsim.sim.plant import timing_of
+
     sc = load_scenario(SCENARIO_DIR / "walk_in_place.toml")
     sc = sc.model_copy(update={"duration": 6.0})
-    run = run_mujoco(sc, shadows=False)
-    lateral = np.abs(run.trace.virt[run.trace.t > 2.0, 1])
-    assert not run.fell and lateral.max() < 0.005
-    off = run_mujoco(sc, shadows=False, params=WholeBodyParams(force_damping=None))
-    off_lateral = np.abs(off.trace.virt[off.trace.t > 2.0, 1])
-    assert off_lateral.max() > 0.008 and (off_lateral > 1e-4).mean() > 0.05  # what it fixes
+    timing = timing_of(sc)
+
+    def lateral(params: WholeBodyParams) -> tuple[bool, np.ndarray, float]:
+        run = run_mujoco(sc, shadows=False, params=params)
+        tr, after = run.trace, run.trace.t > 2.0
+        ds = after & np.array([timing.phase_at(t).kind == "ds" for t in tr.t])
+        gap = np.abs(run.wholebody.p_meas[ds, 1] - tr.p_mod[ds, 1])
+        return run.fell, np.abs(tr.virt[after, 1]), float(np.nanmedian(gap))
+
+    fell, virt, gap = lateral(WholeBodyParams())
+    assert not fell and virt.max() < 0.005 and gap < 0.008
+    _, off_virt, off_gap = lateral(WholeBodyParams(force_damping=None))
+    assert off_gap > 0.015 and (off_virt > 1e-4).mean() > 0.05  # what it fixes
+
+
+def test_the_stabilizer_pole_hands_a_push_over_before_the_landing():
+    """The scheduled second pole (WholeBodyParams.alpha None): omega while the next
+    touch-down is more than 1/omega away, rising to alpha_max as it nears, and the
+    planner's virtual-ZMP prediction (38) uses the same rate."""
+    from pushsim.sim.controller import Controller
+    from pushsim.sim.wholebody import CONTROL_EVERY, physics
+
+    model = load_model()
+    data = home_data(model)
+    params = WholeBodyParams()
+    ctl = Controller(model, data, load_scenario("walk_in_place"), params, "inprocess",
+                     True, True)
+    dt = CONTROL_EVERY * model.opt.timestep
+    seen = []
+    for k in range(int(round(2.5 / dt))):
+        t = k * dt
+        ctl.step(t, data, dt)
+        physics(model, data, (), [])
+        assert ctl.walker.virt_rate == ctl.gains.alpha
+        seen.append((ctl.walker.phase, t, ctl.gains.alpha))
+    ss = [(ph, t, a) for ph, t, a in seen if ph.kind == "ss"]
+    assert ss, "the run must reach single support"
+    for ph, t, a in seen:
+        left = ph.t1 - t if ph.kind == "ss" else math.inf if ph.kind == "stand" else \
+            ph.t1 - t + ctl.timing.single_support_time
+        if left > 1.0 / ctl.omega:
+            assert a == pytest.approx(ctl.omega)
+        else:
+            assert ctl.omega < a <= params.alpha_max
+    late = [a for ph, t, a in ss if ph.step == ss[0][0].step]
+    assert late[-1] == params.alpha_max and all(np.diff(late) >= 0)
