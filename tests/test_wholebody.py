@@ -230,3 +230,27 @@ def test_the_stabilizer_pole_hands_a_push_over_before_the_landing():
             assert ctl.omega < a <= params.alpha_max
     late = [a for ph, t, a in ss if ph.step == ss[0][0].step]
     assert late[-1] == params.alpha_max and all(np.diff(late) >= 0)
+
+
+def test_walking_forward_keeps_the_modified_zmp_off_its_limit_in_single_support():
+    """Walking at 0.3 m/s unpushed, the modified ZMP stays at least 3 mm inside the
+    stabilizer's sole in single support (measured over 20 steps: at least 4.0 mm, median
+    13.7 mm), so a push meets a stabilizer with room. With the fixed 8 /s pole it reached
+    the limit (0 mm at 5 % of the ticks)."""
+    from pushsim.planner.gait import LEFT
+    from pushsim.planner.support import Foot, Sole, region
+    from pushsim.sim.plant import timing_of
+
+    sc = load_scenario("walk_forward").model_copy(update={"duration": 9.0})
+    run = run_mujoco(sc, shadows=False)
+    assert not run.fell
+    timing, sole = timing_of(sc), Sole(margin=WholeBodyParams().stab_margin)
+    margins = []
+    for k, t in enumerate(run.trace.t):
+        ph = timing.phase_at(t)
+        if t < 4.0 or ph.kind != "ss":
+            continue
+        x, y = run.trace.feet[k, 0 if ph.stance == LEFT else 1]
+        hp = region((Foot(float(x), float(y), 0.0),), sole)  # walking straight: yaw 0
+        margins.append(float(np.min(hp.d - hp.A @ run.trace.p_mod[k])))
+    assert len(margins) > 1000 and min(margins) > 0.003
