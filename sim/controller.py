@@ -78,7 +78,7 @@ class WholeBodyParams(NamedTuple):
         handover: Time constants of the pole before the touch-down: the pole is omega
             until 1/omega = 0.3 s before it, then rises to hand the error over (measured on
             walking cells at 0.3 m/s, 2 was worse early in single support, by up to
-            5 N·s sideways, and no better late).
+            3.7 N·s sideways, and no better late).
         damping: Ankle damping D of :class:`pushsim.stabilizer.FootCompliance` [N·m·s/rad].
         velocity_filter: Time constant of the CoM-velocity estimate's low-pass [s].
         force_damping: D of :class:`pushsim.stabilizer.ForceDifference` [N·s/m] (None:
@@ -122,8 +122,7 @@ class Controller:
         opts = options_of(scenario, self.omega, sole=Sole(margin=params.plan_margin))
         self.sole = Sole(margin=params.stab_margin)
         self.params = params
-        self.gains = Gains.from_poles(self.omega, params.alpha if params.alpha is not None
-                                      else self.omega)
+        self.gains = Gains.from_poles(self.omega, params.alpha)  # None: omega until scheduled
         self.client = PlannerClient(self.timing, opts, planner_mode)
         self.walker = Walker(self.timing, opts, self.gains.alpha,
                              feet=(Foot(0.0, 0.09), Foot(0.0, -0.09)), planner=self.client,

@@ -278,8 +278,9 @@ def make_map(scenario: Scenario, model: str = "lip", strategy: str = "full",
     if cache is not None:
         cache.mkdir(parents=True, exist_ok=True)
     done: dict[Cell, dict] = {}
-    keys = {c: cell_key(version, scenario, model, strategy, c, tol, regimes, body)
-            for c in cells}
+    # the two-LIP model is a point mass: the pushed body does not change its cells
+    keys = {c: cell_key(version, scenario, model, strategy, c, tol, regimes,
+                        PUSH_BODY if model == "lip" else body) for c in cells}
     for c in cells:
         path = None if cache is None else cache / f"{keys[c]}.json"
         if path is not None and path.is_file():
