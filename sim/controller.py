@@ -11,7 +11,8 @@ it. The wiring, in order:
    kinematics from the stance foot, so ``Delta x`` is the paper's inclination
    error (its Fig. 4) through the whole chain;
 4. the stabilizer (:mod:`pushsim.stabilizer`): (36) with saturation and the virtual
-   ZMP (37) into the desired model; the modified ZMP distributed to per-foot CoP
+   ZMP (37) and the IK reference's angular momentum rate into the desired model (the
+   planner gets the DCM shifted by that momentum); the modified ZMP distributed to per-foot CoP
    targets; the ankle damping control tilting each loaded foot; the foot force
    difference control in double support;
 5. the swing foot on :class:`pushsim.sim.swing.Swing` toward the plan's landing,
@@ -39,13 +40,14 @@ from pushsim.sim.scenario import Scenario
 from pushsim.sim.sensors import SensorMap
 from pushsim.sim.walker import Walker
 from pushsim.stabilizer import FootCompliance, ForceDifference, Gains, desired_cops, stabilize
-from pushsim.stabilizer.laws import handover_pole
+from pushsim.stabilizer.laws import handover_pole, momentum_accel, momentum_dcm_offset
 from pushsim.stabilizer.level import level_swing
 
 G = 9.81
 SIDE_NAME = {LEFT: "left", RIGHT: "right"}
 LANDED_Z_DECAY = 0.1  # [s] a landed foot's levelled height returns to the floor's
 LEVEL_IN = 0.25  # fraction of single support over which the swing foot is levelled in
+REBASE_HOLD = 4  # control ticks the reference's angular momentum is held after a re-base
 
 
 def _smoothstep(s: float) -> float:
@@ -92,6 +94,15 @@ class WholeBodyParams(NamedTuple):
             or edge first and bounce the robot off the floor; with it the robot's
             middle-of-single-support cells on the spot rose from 15-29 to 39-64 N·s
             (forward, toward the swing side, backward; README).
+        momentum: Gain of the whole body's angular momentum terms (0: off): the desired
+            model integrates the CoM acceleration the IK reference's angular momentum
+            rate adds to the LIP, and the planner is given the DCM shifted by what that
+            momentum will give back (:func:`pushsim.stabilizer.laws.momentum_accel`,
+            :func:`pushsim.stabilizer.laws.momentum_dcm_offset`; stabilizer/README.md).
+            1 is the physics; walking forward unpushed it took the CoM's distance to the
+            desired model from 16.4 to 3.4 mm at most and the modified ZMP's margin in
+            single support from 4.0 to 15.4 mm; 0.5 was measured on map cells, worse.
+        momentum_filter: Time constant of the angular momentum's low-pass [s].
     """
 
     plan_margin: float = 0.03
@@ -103,6 +114,8 @@ class WholeBodyParams(NamedTuple):
     velocity_filter: float = 0.02
     force_damping: float | None = 1.0e4
     swing_level: bool = True
+    momentum: float = 1.0
+    momentum_filter: float = 0.01
 
 
 class Controller:
@@ -136,6 +149,8 @@ class Controller:
         self.swing_level = params.swing_level
         self._imu_ik = self.ik.model.site("imu").id
         self._landed_z = {LEFT: 0.0, RIGHT: 0.0}  # levelled height at touch-down, decaying
+        self._ang: np.ndarray | None = None  # low-passed reference angular momentum x, y
+        self._ang_hold = 0  # ticks it is held after a touch-down's re-base
         self.landing_error: list[float] = []
         self.tick_ms: list[float] = []
 
@@ -146,6 +161,7 @@ class Controller:
         p_ref = walker.tick(t)
         if walker.steps_taken > steps_before:
             self._rebase()
+            self._ang_hold = REBASE_HOLD
         tick0 = time.perf_counter()
         r = self.sensors.read(data)
         x_est, v_est = self.estimator.update(
@@ -161,7 +177,7 @@ class Controller:
             virt, p_mod = out.virt, out.modified
         else:
             virt, p_mod = np.zeros(2), p_ref.copy()
-        walker.advance(virt, dt)
+        walker.advance(virt, dt, self._momentum_accel(dt))
         targets = self._feet(t, r, p_mod, dt)
         yaw = yaw_between(targets["left"][1], targets["right"][1])  # follows the swing
         self.ik.solve(walker.des.x, targets, yaw, dt)
@@ -169,6 +185,30 @@ class Controller:
         self.tick_ms.append(1e3 * (time.perf_counter() - tick0))
         return {"p_ref": p_ref, "p_mod": p_mod, "virt": virt, "dx": dx, "x_est": x_est,
                 "readings": r}
+
+    def _momentum_accel(self, dt: float) -> np.ndarray:
+        """What the reference's angular momentum adds to the desired model's CoM [m/s²].
+
+        :func:`pushsim.stabilizer.laws.momentum_accel` of the IK reference's centroidal
+        angular momentum rate, times ``params.momentum``: the desired model then moves
+        the CoM as the whole body does with its ZMP at the modified one, instead of the
+        stabilizer moving that ZMP to make up for the swing leg. ``L`` is low-passed
+        first, and held for ``REBASE_HOLD`` ticks after a touch-down: the reference jumps
+        to the re-based foothold then (up to 10 N·m·s for one tick walking at 0.3 m/s),
+        which is no motion of the robot's.
+        """
+        ang = self.ik.angular_momentum[:2]
+        if self._ang is None:
+            self._ang = ang.copy()
+        before = self._ang.copy()
+        if self._ang_hold > 0:  # the reference jumps to the re-based foothold: not a motion
+            self._ang_hold -= 1
+        else:
+            self._ang += (ang - self._ang) * (dt / (self.params.momentum_filter + dt))
+        rate = (self._ang - before) / dt
+        gain, mass, height = self.params.momentum, self.ik.mass, self.ik.com_height
+        self.walker.dcm_offset = gain * momentum_dcm_offset(self._ang, mass, height, self.omega)
+        return gain * momentum_accel(rate, mass, height)
 
     def _time_to_landing(self, t: float) -> float:
         """Time [s] to the next touch-down whose landing the planner can move (inf: none)."""

@@ -14,6 +14,10 @@ Tasks and what their weights trade (mink costs are per unit of task error):
 * posture 0.1 /rad (arms, head, grippers and, weakly, everything else at home).
 
 Limits: the joint ranges and 8 rad/s per joint.
+
+After each solve, ``angular_momentum`` is the reference motion's centroidal angular
+momentum (what the desired model and the planner are told of the legs' swing,
+pushsim.sim.controller).
 """
 
 from __future__ import annotations
@@ -21,6 +25,7 @@ from __future__ import annotations
 import math
 
 import mink
+import mujoco
 import numpy as np
 
 from pushsim.sim.model import HOME_KEY, load_model
@@ -60,6 +65,8 @@ class WholeBodyIK:
         # after each solve: how far the reference misses its targets [m] (CoM in x, y;
         # each sole's position), the IK's own tracking error
         self.errors = {"com": 0.0, "left": 0.0, "right": 0.0}
+        self.mass = float(self.model.body_subtreemass[1])
+        self.angular_momentum = np.zeros(3)  # of the reference motion about its CoM [N·m·s]
 
     def com_position(self) -> np.ndarray:
         """CoM of the IK's reference configuration [m], (3,)."""
@@ -78,6 +85,10 @@ class WholeBodyIK:
                             limits=self.limits)
         self.cfg.integrate_inplace(vel, dt)
         data = self.cfg.data
+        data.qvel[:] = vel  # the reference's centroidal angular momentum (MuJoCo's subtree
+        mujoco.mj_comVel(self.model, data)  # of the base body = about the whole CoM)
+        mujoco.mj_subtreeVel(self.model, data)
+        self.angular_momentum = data.subtree_angmom[1].copy()
         self.errors = {"com": float(np.hypot(*(data.subtree_com[1][:2] - com_xy[:2]))),
                        **{side: float(np.linalg.norm(data.site_xpos[self._sites[side]] - pos))
                           for side, (pos, *_r) in feet.items()}}

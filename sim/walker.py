@@ -58,6 +58,9 @@ class Walker:
         self.virt = np.zeros(2)
         self.p_ref = mid.copy()
         self.steps_taken = 0
+        # added to the desired model's DCM in each request: the whole-body loop's
+        # angular momentum term (pushsim.stabilizer.laws.momentum_dcm_offset); 0 on the LIP
+        self.dcm_offset = np.zeros(2)
         self.replans: list[Replan] = []
         self.plans: list[tuple[float, Plan]] = []
         self._next_replan = 0.0
@@ -127,15 +130,22 @@ class Walker:
         return self.p_ref
 
     def request(self, t: float) -> Request:
-        """What a re-plan at t sends: desired DCM, ZMP state of the plan in force, feet."""
+        """What a re-plan at t sends: desired DCM, ZMP state of the plan in force, feet.
+
+        On the robot ``dcm_offset`` (the angular momentum's, from the controller) is added
+        to the DCM, and as a ZMP offset to the virtual ZMP, predicted to decay with it:
+        the shifted DCM sees its CMP that far from the ZMP
+        (:func:`pushsim.stabilizer.laws.momentum_dcm_offset`).
+        """
         plan = self.plan
         p0 = plan.state(t) if plan is not None else np.array([self.p_ref, [0, 0], [0, 0]])
         swing = plan.landing(self.phase.step) if plan is not None and \
             self.phase.kind == "ss" else None
         goal = self.swing_goal()
         box = None if goal is None else self.swing.reachable(t, goal.xy)
-        return Request(t, self.des.dcm(self.omega), p0, self.feet[LEFT], self.feet[RIGHT],
-                       swing, self.virt, self.virt_rate, box)
+        return Request(t, self.des.dcm(self.omega) + self.dcm_offset, p0, self.feet[LEFT],
+                       self.feet[RIGHT], swing, self.virt + self.dcm_offset, self.virt_rate,
+                       box)
 
     def _replan(self, t: float) -> None:
         self._next_replan = t + REPLAN_PERIOD
@@ -163,14 +173,17 @@ class Walker:
         """Support polygon now (CCW vertices)."""
         return polygon(self.support(), self.options.sole)
 
-    def advance(self, virt: np.ndarray, dt: float) -> None:
+    def advance(self, virt: np.ndarray, dt: float,
+                accel: np.ndarray | tuple[float, float] = (0.0, 0.0)) -> None:
         """Integrate the desired LIP over dt with ``p_ref + virt`` (37); move the swing.
 
-        Without the model ZMP control (``model_zmp`` False) virt is taken as 0. The foot
-        in the air follows its quintic toward the plan's landing (``swing_out``).
+        Without the model ZMP control (``model_zmp`` False) virt is taken as 0. ``accel``
+        [m/s²] is a horizontal CoM acceleration the LIP does not have (the whole-body
+        loop's centroidal angular momentum, pushsim.sim.controller). The foot in the air
+        follows its quintic toward the plan's landing (``swing_out``).
         """
         self.virt = np.asarray(virt, float) if self.model_zmp else np.zeros(2)
-        self.des = lip_step(self.des, self.p_ref + self.virt, dt, self.omega)
+        self.des = lip_step(self.des, self.p_ref + self.virt, dt, self.omega, accel)
         goal = self.swing_goal()
         self.swing_out = None if goal is None else \
             self.swing.step(self._t, np.array([goal.x, goal.y, goal.yaw]), dt)

@@ -100,6 +100,46 @@ def stabilize(gains: Gains, dx: npt.ArrayLike, dv: npt.ArrayLike, p_ref: npt.Arr
     return Output(stab, lim, -(stab - lim), modified)
 
 
+def momentum_accel(rate: npt.ArrayLike, mass: float, height: float) -> np.ndarray:
+    """The horizontal CoM acceleration [m/s²] a centroidal angular momentum rate adds to the LIP.
+
+    About the CoM ``c`` at height ``z``, with the ground's force ``f`` at the ZMP ``p``,
+    ``dL/dt = (p - c) x f``; its x and y rows with ``f_z = m g`` give
+    ``c'' = omega² (c - p) + (-dL_y/dt, dL_x/dt) / (m z)``. A body swinging forward
+    below the CoM (a swing leg) makes ``dL_y/dt < 0`` and so speeds the CoM up, at the
+    same ZMP (the centroidal moment pivot is behind the ZMP).
+
+    Args:
+        rate: dL/dt about the CoM, x and y [N·m], (2,).
+        mass: Total mass [kg].
+        height: CoM height above the ground [m].
+    """
+    r = np.asarray(rate, float)
+    return np.array([-r[1], r[0]]) / (mass * height)
+
+
+def momentum_dcm_offset(ang: npt.ArrayLike, mass: float, height: float,
+                        omega: float) -> np.ndarray:
+    """What a centroidal angular momentum adds to the DCM the planner is given [m].
+
+    With :func:`momentum_accel`, the DCM obeys ``xi' = omega (xi - p) - omega (dL_y/dt,
+    -dL_x/dt) / (m g)``. The point ``xi + (L_y, -L_x) / (m z omega)`` then obeys
+    ``omega ((it) - p)`` less ``(L_y, -L_x) / (m z)``: a CMP offset proportional to ``L``
+    instead of its rate, which over a gait's step averages near zero (walking at
+    0.3 m/s, ``L_y`` swings between -7 and +4 N·m·s: -28 to +15 mm). This offset is
+    added to the DCM of the planner's request, so that it plans the step as the whole
+    body will take it (the swing leg's momentum given back by the landing).
+
+    Args:
+        ang: Angular momentum about the CoM, x and y [N·m·s], (2,).
+        mass: Total mass [kg].
+        height: CoM height [m].
+        omega: LIP natural frequency [1/s].
+    """
+    a = np.asarray(ang, float)
+    return np.array([a[1], -a[0]]) / (mass * height * omega)
+
+
 class LipState(NamedTuple):
     """CoM position and velocity of a LIP [m, m/s], (2,) each."""
 

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 import pushsim
+from pushsim.sim.controller import WholeBodyParams
 from pushsim.sim.model import home_data, load_model
 from pushsim.sim.outputs.fall import CAUSES, analyse, events, why_lines
 from pushsim.sim.scenario import load_scenario
@@ -52,10 +53,15 @@ def test_a_push_far_beyond_capability_saturates_first(tmp_path):
 
 def test_an_impossible_step_is_named_first():
     """Steps of 0.25 s (0.15 s single support) at 1.6 m/s: the first swing must carry the
-    foot 0.4 m in 0.135 s, 127 m/s² at its peak, more than the leg's 87 m/s²."""
+    foot 0.4 m in 0.135 s, 127 m/s² at its peak, more than the leg's 87 m/s².
+
+    Constructed without the angular momentum terms (``momentum`` 0): with them the
+    controller starts this 1.6 m/s gait with the ZMP at the heels' edge in the first
+    double support (the legs' momentum as the pelvis speeds up over them asks for it),
+    which is then, rightly, the first cause named."""
     sc = _short("walk_forward", 4.0, 10, step_time=0.25, double_support_time=0.1,
                 commands=[{"t": 0.0, "vx": 1.6}])
-    result = run_mujoco(sc, shadows=False)
+    result = run_mujoco(sc, shadows=False, params=WholeBodyParams(momentum=0.0))
     fa = analyse(result, sc)
     assert result.fell and fa["first"] == "landing_unreachable"
     assert fa["events"][0]["t"] == pytest.approx(sc.gait.start + sc.gait.double_support_time,

@@ -10,7 +10,15 @@ from scipy.integrate import solve_ivp
 
 from pushsim.planner.planner import _virtual_xi
 from pushsim.planner.support import Foot, Sole, polygon
-from pushsim.stabilizer.laws import Gains, LipState, handover_pole, lip_step, stabilize
+from pushsim.stabilizer.laws import (
+    Gains,
+    LipState,
+    handover_pole,
+    lip_step,
+    momentum_accel,
+    momentum_dcm_offset,
+    stabilize,
+)
 
 OMEGA = math.sqrt(9.81 / 0.871)
 
@@ -90,3 +98,30 @@ def test_handover_pole_leaves_the_stated_share_unseen_at_the_landing():
     for bad in ((0.0, 0.2, 1.0, amax), (omega, 0.2, 0.0, amax), (omega, 0.2, 1.0, 1.0)):
         with pytest.raises(ValueError):
             handover_pole(*bad)
+
+
+def test_the_momentum_dcm_offset_turns_the_rate_into_a_cmp_offset_of_l():
+    """Integrated numerically, ``x'' = omega² (x - p) + momentum_accel(dL/dt)`` with a
+    swinging ``L(t)`` (both axes): ``xi + momentum_dcm_offset(L)`` obeys ``omega ((it) - p)
+    - (L_y, -L_x) / (m z)``, the offset of ``L``, not of its rate."""
+    mass, z = 85.0, 0.871
+    p = np.array([0.02, -0.01])
+
+    def ang(t):  # [N·m·s], and its rate
+        return (np.array([3.0 * math.sin(9.0 * t), -7.0 * math.cos(6.0 * t)]),
+                np.array([27.0 * math.cos(9.0 * t), 42.0 * math.sin(6.0 * t)]))
+
+    def rhs(t, s):
+        return [*s[2:], *(OMEGA**2 * (s[:2] - p) + momentum_accel(ang(t)[1], mass, z))]
+
+    ts = np.linspace(0.0, 1.0, 2001)
+    sol = solve_ivp(rhs, (0.0, 1.0), [0.0, 0.0, 0.1, 0.0], t_eval=ts, rtol=1e-11, atol=1e-12)
+    xi = sol.y[:2].T + sol.y[2:].T / OMEGA
+    shifted = xi + np.array([momentum_dcm_offset(ang(t)[0], mass, z, OMEGA) for t in ts])
+    rate = np.gradient(shifted, ts, axis=0, edge_order=2)
+    cmp_offset = np.array([[ang(t)[0][1], -ang(t)[0][0]] for t in ts]) / (mass * z)
+    want = OMEGA * (shifted - p) - cmp_offset
+    np.testing.assert_allclose(rate[5:-5], want[5:-5], atol=2e-5)
+    # the plain DCM sees the rate instead: larger by the swing's frequency over omega
+    plain = np.gradient(xi, ts, axis=0, edge_order=2) - OMEGA * (xi - p)
+    assert np.max(np.abs(plain)) > 1.5 * np.max(np.abs(cmp_offset))

@@ -233,24 +233,73 @@ def test_the_stabilizer_pole_hands_a_push_over_before_the_landing():
 
 
 def test_walking_forward_keeps_the_modified_zmp_off_its_limit_in_single_support():
-    """Walking at 0.3 m/s unpushed, the modified ZMP stays at least 3 mm inside the
-    stabilizer's sole in single support (measured over 20 steps: at least 4.0 mm, median
-    13.7 mm), so a push meets a stabilizer with room. With the fixed 8 /s pole it reached
-    the limit (0 mm at 5 % of the ticks)."""
+    """Walking at 0.3 m/s unpushed, the modified ZMP stays at least 10 mm inside the
+    stabilizer's sole in single support and the true CoM within 6 mm of the desired
+    model's, so a push meets a stabilizer with room. Measured over 17 steps: at least
+    15.4 mm, and 3.4 mm at most (mean 2.4). Without the angular momentum terms
+    (``WholeBodyParams.momentum`` 0) 4.0 mm and 16.4 mm (mean 8.8); with the fixed 8 /s
+    pole as well the modified ZMP reached the limit."""
     from pushsim.planner.gait import LEFT
     from pushsim.planner.support import Foot, Sole, region
     from pushsim.sim.plant import timing_of
 
-    sc = load_scenario("walk_forward").model_copy(update={"duration": 9.0})
+    sc = load_scenario("walk_forward")
     run = run_mujoco(sc, shadows=False)
     assert not run.fell
     timing, sole = timing_of(sc), Sole(margin=WholeBodyParams().stab_margin)
-    margins = []
+    margins, errors = [], []
     for k, t in enumerate(run.trace.t):
         ph = timing.phase_at(t)
-        if t < 4.0 or ph.kind != "ss":
+        if t < 4.0 or ph.kind != "ss" or ph.step >= timing.steps:
             continue
         x, y = run.trace.feet[k, 0 if ph.stance == LEFT else 1]
         hp = region((Foot(float(x), float(y), 0.0),), sole)  # walking straight: yaw 0
         margins.append(float(np.min(hp.d - hp.A @ run.trace.p_mod[k])))
-    assert len(margins) > 1000 and min(margins) > 0.003
+        errors.append(np.linalg.norm(run.wholebody.com[k, :2] - run.wholebody.com_des[k]))
+    assert len(margins) > 3000
+    assert min(margins) > 0.010
+    assert max(errors) < 0.006
+
+
+def test_the_angular_momentum_term_is_the_robots_own_cop_dynamics():
+    """The CoM acceleration :func:`momentum_accel` adds to the LIP is MuJoCo's: with both
+    arms swinging (pitch and roll, 1.5 Hz) on a standing robot, ``c'' = (g + z'')/z (c -
+    p) + momentum_accel(dL/dt)`` from the true CoM, contact ZMP and centroidal angular
+    momentum, to 2 % of the term in x and 11 % in y (measured: 0.006 and 0.035 m/s² of
+    0.44 and 0.33). Without the term, or with its sign flipped, the misfit is its size."""
+    from pushsim.stabilizer.laws import momentum_accel
+
+    model, data = _settled()
+    home = data.qpos[7:].copy()
+    act = {model.joint(model.actuator(i).trnid[0]).name: i for i in range(model.nu)}
+    dt, mass = model.opt.timestep, float(model.body_subtreemass[1])
+    com, vel, ang, zmp = [], [], [], []
+    for k in range(1500):
+        w = 2 * math.pi * 1.5 * k * dt
+        data.ctrl[:] = home
+        for side in ("left", "right"):
+            data.ctrl[act[f"{side}_shoulder_pitch"]] += 0.6 * math.sin(w)
+            data.ctrl[act[f"{side}_shoulder_roll"]] += 0.4 * math.cos(w)
+        mujoco.mj_forward(model, data)
+        mujoco.mj_subtreeVel(model, data)
+        com.append(data.subtree_com[1].copy())
+        vel.append(data.subtree_linvel[1].copy())
+        ang.append(data.subtree_angmom[1].copy())
+        zmp.append(_contact_cop(model, data))
+        mujoco.mj_step(model, data)
+    com, vel, ang, zmp = (np.array(a)[200:] for a in (com, vel, ang, zmp))
+    acc = (vel[2:] - vel[:-2]) / (2 * dt)  # central differences at the middle samples
+    rate = (ang[2:] - ang[:-2]) / (2 * dt)
+    com, zmp = com[1:-1], zmp[1:-1]
+    lip = ((9.81 + acc[:, 2]) / com[:, 2])[:, None] * (com[:, :2] - zmp)
+    term = np.array([momentum_accel(r[:2], mass, z) for r, z in zip(rate, com[:, 2],
+                                                                     strict=True)])
+
+    def rms(a):
+        return np.sqrt(np.mean(a**2, axis=0))
+
+    size = rms(term)
+    assert np.all(size > 0.2)  # the arms' swing moves the CoM measurably
+    assert np.all(rms(acc[:, :2] - lip - term) < 0.15 * size)
+    assert np.all(rms(acc[:, :2] - lip) > 0.8 * size)
+    assert np.all(rms(acc[:, :2] - lip + term) > 1.5 * size)
