@@ -70,9 +70,15 @@ def test_an_impossible_step_is_named_first():
 
 def test_with_the_stabilizer_off_the_robot_leaves_its_plan_first():
     """20 N*s (survived with the stabilizer) with (36)-(37) switched off: nothing brings
-    the DCM back to the desired model's, and that is the first cause named."""
+    the DCM back to the desired model's, and that is the first cause named.
+
+    Constructed without the angular momentum terms (``momentum`` 0): with them and no
+    stabilizer the robot does not walk even unpushed (its DCM is 50 mm from the desired
+    model's at 2.5 s, and a stance sole rolls onto its edge at 4.24 s, just before this
+    push), so the push's case is not what the analysis would be shown."""
     sc = _short("walk_in_place", 8.0, 8).with_push(t=4.25, impulse=20.0, duration=0.05)
-    result = run_mujoco(sc, shadows=False, stabilizer_on=False)
+    result = run_mujoco(sc, shadows=False, stabilizer_on=False,
+                        params=WholeBodyParams(momentum=0.0))
     fa = analyse(result, sc)
     assert result.fell and fa["first"] == "dcm_error"
     assert "zmp_saturated" not in [e["cause"] for e in fa["events"]]  # no stabilizer, no edge

@@ -9,7 +9,10 @@ footstep changes moved by at most 4 mm), and again when summary.json gained
 levelled against the measured lean (its second push still makes it fall, at 5.27 s instead
 of 5.33 s), and for the robot when its stabilizer's second pole became scheduled by the time
 to the next touch-down (omega, up to 8 /s near it; fixed 8 /s before): the second push, 20 N*s
-diagonally forward, still makes it fall, at 5.33 s instead of 5.27 s. If a later change is
+diagonally forward, still makes it fall, at 5.33 s instead of 5.27 s; and for the robot
+when the desired model and the plan took in the whole body's angular momentum: the second
+push is now survived (a footstep response) and the first is absorbed by the soles ("none",
+a footstep before). If a later change is
 meant to change behaviour, rewrite them from a run of tests/data/regression.toml and say in
 the commit what moved and why.
 """
