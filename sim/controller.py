@@ -65,6 +65,12 @@ class WholeBodyParams(NamedTuple):
             the ZMP 3 cm from the outer edge when walking in place and every model
             error tips the robot over it.
         stab_margin: The modified ZMP is saturated to the soles shrunk by this [m].
+            5 mm (it was 1 cm until the desired model knew the legs' angular
+            momentum): measured on both maps against 1 cm, 22 of 32 cells higher
+            walking at 0.3 m/s (by up to 4.3 N·s) and 21 of 32 on the spot (up to
+            3.5), none lower by more than 0.6 N·s. Shrinking the plan's margin
+            to 2 cm as well lowered 20 cells on the spot and 15 walking, 12 of them
+            by 1.2-4.1 N·s (late single support above all), so it stays 3 cm.
         alpha: A fixed second pole of the stabilizer [1/s] (stabilizer/README.md); None:
             scheduled by the time to the next touch-down
             (:func:`pushsim.stabilizer.laws.handover_pole`), from omega, as on the two-LIP
@@ -106,7 +112,7 @@ class WholeBodyParams(NamedTuple):
     """
 
     plan_margin: float = 0.03
-    stab_margin: float = 0.01
+    stab_margin: float = 0.005
     alpha: float | None = None
     alpha_max: float = 8.0
     handover: float = 1.0

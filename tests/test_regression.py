@@ -12,7 +12,9 @@ to the next touch-down (omega, up to 8 /s near it; fixed 8 /s before): the secon
 diagonally forward, still makes it fall, at 5.33 s instead of 5.27 s; and for the robot
 when the desired model and the plan took in the whole body's angular momentum: the second
 push is now survived (a footstep response) and the first is absorbed by the soles ("none",
-a footstep before). If a later change is
+a footstep before); and for the robot when the stabilizer's sole margin went from 1 cm
+to 5 mm: the second push is now met with the ZMP alone ("zmp", a footstep before), still
+survived. If a later change is
 meant to change behaviour, rewrite them from a run of tests/data/regression.toml and say in
 the commit what moved and why.
 """

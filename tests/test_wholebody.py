@@ -177,11 +177,13 @@ def test_weight_transfers_follow_the_modified_zmp_sideways():
     weight transfers (double support), so the lateral modified ZMP does not saturate (no
     virtual ZMP). Measured: the lateral gap between the measured and the modified ZMP in
     double support has a median of 1.5 mm with the foot force difference control and
-    20.6 mm without; without it the lateral modified ZMP saturates 2.2 % of the time
-    (virtual ZMP up to 0.5 mm), never with it. Before the angular momentum terms the gap
-    was 3.4 against 21.5 mm and without the control it saturated 45 % of the time (up to
-    4.6 mm; 32 %, up to 44 mm, with the fixed 8 /s pole and without swing-foot
-    levelling): the desired model's CoM now needs less of the ZMP's lateral travel."""
+    20.6 mm without. With the stabilizer's 5 mm sole margin neither saturates; with the
+    1 cm margin before it, the lateral modified ZMP without the control saturated 2.2 %
+    of the time (virtual ZMP up to 0.5 mm), so what the control fixes is now asserted as
+    the gap alone. Before the angular momentum terms the gap was 3.4 against 21.5 mm and
+    without the control it saturated 45 % of the time (up to 4.6 mm; 32 %, up to 44 mm,
+    with the fixed 8 /s pole and without swing-foot levelling): the desired model's CoM
+    now needs less of the ZMP's lateral travel."""
     from pushsim.sim.plant import timing_of
 
     sc = load_scenario(SCENARIO_DIR / "walk_in_place.toml")
@@ -197,8 +199,8 @@ def test_weight_transfers_follow_the_modified_zmp_sideways():
 
     fell, virt, gap = lateral(WholeBodyParams())
     assert not fell and virt.max() < 1e-4 and gap < 0.005
-    _, off_virt, off_gap = lateral(WholeBodyParams(force_damping=None))
-    assert off_gap > 0.015 and (off_virt > 1e-4).mean() > 0.01  # what it fixes
+    off_fell, _, off_gap = lateral(WholeBodyParams(force_damping=None))
+    assert not off_fell and off_gap > 0.015 and off_gap > 10.0 * gap  # what it fixes
 
 
 def test_the_stabilizer_pole_hands_a_push_over_before_the_landing():
