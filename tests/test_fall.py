@@ -11,6 +11,8 @@ import pytest
 
 import pushsim
 from pushsim.sim.controller import WholeBodyParams
+from pushsim.sim.experiments import pushmap
+from pushsim.sim.experiments.probe import PUSH_DURATION
 from pushsim.sim.model import home_data, load_model
 from pushsim.sim.outputs.fall import CAUSES, analyse, events, why_lines
 from pushsim.sim.scenario import load_scenario
@@ -82,6 +84,27 @@ def test_with_the_stabilizer_off_the_robot_leaves_its_plan_first():
     fa = analyse(result, sc)
     assert result.fell and fa["first"] == "dcm_error"
     assert "zmp_saturated" not in [e["cause"] for e in fa["events"]]  # no stabilizer, no edge
+
+
+def test_a_swing_foot_lifted_under_load_is_named():
+    """Walking at 0.3 m/s, 28 N*s backward in double support (the map's cell: the LIP
+    survives 70 N*s there, the robot 26): the push loads the rear foot, which the gait
+    clock lifts 0.125 s later carrying 62 % of the weight, and the robot drops onto its
+    front foot. That is named, after the saturation and before the DCM leaves the capture
+    region; unpushed walking lifts with at most 6.6 % (the test above)."""
+    sc = load_scenario("walk_forward")
+    k = pushmap.push_step(sc)
+    t = pushmap.phase_time(sc, k, "ds")
+    sc = pushmap.probe_scenario(sc).with_push(
+        t=t, impulse=28.0, duration=PUSH_DURATION, direction=[-1.0, 0.0, 0.0])
+    result = run_mujoco(sc, shadows=False)
+    fa = analyse(result, sc)
+    assert result.fell
+    causes = [e["cause"] for e in fa["events"]]
+    lifted = fa["events"][causes.index("foot_lifted_loaded")]
+    assert lifted["t"] == pytest.approx(t + 0.125, abs=0.01) and "left foot" in lifted["detail"]
+    assert causes.index("zmp_saturated") < causes.index("foot_lifted_loaded") < \
+        causes.index("dcm_outside_capture_region")
 
 
 def test_swing_limits_come_from_the_model():

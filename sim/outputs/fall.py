@@ -22,6 +22,10 @@ time it first showed:
   stance began (after ``settle``), or carries less than ``contact`` of the weight
   for ``contact_time`` (single support, but for its first and last ``settle``, when
   the weight is still going over; in double support both together);
+* ``foot_lifted_loaded``: the gait clock lifted the swing foot while it still carried
+  more than ``lifted_load`` of the weight (its load at the first tick of single
+  support): the weight had not gone over to the stance foot, and it drops onto it
+  (walking unpushed: at most 6.6 % at 0.3 m/s, 2.7 % on the spot);
 * ``torque_limit``: an actuator at ``torque`` of its force limit or more, for
   ``torque_time`` or longer;
 * ``dcm_outside_capture_region``: the true DCM left the capture region of the gait
@@ -55,6 +59,7 @@ class FallThresholds(NamedTuple):
     settle: float = 0.05  # [s] into a stance before slip is measured
     contact: float = 0.05  # share of the weight
     contact_time: float = 0.01  # [s] a loss of contact shorter than this does not count
+    lifted_load: float = 0.25  # share of the weight on a foot as it lifts off
     torque: float = 0.99  # share of the force limit
     torque_time: float = 0.01  # [s]
     capture: float = 0.002  # [m]
@@ -65,8 +70,8 @@ class FallThresholds(NamedTuple):
 THRESHOLDS = FallThresholds()
 
 CAUSES = ("zmp_saturated", "dcm_error", "qp_relaxed", "qp_failed", "landing_unreachable",
-          "ik_error", "foot_tipping", "foot_slipping", "foot_contact_lost", "torque_limit",
-          "dcm_outside_capture_region")
+          "ik_error", "foot_tipping", "foot_slipping", "foot_contact_lost",
+          "foot_lifted_loaded", "torque_limit", "dcm_outside_capture_region")
 SIDES = ("left", "right")
 
 
@@ -218,6 +223,15 @@ def events(result, scenario, t0: float, t1: float,
         out.append(_event("foot_contact_lost", ht[i], dur,
                                   f"{who} carrying {load[i]:.0f} N (< "
                                   f"{100 * th.contact:.0f} % of the weight)"))
+    for k in (k for k in range(1, len(ht)) if single[k] and not single[k - 1]):
+        j = 1 if phases[k].stance == LEFT else 0  # the foot that lifts
+        if fz[k, j] > th.lifted_load * weight:
+            out.append(_event("foot_lifted_loaded", ht[k], None,
+                              f"{SIDES[j]} foot lifted off carrying {fz[k, j]:.0f} N "
+                              f"({100 * fz[k, j] / weight:.0f} % of the weight; > "
+                              f"{100 * th.lifted_load:.0f} %): the weight had not gone over "
+                              "to the stance foot"))
+            break
     # the actuators
     share = health.torque_share[sel]
     hit = _first(ht, share >= th.torque, th.torque_time)
