@@ -123,9 +123,10 @@ def momentum_dcm_offset(ang: npt.ArrayLike, mass: float, height: float,
     """What a centroidal angular momentum adds to the DCM the planner is given [m].
 
     With :func:`momentum_accel`, the DCM obeys ``xi' = omega (xi - p) - omega (dL_y/dt,
-    -dL_x/dt) / (m g)``. The point ``xi + (L_y, -L_x) / (m z omega)`` then obeys
-    ``omega ((it) - p)`` less ``(L_y, -L_x) / (m z)``: a CMP offset proportional to ``L``
-    instead of its rate, which over a gait's step averages near zero (walking at
+    -dL_x/dt) / (m g)``. The shifted point ``xi_s = xi + (L_y, -L_x) / (m z omega)``
+    then obeys ``xi_s' = omega (xi_s - p) - (L_y, -L_x) / (m z)``: a CMP offset
+    ``(L_y, -L_x) / (m z omega)`` proportional to ``L`` instead of its rate, which over
+    a gait's step averages near zero (walking at
     0.3 m/s, ``L_y`` swings between -7 and +4 N·m·s: -28 to +15 mm). This offset is
     added to the DCM of the planner's request, so that it plans the step as the whole
     body will take it (the swing leg's momentum given back by the landing).
