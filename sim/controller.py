@@ -13,8 +13,8 @@ it. The wiring, in order:
 4. the stabilizer (:mod:`pushsim.stabilizer`): (36) with saturation and the virtual
    ZMP (37) and the IK reference's angular momentum rate into the desired model (the
    planner gets the DCM shifted by that momentum); the modified ZMP distributed to per-foot CoP
-   targets; the ankle damping control tilting each loaded foot; the foot force
-   difference control in double support;
+   targets and a load split that realize it; the ankle damping control tilting each
+   loaded foot; the foot force difference control realizing the split in double support;
 5. the swing foot on :class:`pushsim.sim.swing.Swing` toward the plan's landing,
    levelled against the measured lean (:mod:`pushsim.stabilizer.level`);
 6. IK (:class:`pushsim.sim.ik.WholeBodyIK`): desired CoM, upright pelvis and torso,
@@ -39,7 +39,7 @@ from pushsim.sim.plant import options_of, timing_of
 from pushsim.sim.scenario import Scenario
 from pushsim.sim.sensors import SensorMap
 from pushsim.sim.walker import Walker
-from pushsim.stabilizer import FootCompliance, ForceDifference, Gains, desired_cops, stabilize
+from pushsim.stabilizer import FootCompliance, ForceDifference, Gains, distribute, stabilize
 from pushsim.stabilizer.laws import handover_pole, momentum_accel, momentum_dcm_offset
 from pushsim.stabilizer.level import level_swing
 
@@ -48,6 +48,8 @@ SIDE_NAME = {LEFT: "left", RIGHT: "right"}
 LANDED_Z_DECAY = 0.1  # [s] a landed foot's levelled height returns to the floor's
 LEVEL_IN = 0.25  # fraction of single support over which the swing foot is levelled in
 REBASE_HOLD = 4  # control ticks the reference's angular momentum is held after a re-base
+SEEK_LOAD = 0.05  # share of the weight below which a landed foot has not found the ground
+SEEK_MAX = 0.03  # [m] deepest a landed foot is lowered to find it
 
 
 def _smoothstep(s: float) -> float:
@@ -109,6 +111,15 @@ class WholeBodyParams(NamedTuple):
             desired model from 16.4 to 3.4 mm at most and the modified ZMP's margin in
             single support from 4.0 to 15.4 mm; 0.5 was measured on map cells, worse.
         momentum_filter: Time constant of the angular momentum's low-pass [s].
+        ground_seek: Speed [m/s] at which a landed foot that carries nothing in its
+            double support is lowered until it does (:meth:`Controller._seek_ground`;
+            0: off). A push that rolls the robot away from the landing foot leaves it
+            hanging 5-10 mm above the floor through the whole double support (on the
+            spot, 37 N·s at 315° late in single support), and the other foot then lifts
+            carrying 81 % of the weight. Unpushed it never acts (walking at 0.3 m/s:
+            0 ticks). With the exact load split of
+            :func:`pushsim.stabilizer.distribution.distribute` and without it, that cell
+            fell at 36 N·s; with it 40 survives, as before the exact split (README).
     """
 
     plan_margin: float = 0.03
@@ -122,6 +133,7 @@ class WholeBodyParams(NamedTuple):
     swing_level: bool = True
     momentum: float = 1.0
     momentum_filter: float = 0.01
+    ground_seek: float = 0.1
 
 
 class Controller:
@@ -155,6 +167,7 @@ class Controller:
         self.swing_level = params.swing_level
         self._imu_ik = self.ik.model.site("imu").id
         self._landed_z = {LEFT: 0.0, RIGHT: 0.0}  # levelled height at touch-down, decaying
+        self._seek = {LEFT: 0.0, RIGHT: 0.0}  # how far a landed foot is lowered to find the floor
         self._ang: np.ndarray | None = None  # low-passed reference angular momentum x, y
         self._ang_hold = 0  # ticks it is held after a touch-down's re-base
         self.landing_error: list[float] = []
@@ -216,6 +229,23 @@ class Controller:
         self.walker.dcm_offset = gain * momentum_dcm_offset(self._ang, mass, height, self.omega)
         return gain * momentum_accel(rate, mass, height)
 
+    def _seek_ground(self, side: int, ph, load: float, dt: float) -> None:
+        """Lower a landed foot that carries nothing in its double support until it does.
+
+        The foot the weight moves onto (the stance foot of the step's double support) is
+        lowered at ``params.ground_seek`` while its sensor reads less than ``SEEK_LOAD``
+        of the weight, at most ``SEEK_MAX``; it keeps that depth while loaded and returns
+        to the floor's height with ``LANDED_Z_DECAY`` once its double support is over.
+        """
+        speed = self.params.ground_seek
+        if speed <= 0.0:
+            return
+        if ph.kind == "ds" and ph.stance == side:
+            if load < SEEK_LOAD * self.ik.mass * G:
+                self._seek[side] = min(self._seek[side] + speed * dt, SEEK_MAX)
+        else:
+            self._seek[side] *= 1.0 - dt / (LANDED_Z_DECAY + dt)
+
     def _time_to_landing(self, t: float) -> float:
         """Time [s] to the next touch-down whose landing the planner can move (inf: none)."""
         ph, timing = self.walker.phase, self.timing
@@ -247,12 +277,12 @@ class Controller:
         """IK targets of both soles: stance feet tilted by the damping control, the swing."""
         walker = self.walker
         ph = walker.phase
-        cops = desired_cops(ph, walker.feet, p_mod, walker.p_ref, self.sole) \
-            if self.compliance_on else {LEFT: None, RIGHT: None}
+        split = distribute(ph, walker.feet, p_mod, self.sole) if self.compliance_on else None
+        cops = split.cops if split is not None else {LEFT: None, RIGHT: None}
         lift = {LEFT: 0.0, RIGHT: 0.0}
-        if self.force_diff is not None and self.compliance_on:
-            both = (walker.feet[LEFT].xy, walker.feet[RIGHT].xy) if ph.kind == "ds" else None
-            lift = self.force_diff.update(both, p_mod, r.left.force_z, r.right.force_z, dt)
+        if self.force_diff is not None and split is not None:
+            share = split.share if ph.kind == "ds" else None
+            lift = self.force_diff.update(share, r.left.force_z, r.right.force_z, dt)
         targets = {}
         for side in (LEFT, RIGHT):
             foot = walker.feet[side]
@@ -282,7 +312,9 @@ class Controller:
             else:
                 roll, pitch = self.compliance.update(side, wrench, cops[side], dt, foot.yaw)
                 self._landed_z[side] *= 1.0 - dt / (LANDED_Z_DECAY + dt)
+                self._seek_ground(side, ph, wrench.force_z, dt)
                 targets[SIDE_NAME[side]] = (
-                    np.array([foot.x, foot.y, lift[side] + self._landed_z[side]]), foot.yaw,
-                    roll, pitch)
+                    np.array([foot.x, foot.y,
+                              lift[side] + self._landed_z[side] - self._seek[side]]),
+                    foot.yaw, roll, pitch)
         return targets

@@ -11,9 +11,9 @@ May import :mod:`pushsim.planner` types, never :mod:`pushsim.sim`; no MuJoCo.
 """
 
 from pushsim.stabilizer.ankle import FootCompliance, FootWrench
-from pushsim.stabilizer.distribution import desired_cops
+from pushsim.stabilizer.distribution import Split, distribute
 from pushsim.stabilizer.force_difference import ForceDifference
 from pushsim.stabilizer.laws import Gains, LipState, Output, lip_step, stabilize
 
 __all__ = ["FootCompliance", "FootWrench", "ForceDifference", "Gains", "LipState", "Output",
-           "desired_cops", "lip_step", "stabilize"]
+           "Split", "distribute", "lip_step", "stabilize"]

@@ -3,9 +3,10 @@
 Two stiff feet on the ground make the load split statically indeterminate: the
 ankle damping (:mod:`pushsim.stabilizer.ankle`) moves the CoP within each foot, not
 the load between them, so without this law the measured ZMP lags the modified one
-through every weight transfer. The desired split is where the modified ZMP lies
-between the two ankles, ``f_L = a f_z, f_R = (1 - a) f_z`` with ``a`` in [0, 1], and
-the feet's height difference z follows
+through every weight transfer. The desired split ``f_L = a f_z, f_R = (1 - a) f_z``
+is the distribution's (:func:`pushsim.stabilizer.distribution.distribute`: with the
+feet's CoP targets it realizes the modified ZMP), and the feet's height difference z
+follows
 
     z' = (dF_des - dF_meas) / D - z / T,   dF = f_L - f_R,   |z| <= max_z,
 
@@ -46,23 +47,22 @@ class ForceDifference:
         self.damping, self.recover, self.max_z = damping, recover, max_z
         self.z = 0.0
 
-    def update(self, feet: tuple[np.ndarray, np.ndarray] | None, p_mod: np.ndarray,
-               f_left: float, f_right: float, dt: float) -> dict[int, float]:
+    def update(self, share: float | None, f_left: float, f_right: float,
+               dt: float) -> dict[int, float]:
         """Advance by dt; each foot's height offset [m], keyed ``LEFT`` and ``RIGHT``.
 
         Args:
-            feet: The (left, right) ankle points [m] in double support, else None (relax).
-            p_mod: The modified ZMP [m], (2,).
+            share: The left foot's desired share ``a`` of the load in [0, 1]
+                (:func:`pushsim.stabilizer.distribution.distribute`), None to relax
+                (single support).
             f_left: Measured vertical load of the left foot [N].
             f_right: Same for the right foot [N].
             dt: Time step [s].
         """
         rate = -self.z / self.recover
         total = f_left + f_right
-        if feet is not None and total > 1.0:
-            left, right = feet
-            axis = left - right
-            a = float(np.clip((p_mod - right) @ axis / max(axis @ axis, 1e-9), 0.0, 1.0))
+        if share is not None and total > 1.0:
+            a = min(max(float(share), 0.0), 1.0)
             rate += ((2.0 * a - 1.0) * total - (f_left - f_right)) / self.damping
         self.z = float(np.clip(self.z + rate * dt, -self.max_z, self.max_z))
         return {LEFT: -0.5 * self.z, RIGHT: 0.5 * self.z}

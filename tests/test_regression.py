@@ -14,7 +14,10 @@ when the desired model and the plan took in the whole body's angular momentum: t
 push is now survived (a footstep response) and the first is absorbed by the soles ("none",
 a footstep before); and for the robot when the stabilizer's sole margin went from 1 cm
 to 5 mm: the second push is now met with the ZMP alone ("zmp", a footstep before), still
-survived. If a later change is
+survived; and for the robot when the double support's load split and CoPs came to realize
+the modified ZMP exactly and a landed foot with no load began to seek the ground: both
+pushes are met as before (the second "zmp", survived), with a smaller virtual ZMP for the
+second (30.3 -> 20.2 mm). If a later change is
 meant to change behaviour, rewrite them from a run of tests/data/regression.toml and say in
 the commit what moved and why.
 """

@@ -175,7 +175,8 @@ def test_a_negligible_push_is_no_response_on_the_robot():
 def test_weight_transfers_follow_the_modified_zmp_sideways():
     """Walking on the spot, the measured ZMP keeps up with the modified one through the
     weight transfers (double support), so the lateral modified ZMP does not saturate (no
-    virtual ZMP). Measured: the lateral gap between the measured and the modified ZMP in
+    virtual ZMP). Measured with the load split before the exact one (below): the lateral
+    gap between the measured and the modified ZMP in
     double support has a median of 1.5 mm with the foot force difference control and
     20.6 mm without. With the stabilizer's 5 mm sole margin neither saturates; with the
     1 cm margin before it, the lateral modified ZMP without the control saturated 2.2 %
@@ -183,7 +184,12 @@ def test_weight_transfers_follow_the_modified_zmp_sideways():
     the gap alone. Before the angular momentum terms the gap was 3.4 against 21.5 mm and
     without the control it saturated 45 % of the time (up to 4.6 mm; 32 %, up to 44 mm,
     with the fixed 8 /s pole and without swing-foot levelling): the desired model's CoM
-    now needs less of the ZMP's lateral travel."""
+    now needs less of the ZMP's lateral travel. Since the load split and the feet's CoP
+    targets realize the modified ZMP exactly (pushsim.stabilizer.distribution), the
+    median gap is 4.1 mm with the control and 22.3 mm without (5.5 times): the law before
+    also shifted both CoPs sideways by the stabilizer's lateral correction on top of the
+    split, asking more than the modified ZMP, which hid part of the lag (1.5 against
+    20.6 mm then)."""
     from pushsim.sim.plant import timing_of
 
     sc = load_scenario(SCENARIO_DIR / "walk_in_place.toml")
@@ -200,7 +206,7 @@ def test_weight_transfers_follow_the_modified_zmp_sideways():
     fell, virt, gap = lateral(WholeBodyParams())
     assert not fell and virt.max() < 1e-4 and gap < 0.005
     off_fell, _, off_gap = lateral(WholeBodyParams(force_damping=None))
-    assert not off_fell and off_gap > 0.015 and off_gap > 10.0 * gap  # what it fixes
+    assert not off_fell and off_gap > 0.015 and off_gap > 4.0 * gap  # what it fixes
 
 
 def test_the_stabilizer_pole_hands_a_push_over_before_the_landing():
