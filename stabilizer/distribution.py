@@ -29,8 +29,11 @@ import numpy as np
 from pushsim.planner.gait import LEFT, RIGHT, Phase
 from pushsim.planner.support import Foot, Sole, polygon, project, region
 
-SPLIT_WEIGHT = 0.01  # cost of the split's change against the CoPs' (module docstring)
-EXACT = 1e-9  # [m] a closed-form CoP this far inside its sole needs no QP
+# the QP's cost of moving the split from the closed form's, against the CoPs' misses
+# weighted by their loads: a 0.1 change of share costs what a 1 cm miss of a fully
+# loaded CoP does
+SPLIT_WEIGHT = 0.01
+EXACT = 1e-9  # [m] a closed-form CoP moved less than this by its sole was not clipped
 
 
 class Split(NamedTuple):
