@@ -64,12 +64,12 @@ def distribute(phase: Phase, feet: dict[int, Foot], p_mod: np.ndarray, sole: Sol
     cops = {side: project(wanted[side], rings[side]) for side in (LEFT, RIGHT)}
     if all(np.linalg.norm(cops[s] - wanted[s]) <= EXACT for s in (LEFT, RIGHT)):
         return Split(cops, share)
-    exact = _clipped(feet, p_mod, sole, share, wanted)
+    exact = _clipped(feet, p_mod, sole, share, wanted, rings)
     return exact if exact is not None else Split(cops, share)
 
 
 def _clipped(feet: dict[int, Foot], p_mod: np.ndarray, sole: Sole, share: float,
-             wanted: dict[int, np.ndarray]) -> Split | None:
+             wanted: dict[int, np.ndarray], rings: dict[int, np.ndarray]) -> Split | None:
     """The split and CoPs nearest to the closed form's that sum to p_mod, by a QP.
 
     Variables ``x = (a, m)`` with ``m = a c_L`` the left foot's moment (the right one's is
@@ -101,5 +101,4 @@ def _clipped(feet: dict[int, Foot], p_mod: np.ndarray, sole: Sole, share: float,
     # a foot with (almost) no load: its CoP is arbitrary, the wanted one where it can be
     left = m / a if a > 1e-6 else wl
     right = (p_mod - m) / (1.0 - a) if a < 1.0 - 1e-6 else wr
-    return Split({LEFT: project(left, polygon((feet[LEFT],), sole)),
-                  RIGHT: project(right, polygon((feet[RIGHT],), sole))}, a)
+    return Split({LEFT: project(left, rings[LEFT]), RIGHT: project(right, rings[RIGHT])}, a)
