@@ -3,8 +3,8 @@
 Per control tick, from the true state (these records never reach the controller) and
 from the controller's own outputs:
 
-* each sole's true position and tilt from the vertical, and each foot's measured
-  normal force (F/T);
+* each sole's true position, tilt from the vertical and heading (yaw), and each foot's
+  measured normal force (F/T);
 * the IK reference's misses: CoM in x, y and each sole's position [m];
 * the largest actuator force as a share of its limit, and which actuator;
 * the swing's demand: the peak speed and acceleration the rest of its horizontal
@@ -35,6 +35,7 @@ class Health(NamedTuple):
     t: np.ndarray  # (N,) [s]
     sole: np.ndarray  # (N, 2, 3) true sole positions, left and right [m]
     sole_tilt: np.ndarray  # (N, 2) true sole tilt from the vertical [rad]
+    sole_yaw: np.ndarray  # (N, 2) true sole heading about the vertical [rad]
     force_z: np.ndarray  # (N, 2) measured normal force per foot [N]
     ik_error: np.ndarray  # (N, 3) IK misses: CoM (x, y), left sole, right sole [m]
     torque_share: np.ndarray  # (N,) largest |actuator force| / its limit
@@ -48,7 +49,7 @@ class Health(NamedTuple):
 def empty() -> Health:
     """No records (the two-LIP model, or a run from before the records existed)."""
     z = np.zeros(0)
-    return Health(z, np.zeros((0, 2, 3)), np.zeros((0, 2)), np.zeros((0, 2)),
+    return Health(z, np.zeros((0, 2, 3)), np.zeros((0, 2)), np.zeros((0, 2)), np.zeros((0, 2)),
                   np.zeros((0, 3)), z, np.zeros(0, int), np.zeros((0, 3)), np.zeros((0, 2)))
 
 
@@ -64,6 +65,7 @@ class HealthRecorder:
         self.weight = float(np.sum(model.body_mass)) * 9.81
         self.sole = np.full((n, 2, 3), np.nan)
         self.tilt = np.full((n, 2), np.nan)
+        self.yaw = np.full((n, 2), np.nan)
         self.fz = np.full((n, 2), np.nan)
         self.ik = np.full((n, 3), np.nan)
         self.share = np.zeros(n)
@@ -79,7 +81,9 @@ class HealthRecorder:
         """
         for j, site in enumerate(self.sites):
             self.sole[k, j] = data.site_xpos[site]
-            self.tilt[k, j] = math.acos(max(-1.0, min(1.0, float(data.site_xmat[site][8]))))
+            r = data.site_xmat[site]
+            self.tilt[k, j] = math.acos(max(-1.0, min(1.0, float(r[8]))))
+            self.yaw[k, j] = math.atan2(float(r[3]), float(r[0]))
         self.fz[k] = readings.left.force_z, readings.right.force_z
         e = ctl.ik.errors
         self.ik[k] = e["com"], e["left"], e["right"]
@@ -101,6 +105,6 @@ class HealthRecorder:
     def result(self, t: np.ndarray) -> Health:
         """The records of the ticks at times ``t`` (the run's first len(t) ticks)."""
         n = len(t)
-        return Health(t, self.sole[:n], self.tilt[:n], self.fz[:n], self.ik[:n],
+        return Health(t, self.sole[:n], self.tilt[:n], self.yaw[:n], self.fz[:n], self.ik[:n],
                       self.share[:n], self.which[:n], self.swing[:n],
                       np.array(self.capture, float).reshape(-1, 2), self.names, self.weight)

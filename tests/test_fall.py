@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 import pushsim
+from pushsim.sim import wholebody
 from pushsim.sim.controller import WholeBodyParams
 from pushsim.sim.experiments import pushmap
 from pushsim.sim.experiments.probe import PUSH_DURATION
@@ -87,17 +88,18 @@ def test_with_the_stabilizer_off_the_robot_leaves_its_plan_first():
 
 
 def test_a_swing_foot_lifted_under_load_is_named():
-    """Walking at 0.3 m/s, 28 N*s backward in double support (the map's cell: the LIP
-    survives 70 N*s there, the robot 26): the push loads the rear foot, which the gait
-    clock lifts 0.125 s later carrying 62 % of the weight, and the robot drops onto its
-    front foot. That is named, after the saturation and before the DCM leaves the capture
-    region. Unpushed walking never lifts a foot past the threshold (the test above; measured
-    at most 6.6 % of the weight)."""
+    """Walking at 0.3 m/s, 47 N*s backward in double support (the map's cell: the LIP
+    survives 70 N*s there, the robot 45; 26 before the soles' torsional friction, when
+    this case was 28 N*s): the push loads the rear foot, which the gait clock lifts
+    0.125 s later carrying 78 % of the weight, and the robot drops onto its front foot.
+    That is named, after the saturation and before the DCM leaves the capture region.
+    Unpushed walking never lifts a foot past the threshold (the test above; measured at
+    most 6.6 % of the weight)."""
     sc = load_scenario("walk_forward")
     k = pushmap.push_step(sc)
     t = pushmap.phase_time(sc, k, "ds")
     sc = pushmap.probe_scenario(sc).with_push(
-        t=t, impulse=28.0, duration=PUSH_DURATION, direction=[-1.0, 0.0, 0.0])
+        t=t, impulse=47.0, duration=PUSH_DURATION, direction=[-1.0, 0.0, 0.0])
     result = run_mujoco(sc, shadows=False)
     fa = analyse(result, sc)
     assert result.fell
@@ -106,6 +108,45 @@ def test_a_swing_foot_lifted_under_load_is_named():
     assert lifted["t"] == pytest.approx(t + 0.125, abs=0.01) and "left foot" in lifted["detail"]
     assert causes.index("zmp_saturated") < causes.index("foot_lifted_loaded") < \
         causes.index("dcm_outside_capture_region")
+
+
+def _on_the_spot_diagonal_push(k: int = 6, impulse: float = 24.0):
+    """Walking on the spot, a push backward toward the swing side (135 deg) on the torso in
+    the middle of single support of step ``k``."""
+    sc = load_scenario("walk_in_place")
+    t = pushmap.phase_time(sc, k, "ss_mid")
+    sc = sc.replace(duration=t + 3.0, push=[], expect={},
+                    gait=sc.gait.model_dump() | {"steps": k + 4})
+    return sc.with_push(t=t, impulse=impulse, duration=PUSH_DURATION,
+                        direction=[-np.sqrt(0.5), np.sqrt(0.5), 0.0]), t
+
+
+def test_a_stance_foot_spinning_is_named(monkeypatch):
+    """Soles of point contacts without torsional friction (condim 3, the model before 0.3.0):
+    24 N*s at 135 deg in the middle of single support turns the stance sole about the
+    vertical on its heel corner, 3 deg within 0.16 s, while the swing leg reaches back;
+    that is named before the landing the swing can no longer make and before the sole
+    slides. With the model's torsional friction the same push is survived (the map's cell
+    went 22.4 -> 45+ N*s with it; README). Unpushed walking turns no stance sole by more
+    than 0.1 deg (measured; the threshold is 3)."""
+    sc, t = _on_the_spot_diagonal_push()
+    assert not run_mujoco(sc, shadows=False).fell
+
+    def point_contacts():
+        model = load_model()
+        for name in ("left_sole", "right_sole"):
+            model.geom(name).condim[0] = 3
+        return model
+
+    monkeypatch.setattr(wholebody, "load_model", point_contacts)
+    result = run_mujoco(sc, shadows=False)
+    fa = analyse(result, sc)
+    assert result.fell
+    causes = [e["cause"] for e in fa["events"]]
+    spin = fa["events"][causes.index("foot_spinning")]
+    assert "right stance sole" in spin["detail"] and spin["t"] < t + 0.25
+    for later in ("landing_unreachable", "foot_slipping", "dcm_outside_capture_region"):
+        assert later not in causes or causes.index("foot_spinning") < causes.index(later)
 
 
 def test_swing_limits_come_from_the_model():

@@ -17,6 +17,7 @@ from pushsim.sim.model import (
     SOLE_X,
     SOLE_Y,
     actuated_joints,
+    home_data,
     model_info,
 )
 
@@ -125,6 +126,30 @@ def test_only_robot_floor_contacts(model):
     soles = [model.geom(f"{s}_sole").id for s in SIDES]
     for g in soles:
         assert model.geom_contype[g] & model.geom_conaffinity[floor]
+
+
+def test_soles_hold_a_shove_and_a_twist_without_creeping(model):
+    """Standing at home under its servos, a shove of 10 % of the weight on the pelvis and a
+    20 N*m twist about the vertical, held 1 s, far inside Coulomb friction (mu = 1): the
+    soles move < 0.2 mm and turn < 0.1 deg. The contacts are elliptic Coulomb cones with
+    torsional friction (condim 4, the 0.02 m the model declares) and frictional
+    impedance 10 times the normal's; with the point contacts of the model before 0.3.0
+    (pyramidal, condim 3, impratio 1) they crept 1.5 mm and 0.79 deg here."""
+    assert model.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC and model.opt.impratio >= 10
+    data = home_data(model)
+    for _ in range(200):
+        mujoco.mj_step(model, data)
+    site, pelvis = model.site("left_sole_site").id, model.body("pelvis").id
+    p0 = data.site_xpos[site].copy()
+    yaw0 = np.arctan2(data.site_xmat[site][3], data.site_xmat[site][0])
+    weight = float(np.sum(model.body_mass)) * 9.81
+    data.xfrc_applied[pelvis] = [0.1 * weight, 0.0, 0.0, 0.0, 0.0, 20.0]
+    for _ in range(1000):
+        mujoco.mj_step(model, data)
+    assert all(data.contact[i].dim == 4 for i in range(data.ncon)) and data.ncon >= 8
+    assert np.linalg.norm(data.site_xpos[site][:2] - p0[:2]) < 2e-4
+    yaw = np.arctan2(data.site_xmat[site][3], data.site_xmat[site][0])
+    assert abs(np.degrees(yaw - yaw0)) < 0.1
 
 
 def test_sensors(model):

@@ -17,7 +17,9 @@ to 5 mm: the second push is now met with the ZMP alone ("zmp", a footstep before
 survived; and for the robot when the double support's load split and CoPs came to realize
 the modified ZMP exactly and a landed foot with no load began to seek the ground: both
 pushes are met as before (the second "zmp", survived), with a smaller virtual ZMP for the
-second (30.3 -> 20.2 mm). If a later change is
+second (30.3 -> 20.2 mm); and for the robot when its soles' contacts gained torsional
+friction, elliptic cones and stiffer friction (model 0.3.0): both pushes are met as before,
+the second's virtual ZMP 20.2 -> 22.6 mm. If a later change is
 meant to change behaviour, rewrite them from a run of tests/data/regression.toml and say in
 the commit what moved and why.
 """

@@ -2,7 +2,7 @@
      tables there and re-run it rather than editing this file. -->
 <mujoco model="e2dr">
   <compiler angle="radian" autolimits="true" />
-  <option timestep="0.001" integrator="implicitfast" />
+  <option timestep="0.001" integrator="implicitfast" cone="elliptic" impratio="10" />
   <default>
     <default class="e2dr">
       <joint damping="0.2" />
@@ -13,7 +13,7 @@
       <default class="collision">
         <geom group="3" contype="1" conaffinity="0" density="0" friction="1.0 0.02 0.001" solref="0.004 1" rgba="0.4 0.6 0.9 0.3" />
         <default class="sole">
-          <geom condim="3" priority="1" friction="1.0 0.02 0.001" solref="0.004 1" solimp="0.95 0.99 0.001" rgba="0.2 0.2 0.2 0.5" />
+          <geom condim="4" priority="1" friction="1.0 0.02 0.001" solref="0.004 1" solimp="0.95 0.99 0.001" rgba="0.2 0.2 0.2 0.5" />
         </default>
       </default>
     </default>

@@ -235,7 +235,8 @@ def build_tree() -> tuple[ET.Element, list[tuple[str, str]]]:
     """The MJCF without keyframe, and the (joint name, servo kind) list in tree order."""
     root = ET.Element("mujoco", model="e2dr")
     ET.SubElement(root, "compiler", angle="radian", autolimits="true")
-    ET.SubElement(root, "option", timestep="0.001", integrator="implicitfast")
+    ET.SubElement(root, "option", timestep="0.001", integrator="implicitfast", cone="elliptic",
+                  impratio="10")
     default = ET.SubElement(ET.SubElement(root, "default"), "default", attrib={"class": "e2dr"})
     ET.SubElement(default, "joint", damping="0.2")
     ET.SubElement(default, "site", group="4", rgba="1 0.2 0.2 1")
@@ -246,7 +247,7 @@ def build_tree() -> tuple[ET.Element, list[tuple[str, str]]]:
     ET.SubElement(col, "geom", group="3", contype="1", conaffinity="0", density="0",
                   friction="1.0 0.02 0.001", solref="0.004 1", rgba="0.4 0.6 0.9 0.3")
     sole = ET.SubElement(col, "default", attrib={"class": "sole"})
-    ET.SubElement(sole, "geom", condim="3", priority="1", friction="1.0 0.02 0.001",
+    ET.SubElement(sole, "geom", condim="4", priority="1", friction="1.0 0.02 0.001",
                   solref="0.004 1", solimp="0.95 0.99 0.001", rgba="0.2 0.2 0.2 0.5")
     asset = ET.SubElement(root, "asset")
     ET.SubElement(asset, "material", name="shell", rgba="0.82 0.83 0.86 1")

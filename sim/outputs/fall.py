@@ -17,9 +17,10 @@ time it first showed:
   :class:`pushsim.sim.swing.SwingLimits`), or lies beyond the step reach;
 * ``ik_error``: the IK reference misses the desired CoM or a sole target by more
   than ``ik``;
-* ``foot_tipping`` / ``foot_slipping`` / ``foot_contact_lost``: a stance sole
-  tilted more than ``tilt`` from the ground, slid more than ``slip`` since its
-  stance began (after ``settle``), or carries less than ``contact`` of the weight
+* ``foot_tipping`` / ``foot_slipping`` / ``foot_spinning`` / ``foot_contact_lost``: a
+  stance sole tilted more than ``tilt`` from the ground, slid more than ``slip`` or
+  turned about the vertical by more than ``spin`` since its stance began (after
+  ``settle``), or carries less than ``contact`` of the weight
   for ``contact_time`` (single support, but for its first and last ``settle``, when
   the weight is still going over; in double support both together);
 * ``foot_lifted_loaded``: the gait clock lifted the swing foot while it still carried
@@ -56,6 +57,7 @@ class FallThresholds(NamedTuple):
     ik: float = 0.01  # [m]
     tilt: float = math.radians(5.0)  # [rad]
     slip: float = 0.01  # [m]
+    spin: float = math.radians(3.0)  # [rad] (walking unpushed, turning included: < 0.1°)
     settle: float = 0.05  # [s] into a stance before slip is measured
     contact: float = 0.05  # share of the weight
     contact_time: float = 0.01  # [s] a loss of contact shorter than this does not count
@@ -70,7 +72,7 @@ class FallThresholds(NamedTuple):
 THRESHOLDS = FallThresholds()
 
 CAUSES = ("zmp_saturated", "dcm_error", "qp_relaxed", "qp_failed", "landing_unreachable",
-          "ik_error", "foot_tipping", "foot_slipping", "foot_contact_lost",
+          "ik_error", "foot_tipping", "foot_slipping", "foot_spinning", "foot_contact_lost",
           "foot_lifted_loaded", "torque_limit", "dcm_outside_capture_region")
 SIDES = ("left", "right")
 
@@ -193,8 +195,10 @@ def events(result, scenario, t0: float, t1: float,
                                   f"{math.degrees(tilt[i, j]):.1f}° (> "
                                   f"{math.degrees(th.tilt):.0f}°): rolling on its edge"))
     drift = np.zeros((len(ht), 2))  # since ``settle`` into each stance stretch
+    turn = np.zeros((len(ht), 2))
+    yaw = health.sole_yaw[sel]
     for j in range(2):
-        start, ref = math.nan, None
+        start, ref, ref_yaw = math.nan, None, 0.0
         for k in range(len(ht)):
             if not stance[k, j]:
                 start, ref = math.nan, None
@@ -204,8 +208,9 @@ def events(result, scenario, t0: float, t1: float,
             if ht[k] - start < th.settle:
                 continue
             if ref is None:
-                ref = sole[k, j, :2].copy()
+                ref, ref_yaw = sole[k, j, :2].copy(), float(yaw[k, j])
             drift[k, j] = float(np.linalg.norm(sole[k, j, :2] - ref))
+            turn[k, j] = abs(math.remainder(float(yaw[k, j]) - ref_yaw, math.tau))
     hit = _first(ht, (drift > th.slip).any(axis=1))
     if hit is not None:
         i, dur = hit
@@ -213,6 +218,14 @@ def events(result, scenario, t0: float, t1: float,
         out.append(_event("foot_slipping", ht[i], dur,
                                   f"{SIDES[j]} stance sole slid {1e3 * drift[i, j]:.0f} mm "
                                   f"(> {1e3 * th.slip:.0f} mm)"))
+    hit = _first(ht, (turn > th.spin).any(axis=1))
+    if hit is not None:
+        i, dur = hit
+        j = int(np.argmax(turn[i]))
+        out.append(_event("foot_spinning", ht[i], dur,
+                          f"{SIDES[j]} stance sole turned {math.degrees(turn[i, j]):.1f}° "
+                          f"about the vertical (> {math.degrees(th.spin):.0f}°): spinning "
+                          "on the floor"))
     weight = health.weight or 1.0
     sidx = np.where(stance[:, 0] & single, 0, 1)
     load = np.where(single, fz[np.arange(len(ht)), sidx], np.nansum(fz, axis=1))
