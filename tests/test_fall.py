@@ -94,7 +94,7 @@ def test_a_swing_foot_lifted_under_load_is_named():
     0.125 s later carrying 78 % of the weight, and the robot drops onto its front foot.
     That is named, after the saturation and before the DCM leaves the capture region.
     Unpushed walking never lifts a foot past the threshold (the test above; measured at
-    most 6.6 % of the weight)."""
+    most 5.6 % of the weight)."""
     sc = load_scenario("walk_forward")
     k = pushmap.push_step(sc)
     t = pushmap.phase_time(sc, k, "ds")

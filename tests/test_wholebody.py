@@ -246,7 +246,8 @@ def test_walking_forward_keeps_the_modified_zmp_off_its_limit_in_single_support(
     """Walking at 0.3 m/s unpushed, the modified ZMP stays at least 10 mm inside the
     stabilizer's sole in single support and the true CoM within 6 mm of the desired
     model's, so a push meets a stabilizer with room. Measured over 17 steps: at least
-    19.7 mm, and 2.2 mm at most (mean 1.6); before the double support's exact load split
+    19.3 mm, and 3.3 mm at most (mean 1.5); with the soles' point contacts of the model
+    before 0.3.0 19.7 and 2.2 mm (mean 1.6); before the double support's exact load split
     and ground seeking 20.4 and 3.7 mm (mean 3.0); with the 1 cm sole margin before the
     5 mm, 15.4 and 3.4 mm (mean 2.4). Without the angular momentum terms
     (``WholeBodyParams.momentum`` 0) 4.0 mm and 16.4 mm (mean 8.8); with the fixed 8 /s

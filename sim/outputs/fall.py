@@ -26,7 +26,7 @@ time it first showed:
 * ``foot_lifted_loaded``: the gait clock lifted the swing foot while it still carried
   more than ``lifted_load`` of the weight (its load at the first tick of single
   support): the weight had not gone over to the stance foot, and it drops onto it
-  (walking unpushed: at most 6.6 % at 0.3 m/s, 2.7 % on the spot);
+  (walking unpushed: at most 5.6 % at 0.3 m/s, 3.8 % on the spot);
 * ``torque_limit``: an actuator at ``torque`` of its force limit or more, for
   ``torque_time`` or longer;
 * ``dcm_outside_capture_region``: the true DCM left the capture region of the gait
