@@ -9,6 +9,11 @@ single support (SS) while the other foot swings and lands at the end of the
 step. Step 0 swings ``first_swing``; the feet alternate. After ``steps`` steps
 a final DS moves the weight to the middle of the feet and the robot stands.
 
+The clock can be re-timed (:meth:`Timing.retimed`, issue #13): a :class:`Retime` gives
+step k's single support and step k+1's double support other lengths, and every later
+phase moves by the difference. With no retimes every phase time is computed exactly as
+by the fixed clock above, to the bit.
+
 Heuristic (one rule, re-based on where the stance foot actually is): the
 swing foot of step k lands at ``stance ⊕ R(yaw_s + r T) [vx T, s·width + vy T]``
 with the command ``(vx, vy, r)`` in force at the start of step k, T the step
@@ -59,6 +64,18 @@ class Phase(NamedTuple):
     stance: int
 
 
+class Retime(NamedTuple):
+    """One re-timed step: other lengths for its single support and the next double support.
+
+    Step ``step``'s single support lasts ``single_support`` and step ``step + 1``'s double
+    support ``next_double_support`` [s], instead of the nominal lengths.
+    """
+
+    step: int
+    single_support: float
+    next_double_support: float
+
+
 class Timing(NamedTuple):
     """The gait clock (DESIGN.md), in planner types.
 
@@ -71,6 +88,8 @@ class Timing(NamedTuple):
         width: Nominal lateral distance between the feet [m].
         min_width: Smallest lateral distance the heuristic produces [m].
         commands: Piecewise-constant commands, in time order.
+        retimes: Steps whose single support (and the next double support) were
+            re-timed, in step order, at most one per step (:meth:`retimed`).
     """
 
     start: float = 1.0
@@ -81,11 +100,65 @@ class Timing(NamedTuple):
     width: float = 0.18
     min_width: float = 0.16
     commands: tuple[Command, ...] = (Command(),)
+    retimes: tuple[Retime, ...] = ()
 
     @property
     def single_support_time(self) -> float:
-        """Single-support part of a step [s]."""
+        """Single-support part of a nominal step [s]."""
         return self.step_time - self.double_support_time
+
+    def _shift(self, k: int) -> float:
+        """How much later than nominal step k starts [s] (the retimes before it)."""
+        nominal_ss, nominal_ds = self.single_support_time, self.double_support_time
+        shift = 0.0
+        for r in self.retimes:
+            if r.step < k:
+                shift += r.single_support - nominal_ss
+            if r.step + 1 < k:
+                shift += r.next_double_support - nominal_ds
+        return shift
+
+    def _retime(self, k: int) -> Retime | None:
+        return next((r for r in self.retimes if r.step == k), None)
+
+    def double_support(self, k: int) -> float:
+        """Length of step k's double support [s]."""
+        r = self._retime(k - 1)
+        return self.double_support_time if r is None else r.next_double_support
+
+    def single_support(self, k: int) -> float:
+        """Length of step k's single support [s]."""
+        r = self._retime(k)
+        return self.single_support_time if r is None else r.single_support
+
+    def step_start(self, k: int) -> float:
+        """Start of step k (of its double support) [s]."""
+        t0 = self.start + k * self.step_time
+        return t0 + self._shift(k) if self.retimes else t0
+
+    def _plain(self, k: int) -> bool:
+        """Whether step k and the start of step k + 1 are where the fixed clock has them."""
+        return not self.retimes or (self._shift(k + 1) == 0.0 and self._shift(k) == 0.0
+                                    and self._retime(k - 1) is None
+                                    and self._retime(k) is None)
+
+    def retimed(self, k: int, single_support: float, next_double_support: float) -> Timing:
+        """This clock with step k re-timed.
+
+        Step k's single support and step k+1's double support get the given lengths [s]
+        (replacing an earlier retime of step k).
+
+        Raises:
+            ValueError: A length that is not positive and finite.
+        """
+        for name, v in (("single_support", single_support),
+                        ("next_double_support", next_double_support)):
+            if not (math.isfinite(v) and v > 0.0):
+                raise ValueError(f"retime of step {k}: {name} must be positive, got {v!r}")
+        rest = tuple(r for r in self.retimes if r.step != k)
+        new = tuple(sorted((*rest, Retime(k, float(single_support),
+                                          float(next_double_support)))))
+        return self._replace(retimes=new)
 
     def swing(self, k: int) -> int:
         """Side that swings in step k (lands at the end of step k)."""
@@ -103,21 +176,32 @@ class Timing(NamedTuple):
         """The phase ``kind`` of ``step`` (use step = -1 for the first stand)."""
         if step < 0:
             return Phase("stand", -1, -math.inf, self.start, 0)
-        t0 = self.start + step * self.step_time
+        if self._plain(step):
+            t0 = self.start + step * self.step_time
+            t_ds, t_end = t0 + self.double_support_time, t0 + self.step_time
+        else:
+            t0 = self.step_start(step)
+            t_ds = t0 + self.double_support(step)
+            t_end = self.step_start(step + 1)
         if self.steps is not None and step >= self.steps:
             if kind == "ds":
-                return Phase("ds", self.steps, t0, t0 + self.double_support_time, 0)
-            return Phase("stand", self.steps, t0 + self.double_support_time, math.inf, 0)
+                return Phase("ds", self.steps, t0, t_ds, 0)
+            return Phase("stand", self.steps, t_ds, math.inf, 0)
         if kind == "ds":
-            return Phase("ds", step, t0, t0 + self.double_support_time, -self.swing(step))
-        return Phase("ss", step, t0 + self.double_support_time, t0 + self.step_time,
-                     -self.swing(step))
+            return Phase("ds", step, t0, t_ds, -self.swing(step))
+        return Phase("ss", step, t_ds, t_end, -self.swing(step))
 
     def phase_at(self, t: float) -> Phase:
         """The phase in force at time t (phases are half-open, [t0, t1))."""
         if t < self.start:
             return self.phase(-1, "stand")
         k = math.floor((t - self.start) / self.step_time + 1e-12)
+        if self.retimes:  # from the nominal step to the one whose span holds t
+            k = max(k, 0)
+            while k > 0 and self.step_start(k) > t:
+                k -= 1
+            while self.step_start(k + 1) <= t and (self.steps is None or k < self.steps):
+                k += 1
         if self.steps is not None and k >= self.steps:
             final = self.phase(self.steps, "ds")
             return final if t < final.t1 else self.phase(self.steps, "stand")
@@ -142,7 +226,7 @@ class Timing(NamedTuple):
         if self.is_last_step(k):
             vx = vy = rate = 0.0
         else:
-            c = self.command_at(self.start + k * self.step_time)
+            c = self.command_at(self.step_start(k))
             vx, vy, rate = c.vx, c.vy, c.yaw_rate
         T = self.step_time
         yaw = stance.yaw + rate * T

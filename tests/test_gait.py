@@ -61,3 +61,68 @@ def test_last_step_lands_beside_the_stance_foot():
     tm = Timing(steps=2, commands=(Command(0.0, vx=0.3),))
     last = tm.landing(1, Foot(0.2, 0.09))
     assert (last.x, last.y) == pytest.approx((0.2, -0.09))
+
+
+def test_a_clock_without_retimes_is_the_fixed_clock_to_the_bit():
+    """The re-timable clock changes nothing until a step is re-timed: every phase time is
+    the fixed clock's expression, bit for bit (lockstep runs stay what they were)."""
+    tm = Timing(steps=30)
+    for k in range(30):
+        t0 = tm.start + k * tm.step_time
+        assert tm.phase(k, "ds")[2:4] == (t0, t0 + tm.double_support_time)
+        assert tm.phase(k, "ss")[2:4] == (t0 + tm.double_support_time, t0 + tm.step_time)
+        assert tm.step_start(k) == t0
+        assert tm.phase_at(t0 + 0.3) == tm.phase(k, "ss")
+
+
+def test_a_retimed_step_moves_every_later_phase_by_the_difference():
+    """Step 4's single support 0.35 s instead of 0.5 and step 5's double support 0.15 s
+    instead of 0.25: step 4 ends 0.15 s early, step 5's single support starts 0.25 s
+    early, and so does every later phase; the sides do not change."""
+    tm = Timing(steps=12)
+    rt = tm.retimed(4, 0.35, 0.15)
+    assert rt.single_support(4) == 0.35 and rt.double_support(5) == 0.15
+    assert rt.single_support(5) == tm.single_support_time and rt.double_support(4) == 0.25
+    for k in range(5):
+        assert rt.phase(k, "ds") == tm.phase(k, "ds")
+    assert rt.phase(4, "ss").t1 == pytest.approx(tm.phase(4, "ss").t1 - 0.15)
+    assert rt.phase(5, "ds").t1 - rt.phase(5, "ds").t0 == pytest.approx(0.15)
+    for k in range(6, 13):
+        for kind in ("ds", "ss"):
+            a, b = rt.phase(k, kind), tm.phase(k, kind)
+            assert (a.kind, a.step, a.stance) == (b.kind, b.step, b.stance)
+            assert a.t0 == pytest.approx(b.t0 - 0.25)
+            if math.isfinite(b.t1):
+                assert a.t1 == pytest.approx(b.t1 - 0.25)
+
+
+@pytest.mark.parametrize("retimes", [[(4, 0.35, 0.15)], [(2, 0.9, 0.1), (3, 0.3, 0.4)],
+                                     [(0, 1.0, 0.1), (7, 0.3, 0.1)]])
+def test_a_retimed_clock_chains_and_finds_its_phases(retimes):
+    """Each phase ends where the next starts, exactly, and phase_at(t) is the phase whose
+    [t0, t1) holds t, at every 1 ms over the whole gait."""
+    tm = Timing(steps=10)
+    for r in retimes:
+        tm = tm.retimed(*r)
+    ph, chain = tm.phase_at(0.0), []
+    while ph is not None:
+        chain.append(ph)
+        nxt = tm.next_phase(ph)
+        if nxt is not None:
+            assert nxt.t0 == ph.t1
+        ph = nxt
+    assert [p.kind for p in chain] == ["stand"] + ["ds", "ss"] * 10 + ["ds", "stand"]
+    for i in range(int(chain[-1].t0 * 1000) + 500):
+        t = i * 1e-3
+        found = tm.phase_at(t)
+        assert found.t0 <= t < found.t1 and found in chain
+
+
+def test_retiming_a_step_again_replaces_it_and_bad_lengths_are_refused():
+    tm = Timing().retimed(3, 0.3, 0.1).retimed(3, 0.6, 0.2)
+    assert len(tm.retimes) == 1 and tm.single_support(3) == 0.6
+    for bad in (0.0, -0.1, math.inf, math.nan):
+        with pytest.raises(ValueError, match="step 3"):
+            Timing().retimed(3, bad, 0.1)
+        with pytest.raises(ValueError, match="next_double_support"):
+            Timing().retimed(3, 0.3, bad)
