@@ -89,6 +89,9 @@ class Request(NamedTuple):
         swing_box: (lo, hi) [m], where the foot swinging now can still land within its
             speed and acceleration limits (:meth:`pushsim.sim.swing.Swing.reachable`); it
             bounds that landing's change. None: no foot in the air.
+        timing: The gait clock in force when the controller's has been re-timed
+            (:meth:`pushsim.planner.gait.Timing.retimed`); the planner adopts it. None:
+            the clock the planner has.
     """
 
     t: float
@@ -100,6 +103,7 @@ class Request(NamedTuple):
     virt: np.ndarray = np.zeros(2)
     virt_rate: float = 0.0
     swing_box: tuple[np.ndarray, np.ndarray] | None = None
+    timing: Timing | None = None
 
 
 class Footstep(NamedTuple):
@@ -191,6 +195,16 @@ class Planner:
         """Whether a re-plan at t has a first piece long enough (see MIN_REMAINING)."""
         return self.timing.phase_at(t).t1 - t >= MIN_REMAINING
 
+    def adopt(self, timing: Timing) -> None:
+        """Plan on ``timing`` from now on (a re-timed gait clock).
+
+        What was built on the clock before is dropped.
+        """
+        if timing != self.timing:
+            self.timing = timing
+            self._built.clear()
+            self._tails.clear()
+
     # --- horizon ---------------------------------------------------------------------
 
     def build(self, req: Request) -> _Built:
@@ -199,6 +213,8 @@ class Planner:
         Memoized within a phase: only the current phase's pieces (their durations), the
         DCM, the ZMP state and the virtual-ZMP term change between its re-plans.
         """
+        if req.timing is not None:
+            self.adopt(req.timing)
         current = self.timing.phase_at(req.t)
         j = self._changeable(current, req.t)
         key = (current, req.left, req.right, req.swing_landing, j)
@@ -286,7 +302,7 @@ class Planner:
                           np.asarray(req.xi, float), xi_target, tail_shift, virt_xi,
                           landing if op.footstep_optimization else None, op.mu, op.epsilon,
                           op.subdivisions)
-        static_key = (current, req.left, req.right, req.swing_landing, j)
+        static_key = (current, req.left, req.right, req.swing_landing, j, tm.retimes)
         return _Built(problem, tuple(steps), j if problem.landing is not None else None,
                       static_key), n_current
 

@@ -30,7 +30,7 @@ from typing import NamedTuple
 import mujoco
 import numpy as np
 
-from pushsim.planner.gait import LEFT, RIGHT
+from pushsim.planner.gait import LEFT, RIGHT, Timing
 from pushsim.planner.support import Foot, Sole, polygon
 from pushsim.sim.estimator import ComEstimator
 from pushsim.sim.ik import WholeBodyIK, yaw_between
@@ -149,13 +149,13 @@ class Controller:
         self.sensors = SensorMap(model)
         self.ik = WholeBodyIK()
         self.omega = math.sqrt(G / self.ik.com_height)
-        self.timing = timing_of(scenario)
+        timing = timing_of(scenario)
         opts = options_of(scenario, self.omega, sole=Sole(margin=params.plan_margin))
         self.sole = Sole(margin=params.stab_margin)
         self.params = params
         self.gains = Gains.from_poles(self.omega, params.alpha)  # None: omega until scheduled
-        self.client = PlannerClient(self.timing, opts, planner_mode)
-        self.walker = Walker(self.timing, opts, self.gains.alpha,
+        self.client = PlannerClient(timing, opts, planner_mode)
+        self.walker = Walker(timing, opts, self.gains.alpha,
                              feet=(Foot(0.0, 0.09), Foot(0.0, -0.09)), planner=self.client,
                              model_zmp=model_zmp)
         self.walker.des = self.walker.des._replace(x=data.subtree_com[1][:2].copy())
@@ -246,13 +246,18 @@ class Controller:
         else:
             self._seek[side] *= 1.0 - dt / (LANDED_Z_DECAY + dt)
 
+    @property
+    def timing(self) -> Timing:
+        """The gait clock in force: the walker's (the one source of truth; it may be re-timed)."""
+        return self.walker.timing
+
     def _time_to_landing(self, t: float) -> float:
         """Time [s] to the next touch-down whose landing the planner can move (inf: none)."""
         ph, timing = self.walker.phase, self.timing
         if ph.kind == "ss":
             return ph.t1 - t
         if ph.kind == "ds" and (timing.steps is None or ph.step < timing.steps):
-            return ph.t1 - t + timing.single_support_time
+            return ph.t1 - t + timing.single_support(ph.step)
         return math.inf
 
     def _rebase(self) -> None:

@@ -120,6 +120,15 @@ class PlannerClient:
         """Whether a re-plan at t is worth making (see Planner.due)."""
         return self._local.due(t)
 
+    def adopt(self, timing: Timing) -> None:
+        """Plan on a re-timed gait clock (see Planner.adopt).
+
+        The process gets it with the next request (``Request.timing``), a restarted one
+        from the start.
+        """
+        self.timing = timing
+        self._local.adopt(timing)
+
     def _start(self) -> None:
         ctx = mp.get_context("spawn")
         ours, theirs = ctx.Pipe()

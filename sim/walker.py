@@ -145,7 +145,34 @@ class Walker:
         box = None if goal is None else self.swing.reachable(t, goal.xy)
         return Request(t, self.des.dcm(self.omega) + self.dcm_offset, p0, self.feet[LEFT],
                        self.feet[RIGHT], swing, self.virt + self.dcm_offset, self.virt_rate,
-                       box)
+                       box, self.timing if self.timing.retimes else None)
+
+    def retime(self, t: float, single_support: float, next_double_support: float) -> None:
+        """Re-time the step in force at t.
+
+        Its single support and the next double support get these lengths [s]
+        (:meth:`pushsim.planner.gait.Timing.retimed`).
+
+        The walker's clock is the one source of truth: the phase in force gets its new
+        end, a foot in the air is re-timed to land then (:meth:`Swing.retime`), and the
+        planner plans on the new clock from the next request.
+
+        Raises:
+            ValueError: No step in force (standing), or the new lengths would end the
+                phase in force before t.
+        """
+        ph = self.phase
+        if ph.kind not in ("ds", "ss") or ph.stance == 0:
+            raise ValueError(f"no step to re-time at {t} s ({ph.kind})")
+        timing = self.timing.retimed(ph.step, single_support, next_double_support)
+        now = timing.phase_at(t)
+        if (now.kind, now.step) != (ph.kind, ph.step):
+            raise ValueError(f"re-timing step {ph.step} at {t} s would end its {ph.kind} "
+                             f"before then")
+        self.timing, self.phase = timing, now
+        if now.kind == "ss" and self.swing is not None and self.swing_step == now.step:
+            self.swing.retime(t, now.t1)
+        self.planner.adopt(timing)
 
     def _replan(self, t: float) -> None:
         self._next_replan = t + REPLAN_PERIOD
