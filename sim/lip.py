@@ -119,4 +119,5 @@ def run_lip(scenario: Scenario, params: LipParams = LipParams(),
                   feet_rec[:last], rec["delta"][:last], walker.replans, walker.plans,
                   shadow_runs)
     return RunResult(trace, fell, fall_time, fall_reason, walker.steps_taken,
-                     time.perf_counter() - wall0, walker.planner.solver_name, params.mass)
+                     time.perf_counter() - wall0, walker.planner.solver_name, params.mass,
+                     timing=walker.timing)

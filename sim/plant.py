@@ -73,6 +73,7 @@ class RunResult(NamedTuple):
     solver: str
     mass: float
     wholebody: Any = None  # pushsim.sim.wholebody.WholeBodyTrace on the robot, else None
+    timing: Timing | None = None  # the gait clock as it ran, re-times included (None: scenario)
 
 
 def simulate(scenario: Scenario, model: Model = "mujoco", strategy: Strategy = "full",

@@ -233,4 +233,4 @@ def run_mujoco(scenario: Scenario, progress: Callable[[float], None] | None = No
         health.result(trace.t))
     return RunResult(trace, fell, fall_time, fall_reason, walker.steps_taken,
                      time.perf_counter() - wall0, ctl.client.solver_name,
-                     float(np.sum(model.body_mass)), extra)
+                     float(np.sum(model.body_mass)), extra, ctl.timing)

@@ -144,7 +144,7 @@ def events(result, scenario, t0: float, t1: float,
     if len(ht) == 0:
         return sorted(out, key=lambda e: e["t"])
     opts = options_of(scenario, 1.0)  # omega does not matter for the step reach
-    timing = timing_of(scenario)
+    timing = result.timing or timing_of(scenario)  # the clock as it ran
     # the swing
     sw = health.swing[sel]
     lim = th.swing
