@@ -1,0 +1,102 @@
+"""How far a swing foot can still go: the horizontal quintic's reach within the leg's limits.
+
+The swing's horizontal motion (``pushsim.sim.swing``) is, every tick, the quintic from its
+state (p, v, a) to the landing target at rest after the time left. These are its pure
+functions, in planner types, so that the planner can bound a landing for a swing time
+of its own choosing (a re-timed step) as well as the controller for the time it has.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+
+class SwingLimits(NamedTuple):
+    """What the leg can do with its foot, from the robot model (a test recomputes them).
+
+    ``max_speed``: the IK's joint speed limit (8 rad/s) at the hip pitch, times the
+    hip-to-sole distance at the home pose (0.82 m). ``max_acc``: the hip pitch's torque
+    limit (300 N·m) over the leg's inertia about that axis (2.82 kg·m², 13.5 kg), times
+    the same lever, gravity and the other joints aside. Both are upper bounds of one
+    joint's reach: a landing that needs more cannot be made.
+    """
+
+    max_speed: float = 6.56  # [m/s]
+    max_acc: float = 87.4  # [m/s²]
+
+
+def _quintic(p: np.ndarray, v: np.ndarray, a: np.ndarray, target: np.ndarray, T: float):
+    """Coefficients c0..c5 of the quintic from (p, v, a) to ``target`` at rest after T."""
+    # p(s) = c0 + c1 s + c2 s^2 + c3 s^3 + c4 s^4 + c5 s^5 with end conditions at T
+    c0, c1, c2 = p, v, a / 2.0
+    d = target - (c0 + c1 * T + c2 * T**2)
+    dv = -(c1 + 2 * c2 * T)
+    da = -(2 * c2)
+    c3 = (10 * d - 4 * dv * T + 0.5 * da * T**2) / T**3
+    c4 = (-15 * d + 7 * dv * T - da * T**2) / T**4
+    c5 = (6 * d - 3 * dv * T + 0.5 * da * T**2) / T**5
+    return c0, c1, c2, c3, c4, c5
+
+
+def _rates(coefficients: tuple, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Velocity and acceleration of the quintic ``coefficients`` at times ``s``."""
+    _, c1, c2, c3, c4, c5 = coefficients
+    vel = c1 + 2 * c2 * s + 3 * c3 * s**2 + 4 * c4 * s**3 + 5 * c5 * s**4
+    acc = 2 * c2 + 6 * c3 * s + 12 * c4 * s**2 + 20 * c5 * s**3
+    return vel, acc
+
+
+def quintic_demand(p: np.ndarray, v: np.ndarray, a: np.ndarray, target: np.ndarray,
+                   remaining: float, samples: int = 24) -> tuple[float, float]:
+    """Peak speed [m/s] and acceleration [m/s²] of the horizontal quintic still to go.
+
+    ``p, v, a`` and ``target`` are (x, y) (yaw is left out); sampled at ``samples``
+    instants over ``remaining``. With no time left, a target not yet reached needs
+    infinite acceleration.
+    """
+    p, v, a, target = (np.asarray(x, float)[:2] for x in (p, v, a, target))
+    if remaining <= 1e-9:
+        off = float(np.linalg.norm(target - p)) > 1e-6
+        return (math.inf, math.inf) if off else (float(np.linalg.norm(v)),
+                                                 float(np.linalg.norm(a)))
+    vel, acc = _rates(_quintic(p, v, a, target, remaining),
+                      np.linspace(0.0, remaining, samples)[:, None])
+    return float(np.linalg.norm(vel, axis=1).max()), float(np.linalg.norm(acc, axis=1).max())
+
+
+def reachable_box(p: np.ndarray, v: np.ndarray, a: np.ndarray, remaining: float,
+                  limits: SwingLimits = SwingLimits(), samples: int = 24
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """Landing points (x, y) the horizontal quintic from (p, v, a) reaches within the limits.
+
+    The quintic is linear in its target, so each axis's speed and acceleration at each
+    sampled instant is ``k(s) B + c(s)`` in the target B: every ``|.| <= limit`` bounds B
+    to an interval, and their intersection is the axis's reachable interval (per axis,
+    as the hip's pitch and roll joints drive x and y). With no time left: the foot where
+    it is. Returns (lo, hi), (2,) each; lo > hi on an axis the motion cannot keep.
+    """
+    p, v, a = (np.asarray(x, float)[:2] for x in (p, v, a))
+    if remaining <= 1e-9:
+        return p.copy(), p.copy()
+    s = np.linspace(0.0, remaining, samples + 1)[1:, None]
+    lo, hi = np.full(2, -np.inf), np.full(2, np.inf)
+    at_zero = _rates(_quintic(p, v, a, np.zeros(2), remaining), s)
+    at_one = _rates(_quintic(p, v, a, np.ones(2), remaining), s)
+    for v0, k1, limit in zip(at_zero, at_one, (limits.max_speed, limits.max_acc), strict=True):
+        k = k1 - v0  # d(speed or acceleration)/d(target), per sample and axis
+        ok = np.abs(k) > 1e-9
+        with np.errstate(divide="ignore", invalid="ignore"):
+            b1 = np.where(ok, (limit - v0) / k, np.inf)
+            b2 = np.where(ok, (-limit - v0) / k, -np.inf)
+        upper = np.where(k > 0, b1, np.where(ok, b2, np.inf))
+        lower = np.where(k > 0, b2, np.where(ok, b1, -np.inf))
+        # a sample with k = 0 whose offset alone breaks the limit: nothing is reachable
+        bad = ~ok & (np.abs(v0) > limit)
+        upper = np.where(bad, -np.inf, upper)
+        lower = np.where(bad, np.inf, lower)
+        hi = np.minimum(hi, upper.min(axis=0))
+        lo = np.maximum(lo, lower.max(axis=0))
+    return lo, hi
