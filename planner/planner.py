@@ -49,6 +49,7 @@ from pushsim.planner.qp import (
     structure_key,
     unpack,
 )
+from pushsim.planner.reach import SwingLimits, reachable_box
 from pushsim.planner.solvers import Backend, Solution, make_backend
 from pushsim.planner.support import Foot, HalfPlanes, Sole, region
 
@@ -74,6 +75,17 @@ class Options(NamedTuple):
     sole: Sole = Sole()
     max_reach: float = 0.4
     min_lateral: float = 0.16
+    # step timing (issue #13; planner/README.md, "Step timing"): when the strict QP has no
+    # solution on the clock in force, the step in force may be re-timed within these bounds
+    timing: bool = False
+    min_swing: float = 0.3  # [s] single support
+    max_swing: float = 1.0  # [s]
+    min_double_support: float = 0.1  # [s]
+    swing_limits: SwingLimits = SwingLimits()
+
+
+# single-support lengths a re-timed step may take [s] (inside the bounds in Options)
+SWING_CANDIDATES = (0.3, 0.35, 0.4, 0.45, 0.5, 0.6, 0.75, 1.0)
 
 
 class Request(NamedTuple):
@@ -92,6 +104,11 @@ class Request(NamedTuple):
         timing: The gait clock in force when the controller's has been re-timed
             (:meth:`pushsim.planner.gait.Timing.retimed`); the planner adopts it. None:
             the clock the planner has.
+        swing_state: The foot in the air: its (x, y) position, velocity and acceleration
+            (2,) each, the swing's start time [s] and the fractions of the swing at which
+            its horizontal motion starts and ends; the planner bounds the landing with it
+            for a re-timed step (:func:`pushsim.planner.reach.reachable_box`). None: no
+            foot in the air.
     """
 
     t: float
@@ -104,6 +121,7 @@ class Request(NamedTuple):
     virt_rate: float = 0.0
     swing_box: tuple[np.ndarray, np.ndarray] | None = None
     timing: Timing | None = None
+    swing_state: tuple | None = None
 
 
 class Footstep(NamedTuple):
@@ -130,6 +148,8 @@ class Plan(NamedTuple):
     iterations: int
     cycle_ms: float
     polished: bool = True  # False: OSQP's polish failed, constraints hold to its eps (1e-4)
+    timing: Timing | None = None  # the re-timed clock this plan is made on (None: unchanged)
+    candidates: int = 0  # re-timed clocks tried for this plan
 
     def zmp(self, t: float, order: int = 0) -> np.ndarray:
         """ZMP reference (or its derivative) at time t [m, m/s, m/s²]; held after the horizon."""
@@ -217,7 +237,7 @@ class Planner:
             self.adopt(req.timing)
         current = self.timing.phase_at(req.t)
         j = self._changeable(current, req.t)
-        key = (current, req.left, req.right, req.swing_landing, j)
+        key = (current, req.left, req.right, req.swing_landing, j, self.timing.retimes)
         hit = self._built.get(key)
         if hit is None:
             hit = self._built[key] = self._build(req)
@@ -393,6 +413,14 @@ class Planner:
         key = structure_key(prob)
         status = "solved"
         sol, mats = self._solve(prob, key, None, built.static_key)
+        retimed, tried = None, 0
+        if not sol.found and self.options.timing:
+            found = self._retime(req)
+            if found is not None:
+                retimed, tried, built, sol, mats = found
+                prob, key = built.problem, structure_key(built.problem)
+            else:
+                tried = len(self._timing_candidates(req))
         if not sol.found:
             status = "relaxed"
             sol, mats = self._solve(prob, key, RELAX_RHO, built.static_key)
@@ -410,7 +438,71 @@ class Planner:
         durations = np.array([pc.duration for pc in prob.pieces])
         cycle_ms = 1e3 * (time.perf_counter() - t_start)
         return Plan(req.t, durations, w, steps, delta, j, status, sol.status, solve_ms,
-                    iters, cycle_ms, sol.polished)
+                    iters, cycle_ms, sol.polished, retimed, tried)
+
+    # --- step timing -------------------------------------------------------------------
+
+    def _timing_candidates(self, req: Request) -> list[Timing]:
+        """Clocks with the step in force re-timed, nearest to the clock in force first.
+
+        The step in force (in its double or single support) whose landing may still
+        change: its single support one of SWING_CANDIDATES within [min_swing, max_swing],
+        ending at least ``freeze`` + MIN_REMAINING from now; the next double support
+        nominal or ``min_double_support``.
+        """
+        tm, op = self.timing, self.options
+        current = tm.phase_at(req.t)
+        if current.kind not in ("ds", "ss") or current.stance == 0:
+            return []
+        k = current.step
+        if self._changeable(current, req.t) != k or tm.is_last_step(k):
+            return []
+        ss0, ds0 = tm.single_support(k), tm.double_support(k + 1)
+        ss_start = tm.phase(k, "ss").t0
+        out = []
+        for ss in SWING_CANDIDATES:
+            if not op.min_swing - 1e-9 <= ss <= op.max_swing + 1e-9:
+                continue
+            if ss_start + ss - req.t < op.freeze + MIN_REMAINING:
+                continue
+            for ds in sorted({tm.double_support_time, op.min_double_support}):
+                if abs(ss - ss0) < 1e-9 and abs(ds - ds0) < 1e-9:
+                    continue
+                out.append((abs(ss - ss0) + abs(ds - ds0), ss, ds))
+        return [tm.retimed(k, ss, ds) for _, ss, ds in sorted(out)]
+
+    def _retime(self, req: Request):
+        """The first re-timed clock whose strict QP has a solution, or None.
+
+        Returns (timing, candidates tried, built, solution, matrices); planner/README.md,
+        "Step timing".
+        """
+        keep = self.timing
+        candidates = self._timing_candidates(req)
+        try:
+            for i, tm in enumerate(candidates):
+                self.timing = tm
+                r = req._replace(timing=None, swing_box=self._box_for(req, tm))
+                built = self.build(r)
+                sol, mats = self._solve(built.problem, structure_key(built.problem), None,
+                                        built.static_key)
+                if sol.found:
+                    return tm, i + 1, built, sol, mats
+        finally:
+            self.timing = keep
+            self._built.clear()
+            self._tails.clear()
+        return None
+
+    def _box_for(self, req: Request, tm: Timing):
+        """The landing box of the foot in the air if it were to land on clock ``tm``."""
+        if req.swing_state is None:
+            return req.swing_box
+        p, v, a, t0, move_start, move_end = req.swing_state
+        t1 = tm.phase_at(req.t).t1
+        T = t1 - t0
+        m0, m1 = t0 + move_start * T, t0 + move_end * T
+        return reachable_box(p, v, a, max(m1 - max(req.t, m0), 0.0), self.options.swing_limits)
 
     def _solve(self, prob: Problem, key: tuple, relax: float | None, static_key: tuple):
         backend = self._backend if relax is None else self._relaxed

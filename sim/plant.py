@@ -40,7 +40,9 @@ def options_of(scenario: Scenario, omega: float, **overrides) -> Options:
     """The scenario's [planner] as planner options (``overrides`` replace fields)."""
     p = scenario.planner
     return Options(omega, p.footstep_optimization, p.degree, p.pieces_per_step,
-                   p.horizon_steps, p.mu, p.epsilon, p.solver)._replace(**overrides)
+                   p.horizon_steps, p.mu, p.epsilon, p.solver, timing=p.timing,
+                   min_swing=p.min_swing, max_swing=p.max_swing,
+                   min_double_support=p.min_double_support)._replace(**overrides)
 
 
 class Trace(NamedTuple):

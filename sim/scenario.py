@@ -147,6 +147,11 @@ class PlannerOptions(_Frozen):
         epsilon: l1 weight on footstep change (35) [1/m]; makes small pushes change no step
             (1e1 lets the smoothness cost move feet with no push at all; see planner.qp).
         solver: QP backend.
+        timing: Step timing (issue #13): when the strict QP has no solution on the gait
+            clock in force, the step in force may be re-timed (planner/README.md, "Step
+            timing"); off by default, the paper's fixed clock. ``--strategy timing``.
+        min_swing, max_swing: Bounds of a re-timed single support [s].
+        min_double_support: Least length of a re-timed double support [s].
     """
 
     footstep_optimization: bool = True
@@ -156,6 +161,17 @@ class PlannerOptions(_Frozen):
     mu: PositiveFloat = 1.0e3
     epsilon: Annotated[float, Field(ge=0.0)] = 1.0e3
     solver: Literal["osqp", "daqp"] = "daqp"
+    timing: bool = False
+    min_swing: Annotated[float, Field(ge=0.3, le=1.0)] = 0.3
+    max_swing: Annotated[float, Field(ge=0.3, le=1.0)] = 1.0
+    min_double_support: Annotated[float, Field(ge=0.1, le=0.5)] = 0.1
+
+    @model_validator(mode="after")
+    def _check_swing(self) -> Self:
+        if self.min_swing > self.max_swing:
+            raise ValueError(f"@min_swing: must be at most max_swing = {self.max_swing:g} "
+                             f"(got {self.min_swing:g})")
+        return self
 
 
 class Push(_Frozen):

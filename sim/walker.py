@@ -143,9 +143,14 @@ class Walker:
             self.phase.kind == "ss" else None
         goal = self.swing_goal()
         box = None if goal is None else self.swing.reachable(t, goal.xy)
+        state = None
+        if goal is not None and self.options.timing:
+            sw = self.swing
+            state = (sw.p[:2].copy(), sw.v[:2].copy(), sw.a[:2].copy(), sw.t0,
+                     sw.params.move_start, sw.params.move_end)
         return Request(t, self.des.dcm(self.omega) + self.dcm_offset, p0, self.feet[LEFT],
                        self.feet[RIGHT], swing, self.virt + self.dcm_offset, self.virt_rate,
-                       box, self.timing if self.timing.retimes else None)
+                       box, self.timing if self.timing.retimes else None, state)
 
     def retime(self, t: float, single_support: float, next_double_support: float) -> None:
         """Re-time the step in force at t.
@@ -186,9 +191,26 @@ class Walker:
             return
         self.replans.append(Replan(new.t0, new.status, new.solve_ms, new.cycle_ms,
                                    new.iterations))
+        if new.timing is not None and new.timing != self.timing and \
+                not self._adopt(new.timing):
+            return  # re-timed for a phase that has passed meanwhile: the plan in force stays
         if new.status != "failed" or plan is None:
             self.plan = new
             self.plans.append((t, new))
+
+    def _adopt(self, timing: Timing) -> bool:
+        """Take the planner's re-timed clock, which its plan is made on.
+
+        False (nothing changed) if it would end the phase in force before now.
+        """
+        now = timing.phase_at(self._t)
+        if (now.kind, now.step) != (self.phase.kind, self.phase.step) or now.t1 <= self._t:
+            return False
+        self.timing, self.phase = timing, now
+        if now.kind == "ss" and self.swing is not None and self.swing_step == now.step:
+            self.swing.retime(self._t, now.t1)
+        self.planner.adopt(timing)
+        return True
 
     def support(self) -> tuple[Foot, ...]:
         """The feet on the ground now."""

@@ -1,0 +1,64 @@
+"""Step timing (issue #13): with ``[planner] timing`` on, the planner re-times the step in
+force when the strict QP has no solution on the clock in force; never otherwise."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from pushsim.sim.experiments.capability import base_scenario, make_push
+from pushsim.sim.lip import LipParams, run_lip
+from pushsim.sim.scenario import PlannerOptions, load_scenario
+
+
+def _forward(impulse: float, timing: bool):
+    base, t_push = base_scenario()
+    base = base.model_copy(update={"planner": PlannerOptions(timing=timing)})
+    return run_lip(base, LipParams(), pushes=(make_push(t_push, impulse),), shadows=False)
+
+
+def test_a_forward_push_beyond_fixed_timing_shortens_the_swing():
+    """75 N*s forward at the start of single support of step 4, on the two-LIP model: with
+    the paper's fixed clock the limit is 62.8 N*s and it falls; re-timed, step 4's single
+    support is cut (0.5 s nominal) and it is survived. Every phase of the clock as it ran
+    keeps its bounds: single support 0.3-1.0 s, double support at least 0.1 s."""
+    assert _forward(75.0, timing=False).fell
+    run = _forward(75.0, timing=True)
+    assert not run.fell
+    tm = run.timing
+    assert tm.retimes and tm.retimes[0].step == 4 and tm.retimes[0].single_support < 0.5
+    assert any(p.timing is not None for _, p in run.trace.plans)
+    opts = PlannerOptions()
+    for t in run.trace.t[::5]:  # every 10 ms of the run
+        ph = tm.phase_at(float(t))
+        if ph.kind == "ss":
+            assert opts.min_swing - 1e-9 <= ph.t1 - ph.t0 <= opts.max_swing + 1e-9
+        elif ph.kind == "ds" and ph.step < 30:
+            assert ph.t1 - ph.t0 >= opts.min_double_support - 1e-9
+
+
+@pytest.mark.parametrize("name, push", [("walk_in_place", None), ("walk_forward", None),
+                                        ("walk_in_place", 30.0)])
+def test_no_timing_change_without_a_push_the_clock_cannot_meet(name, push):
+    """Unpushed, and with a push the fixed clock handles (30 N*s forward at the start of
+    single support, on the spot), timing on changes nothing: no re-time, and the run is
+    the fixed clock's, bit for bit."""
+    sc = load_scenario(name).replace(push=[], expect={})
+    if push is not None:
+        k = 8
+        sc = sc.with_push(t=sc.gait.step_start(k) + sc.gait.double_support_time,
+                          impulse=push, duration=0.05)
+    on = sc.model_copy(update={"planner": PlannerOptions(timing=True)})
+    a = run_lip(sc, LipParams(), shadows=False)
+    b = run_lip(on, LipParams(), shadows=False)
+    assert not b.fell and b.timing.retimes == ()
+    assert all(p.timing is None for _, p in b.trace.plans)
+    np.testing.assert_array_equal(a.trace.p_ref, b.trace.p_ref)
+    np.testing.assert_array_equal(a.trace.xi_des, b.trace.xi_des)
+
+
+def test_timing_bounds_are_validated():
+    with pytest.raises(ValueError, match="min_swing"):
+        PlannerOptions(min_swing=0.8, max_swing=0.5)
+    with pytest.raises(ValueError):
+        PlannerOptions(min_swing=0.2)
