@@ -189,11 +189,15 @@ class Walker:
             if plan is None:
                 raise RuntimeError("the planner gave no first plan")
             return
-        self.replans.append(Replan(new.t0, new.status, new.solve_ms, new.cycle_ms,
-                                   new.iterations))
         if new.timing is not None and new.timing != self.timing and \
                 not self._adopt(new.timing):
-            return  # re-timed for a phase that has passed meanwhile: the plan in force stays
+            # re-timed for a phase that has passed meanwhile: the plan in force stays,
+            # and the re-plan is counted as "late" (summary.json, planner.timing)
+            self.replans.append(Replan(new.t0, "late", new.solve_ms, new.cycle_ms,
+                                       new.iterations))
+            return
+        self.replans.append(Replan(new.t0, new.status, new.solve_ms, new.cycle_ms,
+                                   new.iterations))
         if new.status != "failed" or plan is None:
             self.plan = new
             self.plans.append((t, new))

@@ -62,3 +62,24 @@ def test_timing_bounds_are_validated():
         PlannerOptions(min_swing=0.8, max_swing=0.5)
     with pytest.raises(ValueError):
         PlannerOptions(min_swing=0.2)
+
+
+def test_summary_says_what_was_retimed(tmp_path):
+    """summary.json's planner.timing (only with timing on): the re-timed steps, how many
+    plans came re-timed, and how many came too late to be used (counted, not hidden)."""
+    import json
+
+    import pushsim
+
+    doc = tmp_path / "retimed.toml"
+    doc.write_text('name = "retimed"\nduration = 8.0\nmodel = "lip"\n'
+                   "[gait]\nsteps = 8\n[planner]\ntiming = true\n"
+                   "[[push]]\nt = 4.25\nimpulse = 75.0\nduration = 0.05\n")
+    summary = pushsim.run(doc, out=tmp_path / "out", log=False)
+    timing = summary["planner"]["timing"]
+    assert not summary["fell"]
+    assert timing["retimed_steps"][0]["step"] == 4
+    assert timing["retimed_steps"][0]["single_support"] < 0.5
+    assert timing["retimed_plans"] >= 1 and timing["late"] >= 0
+    assert json.loads((tmp_path / "out" / "summary.json").read_text())["planner"] == \
+        summary["planner"]

@@ -156,6 +156,15 @@ def build_summary(scenario: Scenario, model: str, result, wall_time: float,
         analyse(result, scenario),
         "machine": {"cpu": cpu_model(), "python": platform.python_version()},
     }
+    if scenario.planner.timing:  # step timing on (issue #13): what it re-timed
+        tm = result.timing
+        summary["planner"]["timing"] = {
+            "retimed_steps": [{"step": r.step, "single_support": round(r.single_support, 4),
+                               "next_double_support": round(r.next_double_support, 4)}
+                              for r in (tm.retimes if tm is not None else ())],
+            "retimed_plans": sum(p.timing is not None for _, p in tr.plans),
+            "late": sum(s == "late" for s in status),  # re-timed too late: plan in force kept
+        }
     summary["expectations"] = check_expectations(scenario, summary)
     summary["strategy"] = strategy
     if strategy != "full":  # [expect] describes the paper's strategy
