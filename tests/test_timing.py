@@ -83,3 +83,18 @@ def test_summary_says_what_was_retimed(tmp_path):
     assert timing["retimed_plans"] >= 1 and timing["late"] >= 0
     assert json.loads((tmp_path / "out" / "summary.json").read_text())["planner"] == \
         summary["planner"]
+
+
+def test_the_robot_retimed_is_deterministic_in_lockstep():
+    """The whole-body robot re-timing its steps (50 N*s forward at the start of single
+    support, beyond the fixed clock's 47.8): two lockstep runs are the same, bit for bit."""
+    from pushsim.sim.wholebody import run_mujoco
+
+    base, t_push = base_scenario(after=1.5)
+    sc = base.model_copy(update={"planner": PlannerOptions(timing=True),
+                                 "push": (make_push(t_push, 50.0),)})
+    a, b = run_mujoco(sc, shadows=False), run_mujoco(sc, shadows=False)
+    assert a.timing.retimes and a.timing == b.timing
+    for name in ("p_ref", "p_mod", "xi_act", "feet"):
+        np.testing.assert_array_equal(getattr(a.trace, name), getattr(b.trace, name))
+    np.testing.assert_array_equal(a.wholebody.com, b.wholebody.com)
