@@ -547,7 +547,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-log", action="store_true", help="do not write run.rrd")
     p.add_argument("--strategy", choices=STRATEGIES, default="full",
                    help="full (the paper; default), zmp (footstep optimization off) or "
-                   "stabilizer (no re-planning): ablations; [expect] is then not checked")
+                   "stabilizer (no re-planning): ablations; timing: full plus step timing "
+                   "(beyond the paper); [expect] is then not checked")
     p.add_argument("--planner", choices=("lockstep", "realtime", "inprocess"),
                    default="lockstep", help="planner process mode (mujoco model; default "
                    "lockstep: deterministic)")
@@ -586,8 +587,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-footsteps", action="store_true",
                    help="ZMP re-planning only (same as --strategy zmp)")
     p.add_argument("--strategy", choices=STRATEGIES, default="full",
-                   help="full (the paper), zmp (footstep optimization off) or stabilizer "
-                   "(no re-planning)")
+                   help="full (the paper), zmp (footstep optimization off), stabilizer "
+                   "(no re-planning) or timing (full plus step timing)")
     p.add_argument("--direction", default="forward",
                    help="push direction: forward, backward, left, right (world axes; the "
                    "push comes while the left foot swings) or x,y,z (write --direction=-1,0,0 "

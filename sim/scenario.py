@@ -262,11 +262,13 @@ class Ablation(_Frozen):
         stabilizer: The stabilizer alone, no re-planning (pushsim.sim.strategy).
         zmp: ZMP re-planning, footstep optimization off.
         full: The paper's simultaneous ZMP/footstep optimization.
+        timing: ``full`` plus step timing (beyond the paper).
     """
 
     stabilizer: _Outcomes = None
     zmp: _Outcomes = None
     full: _Outcomes = None
+    timing: _Outcomes = None
 
 
 class Expect(_Frozen):

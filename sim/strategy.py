@@ -9,6 +9,9 @@
   re-planned, the footholds are the gait's.
 * ``full``: the paper: stabilizer (36), model ZMP control (37) feeding the virtual
   ZMP to the desired model, and the simultaneous ZMP/footstep re-planning.
+* ``timing``: beyond the paper, ``full`` plus step timing: when the strict QP has no
+  solution on the gait clock in force, the step in force is re-timed
+  (``[planner] timing``; planner/README.md, "Step timing").
 """
 
 from __future__ import annotations
@@ -17,7 +20,7 @@ from typing import Literal, get_args
 
 from pushsim.sim.scenario import Scenario
 
-Strategy = Literal["stabilizer", "zmp", "full"]
+Strategy = Literal["stabilizer", "zmp", "full", "timing"]
 STRATEGIES: tuple[str, ...] = get_args(Strategy)
 
 
@@ -31,5 +34,8 @@ def apply(scenario: Scenario, strategy: Strategy) -> tuple[Scenario, bool]:
         raise ValueError(f"unknown strategy {strategy!r}; one of {', '.join(STRATEGIES)}")
     if strategy == "zmp":
         planner = scenario.planner.model_copy(update={"footstep_optimization": False})
+        scenario = scenario.model_copy(update={"planner": planner})
+    if strategy == "timing":
+        planner = scenario.planner.model_copy(update={"timing": True})
         scenario = scenario.model_copy(update={"planner": planner})
     return scenario, strategy != "stabilizer"

@@ -20,7 +20,8 @@ ABLATION = SCENARIO_DIR / "ablation_forward.toml"
 
 def test_unknown_strategy_is_refused():
     sc, _ = base_scenario()
-    with pytest.raises(ValueError, match="unknown strategy 'ankle'; one of stabilizer, zmp, full"):
+    with pytest.raises(ValueError,
+                       match="unknown strategy 'ankle'; one of stabilizer, zmp, full, timing"):
         apply(sc, "ankle")
 
 

@@ -98,3 +98,19 @@ def test_the_robot_retimed_is_deterministic_in_lockstep():
     for name in ("p_ref", "p_mod", "xi_act", "feet"):
         np.testing.assert_array_equal(getattr(a.trace, name), getattr(b.trace, name))
     np.testing.assert_array_equal(a.wholebody.com, b.wholebody.com)
+
+
+def test_only_step_timing_survives_timing_forward(tmp_path):
+    """scenarios/timing_forward.toml: 52 N*s forward at the start of single support, between
+    the robot's full (47.8) and timing (57.5) capabilities: `pushsim ablate` finds every
+    strategy of the paper falling and full plus step timing surviving ([expect.ablation])."""
+    import json
+
+    from pushsim.sim.cli import main
+    from pushsim.sim.resources import builtin_scenarios
+
+    path = builtin_scenarios()["timing_forward"]
+    assert main(["ablate", str(path), "--out", str(tmp_path), "--jobs", "2"]) == 0
+    runs = json.loads((tmp_path / "ablation.json").read_text())["runs"]
+    assert {r["strategy"]: r["survived"] for r in runs} == {
+        "stabilizer": False, "zmp": False, "full": False, "timing": True}
