@@ -114,3 +114,21 @@ def test_only_step_timing_survives_timing_forward(tmp_path):
     runs = json.loads((tmp_path / "ablation.json").read_text())["runs"]
     assert {r["strategy"]: r["survived"] for r in runs} == {
         "stabilizer": False, "zmp": False, "full": False, "timing": True}
+
+
+def test_a_map_probe_with_timing_agrees_with_the_full_run():
+    """The map's two-LIP probe decides a push early once the DCM leaves the fixed clock's
+    capture region; with step timing a re-timed step captures beyond it, so that check is
+    off: on the spot, 75 N*s forward at the start of single support of the map's step is
+    survived in the probe as in the full run (it was called fallen: the map said 64.6)."""
+    from pushsim.sim.experiments import pushmap
+    from pushsim.sim.experiments.probe import PUSH_DURATION, LipSnapshot
+    from pushsim.sim.scenario import Push
+
+    sc = pushmap.probe_scenario(load_scenario("walk_in_place"))
+    t = pushmap.phase_time(sc, pushmap.push_step(sc), "ss_start")
+    push = Push(t=t, impulse=75.0, duration=PUSH_DURATION, direction=[1.0, 0.0, 0.0])
+    assert not run_lip(sc.replace(push=[push.model_dump()]), LipParams(), shadows=False,
+                       strategy="timing").fell
+    assert LipSnapshot(sc, "timing", t).probe(push)
+    assert not LipSnapshot(sc, "full", t).probe(push)

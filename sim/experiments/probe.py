@@ -44,6 +44,8 @@ LIP_SETTLE_STEPS = 0
 # in the planner's region): no ZMP and no step can bring it back, and it diverges past the
 # fall criterion within the probe (1 mm outside grows to 0.5 m in 1.9 s). Checked every
 # CAPTURE_CHECK [s] from the push's end (3.8 ms a check), CAPTURE_MARGIN [m] beyond it.
+# The capture region is the fixed clock's: with step timing on (strategy "timing") a
+# re-timed step captures DCMs outside it, so those probes are not decided early.
 CAPTURE_CHECK = 0.1
 CAPTURE_MARGIN = 0.002
 SETTLE_WINDOW = 0.25  # [s]
@@ -115,7 +117,8 @@ class LipSnapshot:
             out = stabilize(self.gains, des.x - act.x, des.v - act.v, p_ref, poly)
             if lip_fall(act, poly, self.opts) is not None:
                 return False
-            if t >= check:  # decided early: no ZMP and no landing can capture it any more
+            if t >= check and not self.opts.timing:  # decided early: no ZMP and no landing
+                # on the fixed clock can capture it any more
                 check = t + CAPTURE_CHECK
                 if capture_distance(omega, self.timing, t, w.feet, act.dcm(omega),
                                     self.opts.sole, self.opts.max_reach,
