@@ -151,8 +151,14 @@ class DaqpBackend:
         entry = self._models.get(key) if key is not None else None
         if entry is None or not np.array_equal(entry[1], equal):
             model = daqp.Model()
-            model.setup(mats.P + 1e-9 * np.eye(len(mats.q)), mats.q, mats.A, upper, lower,
-                        np.where(equal, 5, 0).astype(np.intc))
+            flag = model.setup(mats.P + 1e-9 * np.eye(len(mats.q)), mats.q, mats.A, upper,
+                               lower, np.where(equal, 5, 0).astype(np.intc))
+            flag = flag[0] if isinstance(flag, tuple) else flag
+            if flag is not None and flag < 0:  # e.g. -5: its Cholesky failed (not convex)
+                self._models.pop(key, None)
+                ms = 1e3 * (time.perf_counter() - t0)
+                warnings.warn(f"DAQP could not set up the QP: exit flag {flag}", stacklevel=2)
+                return Solution(False, None, f"setup exitflag {flag}", 0, ms)
             if key is not None:
                 self._models[key] = (model, equal)
                 if len(self._models) > MAX_SOLVERS:
@@ -164,7 +170,13 @@ class DaqpBackend:
             else:
                 model.update(H=mats.P + 1e-9 * np.eye(len(mats.q)), f=mats.q, A=mats.A,
                              bupper=upper, blower=lower)
-        x, _, exitflag, info = model.solve()
+        try:
+            x, _, exitflag, info = model.solve()
+        except RuntimeError as exc:  # a workspace whose update failed: drop it, no solution
+            self._models.pop(key, None)
+            ms = 1e3 * (time.perf_counter() - t0)
+            warnings.warn(f"DAQP could not solve the QP: {exc}", stacklevel=2)
+            return Solution(False, None, f"error: {exc}", 0, ms)
         ms = 1e3 * (time.perf_counter() - t0)
         found = exitflag >= 1
         if not found:

@@ -139,3 +139,19 @@ def test_relaxed_cyclic_criterion_when_infeasible():
     assert dense_check(prob, w, delta) <= 1e-7  # support still holds exactly
     miss = xi_end_of(prob, w) - prob.xi_target
     assert miss[0] > 0.05  # the DCM ends ahead of the cyclic target: it could not be met
+
+
+def test_daqp_reports_a_qp_it_cannot_set_up_instead_of_raising():
+    """A Hessian whose Cholesky fails (not convex): DAQP's setup returns -5 and its solve
+    would raise; the backend says "no solution" (the planner then falls back, counted)
+    and keeps no broken workspace, so the next solve of that structure sets up afresh."""
+    from pushsim.planner.qp import Matrices
+
+    backend = make_backend("daqp")
+    bad = Matrices(np.diag([1.0, -1.0]), np.zeros(2), np.eye(2), -np.ones(2), np.ones(2), 2)
+    with pytest.warns(UserWarning, match="set up"):
+        sol = backend.solve(bad, "k", None)
+    assert not sol.found and "setup" in sol.status
+    good = bad._replace(P=np.eye(2), q=np.array([-0.5, 0.5]))
+    sol = backend.solve(good, "k", None)
+    assert sol.found and np.allclose(sol.z, [0.5, -0.5])
