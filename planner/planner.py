@@ -488,10 +488,8 @@ class Planner:
                                         built.static_key)
                 if sol.found:
                     return tm, i + 1, built, sol, mats
-        finally:
+        finally:  # the caches keep the candidates' builds: their keys carry the retimes
             self.timing = keep
-            self._built.clear()
-            self._tails.clear()
         return None
 
     def _box_for(self, req: Request, tm: Timing):
