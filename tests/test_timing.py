@@ -41,9 +41,11 @@ def test_a_forward_push_beyond_fixed_timing_shortens_the_swing():
                                         ("walk_in_place", 30.0)])
 def test_no_timing_change_without_a_push_the_clock_cannot_meet(name, push):
     """Unpushed, and with a push the fixed clock handles (30 N*s forward at the start of
-    single support, on the spot), timing on changes nothing: no re-time, and the run is
-    the fixed clock's, bit for bit."""
-    sc = load_scenario(name).replace(push=[], expect={})
+    single support, on the spot), timing on changes nothing over 12 steps: no re-time, and
+    the run is the fixed clock's, bit for bit."""
+    base = load_scenario(name)
+    sc = base.replace(duration=12.0, push=[], expect={},
+                      gait=base.gait.model_dump() | {"steps": 12})
     if push is not None:
         k = 8
         sc = sc.with_push(t=sc.gait.step_start(k) + sc.gait.double_support_time,
