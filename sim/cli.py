@@ -454,15 +454,24 @@ def cmd_bench(args: argparse.Namespace) -> int:
     """Planner timing along a walking-in-place LIP run with pushes."""
     from pushsim.sim.experiments.bench import bench_planner
 
-    result = bench_planner(args.solver, progress=None)
+    result = bench_planner(args.solver, progress=None, strategy=args.strategy)
     table = Table(title=f"planner benchmark: {result['replans']} re-plans, {result['solver']}, "
-                  f"{result['cpu']}")
+                  f"strategy {result['strategy']}, {result['cpu']}")
     for col in ("", "median [ms]", "p99 [ms]", "max [ms]"):
         table.add_column(col)
     for key, label in (("qp_solve_ms", "QP solve"), ("cycle_ms", "planner cycle")):
         s = result[key]
         table.add_row(label, f"{s['median']:.3f}", f"{s['p99']:.3f}", f"{s['max']:.3f}")
+    if result["searched"]:
+        s = result["cycle_ms_searched"]
+        table.add_row("cycle, with a timing search", f"{s['median']:.3f}", f"{s['p99']:.3f}",
+                      f"{s['max']:.3f}")
     _out.print(table)
+    if result["strategy"] == "timing":
+        c = result["candidates"]
+        _out.print(f"re-timed clocks tried per re-plan: mean {c['mean']:.2f}, max {c['max']}; "
+                   f"{result['searched']} re-plans searched, {result['retimed_steps']} steps "
+                   f"re-timed")
     it = result["iterations"]
     _out.print(f"iterations median {it['median']}, p99 {it['p99']}, max {it['max']}; "
                f"failures {result['failures']} (relaxed {result['relaxed']}, kept previous "
@@ -634,6 +643,8 @@ def build_parser() -> argparse.ArgumentParser:
     bench = p.add_subparsers(dest="what", required=True, metavar="WHAT")
     p = bench.add_parser("planner", help="re-plan timing (>= 1000 re-plans, pushes)")
     p.add_argument("--solver", choices=("osqp", "daqp"), default="daqp")
+    p.add_argument("--strategy", choices=("full", "timing"), default="full",
+                   help="timing: with step timing on; also reports the candidates per re-plan")
     p.add_argument("--json", metavar="PATH", help="also write the result as JSON")
     p.set_defaults(func=cmd_bench)
     return parser

@@ -30,13 +30,17 @@ HALF_WIDTH = 0.09  # [m] feet at y = +-0.09 when standing
 
 
 class Replan(NamedTuple):
-    """One re-plan's record: when, status, QP and cycle time [ms], iterations."""
+    """One re-plan's record: when, status, QP and cycle time [ms], iterations.
+
+    ``candidates``: re-timed clocks the planner tried for it (step timing; 0 without).
+    """
 
     t: float
     status: str
     solve_ms: float
     cycle_ms: float
     iterations: int
+    candidates: int = 0
 
 
 class Walker:
@@ -194,10 +198,10 @@ class Walker:
             # re-timed for a phase that has passed meanwhile: the plan in force stays,
             # and the re-plan is counted as "late" (summary.json, planner.timing)
             self.replans.append(Replan(new.t0, "late", new.solve_ms, new.cycle_ms,
-                                       new.iterations))
+                                       new.iterations, new.candidates))
             return
         self.replans.append(Replan(new.t0, new.status, new.solve_ms, new.cycle_ms,
-                                   new.iterations))
+                                   new.iterations, new.candidates))
         if new.status != "failed" or plan is None:
             self.plan = new
             self.plans.append((t, new))

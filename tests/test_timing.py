@@ -134,3 +134,16 @@ def test_a_map_probe_with_timing_agrees_with_the_full_run():
                        strategy="timing").fell
     assert LipSnapshot(sc, "timing", t).probe(push)
     assert not LipSnapshot(sc, "full", t).probe(push)
+
+
+def test_the_timing_bench_has_pushes_only_re_timing_survives():
+    """``pushsim bench planner --strategy timing`` adds pushes beyond fixed timing's
+    forward limit (62.8 N*s on the two-LIP model), so that its timing searches are measured."""
+    from pushsim.sim.experiments.bench import bench_scenario
+
+    full, timing = bench_scenario(), bench_scenario(strategy="timing")
+    assert not full.planner.timing and timing.planner.timing
+    assert max(p.impulse for p in full.push) < 62.8 < max(p.impulse for p in timing.push)
+    assert timing.duration > timing.push[-1].t + 4 * timing.gait.step_time
+    with pytest.raises(ValueError, match="strategy"):
+        bench_scenario(strategy="zmp")

@@ -5,6 +5,11 @@
 45 N·s, so that the timing covers quiet re-plans, ZMP re-planning and footstep
 changes. Reports the QP solve time (inside the solver call) and the whole
 planner cycle (horizon build + assembly + update + solve + unpacking the plan).
+
+``strategy="timing"`` runs it with step timing on (``[planner] timing``), 12 steps
+longer, with three more pushes (TIMING_IMPULSES) that fixed timing cannot survive, and also
+reports the re-timed clocks tried per re-plan (``candidates``): the search runs only
+when the strict QP has no solution, so most re-plans try none.
 """
 
 from __future__ import annotations
@@ -20,22 +25,40 @@ from pushsim.sim.scenario import Gait, PlannerOptions, Push, Scenario
 BENCH_IMPULSES = (5.0, 10.0, 15.0, 20.0, 25.0, 30.0, 35.0, 40.0, 45.0)  # [N·s]
 
 
-def bench_scenario(solver: str = "daqp") -> Scenario:
-    """44 steps in place with the nine pushes of BENCH_IMPULSES."""
-    gait = Gait(steps=44)
+TIMING_IMPULSES = (55.0, 65.0, 75.0)  # [N·s] beyond fixed timing's 62.8: only re-timing saves
+BENCH_STRATEGIES = ("full", "timing")
+
+
+def bench_scenario(solver: str = "daqp", strategy: str = "full") -> Scenario:
+    """44 steps in place with the nine pushes of BENCH_IMPULSES (timing: 56, and three more).
+
+    Raises:
+        ValueError: a strategy not in BENCH_STRATEGIES.
+    """
+    if strategy not in BENCH_STRATEGIES:
+        raise ValueError(f"bench planner: strategy one of {', '.join(BENCH_STRATEGIES)}, "
+                         f"not {strategy!r}")
+    impulses = BENCH_IMPULSES + (TIMING_IMPULSES if strategy == "timing" else ())
+    steps = 4 * len(impulses) + 8
+    gait = Gait(steps=steps)
     pushes = tuple(Push(t=gait.step_start(4 * (i + 1)) + gait.double_support_time, impulse=j)
-                   for i, j in enumerate(BENCH_IMPULSES))
-    return Scenario(name="bench_planner", duration=gait.step_start(44) + 1.0, gait=gait,
-                    planner=PlannerOptions(solver=solver), push=pushes)
+                   for i, j in enumerate(impulses))
+    return Scenario(name="bench_planner", duration=gait.step_start(steps) + 1.0, gait=gait,
+                    planner=PlannerOptions(solver=solver, timing=strategy == "timing"),
+                    push=pushes)
 
 
-def bench_planner(solver: str = "daqp", progress=None) -> dict:
+def bench_planner(solver: str = "daqp", progress=None, strategy: str = "full") -> dict:
     """Run the benchmark; the dict has DESIGN.md's keys plus iterations and machine facts."""
-    result = run_lip(bench_scenario(solver), progress=progress)
+    scenario = bench_scenario(solver, strategy)
+    result = run_lip(scenario, progress=progress)
     rp = result.trace.replans
     status = [r[1] for r in rp]
+    tried = [r.candidates for r in rp]
+    searched = [r for r in rp if r.candidates]
     return {
         "solver": result.solver,
+        "strategy": strategy,
         "replans": len(rp),
         "qp_solve_ms": _stats([r[2] for r in rp]),
         "cycle_ms": _stats([r[3] for r in rp]),
@@ -46,9 +69,13 @@ def bench_planner(solver: str = "daqp", progress=None) -> dict:
         "fell": result.fell,
         "cpu": cpu_model(),
         "cores": _cores(),
-        "impulses": list(BENCH_IMPULSES),
+        "impulses": [p.impulse for p in scenario.push],
         "wall_time_s": round(result.wall_time, 2),
         "first_solve_ms": round(float(np.asarray([r[2] for r in rp[:1]]).sum()), 3),
+        "candidates": {**_stats(tried), "mean": round(float(np.mean(tried)), 4) if tried else 0.0},
+        "searched": len(searched),  # re-plans that tried re-timed clocks
+        "cycle_ms_searched": _stats([r.cycle_ms for r in searched]),
+        "retimed_steps": len(result.timing.retimes) if result.timing is not None else 0,
     }
 
 
