@@ -57,6 +57,7 @@ MATRIX_CACHE = 512  # assembled QPs (and their OSQP solvers) kept, least recentl
 RELAX_RHO = 1.0e6  # [1/m²] weight of the relaxed cyclic criterion (fallback 1)
 TAIL_TIME = 8.0  # [s] nominal tail summed for xi_target; e^(-omega * 8) < 1e-11
 MIN_REMAINING = 0.03  # [s] no re-plan closer than this to a phase change (piece too short)
+CROSS_DCM = 0.0  # [m] a crossover is tried only with the DCM this far past the stance ankle
 
 
 class Options(NamedTuple):
@@ -82,6 +83,11 @@ class Options(NamedTuple):
     max_swing: float = 1.0  # [s]
     min_double_support: float = 0.1  # [s]
     swing_limits: SwingLimits = SwingLimits()
+    # crossover steps (issue #13; planner/README.md, "Crossover steps"): when no clock
+    # (re-timed, if timing is on) has a solution, the landing may cross the stance foot
+    crossover: bool = False
+    crossover_clearance: float = 0.03  # [m] between the soles, along the stance foot
+    max_crossing: float = 0.12  # [m] farthest past the stance ankle a crossed foot lands
 
 
 # single-support lengths a re-timed step may take [s] (inside the bounds in Options)
@@ -109,6 +115,10 @@ class Request(NamedTuple):
             its horizontal motion starts and ends; the planner bounds the landing with it
             for a re-timed step (:func:`pushsim.planner.reach.reachable_box`). None: no
             foot in the air.
+        crossed: (step, region) of the plan in force's changeable landing when it
+            crosses the stance foot (region +1 / -1: in front of / behind it,
+            :class:`pushsim.planner.qp.Landing`); a re-plan whose changeable landing is
+            that step tries that region first. None: the paper's step region.
     """
 
     t: float
@@ -122,6 +132,7 @@ class Request(NamedTuple):
     swing_box: tuple[np.ndarray, np.ndarray] | None = None
     timing: Timing | None = None
     swing_state: tuple | None = None
+    crossed: tuple[int, int] | None = None
 
 
 class Footstep(NamedTuple):
@@ -149,7 +160,8 @@ class Plan(NamedTuple):
     cycle_ms: float
     polished: bool = True  # False: OSQP's polish failed, constraints hold to its eps (1e-4)
     timing: Timing | None = None  # the re-timed clock this plan is made on (None: unchanged)
-    candidates: int = 0  # re-timed clocks tried for this plan
+    candidates: int = 0  # re-timed clocks and step regions tried for this plan
+    crossover: int = 0  # step region of the changeable landing (Landing.region)
 
     def zmp(self, t: float, order: int = 0) -> np.ndarray:
         """ZMP reference (or its derivative) at time t [m, m/s, m/s²]; held after the horizon."""
@@ -205,6 +217,7 @@ class Planner:
         self._built: dict[tuple, tuple[_Built, int]] = {}
         self._tails: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
         self._prev: tuple | None = None  # the last solution: warm-start source (see _guess)
+        self._region = 0  # step region of the changeable landing being built (Landing.region)
 
     @property
     def solver_name(self) -> str:
@@ -237,7 +250,8 @@ class Planner:
             self.adopt(req.timing)
         current = self.timing.phase_at(req.t)
         j = self._changeable(current, req.t)
-        key = (current, req.left, req.right, req.swing_landing, j, self.timing.retimes)
+        key = (current, req.left, req.right, req.swing_landing, j, self.timing.retimes,
+               self._region)
         hit = self._built.get(key)
         if hit is None:
             hit = self._built[key] = self._build(req)
@@ -305,7 +319,9 @@ class Planner:
                 steps.append(Footstep(phase.step, side, foot, phase.t1))
                 if phase.step == j:
                     landing = Landing(foot.xy, stance.xy, stance.yaw, float(side),
-                                      op.max_reach, op.min_lateral)
+                                      op.max_reach, op.min_lateral, self._region,
+                                      op.sole.back + op.sole.front + op.crossover_clearance,
+                                      op.max_crossing)
                 feet[side] = foot
                 coef[side] = 1.0 if phase.step == j else coef[-side]
             if phase.t1 == math.inf:
@@ -322,7 +338,8 @@ class Planner:
                           np.asarray(req.xi, float), xi_target, tail_shift, virt_xi,
                           landing if op.footstep_optimization else None, op.mu, op.epsilon,
                           op.subdivisions)
-        static_key = (current, req.left, req.right, req.swing_landing, j, tm.retimes)
+        static_key = (current, req.left, req.right, req.swing_landing, j, tm.retimes,
+                      self._region)
         return _Built(problem, tuple(steps), j if problem.landing is not None else None,
                       static_key), n_current
 
@@ -408,22 +425,39 @@ class Planner:
         """Build, solve (with the fallbacks of the module docstring) and package a plan."""
         t_start = time.perf_counter()
         self._t = req.t
-        built = self.build(req)
+        op = self.options
+        in_force = self._region_in_force(req)
+        self._region = in_force
+        try:
+            built = self.build(req)
+        finally:
+            self._region = 0
         prob = built.problem
         key = structure_key(prob)
         status = "solved"
         sol, mats = self._solve(prob, key, None, built.static_key)
-        retimed, tried = None, 0
-        if not sol.found and self.options.timing:
-            found = self._retime(req)
+        retimed, tried, region = None, 0, in_force
+        relaxed = None
+        if not sol.found and op.timing:  # 1. re-timed clocks, in the step region in force
+            found, tried = self._search(req, [(tm, in_force) for tm in
+                                              self._timing_candidates(req)])
             if found is not None:
-                retimed, tried, built, sol, mats = found
+                retimed, region, built, sol, mats = found
                 prob, key = built.problem, structure_key(built.problem)
-            else:
-                tried = len(self._timing_candidates(req))
-        if not sol.found:
-            status = "relaxed"
-            sol, mats = self._solve(prob, key, RELAX_RHO, built.static_key)
+        if not sol.found and op.crossover and built.changeable is not None:
+            # 2. other step regions, if the region in force is what stops the landing
+            relaxed = self._solve(prob, key, RELAX_RHO, built.static_key)
+            others = self._regions(req, built, relaxed)[1:]
+            clocks = [None, *self._timing_candidates(req)] if op.timing else [None]
+            found, n = self._search(req, [(tm, r) for tm in clocks for r in others])
+            tried += n
+            if found is not None:
+                retimed, region, built, sol, mats = found
+                prob, key = built.problem, structure_key(built.problem)
+        if not sol.found:  # 3. the relaxed QP on the clock and region in force
+            status, region, retimed = "relaxed", in_force, None
+            sol, mats = relaxed if relaxed is not None else \
+                self._solve(prob, key, RELAX_RHO, built.static_key)
         solve_ms = sol.solve_ms
         iters = sol.iterations
         if not sol.found:
@@ -438,7 +472,8 @@ class Planner:
         durations = np.array([pc.duration for pc in prob.pieces])
         cycle_ms = 1e3 * (time.perf_counter() - t_start)
         return Plan(req.t, durations, w, steps, delta, j, status, sol.status, solve_ms,
-                    iters, cycle_ms, sol.polished, retimed, tried)
+                    iters, cycle_ms, sol.polished, retimed, tried,
+                    region if j is not None else 0)
 
     # --- step timing -------------------------------------------------------------------
 
@@ -471,26 +506,66 @@ class Planner:
                 out.append((abs(ss - ss0) + abs(ds - ds0), ss, ds))
         return [tm.retimed(k, ss, ds) for _, ss, ds in sorted(out)]
 
-    def _retime(self, req: Request):
-        """The first re-timed clock whose strict QP has a solution, or None.
+    def _region_in_force(self, req: Request) -> int:
+        """The step region of the plan in force for this re-plan's changeable landing."""
+        if not self.options.crossover or req.crossed is None:
+            return 0
+        step, region = req.crossed
+        return region if self._changeable(self.timing.phase_at(req.t), req.t) == step else 0
 
-        Returns (timing, candidates tried, built, solution, matrices); planner/README.md,
-        "Step timing".
+    def _regions(self, req: Request, built: _Built, relaxed) -> list[int]:
+        """Step regions to try for the changeable landing, the one in force first.
+
+        From the paper's region, a crossover is tried only when the push is toward the
+        stance side and that region's edge is what holds the landing back: the DCM the QP
+        sees (now, plus the predicted virtual ZMP's part, (38)) is past the stance ankle
+        toward its outside (CROSS_DCM), and the relaxed QP's landing is within 1 mm of
+        ``min_lateral`` from the stance foot. A foot in the air that crosses keeps its
+        region.
+        """
+        first = self._region_in_force(req)
+        if not self.options.crossover or built.changeable is None:
+            return [first]
+        if first:
+            if self.timing.phase_at(req.t).kind == "ss":
+                return [first]  # a foot in the air keeps going around the stance foot
+            return [first] + [r for r in (0, 1, -1) if r != first]
+        sol, mats = relaxed
+        land = built.problem.landing
+        if not sol.found or land is None:
+            return [0]
+        delta = unpack(sol.z, built.problem, mats)[1]
+        c, s = math.cos(land.stance_yaw), math.sin(land.stance_yaw)
+        rel = land.nominal + delta - land.stance
+        across = land.side * (-s * rel[0] + c * rel[1])  # toward the landing foot's side
+        dcm = np.asarray(req.xi, float) + built.problem.xi_p_virt - land.stance
+        past = land.side * (-s * dcm[0] + c * dcm[1])  # < 0: past the stance ankle
+        if past > CROSS_DCM:
+            return [0]
+        return [0, 1, -1] if across <= land.min_lateral + 1e-3 else [0]
+
+    def _search(self, req: Request, order: list):
+        """The first (clock, region) of ``order`` whose strict QP has a solution.
+
+        Returns (found or None, candidates tried); found = (timing or None, region,
+        built, solution, matrices); a clock None is the clock in force.
         """
         keep = self.timing
-        candidates = self._timing_candidates(req)
         try:
-            for i, tm in enumerate(candidates):
-                self.timing = tm
-                r = req._replace(timing=None, swing_box=self._box_for(req, tm))
-                built = self.build(r)
-                sol, mats = self._solve(built.problem, structure_key(built.problem), None,
-                                        built.static_key)
+            for i, (tm, reg) in enumerate(order):
+                self.timing = keep if tm is None else tm
+                self._region = reg
+                r = req._replace(timing=None, swing_box=req.swing_box if tm is None else
+                                 self._box_for(req, tm))
+                cand = self.build(r)
+                sol, mats = self._solve(cand.problem, structure_key(cand.problem), None,
+                                        cand.static_key)
                 if sol.found:
-                    return tm, i + 1, built, sol, mats
-        finally:  # the caches keep the candidates' builds: their keys carry the retimes
+                    return (tm, reg, cand, sol, mats), i + 1
+        finally:  # the caches keep the candidates' builds: their keys carry them
             self.timing = keep
-        return None
+            self._region = 0
+        return None, len(order)
 
     def _box_for(self, req: Request, tm: Timing):
         """The landing box of the foot in the air if it were to land on clock ``tm``."""
@@ -600,7 +675,8 @@ def _matrix_key(prob: Problem) -> tuple:
             tuple((pin.piece, pin.tau, pin.shift) for pin in prob.pins),
             tuple(np.round(prob.tail_shift, 12)),
             None if land is None else (round(land.stance_yaw, 9), land.side, land.max_reach,
-                                       land.min_lateral))
+                                       land.min_lateral, land.region, land.clear_x,
+                                       land.max_crossing))
 
 
 def _dedupe(pins: list[Pin]) -> list[Pin]:

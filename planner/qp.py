@@ -80,6 +80,13 @@ class Landing(NamedTuple):
         side: +1 if the landing foot is the left one, -1 for the right.
         max_reach: Largest distance landing-stance [m] (inscribed octagon).
         min_lateral: Smallest lateral distance, no crossing [m].
+        region: 0 — the paper's step region, on the landing foot's own side at least
+            ``min_lateral`` across; +1 / -1 — a crossover step (issue #13), the landing
+            foot in front of / behind the stance foot by at least ``clear_x`` and on
+            either side of it, at most ``max_crossing`` past the stance ankle.
+        clear_x: Smallest distance along the stance foot [m] in a crossover region:
+            both soles' lengths plus the clearance between them.
+        max_crossing: Farthest a crossover landing goes past the stance ankle [m].
     """
 
     nominal: np.ndarray
@@ -88,6 +95,9 @@ class Landing(NamedTuple):
     side: float
     max_reach: float = 0.4
     min_lateral: float = 0.16
+    region: int = 0
+    clear_x: float = 0.25
+    max_crossing: float = 0.12
 
 
 class Problem(NamedTuple):
@@ -154,14 +164,16 @@ def structure_key(problem: Problem) -> tuple:
             tuple(len(pc.region.d) for pc in problem.pieces))
 
 
-LANDING_ROWS = 14  # octagon 8, no-crossing 2, the swing's reachable box 4
+LANDING_ROWS = 14  # octagon 8, across 2 (no crossing, or a crossover's), the swing's box 4
 
 
 def _landing_rows(landing: Landing | None) -> tuple[np.ndarray, np.ndarray]:
-    """Rows G (14, 4) and bounds h with ``G w_f <= h``: reach, no-crossing, swing box.
+    """Rows G (14, 4) and bounds h with ``G w_f <= h``: reach, region across, swing box.
 
-    The octagon reach (8 rows), no crossing and not too wide (2), and the rows of the
-    swing's reachable box (4; bounds open here, set per re-plan by :func:`_box_bounds`).
+    The octagon reach (8 rows); no crossing and not too wide (2), or for a crossover
+    region clear of the stance sole along it and not too far across (2); and the rows of
+    the swing's reachable box (4; bounds open here, set per re-plan by :func:`_box_bounds`).
+    Every region has the same rows, so they share the QP's sparsity pattern.
     """
     g = np.zeros((LANDING_ROWS, 4))
     h = np.full(LANDING_ROWS, 1e6)
@@ -176,10 +188,17 @@ def _landing_rows(landing: Landing | None) -> tuple[np.ndarray, np.ndarray]:
         g[k] = n @ rot_t @ S
         h[k] = radius - n @ rel0
     lat = np.array([0.0, -landing.side])  # -side * y_rel <= -min_lateral
-    g[8] = lat @ rot_t @ S
-    h[8] = -landing.min_lateral - lat @ rel0
-    g[9] = -g[8]  # and not absurdly wide
-    h[9] = landing.max_reach + lat @ rel0
+    if landing.region == 0:
+        g[8] = lat @ rot_t @ S
+        h[8] = -landing.min_lateral - lat @ rel0
+        g[9] = -g[8]  # and not absurdly wide
+        h[9] = landing.max_reach + lat @ rel0
+    else:  # crossover: ahead of (+1) / behind (-1) the stance sole, at most max_crossing over
+        along = np.array([-float(landing.region), 0.0])  # -region * x_rel <= -clear_x
+        g[8] = along @ rot_t @ S
+        h[8] = -landing.clear_x - along @ rel0
+        g[9] = lat @ rot_t @ S  # -side * y_rel <= max_crossing
+        h[9] = landing.max_crossing - lat @ rel0
     g[10:14] = np.vstack([S[0], -S[0], S[1], -S[1]])  # the landing point nominal + S w_f
     return g, h
 

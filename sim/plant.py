@@ -42,7 +42,9 @@ def options_of(scenario: Scenario, omega: float, **overrides) -> Options:
     return Options(omega, p.footstep_optimization, p.degree, p.pieces_per_step,
                    p.horizon_steps, p.mu, p.epsilon, p.solver, timing=p.timing,
                    min_swing=p.min_swing, max_swing=p.max_swing,
-                   min_double_support=p.min_double_support)._replace(**overrides)
+                   min_double_support=p.min_double_support, crossover=p.crossover,
+                   crossover_clearance=p.crossover_clearance,
+                   max_crossing=p.max_crossing)._replace(**overrides)
 
 
 class Trace(NamedTuple):

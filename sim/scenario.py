@@ -152,6 +152,11 @@ class PlannerOptions(_Frozen):
             timing"); off by default, the paper's fixed clock. ``--strategy timing``.
         min_swing, max_swing: Bounds of a re-timed single support [s].
         min_double_support: Least length of a re-timed double support [s].
+        crossover: Crossover steps (issue #13): when no clock has a solution, the
+            landing may cross in front of or behind the stance foot (planner/README.md,
+            "Crossover steps"); off by default. ``--strategy timing+crossover``.
+        crossover_clearance: Least gap between the soles along the stance foot [m].
+        max_crossing: Farthest past the stance ankle a crossed foot lands [m].
     """
 
     footstep_optimization: bool = True
@@ -165,6 +170,9 @@ class PlannerOptions(_Frozen):
     min_swing: Annotated[float, Field(ge=0.3, le=1.0)] = 0.3
     max_swing: Annotated[float, Field(ge=0.3, le=1.0)] = 1.0
     min_double_support: Annotated[float, Field(ge=0.1, le=0.5)] = 0.1
+    crossover: bool = False
+    crossover_clearance: Annotated[float, Field(ge=0.01, le=0.1)] = 0.03
+    max_crossing: Annotated[float, Field(ge=0.0, le=0.2)] = 0.12
 
     @model_validator(mode="after")
     def _check_swing(self) -> Self:
@@ -263,12 +271,19 @@ class Ablation(_Frozen):
         zmp: ZMP re-planning, footstep optimization off.
         full: The paper's simultaneous ZMP/footstep optimization.
         timing: ``full`` plus step timing (beyond the paper).
+        timing_crossover: ``timing`` plus crossover steps; the TOML key is
+            ``"timing+crossover"``, the strategy's name.
     """
 
     stabilizer: _Outcomes = None
     zmp: _Outcomes = None
     full: _Outcomes = None
     timing: _Outcomes = None
+    timing_crossover: _Outcomes = Field(None, alias="timing+crossover")
+
+    def outcomes(self, strategy: str) -> tuple[str, ...] | None:
+        """The expected outcomes of a strategy by its name (None: not given)."""
+        return getattr(self, strategy.replace("+", "_"))
 
 
 class Expect(_Frozen):
@@ -323,8 +338,8 @@ class Scenario(_Frozen):
                 f"got {len(self.expect.responses)}"
             )
         ablation = self.expect.ablation
-        for name in ("stabilizer", "zmp", "full"):
-            got = None if ablation is None else getattr(ablation, name)
+        for name in ("stabilizer", "zmp", "full", "timing", "timing+crossover"):
+            got = None if ablation is None else ablation.outcomes(name)
             if got is not None and len(got) != len(self.push):
                 raise ValueError(
                     f"@expect.ablation.{name}: needs one entry per push ({len(self.push)}), "

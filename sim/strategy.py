@@ -12,6 +12,9 @@
 * ``timing``: beyond the paper, ``full`` plus step timing: when the strict QP has no
   solution on the gait clock in force, the step in force is re-timed
   (``[planner] timing``; planner/README.md, "Step timing").
+* ``timing+crossover``: ``timing`` plus crossover steps: when no clock has a solution,
+  the landing may cross in front of or behind the stance foot (``[planner]
+  crossover``; planner/README.md, "Crossover steps").
 """
 
 from __future__ import annotations
@@ -20,7 +23,7 @@ from typing import Literal, get_args
 
 from pushsim.sim.scenario import Scenario
 
-Strategy = Literal["stabilizer", "zmp", "full", "timing"]
+Strategy = Literal["stabilizer", "zmp", "full", "timing", "timing+crossover"]
 STRATEGIES: tuple[str, ...] = get_args(Strategy)
 
 
@@ -35,7 +38,8 @@ def apply(scenario: Scenario, strategy: Strategy) -> tuple[Scenario, bool]:
     if strategy == "zmp":
         planner = scenario.planner.model_copy(update={"footstep_optimization": False})
         scenario = scenario.model_copy(update={"planner": planner})
-    if strategy == "timing":
-        planner = scenario.planner.model_copy(update={"timing": True})
+    if strategy in ("timing", "timing+crossover"):
+        update = {"timing": True, "crossover": strategy == "timing+crossover"}
+        planner = scenario.planner.model_copy(update=update)
         scenario = scenario.model_copy(update={"planner": planner})
     return scenario, strategy != "stabilizer"

@@ -12,6 +12,14 @@ A swing can be re-timed while in the air (:meth:`Swing.retime`, for a re-timed g
 clock): the horizontal quintic simply has another time left, and the swing's phase ``s``
 (which drives the height) goes on from where it is, at the rate it has, to 1 at the new
 touch-down along a monotone cubic, so the foot's position and velocity do not jump.
+
+Around the stance foot (crossover steps, issue #13): a swing given ``around`` (the
+stance foot and the keep-out box about it) whose foot must get to the other side of
+the stance foot, or into the band beside it, goes around in front or behind: in the
+stance foot's frame its motion along the foot runs on a shorter window (``cross_x_end``
+of the swing) and its lateral target is held on the side it is on, outside the band,
+until it is clear of the stance sole along the foot. A swing that need not cross moves
+exactly as without ``around``.
 """
 
 from __future__ import annotations
@@ -35,6 +43,24 @@ class SwingParams(NamedTuple):
     height: float = 0.06  # [m] apex above the ground
     move_start: float = 0.05  # fraction of single support before the foot moves horizontally
     move_end: float = 0.95  # fraction at which it is above its landing point
+    cross_x_end: float = 0.6  # crossing: fraction at which the motion along the foot ends
+
+
+class Around(NamedTuple):
+    """The stance foot a crossing swing goes around, and the box its ankle keeps out of.
+
+    ``clear_x``, ``clear_y`` [m]: half-lengths of the box, in the stance foot's frame,
+    about its ankle (both soles' lengths, both half-widths, plus the clearance).
+    ``slack`` [m]: how near ``clear_x`` counts as clear (the motion along the foot ends
+    at rest on its target, which a crossover region puts at ``clear_x`` or beyond).
+    """
+
+    x: float
+    y: float
+    yaw: float
+    clear_x: float
+    clear_y: float
+    slack: float = 0.005
 
 
 def quintic_step(p: np.ndarray, v: np.ndarray, a: np.ndarray, target: np.ndarray,
@@ -54,7 +80,9 @@ class Swing:
     """State of one swing: horizontal (x, y, yaw) quintic tracking plus the height profile."""
 
     def __init__(self, start: np.ndarray, t0: float, t1: float,
-                 params: SwingParams = SwingParams()):
+                 params: SwingParams = SwingParams(), around: Around | None = None):
+        self.around = around
+        self.crossing = False  # whether the last step went around the stance foot
         self.p = np.asarray(start, float).copy()  # x, y, yaw
         self.v = np.zeros(3)
         self.a = np.zeros(3)
@@ -122,12 +150,66 @@ class Swing:
     def step(self, t: float, target: np.ndarray, dt: float) -> tuple[np.ndarray, float]:
         """Advance to t + dt toward ``target`` (x, y, yaw); returns (x, y, yaw) and height."""
         move0, move1 = self._move_window()
-        if t + dt > move0:
-            self.p, self.v, self.a = quintic_step(self.p, self.v, self.a, np.asarray(target, float),
+        target = np.asarray(target, float)
+        self.crossing = self.around is not None and self._must_cross(target)
+        if t + dt > move0 and self.crossing:
+            self._step_around(t, target, dt, move0, move1)
+        elif t + dt > move0:
+            self.p, self.v, self.a = quintic_step(self.p, self.v, self.a, target,
                                                   max(move1 - t, 0.0), dt)
         s, _ = self.phase(t + dt)
         z = self.params.height * math.sin(math.pi * s) ** 2
         return self.p.copy(), z
+
+    def _frame(self) -> tuple[np.ndarray, np.ndarray]:
+        """Stance-foot frame: its ankle (2,) and the world-to-stance rotation (2, 2)."""
+        ar = self.around
+        c, s = math.cos(ar.yaw), math.sin(ar.yaw)
+        return np.array([ar.x, ar.y]), np.array([[c, s], [-s, c]])
+
+    def _must_cross(self, target: np.ndarray) -> bool:
+        """Whether the straight way to ``target`` passes through the keep-out box."""
+        origin, rot = self._frame()
+        ar = self.around
+        return _segment_hits_box(rot @ (self.p[:2] - origin), rot @ (target[:2] - origin),
+                                 ar.clear_x - ar.slack, ar.clear_y - ar.slack)
+
+    def _step_around(self, t: float, target: np.ndarray, dt: float, move0: float,
+                     move1: float) -> None:
+        """One tick of a crossing swing, in the stance foot's frame (module docstring).
+
+        Beside the stance foot (within the box's length), the foot holds its lateral
+        place outside the box and moves along the foot first, on the short window; past
+        an end of the box, it holds that end and moves across first.
+        """
+        origin, rot = self._frame()
+        ar = self.around
+        r, q = rot @ (self.p[:2] - origin), rot @ (target[:2] - origin)
+        v, a = rot @ self.v[:2], rot @ self.a[:2]
+        goal = q.copy()
+        if abs(r[0]) < ar.clear_x - ar.slack:  # beside it: along first
+            first, held = 0, 1
+            side = 1.0 if r[1] >= 0.0 else -1.0
+            goal[1] = side * max(side * r[1], ar.clear_y)
+        else:  # ahead of or behind it: across first
+            first, held = 1, 0
+            end = 1.0 if r[0] >= 0.0 else -1.0
+            goal[0] = end * max(end * q[0], ar.clear_x)
+        short = self.t0 + self.params.cross_x_end * (self.t1 - self.t0)
+        if self._warp is not None:
+            short = move0 + (self.params.cross_x_end - self.params.move_start) / \
+                (self.params.move_end - self.params.move_start) * (move1 - move0)
+        out = np.zeros((3, 2))
+        for axis, end_t in ((first, short), (held, move1)):
+            pa, va, aa = quintic_step(r[axis:axis + 1], v[axis:axis + 1], a[axis:axis + 1],
+                                      goal[axis:axis + 1], max(end_t - t, 0.0), dt)
+            out[:, axis] = pa[0], va[0], aa[0]
+        pyaw, vyaw, ayaw = quintic_step(self.p[2:], self.v[2:], self.a[2:], target[2:],
+                                        max(move1 - t, 0.0), dt)
+        back = rot.T
+        self.p = np.concatenate([origin + back @ out[0], pyaw])
+        self.v = np.concatenate([back @ out[1], vyaw])
+        self.a = np.concatenate([back @ out[2], ayaw])
 
     def remaining(self, t: float) -> float:
         """Time [s] the horizontal motion still has from t (all of it before it starts)."""
@@ -147,3 +229,23 @@ class Swing:
     def demand(self, t: float, target: np.ndarray) -> tuple[float, float]:
         """Peak foot speed and acceleration the horizontal motion still needs from t."""
         return quintic_demand(self.p, self.v, self.a, target, self.remaining(t))
+
+
+def _segment_hits_box(r: np.ndarray, q: np.ndarray, cx: float, cy: float) -> bool:
+    """Whether the segment r -> q meets the open box |x| < cx, |y| < cy (Liang-Barsky)."""
+    d = q - r
+    lo, hi = 0.0, 1.0
+    for p_i, q_i in ((-d[0], r[0] + cx), (d[0], cx - r[0]), (-d[1], r[1] + cy),
+                     (d[1], cy - r[1])):
+        if abs(p_i) < 1e-12:
+            if q_i <= 0.0:
+                return False  # parallel to this edge and outside it
+            continue
+        u = q_i / p_i
+        if p_i < 0.0:
+            lo = max(lo, u)
+        else:
+            hi = min(hi, u)
+        if lo >= hi:
+            return False
+    return True

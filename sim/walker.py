@@ -22,7 +22,7 @@ import numpy as np
 from pushsim.planner.gait import LEFT, RIGHT, Phase, Timing
 from pushsim.planner.planner import Options, Plan, Planner, Request
 from pushsim.planner.support import Foot, polygon
-from pushsim.sim.swing import Swing
+from pushsim.sim.swing import Around, Swing
 from pushsim.stabilizer.laws import LipState, lip_step
 
 REPLAN_PERIOD = 0.01  # [s]
@@ -114,7 +114,8 @@ class Walker:
         self._t = t
         if now.kind == "ss" and (self.swing is None or self.swing_step != now.step):
             foot = self.feet[self.timing.swing(now.step)]
-            self.swing = Swing(np.array([foot.x, foot.y, foot.yaw]), now.t0, now.t1)
+            self.swing = Swing(np.array([foot.x, foot.y, foot.yaw]), now.t0, now.t1,
+                               around=self._around(self.feet[now.stance]))
             self.swing_step = now.step
         if self._pending is not None and t >= self._pending + self.plan_delay - 1e-9:
             self._accept(self.planner.collect(), self._pending)
@@ -152,9 +153,11 @@ class Walker:
             sw = self.swing
             state = (sw.p[:2].copy(), sw.v[:2].copy(), sw.a[:2].copy(), sw.t0,
                      sw.params.move_start, sw.params.move_end)
+        crossed = (plan.changed_step, plan.crossover) if plan is not None and \
+            plan.crossover and plan.changed_step is not None else None
         return Request(t, self.des.dcm(self.omega) + self.dcm_offset, p0, self.feet[LEFT],
                        self.feet[RIGHT], swing, self.virt + self.dcm_offset, self.virt_rate,
-                       box, self.timing if self.timing.retimes else None, state)
+                       box, self.timing if self.timing.retimes else None, state, crossed)
 
     def retime(self, t: float, single_support: float, next_double_support: float) -> None:
         """Re-time the step in force at t.
@@ -219,6 +222,15 @@ class Walker:
             self.swing.retime(self._t, now.t1)
         self.planner.adopt(timing)
         return True
+
+    def _around(self, stance: Foot) -> Around | None:
+        """With crossover steps on, the keep-out box about the stance foot for the swing."""
+        op = self.options
+        if not op.crossover:
+            return None
+        sole, gap = op.sole, op.crossover_clearance
+        return Around(stance.x, stance.y, stance.yaw, sole.back + sole.front + gap,
+                      2.0 * sole.half_width + gap)
 
     def support(self) -> tuple[Foot, ...]:
         """The feet on the ground now."""

@@ -105,7 +105,8 @@ def test_the_robot_retimed_is_deterministic_in_lockstep():
 def test_only_step_timing_survives_timing_forward(tmp_path):
     """scenarios/timing_forward.toml: 52 N*s forward at the start of single support, between
     the robot's full (47.8) and timing (57.5) capabilities: `pushsim ablate` finds every
-    strategy of the paper falling and full plus step timing surviving ([expect.ablation])."""
+    strategy of the paper falling and full plus step timing surviving, with crossover steps
+    too (a forward push: no crossover is tried) ([expect.ablation])."""
     import json
 
     from pushsim.sim.cli import main
@@ -115,7 +116,8 @@ def test_only_step_timing_survives_timing_forward(tmp_path):
     assert main(["ablate", str(path), "--out", str(tmp_path), "--jobs", "2"]) == 0
     runs = json.loads((tmp_path / "ablation.json").read_text())["runs"]
     assert {r["strategy"]: r["survived"] for r in runs} == {
-        "stabilizer": False, "zmp": False, "full": False, "timing": True}
+        "stabilizer": False, "zmp": False, "full": False, "timing": True,
+        "timing+crossover": True}
 
 
 def test_a_map_probe_with_timing_agrees_with_the_full_run():

@@ -82,7 +82,7 @@ def check(scenario: Scenario, outcomes: list[Outcome]) -> list[str]:
     if want is None:
         return failed
     for o in outcomes:
-        table = getattr(want, o.strategy)
+        table = want.outcomes(o.strategy)
         if table is None:
             continue
         got = "survived" if o.survived else "fell"
