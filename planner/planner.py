@@ -88,6 +88,7 @@ class Options(NamedTuple):
     crossover: bool = False
     crossover_clearance: float = 0.03  # [m] between the soles, along the stance foot
     max_crossing: float = 0.12  # [m] farthest past the stance ankle a crossed foot lands
+    crossover_regions: tuple[int, ...] = (-1,)  # behind only: see planner/README.md
 
 
 # single-support lengths a re-timed step may take [s] (inside the bounds in Options)
@@ -521,7 +522,7 @@ class Planner:
         sees (now, plus the predicted virtual ZMP's part, (38)) is past the stance ankle
         toward its outside (CROSS_DCM), and the relaxed QP's landing is within 1 mm of
         ``min_lateral`` from the stance foot. A foot in the air that crosses keeps its
-        region.
+        region; the step after a crossover uncrosses the feet (the paper's region only).
         """
         first = self._region_in_force(req)
         if not self.options.crossover or built.changeable is None:
@@ -529,20 +530,23 @@ class Planner:
         if first:
             if self.timing.phase_at(req.t).kind == "ss":
                 return [first]  # a foot in the air keeps going around the stance foot
-            return [first] + [r for r in (0, 1, -1) if r != first]
+            return [first] + [r for r in (0, *self.options.crossover_regions) if r != first]
         sol, mats = relaxed
         land = built.problem.landing
         if not sol.found or land is None:
             return [0]
-        delta = unpack(sol.z, built.problem, mats)[1]
         c, s = math.cos(land.stance_yaw), math.sin(land.stance_yaw)
+        start = (req.left if land.side > 0 else req.right).xy - land.stance
+        if land.side * (-s * start[0] + c * start[1]) < 0.0:
+            return [0]  # the feet are crossed: this step uncrosses them
+        delta = unpack(sol.z, built.problem, mats)[1]
         rel = land.nominal + delta - land.stance
         across = land.side * (-s * rel[0] + c * rel[1])  # toward the landing foot's side
         dcm = np.asarray(req.xi, float) + built.problem.xi_p_virt - land.stance
         past = land.side * (-s * dcm[0] + c * dcm[1])  # < 0: past the stance ankle
         if past > CROSS_DCM:
             return [0]
-        return [0, 1, -1] if across <= land.min_lateral + 1e-3 else [0]
+        return [0, *self.options.crossover_regions] if across <= land.min_lateral + 1e-3 else [0]
 
     def _search(self, req: Request, order: list):
         """The first (clock, region) of ``order`` whose strict QP has a solution.

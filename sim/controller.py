@@ -147,7 +147,7 @@ class Controller:
                  params: WholeBodyParams, planner_mode: Mode, stabilizer_on: bool,
                  compliance_on: bool, model_zmp: bool = True):
         self.sensors = SensorMap(model)
-        self.ik = WholeBodyIK()
+        self.ik = WholeBodyIK(knees_apart=scenario.planner.crossover)
         self.omega = math.sqrt(G / self.ik.com_height)
         timing = timing_of(scenario)
         opts = options_of(scenario, self.omega, sole=Sole(margin=params.plan_margin))

@@ -13,7 +13,11 @@ Tasks and what their weights trade (mink costs are per unit of task error):
 * pelvis and torso orientation 10 /rad: upright, yaw between the feet;
 * posture 0.1 /rad (arms, head, grippers and, weakly, everything else at home).
 
-Limits: the joint ranges and 8 rad/s per joint.
+Limits: the joint ranges and 8 rad/s per joint; with ``knees_apart`` (crossover steps
+on) also the legs' collision geoms (thighs, shanks, soles) kept ``LEG_GAP`` apart, left
+against right (mink's collision avoidance, a velocity bound on their distance), so that
+a crossing leg goes around the stance leg. The robot model makes the legs collide
+(models/e2dr, 0.4.0) whatever the IK does; this keeps the reference from asking for it.
 
 After each solve, ``angular_momentum`` is the reference motion's centroidal angular
 momentum (what the desired model and the planner are told of the legs' swing,
@@ -31,6 +35,9 @@ import numpy as np
 from pushsim.sim.model import HOME_KEY, load_model
 
 DT_IK = 0.002  # [s] 500 Hz
+LEG_GEOMS = ("thigh_geom", "shank_geom", "sole")  # each leg's collision geoms
+LEG_GAP = 0.02  # [m] least distance the reference keeps between the legs (knees_apart)
+LEG_DETECT = 0.08  # [m] distance within which the legs' distance is bounded
 MAX_JOINT_SPEED = 8.0  # [rad/s] joint velocity limit of the reference (drives of this class)
 
 
@@ -42,7 +49,7 @@ def _se3(pos: np.ndarray, yaw: float, roll: float = 0.0, pitch: float = 0.0) -> 
 class WholeBodyIK:
     """mink IK on the robot model (no floor), one solve per control tick."""
 
-    def __init__(self, solver: str = "daqp"):
+    def __init__(self, solver: str = "daqp", knees_apart: bool = False):
         self.model = load_model(scene=False)
         self.cfg = mink.Configuration(self.model)
         self.cfg.update_from_keyframe(HOME_KEY)
@@ -59,6 +66,8 @@ class WholeBodyIK:
         speeds = {self.model.joint(j).name: MAX_JOINT_SPEED for j in range(1, self.model.njnt)}
         self.limits = [mink.ConfigurationLimit(self.model),
                        mink.VelocityLimit(self.model, speeds)]
+        if knees_apart:
+            self.limits.append(self._legs_apart())
         data = self.cfg.data
         self.com_height = float(data.subtree_com[1][2])
         self._sites = {s: self.model.site(f"{s}_sole_site").id for s in ("left", "right")}
@@ -67,6 +76,21 @@ class WholeBodyIK:
         self.errors = {"com": 0.0, "left": 0.0, "right": 0.0}
         self.mass = float(self.model.body_subtreemass[1])
         self.angular_momentum = np.zeros(3)  # of the reference motion about its CoM [N·m·s]
+
+    def _legs_apart(self) -> mink.CollisionAvoidanceLimit:
+        """The limit keeping the left leg's collision geoms LEG_GAP from the right's.
+
+        The model's collision geoms meet the floor only (contype 1, conaffinity 0; the legs'
+        contacts are explicit pairs), which mink's pair filter reads as "never collide":
+        in this IK's own model (it has no floor and is never simulated) the legs' geoms
+        are given conaffinity 1.
+        """
+        names = {side: [f"{side}_{g}" for g in LEG_GEOMS] for side in ("left", "right")}
+        for g in names["left"] + names["right"]:
+            self.model.geom(g).conaffinity = 1
+        return mink.CollisionAvoidanceLimit(self.model, [(names["left"], names["right"])],
+                                            minimum_distance_from_collisions=LEG_GAP,
+                                            collision_detection_distance=LEG_DETECT)
 
     def com_position(self) -> np.ndarray:
         """CoM of the IK's reference configuration [m], (3,)."""

@@ -16,10 +16,12 @@ touch-down along a monotone cubic, so the foot's position and velocity do not ju
 Around the stance foot (crossover steps, issue #13): a swing given ``around`` (the
 stance foot and the keep-out box about it) whose foot must get to the other side of
 the stance foot, or into the band beside it, goes around in front or behind: in the
-stance foot's frame its motion along the foot runs on a shorter window (``cross_x_end``
-of the swing) and its lateral target is held on the side it is on, outside the band,
-until it is clear of the stance sole along the foot. A swing that need not cross moves
-exactly as without ``around``.
+stance foot's frame, beside the stance foot it first moves along the foot (by
+``cross_first_end`` of the swing) with its lateral target held on the side it is on,
+outside the band, until it is clear of the stance sole; ahead of or behind it, it first
+moves across with the end of the box held. The whole motion ends by ``cross_end``, while
+the foot is still clear of the floor (1.3 cm at 0.85), so that it does not brush the
+floor across. A swing that need not cross moves exactly as without ``around``.
 """
 
 from __future__ import annotations
@@ -43,7 +45,8 @@ class SwingParams(NamedTuple):
     height: float = 0.06  # [m] apex above the ground
     move_start: float = 0.05  # fraction of single support before the foot moves horizontally
     move_end: float = 0.95  # fraction at which it is above its landing point
-    cross_x_end: float = 0.6  # crossing: fraction at which the motion along the foot ends
+    cross_first_end: float = 0.5  # crossing: fraction at which the first motion ends
+    cross_end: float = 0.85  # crossing: fraction at which the second ends (off the floor)
 
 
 class Around(NamedTuple):
@@ -83,6 +86,7 @@ class Swing:
                  params: SwingParams = SwingParams(), around: Around | None = None):
         self.around = around
         self.crossing = False  # whether the last step went around the stance foot
+        self.went_around = False  # whether any step has: its motion then ends by cross_end
         self.p = np.asarray(start, float).copy()  # x, y, yaw
         self.v = np.zeros(3)
         self.a = np.zeros(3)
@@ -131,10 +135,13 @@ class Swing:
                         self._time_of(self.params.move_end))
 
     def _move_window(self) -> tuple[float, float]:
-        """When the horizontal motion starts and ends [s]."""
+        """When the horizontal motion starts and ends [s] (by cross_end once gone around)."""
+        end = self.params.cross_end if self.went_around else self.params.move_end
         if self._warp is None:
             T = self.t1 - self.t0
-            return self.t0 + self.params.move_start * T, self.t0 + self.params.move_end * T
+            return self.t0 + self.params.move_start * T, self.t0 + end * T
+        if self.went_around:
+            return self._window[0], self._time_of(end)
         return self._window  # re-timed: the same fractions of the phase s (retime)
 
     def _time_of(self, s: float) -> float:
@@ -149,11 +156,12 @@ class Swing:
 
     def step(self, t: float, target: np.ndarray, dt: float) -> tuple[np.ndarray, float]:
         """Advance to t + dt toward ``target`` (x, y, yaw); returns (x, y, yaw) and height."""
-        move0, move1 = self._move_window()
         target = np.asarray(target, float)
         self.crossing = self.around is not None and self._must_cross(target)
+        self.went_around = self.went_around or self.crossing
+        move0, move1 = self._move_window()
         if t + dt > move0 and self.crossing:
-            self._step_around(t, target, dt, move0, move1)
+            self._step_around(t, target, dt, move1)
         elif t + dt > move0:
             self.p, self.v, self.a = quintic_step(self.p, self.v, self.a, target,
                                                   max(move1 - t, 0.0), dt)
@@ -174,8 +182,7 @@ class Swing:
         return _segment_hits_box(rot @ (self.p[:2] - origin), rot @ (target[:2] - origin),
                                  ar.clear_x - ar.slack, ar.clear_y - ar.slack)
 
-    def _step_around(self, t: float, target: np.ndarray, dt: float, move0: float,
-                     move1: float) -> None:
+    def _step_around(self, t: float, target: np.ndarray, dt: float, move1: float) -> None:
         """One tick of a crossing swing, in the stance foot's frame (module docstring).
 
         Beside the stance foot (within the box's length), the foot holds its lateral
@@ -195,21 +202,24 @@ class Swing:
             first, held = 1, 0
             end = 1.0 if r[0] >= 0.0 else -1.0
             goal[0] = end * max(end * q[0], ar.clear_x)
-        short = self.t0 + self.params.cross_x_end * (self.t1 - self.t0)
-        if self._warp is not None:
-            short = move0 + (self.params.cross_x_end - self.params.move_start) / \
-                (self.params.move_end - self.params.move_start) * (move1 - move0)
+        short, end = self._time_at(self.params.cross_first_end), move1
         out = np.zeros((3, 2))
-        for axis, end_t in ((first, short), (held, move1)):
+        for axis, end_t in ((first, short), (held, end)):
             pa, va, aa = quintic_step(r[axis:axis + 1], v[axis:axis + 1], a[axis:axis + 1],
                                       goal[axis:axis + 1], max(end_t - t, 0.0), dt)
             out[:, axis] = pa[0], va[0], aa[0]
         pyaw, vyaw, ayaw = quintic_step(self.p[2:], self.v[2:], self.a[2:], target[2:],
-                                        max(move1 - t, 0.0), dt)
+                                        max(end - t, 0.0), dt)
         back = rot.T
         self.p = np.concatenate([origin + back @ out[0], pyaw])
         self.v = np.concatenate([back @ out[1], vyaw])
         self.a = np.concatenate([back @ out[2], ayaw])
+
+    def _time_at(self, fraction: float) -> float:
+        """When the swing reaches ``fraction`` of itself [s] (of the phase s once re-timed)."""
+        if self._warp is None:
+            return self.t0 + fraction * (self.t1 - self.t0)
+        return self._time_of(fraction)
 
     def remaining(self, t: float) -> float:
         """Time [s] the horizontal motion still has from t (all of it before it starts)."""

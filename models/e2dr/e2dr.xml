@@ -41,12 +41,12 @@
             <inertial pos="0 0 -0.17" mass="7" diaginertia="0.104767 0.104767 0.0228667" />
             <joint name="left_hip_pitch" axis="0 1 0" range="-2 0.8" armature="0.25" />
             <geom class="visual" type="capsule" fromto="0 0 -0.03 0 0 -0.35" size="0.065" />
-            <geom class="collision" type="capsule" fromto="0 0 -0.06 0 0 -0.34" size="0.06" />
+            <geom class="collision" type="capsule" fromto="0 0 -0.06 0 0 -0.34" size="0.06" name="left_thigh_geom" />
             <body name="left_shank" pos="0 0 -0.4">
               <inertial pos="0 0 -0.15" mass="4.5" diaginertia="0.0586875 0.0586875 0.009075" />
               <joint name="left_knee" axis="0 1 0" range="0 2.4" armature="0.25" />
               <geom class="visual" type="capsule" fromto="0 0 0 0 0 -0.33" size="0.05" />
-              <geom class="collision" type="capsule" fromto="0 0 0 0 0 -0.31" size="0.05" />
+              <geom class="collision" type="capsule" fromto="0 0 0 0 0 -0.31" size="0.05" name="left_shank_geom" />
               <body name="left_ankle_link" pos="0 0 -0.38">
                 <inertial pos="0 0 0" mass="0.4" diaginertia="0.00024 0.00024 0.00024" />
                 <joint name="left_ankle_pitch" axis="0 1 0" range="-1 0.8" armature="0.15" />
@@ -76,12 +76,12 @@
             <inertial pos="0 0 -0.17" mass="7" diaginertia="0.104767 0.104767 0.0228667" />
             <joint name="right_hip_pitch" axis="0 1 0" range="-2 0.8" armature="0.25" />
             <geom class="visual" type="capsule" fromto="0 0 -0.03 0 0 -0.35" size="0.065" />
-            <geom class="collision" type="capsule" fromto="0 0 -0.06 0 0 -0.34" size="0.06" />
+            <geom class="collision" type="capsule" fromto="0 0 -0.06 0 0 -0.34" size="0.06" name="right_thigh_geom" />
             <body name="right_shank" pos="0 0 -0.4">
               <inertial pos="0 0 -0.15" mass="4.5" diaginertia="0.0586875 0.0586875 0.009075" />
               <joint name="right_knee" axis="0 1 0" range="0 2.4" armature="0.25" />
               <geom class="visual" type="capsule" fromto="0 0 0 0 0 -0.33" size="0.05" />
-              <geom class="collision" type="capsule" fromto="0 0 0 0 0 -0.31" size="0.05" />
+              <geom class="collision" type="capsule" fromto="0 0 0 0 0 -0.31" size="0.05" name="right_shank_geom" />
               <body name="right_ankle_link" pos="0 0 -0.38">
                 <inertial pos="0 0 0" mass="0.4" diaginertia="0.00024 0.00024 0.00024" />
                 <joint name="right_ankle_pitch" axis="0 1 0" range="-1 0.8" armature="0.15" />
@@ -217,6 +217,17 @@
       </body>
     </body>
   </worldbody>
+  <contact>
+    <pair geom1="left_thigh_geom" geom2="right_thigh_geom" condim="3" friction="0.3 0.3 0.005 0.0001 0.0001" />
+    <pair geom1="left_thigh_geom" geom2="right_shank_geom" condim="3" friction="0.3 0.3 0.005 0.0001 0.0001" />
+    <pair geom1="left_thigh_geom" geom2="right_sole" condim="3" friction="0.3 0.3 0.005 0.0001 0.0001" />
+    <pair geom1="left_shank_geom" geom2="right_thigh_geom" condim="3" friction="0.3 0.3 0.005 0.0001 0.0001" />
+    <pair geom1="left_shank_geom" geom2="right_shank_geom" condim="3" friction="0.3 0.3 0.005 0.0001 0.0001" />
+    <pair geom1="left_shank_geom" geom2="right_sole" condim="3" friction="0.3 0.3 0.005 0.0001 0.0001" />
+    <pair geom1="left_sole" geom2="right_thigh_geom" condim="3" friction="0.3 0.3 0.005 0.0001 0.0001" />
+    <pair geom1="left_sole" geom2="right_shank_geom" condim="3" friction="0.3 0.3 0.005 0.0001 0.0001" />
+    <pair geom1="left_sole" geom2="right_sole" condim="3" friction="0.3 0.3 0.005 0.0001 0.0001" />
+  </contact>
   <actuator>
     <position name="left_hip_yaw" joint="left_hip_yaw" kp="9000" kv="75" forcerange="-150 150" inheritrange="1" />
     <position name="left_hip_roll" joint="left_hip_roll" kp="18000" kv="120" forcerange="-300 300" inheritrange="1" />

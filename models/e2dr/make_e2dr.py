@@ -38,6 +38,9 @@ SHANK = 0.38  # knee axis to ankle axis
 ANKLE_Z = 0.09  # ankle axis above the sole
 SOLE = (0.22, 0.12, 0.02)  # sole box: length, width, thickness
 SOLE_X = 0.03  # sole centre ahead of the ankle: heel edge 0.08 behind, toe 0.14 ahead
+LEG_GEOMS = ("thigh_geom", "shank_geom", "sole")  # each leg's collision geoms
+LEG_PAIRS = tuple((a, b) for a in LEG_GEOMS for b in LEG_GEOMS)  # left x right
+LEG_FRICTION = "0.3 0.3 0.005 0.0001 0.0001"  # shell on shell
 WAIST_Z = 0.14  # torso yaw/pitch axes above the pelvis origin
 SHOULDER = (0.0, 0.15, 0.38)  # scapula axis in the torso frame (y mirrored)
 NECK_Z = 0.47  # head pitch axis above the torso joint
@@ -172,11 +175,11 @@ def build_leg(pelvis: ET.Element, side: str, joints: list[tuple[str, str]]) -> N
     thigh = add_body(roll, n("thigh"), (0, 0, 0), LEG["thigh"], s)
     add_joint(thigh, n("hip_pitch"), "hip_pitch", "y", s)
     capsule(thigh, "visual", (0, 0, -0.03), (0, 0, -THIGH + 0.05), 0.065)
-    capsule(thigh, "collision", (0, 0, -0.06), (0, 0, -THIGH + 0.06), 0.06)
+    capsule(thigh, "collision", (0, 0, -0.06), (0, 0, -THIGH + 0.06), 0.06, name=n("thigh_geom"))
     shank = add_body(thigh, n("shank"), (0, 0, -THIGH), LEG["shank"], s)
     add_joint(shank, n("knee"), "knee", "y", s)
     capsule(shank, "visual", (0, 0, 0), (0, 0, -SHANK + 0.05), 0.05)
-    capsule(shank, "collision", (0, 0, 0), (0, 0, -SHANK + 0.07), 0.05)
+    capsule(shank, "collision", (0, 0, 0), (0, 0, -SHANK + 0.07), 0.05, name=n("shank_geom"))
     ankle = add_body(shank, n("ankle_link"), (0, 0, -SHANK), LEG["ankle_link"], s)
     add_joint(ankle, n("ankle_pitch"), "ankle_pitch", "y", s)
     geom(ankle, "visual", type="cylinder", size="0.03 0.035", quat="0.7071068 0.7071068 0 0")
@@ -284,6 +287,13 @@ def build_tree() -> tuple[ET.Element, list[tuple[str, str]]]:
     for side in SIDES:
         build_arm(torso, side, joints)
 
+    # The legs collide with each other (0.4.0): a crossover step must go around the
+    # stance leg, not through it. Explicit pairs: the collision class otherwise meets
+    # the floor only (contype 1, conaffinity 0).
+    contact = ET.SubElement(root, "contact")
+    for a, b in LEG_PAIRS:
+        ET.SubElement(contact, "pair", geom1=f"left_{a}", geom2=f"right_{b}", condim="3",
+                      friction=LEG_FRICTION)
     act = ET.SubElement(root, "actuator")
     for name, kind in joints:
         sv = SERVOS[kind]

@@ -1,0 +1,123 @@
+"""Crossover steps (issue #13, ``[planner] crossover``, strategy ``timing+crossover``): when
+no clock has a solution for a push toward the stance side, the landing may cross behind
+the stance foot, clear of its sole, and the swing goes around it."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from pushsim.planner.qp import Landing, _landing_rows
+from pushsim.planner.support import Sole
+from pushsim.sim.experiments.capability import base_scenario, make_push
+from pushsim.sim.lip import LipParams, run_lip
+from pushsim.sim.scenario import PlannerOptions, load_scenario
+from pushsim.sim.swing import Around, Swing
+
+RIGHT = (0.0, -1.0, 0.0)  # toward the stance side: step 4 swings the left foot
+DT = 0.002
+
+
+def _lateral(impulse: float, timing: bool, crossover: bool):
+    base, t_push = base_scenario(RIGHT)
+    base = base.model_copy(update={"planner": PlannerOptions(timing=timing,
+                                                             crossover=crossover)})
+    return run_lip(base, LipParams(), pushes=(make_push(t_push, impulse, RIGHT),),
+                   shadows=False)
+
+
+def test_a_crossover_landing_keeps_the_clearance():
+    """40 N*s toward the stance side at the start of single support, two-LIP model: step
+    timing alone falls (its limit 22.5 N*s); with crossover steps the left foot lands
+    behind the right one, to its right, and the two soles stay 3 cm apart along the
+    stance foot (the crossover region's clearance), and the run is survived."""
+    assert _lateral(40.0, timing=True, crossover=False).fell
+    run = _lateral(40.0, timing=True, crossover=True)
+    assert not run.fell
+    crossed = [p for _, p in run.trace.plans if p.crossover]
+    assert crossed and {p.crossover for p in crossed} == {-1} and \
+        {p.changed_step for p in crossed} == {4}
+    opts = PlannerOptions()
+    back, front = Sole().back, Sole().front
+    feet = run.trace.feet
+    k = int(np.argmax(np.any(feet[:, 0] != feet[0, 0], axis=1)))  # step 4's touch-down
+    left, right = feet[k]
+    assert left[1] < right[1] - 1e-3  # crossed: the left foot right of the right one
+    gap = (right[0] - back) - (left[0] + front)  # right heel to left toe, along the feet
+    assert gap >= opts.crossover_clearance - 1e-6
+    assert right[1] - left[1] <= opts.max_crossing + 1e-6
+
+
+def test_crossover_region_rows():
+    """The landing rows of the crossover region behind the stance foot admit exactly the
+    landings at least clear_x behind it and at most max_crossing past its ankle."""
+    land = Landing(np.array([0.0, 0.09]), np.array([0.0, -0.09]), 0.0, 1.0, region=-1)
+    g, h = _landing_rows(land)
+    rows = slice(8, 10)
+
+    def ok(dx, dy):
+        w_f = np.array([max(dx, 0), max(dy, 0), max(-dx, 0), max(-dy, 0)])
+        return bool(np.all(g[rows] @ w_f <= h[rows] + 1e-12))
+
+    assert ok(-0.25, -0.18 - 0.12)  # 0.25 behind, 0.12 past the ankle
+    assert not ok(-0.24, -0.18)  # not clear of the sole along the foot
+    assert not ok(-0.3, -0.18 - 0.13)  # too far past the ankle
+    assert ok(-0.3, 0.0)  # behind and on its own side: also in the region
+
+
+def test_the_swing_goes_around_the_stance_foot():
+    """A swing from beside the stance foot to a landing behind and past it never brings
+    its ankle into the box about the stance foot (both soles' lengths and widths plus the
+    clearance), lands on its target at rest, and moves without a jump."""
+    around = Around(0.0, -0.09, 0.0, 0.25, 0.15)
+    sw = Swing(np.array([0.0, 0.09, 0.0]), 0.0, 0.6, around=around)
+    target = np.array([-0.25, -0.2, 0.0])
+    path = []
+    for k in range(int(round(0.6 / DT))):
+        p, _ = sw.step(k * DT, target, DT)
+        path.append(p[:2] - [around.x, around.y])
+    path = np.array(path)
+    inside = (np.abs(path[:, 0]) < around.clear_x - around.slack) & \
+        (np.abs(path[:, 1]) < around.clear_y - around.slack)
+    assert not inside.any()
+    assert sw.went_around
+    np.testing.assert_allclose(path[-1] + [around.x, around.y], target[:2], atol=1e-9)
+    step = np.linalg.norm(np.diff(path, axis=0), axis=1)
+    assert step.max() < 3.0 * DT  # under 3 m/s: no jump
+
+
+def test_a_swing_that_need_not_cross_is_unchanged():
+    """``around`` changes nothing for a swing that stays on its side: the same path, bit
+    for bit."""
+    a = Swing(np.array([0.0, 0.09, 0.0]), 0.0, 0.5)
+    b = Swing(np.array([0.0, 0.09, 0.0]), 0.0, 0.5, around=Around(0.0, -0.09, 0.0, 0.25, 0.15))
+    target = np.array([0.2, 0.11, 0.1])
+    for k in range(250):
+        pa, za = a.step(k * DT, target, DT)
+        pb, zb = b.step(k * DT, target, DT)
+        assert np.array_equal(pa, pb) and za == zb
+    assert not b.went_around
+
+
+@pytest.mark.parametrize("name", ["walk_in_place", "walk_forward"])
+def test_no_crossover_without_a_push(name):
+    """Unpushed, timing+crossover is the paper's run over 12 steps, bit for bit."""
+    base = load_scenario(name)
+    sc = base.replace(duration=12.0, push=[], expect={},
+                      gait=base.gait.model_dump() | {"steps": 12})
+    on = sc.model_copy(update={"planner": PlannerOptions(timing=True, crossover=True)})
+    a = run_lip(sc, LipParams(), shadows=False)
+    b = run_lip(on, LipParams(), shadows=False)
+    assert not b.fell and all(p.crossover == 0 for _, p in b.trace.plans)
+    np.testing.assert_array_equal(a.trace.p_ref, b.trace.p_ref)
+    np.testing.assert_array_equal(a.trace.feet, b.trace.feet)
+
+
+def test_crossover_options_are_validated():
+    with pytest.raises(ValueError):
+        PlannerOptions(crossover_clearance=0.0)
+    with pytest.raises(ValueError):
+        PlannerOptions(max_crossing=-0.1)
+    assert math.isclose(PlannerOptions().crossover_clearance, 0.03)
