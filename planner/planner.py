@@ -531,22 +531,25 @@ class Planner:
             if self.timing.phase_at(req.t).kind == "ss":
                 return [first]  # a foot in the air keeps going around the stance foot
             return [first] + [r for r in (0, *self.options.crossover_regions) if r != first]
+        if self._wants_crossing(req, built, relaxed):
+            return [0, *self.options.crossover_regions]
+        return [0]
+
+    def _wants_crossing(self, req: Request, built: _Built, relaxed) -> bool:
+        """Whether the paper's region is what stops the landing (see :meth:`_regions`)."""
         sol, mats = relaxed
         land = built.problem.landing
         if not sol.found or land is None:
-            return [0]
+            return False
         c, s = math.cos(land.stance_yaw), math.sin(land.stance_yaw)
         start = (req.left if land.side > 0 else req.right).xy - land.stance
         if land.side * (-s * start[0] + c * start[1]) < 0.0:
-            return [0]  # the feet are crossed: this step uncrosses them
-        delta = unpack(sol.z, built.problem, mats)[1]
-        rel = land.nominal + delta - land.stance
-        across = land.side * (-s * rel[0] + c * rel[1])  # toward the landing foot's side
+            return False  # the feet are crossed: this step uncrosses them
         dcm = np.asarray(req.xi, float) + built.problem.xi_p_virt - land.stance
-        past = land.side * (-s * dcm[0] + c * dcm[1])  # < 0: past the stance ankle
-        if past > CROSS_DCM:
-            return [0]
-        return [0, *self.options.crossover_regions] if across <= land.min_lateral + 1e-3 else [0]
+        if land.side * (-s * dcm[0] + c * dcm[1]) > CROSS_DCM:
+            return False  # the DCM is not past the stance ankle
+        rel = land.nominal + unpack(sol.z, built.problem, mats)[1] - land.stance
+        return land.side * (-s * rel[0] + c * rel[1]) <= land.min_lateral + 1e-3
 
     def _search(self, req: Request, order: list):
         """The first (clock, region) of ``order`` whose strict QP has a solution.
