@@ -295,7 +295,13 @@ def cmd_ablate(args: argparse.Namespace) -> int:
         raise BadInput([f"--jobs: must be >= 1 (got {args.jobs})"])
     model = args.model or scenario.model
     out = Path(args.out) if args.out else Path("runs") / scenario.name / "ablation"
-    n = len(scenario.push) * len(STRATEGIES)
+    strategies = STRATEGIES if args.strategies is None else \
+        tuple(dict.fromkeys(x.strip() for x in args.strategies.split(",")))
+    unknown = [x for x in strategies if x not in STRATEGIES]
+    if unknown or not strategies:
+        raise BadInput([f"--strategies: one or more of {', '.join(STRATEGIES)}, comma "
+                        f"separated (got {args.strategies!r})"])
+    n = len(scenario.push) * len(strategies)
     done = []
 
     def progress(o) -> None:
@@ -304,11 +310,11 @@ def cmd_ablate(args: argparse.Namespace) -> int:
         _err.print(f"  [{len(done)}/{n}] {o.strategy:10s} {p.magnitude:6.2f} N·s: "
                    + ("survived" if o.survived else f"fell at {o.fall_time:.2f} s"))
 
-    outcomes = ablate(scenario, model, jobs=args.jobs, progress=progress)
+    outcomes = ablate(scenario, model, strategies, jobs=args.jobs, progress=progress)
     table = Table(title=f"{scenario.name} ({model}): each push alone")
     table.add_column("J [N·s]")
     table.add_column("Δv [m/s]")
-    for s in STRATEGIES:
+    for s in strategies:
         table.add_column(s)
     mass = MASS  # both models
     for i, p in enumerate(scenario.push):
@@ -556,8 +562,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-log", action="store_true", help="do not write run.rrd")
     p.add_argument("--strategy", choices=STRATEGIES, default="full",
                    help="full (the paper; default), zmp (footstep optimization off) or "
-                   "stabilizer (no re-planning): ablations; timing: full plus step timing "
-                   "(beyond the paper); [expect] is then not checked")
+                   "stabilizer (no re-planning): ablations; timing: full plus step timing, "
+                   "timing+crossover: timing plus crossover steps (beyond the paper); "
+                   "[expect] is then not checked")
     p.add_argument("--planner", choices=("lockstep", "realtime", "inprocess"),
                    default="lockstep", help="planner process mode (mujoco model; default "
                    "lockstep: deterministic)")
@@ -579,6 +586,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", metavar="DIR", help="output folder (default runs/<name>/ablation/)")
     p.add_argument("--jobs", type=int, default=None, metavar="N",
                    help="runs in parallel (default: one per core)")
+    p.add_argument("--strategies", default=None, metavar="S,...",
+                   help="only these strategies, comma separated (default: all)")
     p.set_defaults(func=cmd_ablate)
 
     p = sub.add_parser("report", help="figures like the paper's Fig. 7-9 from a run folder")
@@ -597,7 +606,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="ZMP re-planning only (same as --strategy zmp)")
     p.add_argument("--strategy", choices=STRATEGIES, default="full",
                    help="full (the paper), zmp (footstep optimization off), stabilizer "
-                   "(no re-planning) or timing (full plus step timing)")
+                   "(no re-planning), timing (full plus step timing) or timing+crossover "
+                   "(timing plus crossover steps)")
     p.add_argument("--direction", default="forward",
                    help="push direction: forward, backward, left, right (world axes; the "
                    "push comes while the left foot swings) or x,y,z (write --direction=-1,0,0 "

@@ -68,13 +68,21 @@ def test_check_names_each_miss():
 def test_ablation_scenario_holds_and_footsteps_extend_survival(tmp_path):
     """`pushsim ablate` on the whole-body robot: each strategy survives what its table says,
     and the full optimization survives every push an ablated one does, and more."""
-    assert main(["ablate", str(ABLATION), "--out", str(tmp_path), "--jobs", "2"]) == 0
+    assert main(["ablate", str(ABLATION), "--out", str(tmp_path), "--jobs", "2",
+                 "--strategies", "stabilizer,zmp,full"]) == 0
     result = json.loads((tmp_path / "ablation.json").read_text())
     assert result["expectations"]["held"]
     survived = {s: {r["index"] for r in result["runs"] if r["strategy"] == s and r["survived"]}
                 for s in ("stabilizer", "zmp", "full")}
     assert survived["stabilizer"] | survived["zmp"] < survived["full"]
     assert (tmp_path / "ablation.png").stat().st_size > 10_000
+
+
+def test_ablate_refuses_an_unknown_strategy(tmp_path, capsys):
+    assert main(["ablate", str(ABLATION), "--strategies", "full,nope",
+                 "--out", str(tmp_path / "x")]) == 2
+    assert "--strategies" in capsys.readouterr().err
+    assert not (tmp_path / "x").exists()
 
 
 def test_ablate_refuses_a_scenario_without_pushes(tmp_path, capsys):

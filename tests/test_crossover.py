@@ -121,3 +121,20 @@ def test_crossover_options_are_validated():
     with pytest.raises(ValueError):
         PlannerOptions(max_crossing=-0.1)
     assert math.isclose(PlannerOptions().crossover_clearance, 0.03)
+
+
+def test_only_crossover_survives_crossover_lateral(tmp_path):
+    """scenarios/crossover_lateral.toml: 30 N*s toward the stance side on the two-LIP model,
+    between timing's capability there (22.5) and timing+crossover's (46.4): `pushsim
+    ablate` finds every other strategy falling ([expect.ablation])."""
+    import json
+
+    from pushsim.sim.cli import main
+    from pushsim.sim.resources import builtin_scenarios
+
+    path = builtin_scenarios()["crossover_lateral"]
+    assert main(["ablate", str(path), "--out", str(tmp_path), "--jobs", "2"]) == 0
+    runs = json.loads((tmp_path / "ablation.json").read_text())["runs"]
+    assert {r["strategy"]: r["survived"] for r in runs} == {
+        "stabilizer": False, "zmp": False, "full": False, "timing": False,
+        "timing+crossover": True}

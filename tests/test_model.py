@@ -112,7 +112,8 @@ def test_sole_geometry(model, home, side):
 
 
 def test_only_robot_floor_contacts(model):
-    """Robot geoms collide with the floor but never with each other."""
+    """Robot geoms collide with the floor and, by contype, never with each other (the legs'
+    contacts are explicit pairs, below)."""
     floor = model.geom("floor").id
     for g in range(model.ngeom):
         if g == floor or model.geom_bodyid[g] == 0:
@@ -126,6 +127,22 @@ def test_only_robot_floor_contacts(model):
     soles = [model.geom(f"{s}_sole").id for s in SIDES]
     for g in soles:
         assert model.geom_contype[g] & model.geom_conaffinity[floor]
+
+
+def test_the_legs_collide_with_each_other(model):
+    """Model 0.4.0: the left leg's thigh, shank and sole collide with the right leg's (nine
+    explicit pairs), so a leg swung across the other meets it: with both hips rolled in
+    as far as they go, the thighs touch."""
+    names = {(model.geom(int(a)).name, model.geom(int(b)).name)
+             for a, b in zip(model.pair_geom1, model.pair_geom2, strict=True)}
+    parts = ("thigh_geom", "shank_geom", "sole")
+    assert names == {(f"left_{a}", f"right_{b}") for a in parts for b in parts}
+    data = home_data(model)
+    for side, inward in (("left", -0.4), ("right", 0.4)):
+        data.joint(f"{side}_hip_roll").qpos[0] = inward
+    mujoco.mj_forward(model, data)
+    legs = [(model.geom(c.geom1).name, model.geom(c.geom2).name) for c in data.contact[:data.ncon]]
+    assert ("left_thigh_geom", "right_thigh_geom") in legs
 
 
 def test_soles_hold_a_shove_and_a_twist_without_creeping(model):
