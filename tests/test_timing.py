@@ -106,7 +106,7 @@ def test_only_step_timing_survives_timing_forward(tmp_path):
     """scenarios/timing_forward.toml: 52 N*s forward at the start of single support, between
     the robot's full (47.8) and timing (57.5) capabilities: `pushsim ablate` finds every
     strategy of the paper falling and full plus step timing surviving, with crossover steps
-    too (a forward push: no crossover is tried) ([expect.ablation])."""
+    too ([expect.ablation])."""
     import json
 
     from pushsim.sim.cli import main
