@@ -138,3 +138,21 @@ def test_only_crossover_survives_crossover_lateral(tmp_path):
     assert {r["strategy"]: r["survived"] for r in runs} == {
         "stabilizer": False, "zmp": False, "full": False, "timing": False,
         "timing+crossover": True}
+
+
+def test_the_robot_crossing_is_deterministic_in_lockstep():
+    """The whole-body robot crossing its steps (16 N*s toward the stance side at the start of
+    single support, timing+crossover): two lockstep runs are the same, bit for bit, the
+    crossing plans, the re-timed clock and the legs' motion included."""
+    from pushsim.sim.wholebody import run_mujoco
+
+    base, t_push = base_scenario(RIGHT, after=0.8)
+    sc = base.model_copy(update={"planner": PlannerOptions(timing=True, crossover=True),
+                                 "push": (make_push(t_push, 16.0, RIGHT),)})
+    a, b = run_mujoco(sc, shadows=False), run_mujoco(sc, shadows=False)
+    assert any(p.crossover for _, p in a.trace.plans)
+    assert a.timing == b.timing
+    assert [p.crossover for _, p in a.trace.plans] == [p.crossover for _, p in b.trace.plans]
+    for name in ("p_ref", "p_mod", "xi_act", "feet"):
+        np.testing.assert_array_equal(getattr(a.trace, name), getattr(b.trace, name))
+    np.testing.assert_array_equal(a.wholebody.com, b.wholebody.com)
