@@ -142,8 +142,9 @@ def run(scenario: ScenarioLike, model: str | None = None, strategy: str = "full"
         scenario: A :class:`Scenario`, a TOML path or a built-in name.
         model: "mujoco" (the whole-body robot) or "lip" (the paper's two-LIP error
             model); None: the scenario's own ``model`` (mujoco unless it says lip).
-        strategy: "full" (the paper), "zmp" or "stabilizer" (ablations; the
-            scenario's ``[expect]`` is then not checked).
+        strategy: "full" (the paper), "zmp" or "stabilizer" (ablations), "timing" or
+            "timing+crossover" (beyond the paper); but for "full" the scenario's
+            ``[expect]`` is not checked.
         log: Write ``run.rrd`` (whole-body runs).
         out: The run's folder (default ``runs/<scenario name>`` under the working
             directory).

@@ -156,3 +156,19 @@ def test_the_robot_crossing_is_deterministic_in_lockstep():
     for name in ("p_ref", "p_mod", "xi_act", "feet"):
         np.testing.assert_array_equal(getattr(a.trace, name), getattr(b.trace, name))
     np.testing.assert_array_equal(a.wholebody.com, b.wholebody.com)
+
+
+def test_summary_says_what_crossed(tmp_path):
+    """summary.json's planner.crossover (only with crossover on, here by the strategy): how
+    many plans crossed, for which steps, in which region."""
+    import pushsim
+
+    summary = pushsim.run("crossover_lateral", strategy="timing+crossover", log=False,
+                          out=tmp_path / "out")
+    assert not summary["fell"]
+    crossover = summary["planner"]["crossover"]
+    assert crossover["crossed_plans"] >= 1
+    assert crossover["crossed_steps"] == [4] and crossover["regions"] == [-1]
+    assert "timing" in summary["planner"]  # the strategy's timing is reported too
+    assert "crossover" not in pushsim.run("crossover_lateral", log=False,
+                                          out=tmp_path / "full")["planner"]

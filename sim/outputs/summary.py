@@ -156,7 +156,10 @@ def build_summary(scenario: Scenario, model: str, result, wall_time: float,
         analyse(result, scenario),
         "machine": {"cpu": cpu_model(), "python": platform.python_version()},
     }
-    if scenario.planner.timing:  # step timing on (issue #13): what it re-timed
+    from pushsim.sim.strategy import apply
+
+    ran = apply(scenario, strategy)[0].planner  # the [planner] the run had (its strategy's)
+    if ran.timing:  # step timing on (issue #13): what it re-timed
         tm = result.timing
         summary["planner"]["timing"] = {
             "retimed_steps": [{"step": r.step, "single_support": round(r.single_support, 4),
@@ -164,6 +167,13 @@ def build_summary(scenario: Scenario, model: str, result, wall_time: float,
                               for r in (tm.retimes if tm is not None else ())],
             "retimed_plans": sum(p.timing is not None for _, p in tr.plans),
             "late": sum(s == "late" for s in status),  # re-timed too late: plan in force kept
+        }
+    if ran.crossover:  # crossover steps on (issue #13): which steps crossed
+        crossed = [(p.changed_step, p.crossover) for _, p in tr.plans if p.crossover]
+        summary["planner"]["crossover"] = {
+            "crossed_plans": len(crossed),
+            "crossed_steps": sorted({step for step, _ in crossed}),
+            "regions": sorted({region for _, region in crossed}),  # -1 behind, +1 in front
         }
     summary["expectations"] = check_expectations(scenario, summary)
     summary["strategy"] = strategy
