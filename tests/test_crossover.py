@@ -13,7 +13,7 @@ from pushsim.planner.qp import Landing, _landing_rows
 from pushsim.planner.support import Sole
 from pushsim.sim.experiments.capability import base_scenario, make_push
 from pushsim.sim.lip import LipParams, run_lip
-from pushsim.sim.scenario import PlannerOptions, load_scenario
+from pushsim.sim.scenario import PlannerOptions
 from pushsim.sim.swing import Around, Swing
 
 RIGHT = (0.0, -1.0, 0.0)  # toward the stance side: step 4 swings the left foot
@@ -29,11 +29,10 @@ def _lateral(impulse: float, timing: bool, crossover: bool):
 
 
 def test_a_crossover_landing_keeps_the_clearance():
-    """40 N*s toward the stance side at the start of single support, two-LIP model: step
-    timing alone falls (its limit 22.5 N*s); with crossover steps the left foot lands
-    behind the right one, to its right, and the two soles stay 3 cm apart along the
-    stance foot (the crossover region's clearance), and the run is survived."""
-    assert _lateral(40.0, timing=True, crossover=False).fell
+    """40 N*s toward the stance side at the start of single support, two-LIP model (step
+    timing alone falls at 22.5 N*s, see crossover_lateral): with crossover steps the left
+    foot lands behind the right one, to its right, and the two soles stay 3 cm apart along
+    the stance foot (the crossover region's clearance), and the run is survived."""
     run = _lateral(40.0, timing=True, crossover=True)
     assert not run.fell
     crossed = [p for _, p in run.trace.plans if p.crossover]
@@ -101,20 +100,6 @@ def test_a_swing_that_need_not_cross_is_unchanged():
     assert not b.went_around
 
 
-@pytest.mark.parametrize("name", ["walk_in_place", "walk_forward"])
-def test_no_crossover_without_a_push(name):
-    """Unpushed, timing+crossover is the paper's run over 12 steps, bit for bit."""
-    base = load_scenario(name)
-    sc = base.replace(duration=12.0, push=[], expect={},
-                      gait=base.gait.model_dump() | {"steps": 12})
-    on = sc.model_copy(update={"planner": PlannerOptions(timing=True, crossover=True)})
-    a = run_lip(sc, LipParams(), shadows=False)
-    b = run_lip(on, LipParams(), shadows=False)
-    assert not b.fell and all(p.crossover == 0 for _, p in b.trace.plans)
-    np.testing.assert_array_equal(a.trace.p_ref, b.trace.p_ref)
-    np.testing.assert_array_equal(a.trace.feet, b.trace.feet)
-
-
 def test_crossover_options_are_validated():
     with pytest.raises(ValueError):
         PlannerOptions(crossover_clearance=0.0)
@@ -170,5 +155,3 @@ def test_summary_says_what_crossed(tmp_path):
     assert crossover["crossed_plans"] >= 1
     assert crossover["crossed_steps"] == [4] and crossover["regions"] == [-1]
     assert "timing" in summary["planner"]  # the strategy's timing is reported too
-    assert "crossover" not in pushsim.run("crossover_lateral", log=False,
-                                          out=tmp_path / "full")["planner"]

@@ -39,10 +39,10 @@ def test_a_forward_push_beyond_fixed_timing_shortens_the_swing():
 
 @pytest.mark.parametrize("name, push", [("walk_in_place", None), ("walk_forward", None),
                                         ("walk_in_place", 30.0)])
-def test_no_timing_change_without_a_push_the_clock_cannot_meet(name, push):
+def test_no_timing_or_crossing_without_a_push_the_clock_cannot_meet(name, push):
     """Unpushed, and with a push the fixed clock handles (30 N*s forward at the start of
-    single support, on the spot), timing on changes nothing over 12 steps: no re-time, and
-    the run is the fixed clock's, bit for bit."""
+    single support, on the spot), timing and crossover steps on change nothing over 12
+    steps: no re-time, no crossing, and the run is the fixed clock's, bit for bit."""
     base = load_scenario(name)
     sc = base.replace(duration=12.0, push=[], expect={},
                       gait=base.gait.model_dump() | {"steps": 12})
@@ -50,11 +50,11 @@ def test_no_timing_change_without_a_push_the_clock_cannot_meet(name, push):
         k = 8
         sc = sc.with_push(t=sc.gait.step_start(k) + sc.gait.double_support_time,
                           impulse=push, duration=0.05)
-    on = sc.model_copy(update={"planner": PlannerOptions(timing=True)})
+    on = sc.model_copy(update={"planner": PlannerOptions(timing=True, crossover=True)})
     a = run_lip(sc, LipParams(), shadows=False)
     b = run_lip(on, LipParams(), shadows=False)
     assert not b.fell and b.timing.retimes == ()
-    assert all(p.timing is None for _, p in b.trace.plans)
+    assert all(p.timing is None and p.crossover == 0 for _, p in b.trace.plans)
     np.testing.assert_array_equal(a.trace.p_ref, b.trace.p_ref)
     np.testing.assert_array_equal(a.trace.xi_des, b.trace.xi_des)
 
