@@ -14,6 +14,55 @@ from typing import NamedTuple
 import numpy as np
 
 
+class Warp(NamedTuple):
+    """A swing's phase after a re-time at ``t_r``: a cubic from (s_r, slope m0) to (1, m1) at t1.
+
+    ``s`` in [0, 1] drives the swing's height and marks the fractions at which its
+    horizontal motion starts and ends (``pushsim.sim.swing.Swing.retime``). Made by
+    :func:`warp`, the cubic is monotone (Fritsch-Carlson), so the phase never goes back.
+    """
+
+    t_r: float
+    s_r: float
+    m0: float
+    m1: float
+    t1: float
+
+    def phase(self, t: float) -> tuple[float, float]:
+        """The phase at t (t >= t_r) and its rate [1/s]."""
+        h = self.t1 - self.t_r
+        if t >= self.t1:
+            return 1.0, self.m1
+        u = max(t - self.t_r, 0.0) / h  # cubic Hermite from (s_r, m0) to (1, m1)
+        h00, h10, h01, h11 = (2 * u**3 - 3 * u**2 + 1, u**3 - 2 * u**2 + u,
+                              -2 * u**3 + 3 * u**2, u**3 - u**2)
+        d00, d10, d01, d11 = (6 * u**2 - 6 * u, 3 * u**2 - 4 * u + 1, -6 * u**2 + 6 * u,
+                              3 * u**2 - 2 * u)
+        s = h00 * self.s_r + h10 * h * self.m0 + h01 + h11 * h * self.m1
+        rate = (d00 * self.s_r + d01) / h + d10 * self.m0 + d11 * self.m1
+        return min(max(s, 0.0), 1.0), rate
+
+    def time_of(self, s: float) -> float:
+        """When the phase reaches s [s] (bisection; t_r if it is there already)."""
+        lo, hi = self.t_r, self.t1
+        if self.s_r >= s:
+            return lo
+        for _ in range(40):
+            mid = 0.5 * (lo + hi)
+            lo, hi = (mid, hi) if self.phase(mid)[0] < s else (lo, mid)
+        return hi
+
+
+def warp(t: float, s: float, rate: float, t1: float) -> Warp:
+    """The phase of a swing at phase s, going at ``rate``, re-timed at t to end at t1 > t.
+
+    The end slope is the mean slope left; the start slope is the rate it has, clamped to 3x
+    the mean (Fritsch-Carlson: the cubic stays monotone).
+    """
+    mean = (1.0 - s) / (t1 - t)
+    return Warp(t, s, min(rate, 3.0 * mean), mean, t1)
+
+
 class SwingLimits(NamedTuple):
     """What the leg can do with its foot, from the robot model (a test recomputes them).
 

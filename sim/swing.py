@@ -33,9 +33,11 @@ import numpy as np
 
 from pushsim.planner.reach import (  # noqa: F401  (re-exported: the swing's reach)
     SwingLimits,
+    Warp,
     _quintic,
     quintic_demand,
     reachable_box,
+    warp,
 )
 
 
@@ -91,8 +93,7 @@ class Swing:
         self.v = np.zeros(3)
         self.a = np.zeros(3)
         self.t0, self.t1, self.params = t0, t1, params
-        # after a retime: (t_r, s_r, rate_r, rate_1), the cubic s(t) on [t_r, t1]
-        self._warp: tuple[float, float, float, float] | None = None
+        self._warp: Warp | None = None  # after a retime: the phase's cubic on [t_r, t1]
         self._window = (0.0, 0.0)
 
     def phase(self, t: float) -> tuple[float, float]:
@@ -100,36 +101,22 @@ class Swing:
         if self._warp is None:
             T = self.t1 - self.t0
             return min(max((t - self.t0) / T, 0.0), 1.0), 1.0 / T
-        t_r, s_r, m0, m1 = self._warp
-        h = self.t1 - t_r
-        if t >= self.t1:
-            return 1.0, m1
-        u = max(t - t_r, 0.0) / h  # cubic Hermite from (s_r, m0) to (1, m1)
-        h00, h10, h01, h11 = (2 * u**3 - 3 * u**2 + 1, u**3 - 2 * u**2 + u,
-                              -2 * u**3 + 3 * u**2, u**3 - u**2)
-        d00, d10, d01, d11 = (6 * u**2 - 6 * u, 3 * u**2 - 4 * u + 1, -6 * u**2 + 6 * u,
-                              3 * u**2 - 2 * u)
-        s = h00 * s_r + h10 * h * m0 + h01 + h11 * h * m1
-        rate = (d00 * s_r + d01) / h + d10 * m0 + d11 * m1
-        return min(max(s, 0.0), 1.0), rate
+        return self._warp.phase(t)
 
     def retime(self, t: float, t1: float) -> None:
         """From t on, touch down at ``t1`` instead (t < t1).
 
         The phase goes on from its value and rate at t, along a monotone cubic, to 1 at t1
-        (the foot's height and vertical speed stay continuous); the horizontal motion
-        re-plans over the new time left.
+        (the foot's height and vertical speed stay continuous; :func:`pushsim.planner.reach.warp`);
+        the horizontal motion re-plans over the new time left.
 
         Raises:
             ValueError: ``t1`` not after ``t``.
         """
         if not t1 > t:
             raise ValueError(f"a swing re-timed at {t} s must land after it, got {t1} s")
-        s_r, m0 = self.phase(t)
-        mean = (1.0 - s_r) / (t1 - t)
-        # Fritsch-Carlson: end slopes within 3x the mean slope keep the cubic monotone
-        m0 = min(m0, 3.0 * mean)
-        self._warp = (t, s_r, m0, mean)
+        s_r, rate = self.phase(t)
+        self._warp = warp(t, s_r, rate, t1)
         self.t1 = t1
         self._window = (self._time_of(self.params.move_start),
                         self._time_of(self.params.move_end))
@@ -145,14 +132,11 @@ class Swing:
         return self._window  # re-timed: the same fractions of the phase s (retime)
 
     def _time_of(self, s: float) -> float:
-        """The time the phase reaches s (bisection on the monotone cubic)."""
-        lo, hi = self._warp[0], self.t1
-        if self.phase(lo)[0] >= s:
-            return self.t0 + s * (lo - self.t0) / max(self.phase(lo)[0], 1e-12)
-        for _ in range(40):
-            mid = 0.5 * (lo + hi)
-            lo, hi = (mid, hi) if self.phase(mid)[0] < s else (lo, mid)
-        return hi
+        """The time the phase reaches s (before the re-time: on the clock it had)."""
+        w = self._warp
+        if w.s_r >= s:
+            return self.t0 + s * (w.t_r - self.t0) / max(w.s_r, 1e-12)
+        return w.time_of(s)
 
     def step(self, t: float, target: np.ndarray, dt: float) -> tuple[np.ndarray, float]:
         """Advance to t + dt toward ``target`` (x, y, yaw); returns (x, y, yaw) and height."""
