@@ -17,8 +17,7 @@ import numpy as np
 class Warp(NamedTuple):
     """A swing's phase after a re-time at ``t_r``: a cubic from (s_r, slope m0) to (1, m1) at t1.
 
-    ``s`` in [0, 1] drives the swing's height and marks the fractions at which its
-    horizontal motion starts and ends (``pushsim.sim.swing.Swing.retime``). Made by
+    ``s`` in [0, 1] drives the swing's height (``pushsim.sim.swing.Swing.retime``). Made by
     :func:`warp`, the cubic is monotone (Fritsch-Carlson), so the phase never goes back.
     """
 
@@ -41,16 +40,6 @@ class Warp(NamedTuple):
         s = h00 * self.s_r + h10 * h * self.m0 + h01 + h11 * h * self.m1
         rate = (d00 * self.s_r + d01) / h + d10 * self.m0 + d11 * self.m1
         return min(max(s, 0.0), 1.0), rate
-
-    def time_of(self, s: float) -> float:
-        """When the phase reaches s [s] (bisection; t_r if it is there already)."""
-        lo, hi = self.t_r, self.t1
-        if self.s_r >= s:
-            return lo
-        for _ in range(40):
-            mid = 0.5 * (lo + hi)
-            lo, hi = (mid, hi) if self.phase(mid)[0] < s else (lo, mid)
-        return hi
 
 
 def warp(t: float, s: float, rate: float, t1: float) -> Warp:

@@ -9,9 +9,10 @@ before moving and stays above the ground until ``land``; height follows
 ``h sin²(pi s)`` over the swing — zero vertical velocity at lift-off and touch-down.
 
 A swing can be re-timed while in the air (:meth:`Swing.retime`, for a re-timed gait
-clock): the horizontal quintic simply has another time left, and the swing's phase ``s``
-(which drives the height) goes on from where it is, at the rate it has, to 1 at the new
-touch-down along a monotone cubic, so the foot's position and velocity do not jump.
+clock): the horizontal quintic simply has another time left (its motion ends at
+``move_end`` of the new swing time), and the swing's phase ``s`` (which drives the height)
+goes on from where it is, at the rate it has, to 1 at the new touch-down along a monotone
+cubic, so the foot's position and velocity do not jump.
 
 Around the stance foot (crossover steps, issue #13): a swing given ``around`` (the
 stance foot and the keep-out box about it) whose foot must get to the other side of
@@ -94,7 +95,7 @@ class Swing:
         self.a = np.zeros(3)
         self.t0, self.t1, self.params = t0, t1, params
         self._warp: Warp | None = None  # after a retime: the phase's cubic on [t_r, t1]
-        self._window = (0.0, 0.0)
+        self._start = 0.0  # after a retime: when the horizontal motion starts [s]
 
     def phase(self, t: float) -> tuple[float, float]:
         """The swing's phase s in [0, 1] at t and its rate ds/dt [1/s]."""
@@ -107,8 +108,11 @@ class Swing:
         """From t on, touch down at ``t1`` instead (t < t1).
 
         The phase goes on from its value and rate at t, along a monotone cubic, to 1 at t1
-        (the foot's height and vertical speed stay continuous; :func:`pushsim.planner.reach.warp`);
-        the horizontal motion re-plans over the new time left.
+        (the foot's height and vertical speed stay continuous;
+        :func:`pushsim.planner.reach.warp`). The horizontal motion ends at the same
+        fraction of the new swing time as before (``move_end``, from the swing's start),
+        so a longer swing has longer to reach its landing, and re-plans over the time left
+        (a motion under way goes on).
 
         Raises:
             ValueError: ``t1`` not after ``t``.
@@ -116,34 +120,30 @@ class Swing:
         if not t1 > t:
             raise ValueError(f"a swing re-timed at {t} s must land after it, got {t1} s")
         s_r, rate = self.phase(t)
+        start = self.move_window()[0]
         self._warp = warp(t, s_r, rate, t1)
         self.t1 = t1
-        self._window = (self._time_of(self.params.move_start),
-                        self._time_of(self.params.move_end))
+        if t < start:  # not moving yet: it starts at its fraction of the new swing time
+            start = self._time_at(self.params.move_start)
+        self._start = start
 
-    def _move_window(self) -> tuple[float, float]:
+    def move_window(self) -> tuple[float, float]:
         """When the horizontal motion starts and ends [s] (by cross_end once gone around)."""
-        end = self.params.cross_end if self.went_around else self.params.move_end
+        end = self._time_at(self.params.cross_end if self.went_around else self.params.move_end)
         if self._warp is None:
-            T = self.t1 - self.t0
-            return self.t0 + self.params.move_start * T, self.t0 + end * T
-        if self.went_around:
-            return self._window[0], self._time_of(end)
-        return self._window  # re-timed: the same fractions of the phase s (retime)
+            return self._time_at(self.params.move_start), end
+        return self._start, end
 
-    def _time_of(self, s: float) -> float:
-        """The time the phase reaches s (before the re-time: on the clock it had)."""
-        w = self._warp
-        if w.s_r >= s:
-            return self.t0 + s * (w.t_r - self.t0) / max(w.s_r, 1e-12)
-        return w.time_of(s)
+    def _time_at(self, fraction: float) -> float:
+        """``fraction`` of the swing (as it is timed now) from its start [s]."""
+        return self.t0 + fraction * (self.t1 - self.t0)
 
     def step(self, t: float, target: np.ndarray, dt: float) -> tuple[np.ndarray, float]:
         """Advance to t + dt toward ``target`` (x, y, yaw); returns (x, y, yaw) and height."""
         target = np.asarray(target, float)
         self.crossing = self.around is not None and self._must_cross(target)
         self.went_around = self.went_around or self.crossing
-        move0, move1 = self._move_window()
+        move0, move1 = self.move_window()
         if t + dt > move0 and self.crossing:
             self._step_around(t, target, dt, move1)
         elif t + dt > move0:
@@ -199,15 +199,9 @@ class Swing:
         self.v = np.concatenate([back @ out[1], vyaw])
         self.a = np.concatenate([back @ out[2], ayaw])
 
-    def _time_at(self, fraction: float) -> float:
-        """When the swing reaches ``fraction`` of itself [s] (of the phase s once re-timed)."""
-        if self._warp is None:
-            return self.t0 + fraction * (self.t1 - self.t0)
-        return self._time_of(fraction)
-
     def remaining(self, t: float) -> float:
         """Time [s] the horizontal motion still has from t (all of it before it starts)."""
-        move0, move1 = self._move_window()
+        move0, move1 = self.move_window()
         return max(move1 - max(t, move0), 0.0)
 
     def reachable(self, t: float, target: np.ndarray,
