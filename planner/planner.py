@@ -49,7 +49,7 @@ from pushsim.planner.qp import (
     structure_key,
     unpack,
 )
-from pushsim.planner.reach import SwingLimits, reachable_box
+from pushsim.planner.reach import SwingLimits, motion_end, reachable_box, warp
 from pushsim.planner.solvers import Backend, Solution, make_backend
 from pushsim.planner.support import Foot, HalfPlanes, Sole, region
 
@@ -113,9 +113,11 @@ class Request(NamedTuple):
             the clock the planner has.
         swing_state: The foot in the air: its (x, y) position, velocity and acceleration
             (2,) each, the swing's start time [s], the fractions of the swing at which its
-            horizontal motion starts and ends, and when that motion started [s] (None: not
-            yet); the planner bounds the landing with it for a re-timed step
-            (:func:`pushsim.planner.reach.reachable_box`). None: no foot in the air.
+            horizontal motion starts and ends, when that motion started [s] (None: not
+            yet), and the swing's phase now and its rate [1/s]; the planner bounds the
+            landing with it for a re-timed step as the swing would then move
+            (:func:`pushsim.planner.reach.motion_end`,
+            :func:`~pushsim.planner.reach.reachable_box`). None: no foot in the air.
         crossed: (step, region) of the plan in force's changeable landing when it
             crosses the stance foot (region +1 / -1: in front of / behind it,
             :class:`pushsim.planner.qp.Landing`); a re-plan whose changeable landing is
@@ -578,13 +580,12 @@ class Planner:
         """The landing box of the foot in the air if it were to land on clock ``tm``."""
         if req.swing_state is None:
             return req.swing_box
-        p, v, a, t0, move_start, move_end, started = req.swing_state
+        p, v, a, t0, move_start, move_end, started, phase, rate = req.swing_state
         # the swing re-timed to land at the candidate's touch-down, as the walker's swing
-        # would be (pushsim.sim.swing.Swing.retime): its motion ends at move_end of the new
-        # swing time; one under way goes on
-        T = tm.phase_at(req.t).t1 - t0
-        m0 = started if started is not None else t0 + move_start * T
-        m1 = t0 + move_end * T
+        # would be (pushsim.sim.swing.Swing.retime); a motion under way goes on
+        t1 = tm.phase_at(req.t).t1
+        m0 = started if started is not None else t0 + move_start * (t1 - t0)
+        m1 = motion_end(t0, t1, move_end, warp(req.t, phase, rate, t1))
         return reachable_box(p, v, a, max(m1 - max(req.t, m0), 0.0), self.options.swing_limits)
 
     def _solve(self, prob: Problem, key: tuple, relax: float | None, static_key: tuple):

@@ -41,6 +41,28 @@ class Warp(NamedTuple):
         rate = (d00 * self.s_r + d01) / h + d10 * self.m0 + d11 * self.m1
         return min(max(s, 0.0), 1.0), rate
 
+    def time_of(self, s: float) -> float:
+        """When the phase reaches s [s] (bisection; t_r if it is there already)."""
+        lo, hi = self.t_r, self.t1
+        if self.s_r >= s:
+            return lo
+        for _ in range(40):
+            mid = 0.5 * (lo + hi)
+            lo, hi = (mid, hi) if self.phase(mid)[0] < s else (lo, mid)
+        return hi
+
+
+def motion_end(t0: float, t1: float, fraction: float, w: Warp | None) -> float:
+    """When a swing from t0 to t1 ends its horizontal motion, at ``fraction`` of it [s].
+
+    Re-timed (``w``), the later of that fraction of the new swing time and of the phase:
+    a swing lengthened late keeps moving into its longer time (the phase, already near its
+    end, would stop it soon), one shortened early keeps the phase's later end (a phase that
+    starts slow reaches the fraction nearer the touch-down).
+    """
+    linear = t0 + fraction * (t1 - t0)
+    return linear if w is None else max(linear, w.time_of(fraction))
+
 
 def warp(t: float, s: float, rate: float, t1: float) -> Warp:
     """The phase of a swing at phase s, going at ``rate``, re-timed at t to end at t1 > t.

@@ -36,6 +36,7 @@ from pushsim.planner.reach import (  # noqa: F401  (re-exported: the swing's rea
     SwingLimits,
     Warp,
     _quintic,
+    motion_end,
     quintic_demand,
     reachable_box,
     warp,
@@ -109,10 +110,10 @@ class Swing:
 
         The phase goes on from its value and rate at t, along a monotone cubic, to 1 at t1
         (the foot's height and vertical speed stay continuous;
-        :func:`pushsim.planner.reach.warp`). The horizontal motion ends at the same
-        fraction of the new swing time as before (``move_end``, from the swing's start),
-        so a longer swing has longer to reach its landing, and re-plans over the time left
-        (a motion under way goes on).
+        :func:`pushsim.planner.reach.warp`). The horizontal motion ends at ``move_end``
+        of the new swing time or of the phase, whichever is later
+        (:func:`pushsim.planner.reach.motion_end`), so a longer swing has longer to reach
+        its landing, and re-plans over the time left (a motion under way goes on).
 
         Raises:
             ValueError: ``t1`` not after ``t``.
@@ -129,10 +130,14 @@ class Swing:
 
     def move_window(self) -> tuple[float, float]:
         """When the horizontal motion starts and ends [s] (by cross_end once gone around)."""
-        end = self._time_at(self.params.cross_end if self.went_around else self.params.move_end)
+        end = motion_end(self.t0, self.t1, self.end_fraction(), self._warp)
         if self._warp is None:
             return self._time_at(self.params.move_start), end
         return self._start, end
+
+    def end_fraction(self) -> float:
+        """The fraction of the swing by which its horizontal motion ends."""
+        return self.params.cross_end if self.went_around else self.params.move_end
 
     def _time_at(self, fraction: float) -> float:
         """``fraction`` of the swing (as it is timed now) from its start [s]."""

@@ -151,10 +151,10 @@ class Walker:
         state = None
         if goal is not None and self.options.timing:
             sw = self.swing
-            end = sw.params.cross_end if sw.went_around else sw.params.move_end
             start = sw.move_window()[0]
             state = (sw.p[:2].copy(), sw.v[:2].copy(), sw.a[:2].copy(), sw.t0,
-                     sw.params.move_start, end, start if t >= start else None)
+                     sw.params.move_start, sw.end_fraction(), start if t >= start else None,
+                     *sw.phase(t))
         crossed = (plan.changed_step, plan.crossover) if plan is not None and \
             plan.crossover and plan.changed_step is not None else None
         return Request(t, self.des.dcm(self.omega) + self.dcm_offset, p0, self.feet[LEFT],
