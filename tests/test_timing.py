@@ -104,7 +104,7 @@ def test_the_robot_retimed_is_deterministic_in_lockstep():
 
 def test_only_step_timing_survives_timing_forward(tmp_path):
     """scenarios/timing_forward.toml: 52 N*s forward at the start of single support, between
-    the robot's full (47.8) and timing (57.5) capabilities: `pushsim ablate` finds every
+    the robot's full (47.8) and timing (57.2) capabilities: `pushsim ablate` finds every
     strategy of the paper falling and full plus step timing surviving, with crossover steps
     too ([expect.ablation])."""
     import json
