@@ -356,8 +356,8 @@ class Scenario(_Frozen):
         Raises:
             ScenarioError: The result is not a valid scenario.
         """
-        data = self.model_dump()
-        data.update({k: v.model_dump() if isinstance(v, BaseModel) else v
+        data = self.model_dump(by_alias=True)
+        data.update({k: v.model_dump(by_alias=True) if isinstance(v, BaseModel) else v
                      for k, v in fields.items()})
         return parse_scenario(data, f"{self.name} (replace)")
 
@@ -372,7 +372,7 @@ class Scenario(_Frozen):
         Raises:
             ScenarioError: An invalid push, or a push the scenario's expectations miss.
         """
-        data = self.model_dump()
+        data = self.model_dump(by_alias=True)
         data["push"] = [*data["push"], push]
         source = f"{self.name} (with_push)"
         responses = data["expect"]["responses"]
@@ -516,5 +516,5 @@ def check_scenario(scenario: Scenario, source: str = "scenario") -> Scenario:
     Raises:
         ScenarioError: One message per problem, each naming ``source`` and the field.
     """
-    return parse_scenario(scenario.model_dump(mode="python", exclude_unset=False), source,
-                          _robot_bodies())
+    data = scenario.model_dump(mode="python", exclude_unset=False, by_alias=True)
+    return parse_scenario(data, source, _robot_bodies())

@@ -28,11 +28,17 @@ def _lateral(impulse: float, timing: bool, crossover: bool):
                    shadows=False)
 
 
-def test_a_crossover_landing_keeps_the_clearance():
+def test_a_crossover_landing_keeps_the_clearance_and_the_summary_says_so():
     """40 N*s toward the stance side at the start of single support, two-LIP model (step
     timing alone falls at 22.5 N*s, see crossover_lateral): with crossover steps the left
     foot lands behind the right one, to its right, and the two soles stay 3 cm apart along
-    the stance foot (the crossover region's clearance), and the run is survived."""
+    the stance foot (the crossover region's clearance), and the run is survived.
+    summary.json's planner.crossover (with crossover on, here by the strategy) says which
+    steps crossed, and planner.timing is there too."""
+    from pushsim.sim.outputs.summary import build_summary
+
+    base, t_push = base_scenario(RIGHT)
+    sc = base.model_copy(update={"push": (make_push(t_push, 40.0, RIGHT),)})
     run = _lateral(40.0, timing=True, crossover=True)
     assert not run.fell
     crossed = [p for _, p in run.trace.plans if p.crossover]
@@ -47,6 +53,11 @@ def test_a_crossover_landing_keeps_the_clearance():
     gap = (right[0] - back) - (left[0] + front)  # right heel to left toe, along the feet
     assert gap >= opts.crossover_clearance - 1e-6
     assert right[1] - left[1] <= opts.max_crossing + 1e-6
+    planner = build_summary(sc, "lip", run, 1.0, "timing+crossover")["planner"]
+    assert planner["crossover"] == {"crossed_plans": len(crossed), "crossed_steps": [4],
+                                    "regions": [-1]}
+    assert "timing" in planner
+    assert "crossover" not in build_summary(sc, "lip", run, 1.0, "timing")["planner"]
 
 
 def test_crossover_region_rows():
@@ -125,10 +136,10 @@ def test_only_crossover_survives_crossover_lateral(tmp_path):
         "timing+crossover": True}
 
 
-def test_the_robot_crossing_is_deterministic_in_lockstep():
-    """The whole-body robot crossing its steps (16 N*s toward the stance side at the start of
-    single support, timing+crossover): two lockstep runs are the same, bit for bit, the
-    crossing plans, the re-timed clock and the legs' motion included."""
+def test_the_robot_crossing_and_retiming_is_deterministic_in_lockstep():
+    """The whole-body robot re-timing and crossing its steps (16 N*s toward the stance side
+    at the start of single support, timing+crossover): two lockstep runs are the same, bit
+    for bit, the re-timed clock, the crossing plans and the legs' motion included."""
     from pushsim.sim.wholebody import run_mujoco
 
     base, t_push = base_scenario(RIGHT, after=0.8)
@@ -136,22 +147,8 @@ def test_the_robot_crossing_is_deterministic_in_lockstep():
                                  "push": (make_push(t_push, 16.0, RIGHT),)})
     a, b = run_mujoco(sc, shadows=False), run_mujoco(sc, shadows=False)
     assert any(p.crossover for _, p in a.trace.plans)
-    assert a.timing == b.timing
+    assert a.timing.retimes and a.timing == b.timing
     assert [p.crossover for _, p in a.trace.plans] == [p.crossover for _, p in b.trace.plans]
     for name in ("p_ref", "p_mod", "xi_act", "feet"):
         np.testing.assert_array_equal(getattr(a.trace, name), getattr(b.trace, name))
     np.testing.assert_array_equal(a.wholebody.com, b.wholebody.com)
-
-
-def test_summary_says_what_crossed(tmp_path):
-    """summary.json's planner.crossover (only with crossover on, here by the strategy): how
-    many plans crossed, for which steps, in which region."""
-    import pushsim
-
-    summary = pushsim.run("crossover_lateral", strategy="timing+crossover", log=False,
-                          out=tmp_path / "out")
-    assert not summary["fell"]
-    crossover = summary["planner"]["crossover"]
-    assert crossover["crossed_plans"] >= 1
-    assert crossover["crossed_steps"] == [4] and crossover["regions"] == [-1]
-    assert "timing" in summary["planner"]  # the strategy's timing is reported too

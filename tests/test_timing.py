@@ -87,37 +87,24 @@ def test_summary_says_what_was_retimed(tmp_path):
         summary["planner"]
 
 
-def test_the_robot_retimed_is_deterministic_in_lockstep():
-    """The whole-body robot re-timing its steps (50 N*s forward at the start of single
-    support, beyond the fixed clock's 47.8): two lockstep runs are the same, bit for bit."""
-    from pushsim.sim.wholebody import run_mujoco
-
-    base, t_push = base_scenario(after=1.5)
-    sc = base.model_copy(update={"planner": PlannerOptions(timing=True),
-                                 "push": (make_push(t_push, 50.0),)})
-    a, b = run_mujoco(sc, shadows=False), run_mujoco(sc, shadows=False)
-    assert a.timing.retimes and a.timing == b.timing
-    for name in ("p_ref", "p_mod", "xi_act", "feet"):
-        np.testing.assert_array_equal(getattr(a.trace, name), getattr(b.trace, name))
-    np.testing.assert_array_equal(a.wholebody.com, b.wholebody.com)
-
 
 def test_only_step_timing_survives_timing_forward(tmp_path):
     """scenarios/timing_forward.toml: 52 N*s forward at the start of single support, between
-    the robot's full (47.8) and timing (57.2) capabilities: `pushsim ablate` finds every
-    strategy of the paper falling and full plus step timing surviving, with crossover steps
-    too ([expect.ablation])."""
+    the robot's full (47.8) and timing (57.2) capabilities: `pushsim ablate` finds the
+    paper's full optimization falling and full plus step timing surviving, with crossover
+    steps too ([expect.ablation])."""
     import json
 
     from pushsim.sim.cli import main
     from pushsim.sim.resources import builtin_scenarios
 
     path = builtin_scenarios()["timing_forward"]
-    assert main(["ablate", str(path), "--out", str(tmp_path), "--jobs", "2"]) == 0
+    # the stabilizer and ZMP re-planning, weaker than full (test_ablate), are left out (CI time)
+    assert main(["ablate", str(path), "--out", str(tmp_path), "--jobs", "2",
+                 "--strategies", "full,timing,timing+crossover"]) == 0
     runs = json.loads((tmp_path / "ablation.json").read_text())["runs"]
     assert {r["strategy"]: r["survived"] for r in runs} == {
-        "stabilizer": False, "zmp": False, "full": False, "timing": True,
-        "timing+crossover": True}
+        "full": False, "timing": True, "timing+crossover": True}
 
 
 def test_a_map_probe_with_timing_agrees_with_the_full_run():
