@@ -90,6 +90,15 @@ class Options(NamedTuple):
     max_crossing: float = 0.12  # [m] farthest past the stance ankle a crossed foot lands
     crossover_regions: tuple[int, ...] = (-1,)  # behind only: see planner/README.md
 
+    def keep_out(self) -> tuple[float, float]:
+        """The keep-out box of a crossing foot's ankle: half-lengths [m] along and across.
+
+        About the stance ankle, in its frame: both soles' lengths, both half-widths, plus
+        ``crossover_clearance`` (the crossover region's ``clear_x`` is the first).
+        """
+        sole, gap = self.sole, self.crossover_clearance
+        return sole.back + sole.front + gap, 2.0 * sole.half_width + gap
+
 
 # single-support lengths a re-timed step may take [s] (inside the bounds in Options)
 SWING_CANDIDATES = (0.3, 0.35, 0.4, 0.45, 0.5, 0.6, 0.75, 1.0)
@@ -323,8 +332,7 @@ class Planner:
                 if phase.step == j:
                     landing = Landing(foot.xy, stance.xy, stance.yaw, float(side),
                                       op.max_reach, op.min_lateral, self._region,
-                                      op.sole.back + op.sole.front + op.crossover_clearance,
-                                      op.max_crossing)
+                                      op.keep_out()[0], op.max_crossing)
                 feet[side] = foot
                 coef[side] = 1.0 if phase.step == j else coef[-side]
             if phase.t1 == math.inf:
@@ -441,18 +449,17 @@ class Planner:
         sol, mats = self._solve(prob, key, None, built.static_key)
         retimed, tried, region = None, 0, in_force
         relaxed = None
+        clocks = self._timing_candidates(req) if op.timing and not sol.found else []
         if not sol.found and op.timing:  # 1. re-timed clocks, in the step region in force
-            found, tried = self._search(req, [(tm, in_force) for tm in
-                                              self._timing_candidates(req)])
+            found, tried = self._search(req, [(tm, in_force) for tm in clocks])
             if found is not None:
                 retimed, region, built, sol, mats = found
                 prob, key = built.problem, structure_key(built.problem)
         if not sol.found and op.crossover and built.changeable is not None:
             # 2. other step regions, if the region in force is what stops the landing
             relaxed = self._solve(prob, key, RELAX_RHO, built.static_key)
-            others = self._regions(req, built, relaxed)[1:]
-            clocks = [None, *self._timing_candidates(req)] if op.timing else [None]
-            found, n = self._search(req, [(tm, r) for tm in clocks for r in others])
+            others = self._regions(in_force, req, built, relaxed)[1:]
+            found, n = self._search(req, [(tm, r) for tm in [None, *clocks] for r in others])
             tried += n
             if found is not None:
                 retimed, region, built, sol, mats = found
@@ -516,7 +523,7 @@ class Planner:
         step, region = req.crossed
         return region if self._changeable(self.timing.phase_at(req.t), req.t) == step else 0
 
-    def _regions(self, req: Request, built: _Built, relaxed) -> list[int]:
+    def _regions(self, first: int, req: Request, built: _Built, relaxed) -> list[int]:
         """Step regions to try for the changeable landing, the one in force first.
 
         From the paper's region, a crossover is tried only when the push is toward the
@@ -525,8 +532,8 @@ class Planner:
         toward its outside (CROSS_DCM), and the relaxed QP's landing is within 1 mm of
         ``min_lateral`` from the stance foot. A foot in the air that crosses keeps its
         region; the step after a crossover uncrosses the feet (the paper's region only).
+        ``first``: the region in force (:meth:`_region_in_force`).
         """
-        first = self._region_in_force(req)
         if not self.options.crossover or built.changeable is None:
             return [first]
         if first:
@@ -544,14 +551,17 @@ class Planner:
         if not sol.found or land is None:
             return False
         c, s = math.cos(land.stance_yaw), math.sin(land.stance_yaw)
-        start = (req.left if land.side > 0 else req.right).xy - land.stance
-        if land.side * (-s * start[0] + c * start[1]) < 0.0:
+
+        def across(point: np.ndarray) -> float:  # from the stance ankle, toward the landing side
+            rel = np.asarray(point, float) - land.stance
+            return land.side * (-s * rel[0] + c * rel[1])
+
+        if across((req.left if land.side > 0 else req.right).xy) < 0.0:
             return False  # the feet are crossed: this step uncrosses them
-        dcm = np.asarray(req.xi, float) + built.problem.xi_p_virt - land.stance
-        if land.side * (-s * dcm[0] + c * dcm[1]) > CROSS_DCM:
+        if across(np.asarray(req.xi, float) + built.problem.xi_p_virt) > CROSS_DCM:
             return False  # the DCM is not past the stance ankle
-        rel = land.nominal + unpack(sol.z, built.problem, mats)[1] - land.stance
-        return land.side * (-s * rel[0] + c * rel[1]) <= land.min_lateral + 1e-3
+        landing = land.nominal + unpack(sol.z, built.problem, mats)[1]
+        return across(landing) <= land.min_lateral + 1e-3
 
     def _search(self, req: Request, order: list):
         """The first (clock, region) of ``order`` whose strict QP has a solution.

@@ -35,7 +35,6 @@ import numpy as np
 from pushsim.sim.model import HOME_KEY, load_model
 
 DT_IK = 0.002  # [s] 500 Hz
-LEG_GEOMS = ("thigh_geom", "shank_geom", "sole")  # each leg's collision geoms
 LEG_GAP = 0.02  # [m] least distance the reference keeps between the legs (knees_apart)
 LEG_DETECT = 0.08  # [m] distance within which the legs' distance is bounded
 MAX_JOINT_SPEED = 8.0  # [rad/s] joint velocity limit of the reference (drives of this class)
@@ -80,15 +79,18 @@ class WholeBodyIK:
     def _legs_apart(self) -> mink.CollisionAvoidanceLimit:
         """The limit keeping the left leg's collision geoms LEG_GAP from the right's.
 
+        The geoms are those of the model's explicit left-right contact pairs (0.4.0).
+
         The model's collision geoms meet the floor only (contype 1, conaffinity 0; the legs'
         contacts are explicit pairs), which mink's pair filter reads as "never collide":
         in this IK's own model (it has no floor and is never simulated) the legs' geoms
         are given conaffinity 1.
         """
-        names = {side: [f"{side}_{g}" for g in LEG_GEOMS] for side in ("left", "right")}
-        for g in names["left"] + names["right"]:
-            self.model.geom(g).conaffinity = 1
-        return mink.CollisionAvoidanceLimit(self.model, [(names["left"], names["right"])],
+        m = self.model  # the legs' geoms: those of the model's explicit contact pairs
+        left = sorted({int(g) for g in m.pair_geom1})
+        right = sorted({int(g) for g in m.pair_geom2})
+        m.geom_conaffinity[left + right] = 1
+        return mink.CollisionAvoidanceLimit(m, [(left, right)],
                                             minimum_distance_from_collisions=LEG_GAP,
                                             collision_detection_distance=LEG_DETECT)
 

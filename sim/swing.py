@@ -97,6 +97,7 @@ class Swing:
         self.t0, self.t1, self.params = t0, t1, params
         self._warp: Warp | None = None  # after a retime: the phase's cubic on [t_r, t1]
         self._start = 0.0  # after a retime: when the horizontal motion starts [s]
+        self._ends: dict[float, float] = {}  # after a retime: motion_end per fraction
 
     def phase(self, t: float) -> tuple[float, float]:
         """The swing's phase s in [0, 1] at t and its rate ds/dt [1/s]."""
@@ -124,16 +125,19 @@ class Swing:
         start = self.move_window()[0]
         self._warp = warp(t, s_r, rate, t1)
         self.t1 = t1
+        self._ends = {}
         if t < start:  # not moving yet: it starts at its fraction of the new swing time
             start = self._time_at(self.params.move_start)
         self._start = start
 
     def move_window(self) -> tuple[float, float]:
         """When the horizontal motion starts and ends [s] (by cross_end once gone around)."""
-        end = motion_end(self.t0, self.t1, self.end_fraction(), self._warp)
+        fraction = self.end_fraction()
         if self._warp is None:
-            return self._time_at(self.params.move_start), end
-        return self._start, end
+            return self._time_at(self.params.move_start), self._time_at(fraction)
+        if fraction not in self._ends:  # the phase's bisection, once per re-time
+            self._ends[fraction] = motion_end(self.t0, self.t1, fraction, self._warp)
+        return self._start, self._ends[fraction]
 
     def end_fraction(self) -> float:
         """The fraction of the swing by which its horizontal motion ends."""

@@ -32,7 +32,8 @@ HALF_WIDTH = 0.09  # [m] feet at y = +-0.09 when standing
 class Replan(NamedTuple):
     """One re-plan's record: when, status, QP and cycle time [ms], iterations.
 
-    ``candidates``: re-timed clocks the planner tried for it (step timing; 0 without).
+    ``candidates``: re-timed clocks and step regions the planner tried for it (step
+    timing, crossover steps; 0 without).
     """
 
     t: float
@@ -179,14 +180,9 @@ class Walker:
         if ph.kind not in ("ds", "ss") or ph.stance == 0:
             raise ValueError(f"no step to re-time at {t} s ({ph.kind})")
         timing = self.timing.retimed(ph.step, single_support, next_double_support)
-        now = timing.phase_at(t)
-        if (now.kind, now.step) != (ph.kind, ph.step):
+        if not self._adopt(timing, t):
             raise ValueError(f"re-timing step {ph.step} at {t} s would end its {ph.kind} "
                              f"before then")
-        self.timing, self.phase = timing, now
-        if now.kind == "ss" and self.swing is not None and self.swing_step == now.step:
-            self.swing.retime(t, now.t1)
-        self.planner.adopt(timing)
 
     def _replan(self, t: float) -> None:
         self._next_replan = t + REPLAN_PERIOD
@@ -199,7 +195,7 @@ class Walker:
                 raise RuntimeError("the planner gave no first plan")
             return
         if new.timing is not None and new.timing != self.timing and \
-                not self._adopt(new.timing):
+                not self._adopt(new.timing, self._t):
             # re-timed for a phase that has passed meanwhile: the plan in force stays,
             # and the re-plan is counted as "late" (summary.json, planner.timing)
             self.replans.append(Replan(new.t0, "late", new.solve_ms, new.cycle_ms,
@@ -211,28 +207,25 @@ class Walker:
             self.plan = new
             self.plans.append((t, new))
 
-    def _adopt(self, timing: Timing) -> bool:
-        """Take the planner's re-timed clock, which its plan is made on.
+    def _adopt(self, timing: Timing, t: float) -> bool:
+        """Take a re-timed clock at t (the planner's, which its plan is made on, or retime's).
 
-        False (nothing changed) if it would end the phase in force before now.
+        False (nothing changed) if it would end the phase in force before t.
         """
-        now = timing.phase_at(self._t)
-        if (now.kind, now.step) != (self.phase.kind, self.phase.step) or now.t1 <= self._t:
+        now = timing.phase_at(t)
+        if (now.kind, now.step) != (self.phase.kind, self.phase.step):
             return False
         self.timing, self.phase = timing, now
         if now.kind == "ss" and self.swing is not None and self.swing_step == now.step:
-            self.swing.retime(self._t, now.t1)
+            self.swing.retime(t, now.t1)
         self.planner.adopt(timing)
         return True
 
     def _around(self, stance: Foot) -> Around | None:
         """With crossover steps on, the keep-out box about the stance foot for the swing."""
-        op = self.options
-        if not op.crossover:
+        if not self.options.crossover:
             return None
-        sole, gap = op.sole, op.crossover_clearance
-        return Around(stance.x, stance.y, stance.yaw, sole.back + sole.front + gap,
-                      2.0 * sole.half_width + gap)
+        return Around(stance.x, stance.y, stance.yaw, *self.options.keep_out())
 
     def support(self) -> tuple[Foot, ...]:
         """The feet on the ground now."""
