@@ -123,9 +123,7 @@ class Request(NamedTuple):
         swing_state: The foot in the air: its (x, y) position, velocity and acceleration
             (2,) each, the swing's start time [s], the fractions of the swing at which its
             horizontal motion starts and ends, when that motion started [s] (None: not
-            yet), the swing's phase and its rate [1/s], and the time [s] all of these
-            hold at (now, or when this plan will be applied if later: the walker's plan
-            delay, :meth:`pushsim.sim.walker.Walker.request`); the planner bounds the
+            yet), and the swing's phase now and its rate [1/s]; the planner bounds the
             landing with it for a re-timed step as the swing would then move
             (:func:`pushsim.planner.reach.motion_end`,
             :func:`~pushsim.planner.reach.reachable_box`). None: no foot in the air.
@@ -592,13 +590,13 @@ class Planner:
         """The landing box of the foot in the air if it were to land on clock ``tm``."""
         if req.swing_state is None:
             return req.swing_box
-        p, v, a, t0, move_start, move_end, started, phase, rate, at = req.swing_state
+        p, v, a, t0, move_start, move_end, started, phase, rate = req.swing_state
         # the swing re-timed to land at the candidate's touch-down, as the walker's swing
         # would be (pushsim.sim.swing.Swing.retime); a motion under way goes on
         t1 = tm.phase_at(req.t).t1
         m0 = started if started is not None else t0 + move_start * (t1 - t0)
-        m1 = motion_end(t0, t1, move_end, warp(at, phase, rate, t1))
-        return reachable_box(p, v, a, max(m1 - max(at, m0), 0.0), self.options.swing_limits)
+        m1 = motion_end(t0, t1, move_end, warp(req.t, phase, rate, t1))
+        return reachable_box(p, v, a, max(m1 - max(req.t, m0), 0.0), self.options.swing_limits)
 
     def _solve(self, prob: Problem, key: tuple, relax: float | None, static_key: tuple):
         backend = self._backend if relax is None else self._relaxed

@@ -84,7 +84,6 @@ class Walker:
         self.swing_step: int | None = None
         self.swing_out: tuple[np.ndarray, float] | None = None  # (x, y, yaw), height
         self._t = 0.0
-        self._dt = 0.0  # [s] of the last advance (the control tick)
 
     @property
     def omega(self) -> float:
@@ -149,15 +148,14 @@ class Walker:
         swing = plan.landing(self.phase.step) if plan is not None and \
             self.phase.kind == "ss" else None
         goal = self.swing_goal()
-        ahead = self.plan_delay if self._pipelined else 0.0
-        sw = None if goal is None else self._swing_ahead(goal, ahead)
-        box = None if sw is None else sw.reachable(t + ahead, goal.xy)
+        box = None if goal is None else self.swing.reachable(t, goal.xy)
         state = None
-        if sw is not None and self.options.timing:
+        if goal is not None and self.options.timing:
+            sw = self.swing
             start = sw.move_window()[0]
             state = (sw.p[:2].copy(), sw.v[:2].copy(), sw.a[:2].copy(), sw.t0,
-                     sw.params.move_start, sw.end_fraction(),
-                     start if t + ahead >= start else None, *sw.phase(t + ahead), t + ahead)
+                     sw.params.move_start, sw.end_fraction(), start if t >= start else None,
+                     *sw.phase(t))
         crossed = (plan.changed_step, plan.crossover) if plan is not None and \
             plan.crossover and plan.changed_step is not None else None
         return Request(t, self.des.dcm(self.omega) + self.dcm_offset, p0, self.feet[LEFT],
@@ -248,25 +246,11 @@ class Walker:
         loop's centroidal angular momentum, pushsim.sim.controller). The foot in the air
         follows its quintic toward the plan's landing (``swing_out``).
         """
-        self._dt = dt
         self.virt = np.asarray(virt, float) if self.model_zmp else np.zeros(2)
         self.des = lip_step(self.des, self.p_ref + self.virt, dt, self.omega, accel)
         goal = self.swing_goal()
         self.swing_out = None if goal is None else \
             self.swing.step(self._t, np.array([goal.x, goal.y, goal.yaw]), dt)
-
-    def _swing_ahead(self, goal: Foot, ahead: float) -> Swing:
-        """The foot in the air as it will be ``ahead`` [s] from now, when the plan asked
-        for now is applied (pipelined): it goes on toward ``goal``, the landing in force,
-        meanwhile. Its landing box is what that plan can still ask of it."""
-        n = int(round(ahead / self._dt)) if ahead > 0.0 and self._dt > 0.0 else 0
-        if n == 0:
-            return self.swing
-        sw = copy.deepcopy(self.swing)
-        target = np.array([goal.x, goal.y, goal.yaw])
-        for k in range(n):
-            sw.step(self._t + k * self._dt, target, self._dt)
-        return sw
 
     def swing_goal(self) -> Foot | None:
         """Where the foot in the air is headed: the plan's landing (None: no foot in the air)."""

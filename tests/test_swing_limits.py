@@ -78,24 +78,3 @@ def test_the_lip_no_longer_survives_what_no_swing_can_do():
     sc = sc.with_push(t=t, impulse=100.0, duration=0.05).replace(expect={})
     result = run_lip(sc, shadows=False)
     assert result.fell
-
-
-def test_a_pipelined_plan_asks_only_what_the_swing_can_do_when_it_applies():
-    """On the robot a plan asked for at t applies at t + 10 ms (the planner process's
-    pipeline), so the landing box is the swing's from then: a 22 N*s push backward 3/4
-    into single support moves the landing late, and the foot never needs more than its
-    acceleration limit (it needed 129 m/s^2, 1.47 times the limit, when the box was the
-    swing's at the request)."""
-    from pushsim.sim.scenario import Gait, Push, Scenario
-    from pushsim.sim.wholebody import run_mujoco
-
-    g = Gait()
-    t = g.step_start(4) + g.double_support_time + 0.75 * (g.step_time - g.double_support_time)
-    sc = Scenario(name="late_backward", duration=t + 1.2, gait=g,
-                  push=(Push(t=t, impulse=22.0, duration=0.05, direction=(-1.0, 0.0, 0.0)),))
-    result = run_mujoco(sc, shadows=False)
-    h = result.wholebody.health
-    after = (h.t >= t) & np.isfinite(h.swing[:, 1])
-    assert after.sum() > 50  # the swing after the push is recorded
-    assert not result.fell
-    assert np.max(h.swing[after, 1]) <= 1.01 * LIM.max_acc
