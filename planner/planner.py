@@ -15,10 +15,15 @@ later footstep is re-based on it by the heuristic, so it moves with it: regions
 and pins on it and on later feet shift by Delta, the DS onto it ramps (33).
 
 Failure handling, in order (each counted by the caller from ``Plan.status``):
-"solved" — the paper's QP; "relaxed" — the QP was infeasible or unsolved, so
-the cyclic criterion became a heavy penalty (rho = 1e6 per m² of DCM error at
-the horizon end): the best recovery the support regions and step limits allow;
-"failed" — that too failed: the caller keeps the plan in force.
+"solved" — the paper's QP (with step timing or crossover steps on, on a re-timed
+clock or in another step region if need be); "full_sole" — with
+``Options.fallback_sole`` (the robot's, which plans inside soles shrunk by a margin
+so that its stabilizer has room), no strict QP had a solution inside ``sole``, and
+the same QP on the fuller soles has one; "relaxed" — the QP was infeasible or
+unsolved, so the cyclic criterion became a heavy penalty (rho = 1e6 per m² of DCM
+error at the horizon end): the best recovery the support regions and step limits
+allow (on the fuller soles if it has none on ``sole``); "failed" — that too failed:
+the caller keeps the plan in force.
 """
 
 from __future__ import annotations
@@ -89,6 +94,9 @@ class Options(NamedTuple):
     crossover_clearance: float = 0.03  # [m] between the soles, along the stance foot
     max_crossing: float = 0.12  # [m] farthest past the stance ankle a crossed foot lands
     crossover_regions: tuple[int, ...] = (-1,)  # behind only: see planner/README.md
+    # the soles a strict plan may use when none keeps the ZMP inside ``sole`` (None: no
+    # such fallback; the robot plans inside soles shrunk by a margin, planner/README.md)
+    fallback_sole: Sole | None = None
 
     def keep_out(self) -> tuple[float, float]:
         """The keep-out box of a crossing foot's ankle: half-lengths [m] along and across.
@@ -165,7 +173,7 @@ class Plan(NamedTuple):
     footsteps: tuple[Footstep, ...]
     delta: np.ndarray  # (2,) footstep change of the changeable landing [m]
     changed_step: int | None
-    status: str  # "solved" | "relaxed" | "failed"
+    status: str  # "solved" | "full_sole" | "relaxed" | "failed"
     solver_status: str
     solve_ms: float
     iterations: int
@@ -230,6 +238,7 @@ class Planner:
         self._tails: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
         self._prev: tuple | None = None  # the last solution: warm-start source (see _guess)
         self._region = 0  # step region of the changeable landing being built (Landing.region)
+        self._sole: Sole | None = None  # the soles being built with, if not options.sole
 
     @property
     def solver_name(self) -> str:
@@ -263,7 +272,7 @@ class Planner:
         current = self.timing.phase_at(req.t)
         j = self._changeable(current, req.t)
         key = (current, req.left, req.right, req.swing_landing, j, self.timing.retimes,
-               self._region)
+               self._region, self._sole)
         hit = self._built.get(key)
         if hit is None:
             hit = self._built[key] = self._build(req)
@@ -350,7 +359,7 @@ class Planner:
                           landing if op.footstep_optimization else None, op.mu, op.epsilon,
                           op.subdivisions)
         static_key = (current, req.left, req.right, req.swing_landing, j, tm.retimes,
-                      self._region)
+                      self._region, self._sole)
         return _Built(problem, tuple(steps), j if problem.landing is not None else None,
                       static_key), n_current
 
@@ -370,7 +379,7 @@ class Planner:
     def _support(self, phase: Phase, feet: dict[int, Foot], coef: dict[int, float]
                  ) -> tuple[HalfPlanes, Shift, np.ndarray, float]:
         """Region, its shift with Delta, the nominal ZMP point at its end and that point's shift."""
-        sole = self.options.sole
+        sole = self._sole or self.options.sole
         if phase.kind == "ss":
             s = phase.stance
             return region((feet[s],), sole), coef[s], feet[s].xy, coef[s]
@@ -464,10 +473,27 @@ class Planner:
             if found is not None:
                 retimed, region, built, sol, mats = found
                 prob, key = built.problem, structure_key(built.problem)
-        if not sol.found:  # 3. the relaxed QP on the clock and region in force
+        if not sol.found and op.fallback_sole is not None:  # 3. the soles' fuller area
+            found, n = self._search(req, [(tm, in_force) for tm in [None, *clocks]],
+                                    op.fallback_sole)
+            tried += n
+            if found is not None:
+                retimed, region, built, sol, mats = found
+                prob, key = built.problem, structure_key(built.problem)
+                status = "full_sole"
+        if not sol.found:  # 4. the relaxed QP on the clock and region in force
             status, region, retimed = "relaxed", in_force, None
             sol, mats = relaxed if relaxed is not None else \
                 self._solve(prob, key, RELAX_RHO, built.static_key)
+        if not sol.found and op.fallback_sole is not None:  # 5. relaxed, the fuller soles
+            self._region, self._sole = in_force, op.fallback_sole
+            try:
+                built = self.build(req)
+            finally:
+                self._region, self._sole = 0, None
+            prob = built.problem
+            key = structure_key(prob)
+            sol, mats = self._solve(prob, key, RELAX_RHO, built.static_key)
         solve_ms = sol.solve_ms
         iters = sol.iterations
         if not sol.found:
@@ -563,7 +589,7 @@ class Planner:
         landing = land.nominal + unpack(sol.z, built.problem, mats)[1]
         return across(landing) <= land.min_lateral + 1e-3
 
-    def _search(self, req: Request, order: list):
+    def _search(self, req: Request, order: list, sole: Sole | None = None):
         """The first (clock, region) of ``order`` whose strict QP has a solution.
 
         Returns (found or None, candidates tried); found = (timing or None, region,
@@ -573,7 +599,7 @@ class Planner:
         try:
             for i, (tm, reg) in enumerate(order):
                 self.timing = keep if tm is None else tm
-                self._region = reg
+                self._region, self._sole = reg, sole
                 r = req._replace(timing=None, swing_box=req.swing_box if tm is None else
                                  self._box_for(req, tm))
                 cand = self.build(r)
@@ -583,7 +609,7 @@ class Planner:
                     return (tm, reg, cand, sol, mats), i + 1
         finally:  # the caches keep the candidates' builds: their keys carry them
             self.timing = keep
-            self._region = 0
+            self._region, self._sole = 0, None
         return None, len(order)
 
     def _box_for(self, req: Request, tm: Timing):

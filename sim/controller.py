@@ -120,6 +120,13 @@ class WholeBodyParams(NamedTuple):
             0 ticks). With the exact load split of
             :func:`pushsim.stabilizer.distribution.distribute` and without it, that cell
             fell at 36 N·s; with it 40 survives, as before the exact split (README).
+        fallback_margin: The margin [m] of the soles the planner falls back to when no
+            strict plan keeps the ZMP inside the ones shrunk by ``plan_margin``
+            (``Options.fallback_sole``, status "full_sole"; None: no fallback, straight
+            to the relaxed QP). The stabilizer's own margin: a plan past it is one the
+            stabilizer would saturate anyway. A push that needs the sole's last 3 cm then
+            gets a strict plan that uses them instead of a relaxed one that does not
+            capture; unpushed walking never needs it (planner/README.md).
     """
 
     plan_margin: float = 0.03
@@ -134,6 +141,7 @@ class WholeBodyParams(NamedTuple):
     momentum: float = 1.0
     momentum_filter: float = 0.01
     ground_seek: float = 0.1
+    fallback_margin: float | None = 0.005
 
 
 class Controller:
@@ -150,7 +158,10 @@ class Controller:
         self.ik = WholeBodyIK(knees_apart=scenario.planner.crossover)
         self.omega = math.sqrt(G / self.ik.com_height)
         timing = timing_of(scenario)
-        opts = options_of(scenario, self.omega, sole=Sole(margin=params.plan_margin))
+        fallback = None if params.fallback_margin is None else \
+            Sole(margin=params.fallback_margin)
+        opts = options_of(scenario, self.omega, sole=Sole(margin=params.plan_margin),
+                          fallback_sole=fallback)
         self.sole = Sole(margin=params.stab_margin)
         self.params = params
         self.gains = Gains.from_poles(self.omega, params.alpha)  # None: omega until scheduled

@@ -88,10 +88,12 @@ def test_with_the_stabilizer_off_the_robot_leaves_its_plan_first():
 
 
 def test_a_swing_foot_lifted_under_load_is_named():
-    """Walking at 0.3 m/s, 47 N*s backward in double support (the map's cell: the LIP
-    survives 70 N*s there, the robot 45; 26 before the soles' torsional friction, when
-    this case was 28 N*s): the push loads the rear foot, which the gait clock lifts
-    0.125 s later carrying 78 % of the weight, and the robot drops onto its front foot.
+    """Walking at 0.3 m/s, 50 N*s backward in double support (the map's cell: the LIP
+    survives 70 N*s there, the robot 47.8 with the planner's full-sole fallback, when
+    this case went from 47 to 50 N*s; 45 before it, 26 before the soles' torsional
+    friction, when this case was 28 N*s): the push loads the rear foot, which the gait
+    clock lifts 0.125 s later carrying 82 % of the weight, and the robot drops onto its
+    front foot.
     That is named, after the saturation and before the DCM leaves the capture region.
     Unpushed walking never lifts a foot past the threshold (the test above; measured at
     most 5.6 % of the weight)."""
@@ -99,7 +101,7 @@ def test_a_swing_foot_lifted_under_load_is_named():
     k = pushmap.push_step(sc)
     t = pushmap.phase_time(sc, k, "ds")
     sc = pushmap.probe_scenario(sc).with_push(
-        t=t, impulse=47.0, duration=PUSH_DURATION, direction=[-1.0, 0.0, 0.0])
+        t=t, impulse=50.0, duration=PUSH_DURATION, direction=[-1.0, 0.0, 0.0])
     result = run_mujoco(sc, shadows=False)
     fa = analyse(result, sc)
     assert result.fell

@@ -14,7 +14,7 @@ from pushsim.planner.gait import Command, Timing
 from pushsim.planner.planner import Options, Planner, Request
 from pushsim.planner.qp import assemble, reduce, unpack
 from pushsim.planner.solvers import make_backend
-from pushsim.planner.support import Foot
+from pushsim.planner.support import Foot, Sole, region
 from pushsim.sim.walker import Walker
 
 OMEGA = math.sqrt(9.81 / 0.871)
@@ -124,3 +124,26 @@ def test_refreshed_qp_equals_a_fresh_one(walked):
         np.testing.assert_allclose(getattr(fast, name), getattr(fresh, name), atol=1e-12,
                                    err_msg=name)
     np.testing.assert_allclose(fast.expand[1], fresh.expand[1], atol=1e-12)
+
+
+def test_a_plan_past_the_planning_margin_goes_to_the_full_soles():
+    """The robot plans inside soles shrunk by 3 cm; a DCM 8 cm ahead while standing, with
+    footsteps off, cannot be caught there (relaxed), but can with the ZMP out to 5 mm from
+    the toes: the fallback's plan is strict ("full_sole"), holds the fuller soles at every
+    sampled instant and uses the room past the margin."""
+    w = Walker(Timing(steps=6), Options(OMEGA), OMEGA)
+    for k in range(300):
+        w.tick(k * 1e-3)
+        w.advance(np.zeros(2), 1e-3)
+    req = w.request(0.3)
+    req = req._replace(xi=req.xi + np.array([0.08, 0.0]))
+    margin, full = Sole(margin=0.03), Sole(margin=0.005)
+    opts = Options(OMEGA, footstep_optimization=False, sole=margin)
+    assert Planner(Timing(steps=6), opts).plan(req).status == "relaxed"
+    plan = Planner(Timing(steps=6), opts._replace(fallback_sole=full)).plan(req)
+    assert plan.status == "full_sole"
+    ts = plan.t0 + np.linspace(0.0, float(np.sum(plan.durations)), 400)
+    zmp = np.array([plan.zmp(t) for t in ts])
+    both = (req.left, req.right)
+    assert np.all(region(both, full).violation(zmp) <= 1e-6)
+    assert np.max(region(both, margin).violation(zmp)) > 0.01

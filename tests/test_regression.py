@@ -19,7 +19,9 @@ the modified ZMP exactly and a landed foot with no load began to seek the ground
 pushes are met as before (the second "zmp", survived), with a smaller virtual ZMP for the
 second (30.3 -> 20.2 mm); and for the robot when its soles' contacts gained torsional
 friction, elliptic cones and stiffer friction (model 0.3.0): both pushes are met as before,
-the second's virtual ZMP 20.2 -> 22.6 mm. If a later change is
+the second's virtual ZMP 20.2 -> 22.6 mm; and for both when summary.json's planner gained
+``full_sole`` (the robot's strict plans on the full soles; 0 in both runs, nothing else
+moved). If a later change is
 meant to change behaviour, rewrite them from a run of tests/data/regression.toml and say in
 the commit what moved and why.
 """

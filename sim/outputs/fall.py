@@ -10,8 +10,10 @@ time it first showed:
 * ``dcm_error``: once no push acts, the true DCM more than ``dcm_error`` from the
   desired model's: the robot no longer follows its own plan (walking unpushed: at
   most 1.7 cm on the spot, 2.6 cm at 0.3 m/s; while a push acts, the gap is the push);
-* ``qp_relaxed`` / ``qp_failed``: the first re-plan whose strict QP had no solution
-  (the relaxed fallback), or none at all (the plan in force kept);
+* ``qp_full_sole`` / ``qp_relaxed`` / ``qp_failed``: the first re-plan with no strict
+  solution inside the soles less the robot's planning margin but one on the full soles
+  (:mod:`pushsim.planner.planner`), with no strict solution at all (the relaxed
+  fallback), or with none at all (the plan in force kept);
 * ``landing_unreachable``: the planned landing of the foot in the air needs more
   than the leg has in the swing time left (peak speed or acceleration above
   :class:`pushsim.sim.swing.SwingLimits`), or lies beyond the step reach;
@@ -71,9 +73,10 @@ class FallThresholds(NamedTuple):
 
 THRESHOLDS = FallThresholds()
 
-CAUSES = ("zmp_saturated", "dcm_error", "qp_relaxed", "qp_failed", "landing_unreachable",
-          "ik_error", "foot_tipping", "foot_slipping", "foot_spinning", "foot_contact_lost",
-          "foot_lifted_loaded", "torque_limit", "dcm_outside_capture_region")
+CAUSES = ("zmp_saturated", "dcm_error", "qp_full_sole", "qp_relaxed", "qp_failed",
+          "landing_unreachable", "ik_error", "foot_tipping", "foot_slipping", "foot_spinning",
+          "foot_contact_lost", "foot_lifted_loaded", "torque_limit",
+          "dcm_outside_capture_region")
 SIDES = ("left", "right")
 
 
@@ -126,14 +129,18 @@ def events(result, scenario, t0: float, t1: float,
         out.append(_event("dcm_error", t[i], dur,
                           f"true DCM {1e3 * err[i]:.0f} mm from the desired model's (> "
                           f"{1e3 * th.dcm_error:.0f} mm): the robot no longer follows its plan"))
-    for status, cause in (("relaxed", "qp_relaxed"), ("failed", "qp_failed")):
+    for status, cause in (("full_sole", "qp_full_sole"), ("relaxed", "qp_relaxed"),
+                          ("failed", "qp_failed")):
         rp = [r for r in tr.replans if t0 - 1e-9 <= r.t <= t1 + 1e-9 and r.status == status]
         if rp:
             n = sum(1 for r in tr.replans if t0 - 1e-9 <= r.t <= t1 + 1e-9)
-            what = "strict QP infeasible, cyclic criterion relaxed" if status == "relaxed" \
-                else "no solution at all, plan in force kept"
+            what = {"full_sole": "no strict plan inside the soles less the planning margin; "
+                                 "one on the full soles",
+                    "relaxed": "strict QP infeasible, cyclic criterion relaxed",
+                    "failed": "no solution at all, plan in force kept"}[status]
             out.append(_event(cause, rp[0].t, None,
-                              f"first {status} re-plan ({what}); {len(rp)} of {n} re-plans "
+                              f"first {status.replace('_', '-')} re-plan ({what}); {len(rp)} "
+                              f"of {n} re-plans "
                               "in the window"))
     wb = result.wholebody
     health = None if wb is None else wb.health

@@ -31,7 +31,7 @@ from pushsim.planner.support import Foot, Sole, corners, polygon
 from pushsim.sim.conventions import wxyz_to_xyzw
 from pushsim.sim.outputs.records import plan_footsteps
 
-STATUS_CODE = {"solved": 0, "relaxed": 1, "failed": 2}
+STATUS_CODE = {"solved": 0, "full_sole": 0.5, "relaxed": 1, "failed": 2}  # 0.5: strict, full soles
 
 
 def _geoms(rec: rr.RecordingStream, model: mujoco.MjModel) -> None:
