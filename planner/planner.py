@@ -592,6 +592,8 @@ class Planner:
     def _search(self, req: Request, order: list, sole: Sole | None = None):
         """The first (clock, region) of ``order`` whose strict QP has a solution.
 
+        ``sole``: built on these soles instead of ``options.sole`` (the fallback).
+
         Returns (found or None, candidates tried); found = (timing or None, region,
         built, solution, matrices); a clock None is the clock in force.
         """
