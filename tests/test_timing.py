@@ -89,8 +89,8 @@ def test_summary_says_what_was_retimed(tmp_path):
 
 
 def test_only_step_timing_survives_timing_forward(tmp_path):
-    """scenarios/timing_forward.toml: 52 N*s forward at the start of single support, between
-    the robot's full (47.8) and timing (57.2) capabilities: `pushsim ablate` finds the
+    """scenarios/timing_forward.toml: 58 N*s forward at the start of single support, between
+    the robot's full (48.3) and timing (63.3) capabilities: `pushsim ablate` finds the
     paper's full optimization falling and full plus step timing surviving, with crossover
     steps too ([expect.ablation])."""
     import json
