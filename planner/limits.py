@@ -100,10 +100,40 @@ class StepChange(NamedTuple):
     region: np.ndarray
 
 
-def minkowski(a: npt.ArrayLike, b: npt.ArrayLike) -> np.ndarray:
-    """CCW vertices of the Minkowski sum of two convex polygons."""
-    a, b = np.atleast_2d(a), np.atleast_2d(b)
-    return hull_vertices((a[:, None, :] + b[None, :, :]).reshape(-1, 2))
+def minkowski(*polygons: npt.ArrayLike) -> np.ndarray:
+    """CCW vertices of the Minkowski sum of convex polygons (CCW vertices each).
+
+    The sum's boundary is all the polygons' edges in the order of their angles, from the
+    sum of their lowest vertices: one sort for any number of polygons (the capture region
+    sums ~30 every 0.1 s of a run) instead of the hull of all sums of vertices. The same
+    polygon as that hull, to rounding (1e-9 m); parallel edges merge. A point or a
+    segment is a polygon too; vertices that are not convex and CCW are taken by their hull.
+    """
+    start, edges, angles = np.zeros(2), [], []
+    for given in polygons:
+        p = np.atleast_2d(np.asarray(given, float))
+        for attempt in range(2):
+            e = np.concatenate((p[1:], p[:1])) - p
+            angle = np.arctan2(e[:, 1], e[:, 0])  # [0, 2 pi), rounding below 0 taken as 0
+            angle = np.where(angle < -1e-9, angle + 2.0 * math.pi, angle)
+            first = int(np.argmin(angle))  # the walk starts at the tail of this edge
+            ring, e, angle = (np.concatenate((x[first:], x[:first])) for x in (p, e, angle))
+            if len(p) < 3 or np.all(np.diff(angle) >= -1e-12) or attempt:
+                break
+            p = hull_vertices(p)  # not convex and counter-clockwise: its hull
+        start = start + ring[0]
+        edges.append(e)
+        angles.append(angle)
+    e, angle = np.concatenate(edges), np.concatenate(angles)
+    order = np.argsort(angle, kind="stable")
+    e, angle = e[order], angle[order]
+    group = np.concatenate(([0], np.cumsum(np.diff(angle) > 1e-9)))  # parallel edges merge
+    merged = np.zeros((group[-1] + 1, 2))
+    np.add.at(merged, group, e)
+    merged = merged[np.hypot(merged[:, 0], merged[:, 1]) > 1e-12]
+    if len(merged) == 0:
+        return start[None, :]
+    return np.vstack([np.zeros((1, 2)), np.cumsum(merged, axis=0)[:-1]]) + start
 
 
 def capture_region(omega: float, supports: Sequence[Support],
@@ -116,13 +146,11 @@ def capture_region(omega: float, supports: Sequence[Support],
             truncated horizon leaves out weight e^(-omega t1) of the last).
         changes: Footstep changes the strategy may make.
     """
-    region = np.zeros((1, 2))
-    for s in supports:
-        w = math.exp(-omega * s.t0) - (0.0 if math.isinf(s.t1) else math.exp(-omega * s.t1))
-        region = minkowski(region, w * np.asarray(s.polygon, float))
-    for c in changes:
-        region = minkowski(region, math.exp(-omega * c.t) * np.asarray(c.region, float))
-    return region
+    scaled = [(math.exp(-omega * s.t0) - (0.0 if math.isinf(s.t1) else
+                                          math.exp(-omega * s.t1))) * np.asarray(s.polygon, float)
+              for s in supports]
+    scaled += [math.exp(-omega * c.t) * np.asarray(c.region, float) for c in changes]
+    return minkowski(*scaled) if scaled else np.zeros((1, 2))
 
 
 def ray_exit(origin: npt.ArrayLike, direction: npt.ArrayLike, polygon: npt.ArrayLike) -> float:
@@ -132,7 +160,7 @@ def ray_exit(origin: npt.ArrayLike, direction: npt.ArrayLike, polygon: npt.Array
     """
     o, u, ring = np.asarray(origin, float), np.asarray(direction, float), np.asarray(polygon)
     reach = math.inf
-    for a, b in zip(ring, np.roll(ring, -1, axis=0), strict=True):
+    for a, b in zip(ring, np.concatenate((ring[1:], ring[:1])), strict=True):
         n = np.array([b[1] - a[1], a[0] - b[0]])  # outward normal of a CCW edge
         n /= np.linalg.norm(n)
         slack = float(n @ (a - o))
@@ -171,7 +199,8 @@ def step_region(stance: Foot, side: int, nominal: Foot, max_reach: float = 0.4,
     lo, hi = min_lateral, max_reach
     pts = [q for q in octagon if lo - 1e-12 <= side * q[1] <= hi + 1e-12]
     ring = hull_vertices(octagon)
-    for a, b in zip(ring, np.roll(ring, -1, axis=0), strict=True):  # edges across the band
+    # edges across the band
+    for a, b in zip(ring, np.concatenate((ring[1:], ring[:1])), strict=True):
         for y in (side * lo, side * hi):
             if (a[1] - y) * (b[1] - y) < 0.0:
                 pts.append(a + (y - a[1]) / (b[1] - a[1]) * (b - a))

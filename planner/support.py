@@ -64,7 +64,7 @@ def corners(foot: Foot, sole: Sole) -> np.ndarray:
 def hull(points: npt.ArrayLike) -> HalfPlanes:
     """Half-planes of the convex hull of 2-D points (monotone chain, no degenerate edges)."""
     ring = hull_vertices(points)
-    edges = np.roll(ring, -1, axis=0) - ring
+    edges = np.concatenate((ring[1:], ring[:1])) - ring
     normals = np.stack([edges[:, 1], -edges[:, 0]], axis=1)  # outward for CCW
     normals /= np.linalg.norm(normals, axis=1, keepdims=True)
     return HalfPlanes(normals, np.einsum("ij,ij->i", normals, ring))
@@ -105,7 +105,7 @@ def polygon(feet: tuple[Foot, ...], sole: Sole) -> np.ndarray:
 def project(p: npt.ArrayLike, vertices: np.ndarray) -> np.ndarray:
     """Closest point of the convex polygon ``vertices`` (CCW) to p (p itself if inside)."""
     p = np.asarray(p, dtype=float)
-    edges = np.roll(vertices, -1, axis=0) - vertices
+    edges = np.concatenate((vertices[1:], vertices[:1])) - vertices
     rel = p - vertices
     if np.all(edges[:, 0] * rel[:, 1] - edges[:, 1] * rel[:, 0] >= 0.0):
         return p.copy()

@@ -26,8 +26,10 @@ pushsim.sim.controller).
 
 from __future__ import annotations
 
+import ctypes
 import math
 
+import daqp
 import mink
 import mujoco
 import numpy as np
@@ -37,12 +39,23 @@ from pushsim.sim.model import HOME_KEY, load_model
 DT_IK = 0.002  # [s] 500 Hz
 LEG_GAP = 0.02  # [m] least distance the reference keeps between the legs (knees_apart)
 LEG_DETECT = 0.08  # [m] distance within which the legs' distance is bounded
+IK_DAMPING = 1e-3  # Levenberg-Marquardt damping of the IK QP (all dofs)
 MAX_JOINT_SPEED = 8.0  # [rad/s] joint velocity limit of the reference (drives of this class)
 
 
 def _se3(pos: np.ndarray, yaw: float, roll: float = 0.0, pitch: float = 0.0) -> mink.SE3:
-    rot = mink.SO3.from_rpy_radians(roll, pitch, yaw)
-    return mink.SE3.from_rotation_and_translation(rot, np.asarray(pos, float))
+    """The pose Rz(yaw) Ry(pitch) Rx(roll) at ``pos`` (mink's from_rpy_radians, in closed form).
+
+    The quaternion of the product of the three axis rotations, written out: one call
+    instead of mink's three exponentials and two products (8 % of the IK's time).
+    """
+    cr, sr = math.cos(0.5 * roll), math.sin(0.5 * roll)
+    cp, sp = math.cos(0.5 * pitch), math.sin(0.5 * pitch)
+    cy, sy = math.cos(0.5 * yaw), math.sin(0.5 * yaw)
+    x, y, z = pos
+    return mink.SE3(wxyz_xyz=np.array([cr * cp * cy + sr * sp * sy, sr * cp * cy - cr * sp * sy,
+                                       cr * sp * cy + sr * cp * sy, cr * cp * sy - sr * sp * cy,
+                                       x, y, z], float))
 
 
 class WholeBodyIK:
@@ -107,8 +120,7 @@ class WholeBodyIK:
         upright = _se3(np.zeros(3), yaw)
         self.pelvis.set_target(upright)
         self.torso.set_target(upright)
-        vel = mink.solve_ik(self.cfg, self.tasks, dt, self.solver, damping=1e-3,
-                            limits=self.limits)
+        vel = self._solve_ik(dt)
         self.cfg.integrate_inplace(vel, dt)
         data = self.cfg.data
         data.qvel[:] = vel  # the reference's centroidal angular momentum (MuJoCo's subtree
@@ -119,6 +131,27 @@ class WholeBodyIK:
                        **{side: float(np.linalg.norm(data.site_xpos[self._sites[side]] - pos))
                           for side, (pos, *_r) in feet.items()}}
         return self.cfg.q.copy()
+
+    def _solve_ik(self, dt: float) -> np.ndarray:
+        """mink.solve_ik's velocity, its QP built by mink and given to DAQP directly.
+
+        The same QP (``mink.build_ik``: the tasks' objective, the limits' inequalities) and
+        the same DAQP call as through qpsolvers; what is left out is the per-tick
+        repacking and mink's configuration-limit warning (the limits are constraints of
+        the QP). Other solvers go through ``mink.solve_ik``.
+        """
+        if self.solver != "daqp":
+            return mink.solve_ik(self.cfg, self.tasks, dt, self.solver, damping=IK_DAMPING,
+                                 limits=self.limits)
+        prob = mink.build_ik(self.cfg, self.tasks, dt, IK_DAMPING, self.limits)
+        g, h = prob.G, prob.h
+        if g is None:  # no limit active
+            g, h = np.zeros((0, self.model.nv)), np.zeros(0)
+        x, _obj, flag, _info = daqp.solve(prob.P, prob.q, g, h, np.full(h.size, -1e30),
+                                          np.zeros(h.size, dtype=ctypes.c_int))
+        if flag <= 0:
+            raise mink.NoSolutionFound("daqp")
+        return x / dt
 
     def joint_targets(self) -> np.ndarray:
         """Hinge angles [rad] in actuator order (the model's joint order)."""

@@ -19,7 +19,7 @@ from pushsim.planner.limits import (
     minkowski,
     ray_exit,
 )
-from pushsim.planner.support import Foot
+from pushsim.planner.support import Foot, distance_outside, hull_vertices
 from pushsim.stabilizer.laws import LipState, lip_step
 
 OMEGA_085 = math.sqrt(9.81 / 0.85)
@@ -145,3 +145,24 @@ def test_minkowski_and_ray_exit():
     assert ray_exit([2.0, 2.0], [1.0, 0.0], both) == 0.0
     region = capture_region(1.0, [], [])
     np.testing.assert_array_equal(region, np.zeros((1, 2)))
+
+
+def test_minkowski_is_the_hull_of_all_vertex_sums():
+    """The edge-angle walk against its definition, the hull of every sum of one vertex of
+    each polygon: random polygons, scaled soles with parallel edges, a point, a segment,
+    a polygon given out of order and one a nanometre wide."""
+    rng = np.random.default_rng(7)
+    sole = np.array([[-0.08, -0.15], [0.14, -0.15], [0.14, 0.15], [-0.08, 0.15]])
+    for k in range(300):
+        polys = [hull_vertices(rng.normal(size=(rng.integers(3, 9), 2)) * rng.uniform(1e-3, 1))
+                 for _ in range(rng.integers(1, 4))]
+        polys += [w * sole + 0.1 * rng.normal(size=2) for w in rng.uniform(0.0, 1.0, 3)]
+        polys += [1e-9 * sole, rng.normal(size=(1, 2)), rng.normal(size=(2, 2))]
+        if k % 3 == 0:
+            polys.append(rng.normal(size=(6, 2)))  # any order: its hull
+        want = np.zeros((1, 2))
+        for p in polys:
+            want = hull_vertices((want[:, None, :] + np.asarray(p)[None, :, :]).reshape(-1, 2))
+        got = minkowski(*polys)
+        assert max(distance_outside(p, got) for p in want) < 1e-9
+        assert max(distance_outside(p, want) for p in got) < 1e-9
