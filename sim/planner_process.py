@@ -49,9 +49,28 @@ class _Fork(NamedTuple):
     resend_last: bool  # the copy first sends the last plan (a request was in flight)
 
 
-def _serve(conn: Connection, timing: Timing, options: Options) -> None:
-    """Child process: answer requests until the pipe closes."""
+def _batch() -> None:
+    """Put this process on Linux's SCHED_BATCH policy: its wake-ups preempt no one.
+
+    A pipe write wakes its reader synchronously: Linux ran the woken planner on the
+    writer's core, and the controller waited on its own write until the plan was sent. In
+    lockstep the two processes took turns instead of overlapping (each write took 2.6 ms,
+    the re-plan's time, on this 2-core machine; a whole run 20 % longer). A batch task does
+    not preempt on wake-up, so the idle core takes the planner instead. Scheduling only:
+    a lockstep run's plans, and so its result, are the same. Where the policy is not
+    available nothing changes.
+    """
+    try:
+        os.sched_setscheduler(0, os.SCHED_BATCH, os.sched_param(0))
+    except (AttributeError, OSError):
+        pass
+
+
+def _serve(conn: Connection, timing: Timing, options: Options, batch: bool = False) -> None:
+    """Child process: answer requests until the pipe closes (``batch``: see :func:`_batch`)."""
     signal.signal(signal.SIGCHLD, signal.SIG_IGN)  # forked copies are reaped by the kernel
+    if batch:
+        _batch()
     planner = Planner(timing, options)
     last: Plan | None = None
     forked = False
@@ -132,7 +151,8 @@ class PlannerClient:
     def _start(self) -> None:
         ctx = mp.get_context("spawn")
         ours, theirs = ctx.Pipe()
-        self._proc = ctx.Process(target=_serve, args=(theirs, self.timing, self.options),
+        self._proc = ctx.Process(target=_serve, args=(theirs, self.timing, self.options,
+                                                      self.mode == "lockstep"),
                                  daemon=True, name="pushsim-planner")
         self._proc.start()
         theirs.close()
