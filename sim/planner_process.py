@@ -11,6 +11,13 @@ The controller sends a :class:`pushsim.planner.planner.Request` and receives a
   caller;
 * ``inprocess``: no process, for debugging and profiling.
 
+A finished lockstep run hands its process to the next run of the same process (a pool of
+one): :meth:`PlannerClient.close` keeps it, and the next client resets it with a new
+Planner on its own clock and options, so runs one after another (capability searches,
+map workers, the tests) skip the ~1 s a new process spends in its imports, and plan as
+with a new process. The lockstep process runs on Linux's SCHED_BATCH policy
+(:func:`_batch`).
+
 Faults: if the planner process dies, or a lockstep reply does not come within
 ``timeout``, the client counts a fault, kills and restarts the process, and
 returns nothing — the controller walks on the plan in force. A run never hangs.
@@ -41,6 +48,20 @@ FIRST_TIMEOUT = 30.0  # [s] the first reply includes the child's imports and sol
 
 class PlannerStartError(RuntimeError):
     """The planner process could not start (it exited before its first plan)."""
+
+
+class _Reset(NamedTuple):
+    """Message: plan from now on with a new Planner on this clock and these options."""
+
+    timing: Timing
+    options: Options
+
+
+# Lockstep planner processes a finished run handed back, per owning process id (a forked
+# child must not share its parent's): the next run of this process resets one instead of
+# spawning one, which costs the child's imports (~1 s here) before the first plan.
+_POOL: dict[int, list[tuple[mp.process.BaseProcess, Connection]]] = {}
+POOL_SIZE = 1  # idle planner processes kept per process (runs in a process come one by one)
 
 
 class _Fork(NamedTuple):
@@ -88,6 +109,9 @@ def _serve(conn: Connection, timing: Timing, options: Options, batch: bool = Fal
                     conn = Connection(fd)
                     if req.resend_last:
                         conn.send(last)
+                    continue
+                if isinstance(req, _Reset):  # a new run (the pool): a fresh planner
+                    planner, last = Planner(req.timing, req.options), None
                     continue
             except (EOFError, OSError):
                 return
@@ -149,6 +173,19 @@ class PlannerClient:
         self._local.adopt(timing)
 
     def _start(self) -> None:
+        idle = _POOL.get(os.getpid(), [])
+        while self.mode == "lockstep" and idle:  # a process a finished run handed back
+            proc, conn = idle.pop()
+            try:
+                if not proc.is_alive():
+                    raise OSError
+                conn.send(_Reset(self.timing, self.options))
+            except OSError:
+                conn.close()
+                proc.kill()
+                continue
+            self._proc, self._conn, self._sent, self._fresh = proc, conn, None, True
+            return
         ctx = mp.get_context("spawn")
         ours, theirs = ctx.Pipe()
         self._proc = ctx.Process(target=_serve, args=(theirs, self.timing, self.options,
@@ -293,7 +330,15 @@ class PlannerClient:
         return out
 
     def close(self) -> None:
-        """Stop the planner process."""
+        """Stop the planner process, or (lockstep) hand it to the next run of this process.
+
+        A lockstep process that is alive, with no reply left unread, goes to the pool (at
+        most POOL_SIZE): the next client resets it with its own clock and options (a
+        fresh Planner, so the next run is the same as with a new process).
+        """
+        if self._handed_back():
+            self._proc = self._conn = None
+            return
         if self._conn is not None:
             try:
                 self._conn.send(None)
@@ -304,3 +349,19 @@ class PlannerClient:
             self._proc.join(timeout=2.0)
             if self._proc.is_alive():
                 self._proc.kill()
+
+    def _handed_back(self) -> bool:
+        idle = _POOL.setdefault(os.getpid(), [])
+        if self.mode != "lockstep" or self._proc is None or self._conn is None or \
+                len(idle) >= POOL_SIZE or not self._proc.is_alive():
+            return False
+        try:
+            if self._sent is not None:  # a pipelined request: its reply is not the next's
+                if not self._conn.poll(self.timeout):
+                    return False
+                self._conn.recv()
+                self._sent = None
+        except (EOFError, OSError):
+            return False
+        idle.append((self._proc, self._conn))
+        return True

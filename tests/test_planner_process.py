@@ -65,3 +65,26 @@ def test_fork_needs_lockstep(requests_and_setup):
     timing, opts, _ = requests_and_setup
     with pytest.raises(ValueError, match="fork needs the lockstep planner, not 'inprocess'"):
         PlannerClient(timing, opts, "inprocess").fork()
+
+
+def test_the_next_run_resets_a_finished_runs_process_and_plans_as_a_new_one(
+        requests_and_setup):
+    """A lockstep client hands its process back when it closes, even with a reply unread;
+    the next client of this process resets it instead of spawning one, and plans bit for
+    bit as a planner that never planned before."""
+    timing, opts, reqs = requests_and_setup
+    first = PlannerClient(timing, opts, "lockstep")
+    for req in reqs[:50]:
+        first.plan(req)
+    first.submit(reqs[50])  # the run ends with a re-plan in flight
+    pid = first.process.pid
+    first.close()
+    second = PlannerClient(timing, opts, "lockstep")
+    try:
+        assert second.process.pid == pid
+        fresh = PlannerClient(timing, opts, "inprocess")
+        for req in reqs[:120]:
+            assert _same(second.plan(req), fresh.plan(req))
+        assert second.faults == 0
+    finally:
+        second.close()
