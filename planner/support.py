@@ -103,15 +103,27 @@ def polygon(feet: tuple[Foot, ...], sole: Sole) -> np.ndarray:
 
 
 def project(p: npt.ArrayLike, vertices: np.ndarray) -> np.ndarray:
-    """Closest point of the convex polygon ``vertices`` (CCW) to p (p itself if inside)."""
-    p = np.asarray(p, dtype=float)
-    edges = np.concatenate((vertices[1:], vertices[:1])) - vertices
-    rel = p - vertices
-    if np.all(edges[:, 0] * rel[:, 1] - edges[:, 1] * rel[:, 0] >= 0.0):
-        return p.copy()
-    s = np.clip(np.einsum("ij,ij->i", rel, edges) / np.einsum("ij,ij->i", edges, edges), 0, 1)
-    candidates = vertices + s[:, None] * edges
-    return candidates[np.argmin(np.sum((candidates - p) ** 2, axis=1))]
+    """Closest point of the convex polygon ``vertices`` (CCW) to p (p itself if inside).
+
+    In plain floats: called for every tick's ZMP on polygons of 4 to 8 vertices, where
+    numpy's per-call cost was most of the time (the same operations, the same result).
+    """
+    px, py = float(p[0]), float(p[1])
+    ring = vertices.tolist()
+    n = len(ring)
+    edges = [(ring[(i + 1) % n][0] - ring[i][0], ring[(i + 1) % n][1] - ring[i][1])
+             for i in range(n)]
+    rel = [(px - x, py - y) for x, y in ring]
+    if all(ex * ry - ey * rx >= 0.0 for (ex, ey), (rx, ry) in zip(edges, rel, strict=True)):
+        return np.array([px, py])
+    best, best_d = None, math.inf
+    for (x, y), (ex, ey), (rx, ry) in zip(ring, edges, rel, strict=True):
+        s = min(max((rx * ex + ry * ey) / (ex * ex + ey * ey), 0.0), 1.0)
+        cx, cy = x + s * ex, y + s * ey
+        d = (cx - px) * (cx - px) + (cy - py) * (cy - py)  # not ** 2: pow rounds otherwise
+        if d < best_d:
+            best, best_d = (cx, cy), d
+    return np.array(best)
 
 
 def distance_outside(p: npt.ArrayLike, vertices: np.ndarray) -> float:

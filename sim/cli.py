@@ -17,6 +17,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from rich.console import Console
+from rich.markup import escape
 from rich.table import Table
 from rich.text import Text
 
@@ -86,8 +87,8 @@ def cmd_model_info(args: argparse.Namespace) -> int:
     facts.add_row("CoM ahead of ankle midpoint", f"{info.com[0] - info.ankle_midpoint[0]:+.4f} m")
     _out.print(facts)
     acts = Table(title="Joints and position actuators (actuator named like its joint)",
-                 caption="range [rad], kp [N·m/rad], kv [N·m·s/rad], torque limit [N·m], "
-                 "armature [kg·m²]")
+                 caption=escape("range [rad], kp [N·m/rad], kv [N·m·s/rad], torque limit "
+                                "[N·m], armature [kg·m²]"))
     for col in ("#", "joint", "range", "kp", "kv", "torque", "armature"):
         acts.add_column(col, justify="left" if col == "joint" else "right", no_wrap=True)
     for i in range(model.nu):
@@ -212,7 +213,7 @@ def _report(summary: dict, out: Path, figures: list[Path]) -> None:
         table = Table(title="pushes (virtual ZMP and ZMP shift along the push)")
         for col in ("t [s]", "J [N·s]", "Δv [m/s]", "response", "virt [mm]", "ΔZMP [mm]",
                     "Δfoot x,y [mm]", "ok"):
-            table.add_column(col, no_wrap=True)
+            table.add_column(escape(col), no_wrap=True)
         for p in summary["pushes"]:
             mm = lambda v: "-" if v is None else f"{1e3 * v:.1f}"  # noqa: E731
             change = p.get("footstep_change")
@@ -313,7 +314,7 @@ def cmd_ablate(args: argparse.Namespace) -> int:
     outcomes = ablate(scenario, model, strategies, jobs=args.jobs, progress=progress)
     table = Table(title=f"{scenario.name} ({model}): each push alone")
     table.add_column("J [N·s]")
-    table.add_column("Δv [m/s]")
+    table.add_column(escape("Δv [m/s]"))
     for s in strategies:
         table.add_column(s)
     mass = MASS  # both models
@@ -457,14 +458,16 @@ def _direction(text: str) -> tuple[float, float, float]:
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
-    """Planner timing along a walking-in-place LIP run with pushes."""
+    """Planner timing along a walking-in-place LIP run with pushes; or the loop's timing."""
+    if args.what == "sim":
+        return _bench_sim(args)
     from pushsim.sim.experiments.bench import bench_planner
 
     result = bench_planner(args.solver, progress=None, strategy=args.strategy)
     table = Table(title=f"planner benchmark: {result['replans']} re-plans, {result['solver']}, "
                   f"strategy {result['strategy']}, {result['cpu']}")
     for col in ("", "median [ms]", "p99 [ms]", "max [ms]"):
-        table.add_column(col)
+        table.add_column(escape(col))  # a unit in brackets is rich markup otherwise
     for key, label in (("qp_solve_ms", "QP solve"), ("cycle_ms", "planner cycle")):
         s = result[key]
         table.add_row(label, f"{s['median']:.3f}", f"{s['p99']:.3f}", f"{s['max']:.3f}")
@@ -484,6 +487,33 @@ def cmd_bench(args: argparse.Namespace) -> int:
                f"{result['kept_previous']})")
     if args.json:
         Path(args.json).write_text(json.dumps(result, indent=2) + "\n")
+    return EXIT_OK
+
+
+def _bench_sim(args: argparse.Namespace) -> int:
+    from pushsim.sim.experiments.bench import SIM_STEPS, bench_sim
+
+    _out.print(f"bench sim: bare physics, then {SIM_STEPS} steps on the spot with the "
+               "whole loop and run.rrd ...")
+    r = bench_sim()
+    table = Table(title=f"loop benchmark: {r['sim_time_s']} s simulated, {r['cpu']}, "
+                  f"{r['cores']} cores")
+    for col in ("", "value"):
+        table.add_column(col)
+    table.add_row("real-time factor, whole run (log on)", f"{r['rtf']:.3f}")
+    table.add_row("real-time factor, bare physics", f"{r['physics_rtf']:.2f}")
+    table.add_row("ratio (the figure to track)", f"{r['ratio']:.4f}")
+    t = r["tick_ms"]
+    table.add_row(escape("control tick median / p99 / max [ms]"),
+                  f"{t['median']:.3f} / {t['p99']:.3f} / {t['max']:.3f}")
+    w = r["planner_wait_ms"]
+    table.add_row(escape("waiting on the planner [ms]"),
+                  f"{w['total']:.0f} ({w['per_tick']:.3f} per tick)")
+    table.add_row(escape("loop / log / physics [s]"),
+                  f"{r['loop_s']} / {r['log_s']} / {r['physics_s']}")
+    _out.print(table)
+    if args.json:
+        Path(args.json).write_text(json.dumps(r, indent=2) + "\n")
     return EXIT_OK
 
 
@@ -655,6 +685,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--solver", choices=("osqp", "daqp"), default="daqp")
     p.add_argument("--strategy", choices=("full", "timing"), default="full",
                    help="timing: with step timing on; also reports the candidates per re-plan")
+    p.add_argument("--json", metavar="PATH", help="also write the result as JSON")
+    p.set_defaults(func=cmd_bench)
+    p = bench.add_parser("sim", help="the whole-body loop against bare physics (8 steps, log on)")
     p.add_argument("--json", metavar="PATH", help="also write the result as JSON")
     p.set_defaults(func=cmd_bench)
     return parser

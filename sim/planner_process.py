@@ -141,6 +141,7 @@ class PlannerClient:
         self.faults = 0
         self.restarts = 0
         self.latencies: list[float] = []  # [s] realtime: request -> plan applied
+        self.wait = 0.0  # [s] the controller spent sending requests and waiting for plans
         self._proc: mp.process.BaseProcess | None = None
         self._conn: Connection | None = None
         self._sent: float | None = None  # wall time of the outstanding request
@@ -212,6 +213,7 @@ class PlannerClient:
         twin.__dict__.update(self.__dict__)
         twin.faults = twin.restarts = 0
         twin.latencies = []
+        twin.wait = 0.0
         twin._proc = None  # a grandchild: not ours to join; it exits when its pipe closes
         twin._result = None
         assert self._conn is not None and self._proc is not None
@@ -258,11 +260,13 @@ class PlannerClient:
             self._result = self._local.plan(req)
             return
         assert self._conn is not None
+        t0 = time.perf_counter()
         try:
             self._conn.send(req)
             self._sent = time.perf_counter()
         except OSError:
             self._fault()
+        self.wait += time.perf_counter() - t0
 
     def collect(self) -> Plan | None:
         """The plan of the last submit (lockstep waits for it; None after a fault)."""
@@ -274,6 +278,13 @@ class PlannerClient:
         return self._blocking(None)
 
     def _blocking(self, req: Request | None) -> Plan | None:
+        t0 = time.perf_counter()
+        try:
+            return self._blocking_reply(req)
+        finally:
+            self.wait += time.perf_counter() - t0
+
+    def _blocking_reply(self, req: Request | None) -> Plan | None:
         assert self._conn is not None
         try:
             if self._sent is None and req is not None:

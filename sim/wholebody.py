@@ -55,6 +55,7 @@ class WholeBodyTrace(NamedTuple):
     qpos: tuple = (np.zeros(0), np.zeros((0, 0)))  # (t, qpos) at 125 Hz, for the video
     planner_mode: str = "lockstep"
     health: Health = empty()  # what the fall analysis reads (pushsim.sim.health)
+    planner_wait: float = 0.0  # [s] the controller sent requests and waited for plans
 
 
 def copy_run(ctl: Controller, model: mujoco.MjModel, data: mujoco.MjData
@@ -230,7 +231,7 @@ def run_mujoco(scenario: Scenario, progress: Callable[[float], None] | None = No
         (np.array([p[0] for p in poses]), *(np.array([p[i] for p in poses]) for i in (1, 2, 3))),
         ctl.client.faults, ctl.client.restarts, 1e3 * np.array(ctl.client.latencies),
         (np.array([c[0] for c in configs]), np.array([c[1] for c in configs])), planner_mode,
-        health.result(trace.t))
+        health.result(trace.t), ctl.client.wait)
     return RunResult(trace, fell, fall_time, fall_reason, walker.steps_taken,
                      time.perf_counter() - wall0, ctl.client.solver_name,
                      float(np.sum(model.body_mass)), extra, ctl.timing)

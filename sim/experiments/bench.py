@@ -1,4 +1,6 @@
-"""``pushsim bench planner``: re-plan timing along a walking-in-place LIP run with pushes.
+"""``pushsim bench planner`` and ``pushsim bench sim``: the planner's and the loop's timing.
+
+``bench planner``: re-plan timing along a walking-in-place LIP run with pushes.
 
 44 steps on the spot (36 s, a re-plan every 10 ms and at phase changes: about
 3600 re-plans) with nine forward pushes at the start of single support, 5 to
@@ -15,6 +17,9 @@ when the strict QP has no solution, so most re-plans try none.
 from __future__ import annotations
 
 import os
+import tempfile
+import time
+from pathlib import Path
 
 import numpy as np
 
@@ -81,3 +86,74 @@ def bench_planner(solver: str = "daqp", progress=None, strategy: str = "full") -
 
 def _cores() -> int:
     return os.cpu_count() or 0
+
+
+SIM_STEPS = 8  # [steps] of walking on the spot in ``bench sim`` (7.75 s)
+
+
+def sim_scenario() -> Scenario:
+    """``bench sim``'s run: walking on the spot, SIM_STEPS steps, unpushed."""
+    gait = Gait(steps=SIM_STEPS)
+    return Scenario(name="bench_sim", duration=gait.step_start(SIM_STEPS) + 0.75, gait=gait)
+
+
+def bare_physics_time(duration: float) -> float:
+    """Wall time [s] of ``duration`` of bare MuJoCo physics.
+
+    The robot stands on its position servos at home; mj_step only (no controller, sensors
+    or records).
+    """
+    import mujoco
+
+    from pushsim.sim.model import home_data, load_model
+
+    model = load_model()
+    data = home_data(model)
+    data.ctrl[:] = data.qpos[7:]
+    n = int(round(duration / model.opt.timestep))
+    t0 = time.perf_counter()
+    for _ in range(n):
+        mujoco.mj_step(model, data)
+    return time.perf_counter() - t0
+
+
+def bench_sim() -> dict:
+    """The whole-body loop against bare physics, in one process, one after the other.
+
+    ``rtf``: simulated / wall time of the whole run as ``pushsim run`` makes it (lockstep
+    planner process, the run folder with run.rrd written); ``physics_rtf``: the same for
+    bare physics (:func:`bare_physics_time`). Their ratio is the figure to track: both
+    move with the machine, the ratio much less. ``tick_ms``: the control tick (sensors,
+    estimator, stabilizer, IK); ``planner_wait_ms``: what the controller spent sending
+    requests and waiting for plans, in all and per control tick.
+    """
+    from pushsim.sim.outputs.write import write_run
+    from pushsim.sim.wholebody import run_mujoco
+
+    sc = sim_scenario()
+    physics = bare_physics_time(sc.duration)
+    wall0 = time.perf_counter()
+    result = run_mujoco(sc)
+    loop = time.perf_counter() - wall0
+    with tempfile.TemporaryDirectory() as tmp:
+        write_run(Path(tmp), sc, "mujoco", "full", result, wall0, log=True)
+    wall = time.perf_counter() - wall0
+    wb = result.wholebody
+    ticks = max(len(wb.tick_ms), 1)
+    rtf, physics_rtf = sc.duration / wall, sc.duration / physics
+    return {
+        "rtf": round(rtf, 4),
+        "physics_rtf": round(physics_rtf, 4),
+        "ratio": round(rtf / physics_rtf, 4),
+        "tick_ms": _stats(wb.tick_ms),
+        "planner_wait_ms": {"total": round(1e3 * wb.planner_wait, 2),
+                            "per_tick": round(1e3 * wb.planner_wait / ticks, 4)},
+        "sim_time_s": sc.duration,
+        "wall_time_s": round(wall, 2),
+        "loop_s": round(loop, 2),
+        "log_s": round(wall - loop, 2),
+        "physics_s": round(physics, 2),
+        "fell": result.fell,
+        "cpu": cpu_model(),
+        "cores": _cores(),
+    }
