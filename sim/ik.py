@@ -43,19 +43,30 @@ IK_DAMPING = 1e-3  # Levenberg-Marquardt damping of the IK QP (all dofs)
 MAX_JOINT_SPEED = 8.0  # [rad/s] joint velocity limit of the reference (drives of this class)
 
 
-def _se3(pos: np.ndarray, yaw: float, roll: float = 0.0, pitch: float = 0.0) -> mink.SE3:
-    """The pose Rz(yaw) Ry(pitch) Rx(roll) at ``pos`` (mink's from_rpy_radians, in closed form).
+_AXES = np.eye(3)
 
-    The quaternion of the product of the three axis rotations, written out: one call
-    instead of mink's three exponentials and two products (8 % of the IK's time).
+
+def _axis_quat(i: int, angle: float, out: np.ndarray) -> None:
+    """The quaternion of a rotation by ``angle`` about axis i, as mink's SO3.exp makes it."""
+    axis = angle * _AXES[i]
+    mujoco.mju_axisAngle2Quat(out, axis, mujoco.mju_normalize3(axis))
+
+
+def _se3(pos: np.ndarray, yaw: float, roll: float = 0.0, pitch: float = 0.0) -> mink.SE3:
+    """The pose Rz(yaw) Ry(pitch) Rx(roll) at ``pos``: mink's from_rpy_radians, to the bit.
+
+    The same MuJoCo calls (three axis-angle quaternions, two products) without mink's
+    SO3 objects in between: 29 instead of 69 us a pose here, three poses a tick.
     """
-    cr, sr = math.cos(0.5 * roll), math.sin(0.5 * roll)
-    cp, sp = math.cos(0.5 * pitch), math.sin(0.5 * pitch)
-    cy, sy = math.cos(0.5 * yaw), math.sin(0.5 * yaw)
-    x, y, z = pos
-    return mink.SE3(wxyz_xyz=np.array([cr * cp * cy + sr * sp * sy, sr * cp * cy - cr * sp * sy,
-                                       cr * sp * cy + sr * cp * sy, cr * cp * sy - sr * sp * cy,
-                                       x, y, z], float))
+    qz, qy, qx, zy = (np.empty(4) for _ in range(4))
+    _axis_quat(2, yaw, qz)
+    _axis_quat(1, pitch, qy)
+    _axis_quat(0, roll, qx)
+    mujoco.mju_mulQuat(zy, qz, qy)
+    out = np.empty(7)
+    mujoco.mju_mulQuat(out[:4], zy, qx)
+    out[4:] = pos
+    return mink.SE3(wxyz_xyz=out)
 
 
 class WholeBodyIK:

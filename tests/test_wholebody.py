@@ -94,6 +94,24 @@ def test_swing_lands_at_rest_on_a_moving_target():
     assert vel[0] == pytest.approx(1.0, abs=1e-4)  # starts from the current velocity
 
 
+def test_ik_poses_are_minks_to_the_bit():
+    """The IK's targets built with MuJoCo's quaternion calls directly are mink's
+    SO3.from_rpy_radians poses, bit for bit (zero and tiny angles included)."""
+    import mink
+
+    from pushsim.sim.ik import _se3
+
+    rng = np.random.default_rng(2)
+    for k in range(2000):
+        roll, pitch, yaw = rng.uniform(-3.2, 3.2, 3) * (rng.random(3) > 0.3)
+        if k % 5 == 0:
+            roll = 1e-17
+        pos = rng.normal(size=3)
+        want = mink.SE3.from_rotation_and_translation(
+            mink.SO3.from_rpy_radians(roll, pitch, yaw), pos)
+        assert np.array_equal(_se3(pos, yaw, roll, pitch).wxyz_xyz, want.wxyz_xyz)
+
+
 MUJOCO_SCENARIOS = [p for p in sorted((SCENARIO_DIR).glob("*.toml"))
                     if load_scenario(p).model == "mujoco"]
 
