@@ -31,10 +31,12 @@ from the run's by solver tolerance, millimetres, and read as a response.
 
 from __future__ import annotations
 
+import contextlib
 import multiprocessing as mp
 import os
 import signal
 import time
+from collections.abc import Iterator
 from multiprocessing import reduction
 from multiprocessing.connection import Connection
 from typing import Literal, NamedTuple
@@ -85,6 +87,35 @@ def _batch() -> None:
         os.sched_setscheduler(0, os.SCHED_BATCH, os.sched_param(0))
     except (AttributeError, OSError):
         pass
+
+
+# The environment variables that size the BLAS/OpenMP thread pools of the libraries numpy
+# and scipy may load, read once when the library loads.
+_THREAD_VARS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
+
+
+@contextlib.contextmanager
+def one_blas_thread() -> Iterator[None]:
+    """Within: processes started get single-threaded BLAS (their environment at spawn).
+
+    For the planner process, and the experiments' worker pools (whose runs each start one).
+    The planner's matrices are small (tens of rows). With a thread pool, OpenBLAS's idle
+    workers spin between calls: on this 2-core machine the planner process burned 12-16 s
+    of CPU in a 6 s run whose planning took 3-4 s, on the core the controller and the
+    other runs needed. A single thread does the same arithmetic in the same order. The
+    variables are set only for the start, then restored: the caller's own process keeps
+    its pools.
+    """
+    saved = {k: os.environ.get(k) for k in _THREAD_VARS}
+    os.environ.update({k: "1" for k in _THREAD_VARS})
+    try:
+        yield
+    finally:
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
 
 
 def _serve(conn: Connection, timing: Timing, options: Options, batch: bool = False) -> None:
@@ -192,7 +223,8 @@ class PlannerClient:
         self._proc = ctx.Process(target=_serve, args=(theirs, self.timing, self.options,
                                                       self.mode == "lockstep"),
                                  daemon=True, name="pushsim-planner")
-        self._proc.start()
+        with one_blas_thread():
+            self._proc.start()
         theirs.close()
         self._conn = ours
         self._sent = None

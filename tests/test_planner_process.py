@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 import pytest
 
@@ -88,3 +90,23 @@ def test_the_next_run_resets_a_finished_runs_process_and_plans_as_a_new_one(
         assert second.faults == 0
     finally:
         second.close()
+
+
+def test_the_planner_process_plans_on_one_blas_thread(requests_and_setup, monkeypatch):
+    """OpenBLAS's idle pool threads spin between the planner's small products: the
+    process is started with single-threaded BLAS, and the caller's environment is left
+    as it was."""
+    timing, opts, reqs = requests_and_setup
+    monkeypatch.setenv("OPENBLAS_NUM_THREADS", "2")
+    monkeypatch.delenv("OMP_NUM_THREADS", raising=False)
+    client = PlannerClient(timing, opts, "lockstep")
+    try:
+        assert client.plan(reqs[0]) is not None
+        pid = client.process.pid
+        env = dict(v.split("=", 1) for v in
+                   open(f"/proc/{pid}/environ", "rb").read().decode().split("\0") if "=" in v)
+        assert env["OPENBLAS_NUM_THREADS"] == "1" and env["OMP_NUM_THREADS"] == "1"
+        assert len(os.listdir(f"/proc/{pid}/task")) == 1  # no BLAS pool (with one: 3 here)
+    finally:
+        client.close()
+    assert os.environ["OPENBLAS_NUM_THREADS"] == "2" and "OMP_NUM_THREADS" not in os.environ

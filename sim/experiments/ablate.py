@@ -15,6 +15,7 @@ from multiprocessing import get_context
 from pathlib import Path
 from typing import NamedTuple
 
+from pushsim.sim.planner_process import one_blas_thread
 from pushsim.sim.scenario import Scenario
 from pushsim.sim.strategy import STRATEGIES
 
@@ -65,7 +66,7 @@ def ablate(scenario: Scenario, model: str, strategies=STRATEGIES, jobs: int | No
             if progress is not None:
                 progress(out[-1])
     else:
-        with ProcessPoolExecutor(jobs, mp_context=get_context("spawn")) as pool:
+        with one_blas_thread(), ProcessPoolExecutor(jobs, mp_context=get_context("spawn")) as pool:
             futures = [pool.submit(_run, scenario, model, s, i) for s, i in pairs]
             for f in as_completed(futures):
                 out.append(f.result())

@@ -25,6 +25,7 @@ from multiprocessing import get_context
 from pathlib import Path
 
 from pushsim.sim.experiments.probe import PUSH_BODY
+from pushsim.sim.planner_process import one_blas_thread
 from pushsim.sim.scenario import Scenario
 
 Task = tuple[str, list[float]]
@@ -100,7 +101,8 @@ def _local(tasks, scenario, model, strategy, extra, jobs, record) -> list[tuple[
 
         while todo:
             broken: str | None = None
-            with ProcessPoolExecutor(min(jobs, len(todo)), mp_context=ctx) as pool:
+            with one_blas_thread(), ProcessPoolExecutor(min(jobs, len(todo)),
+                                                        mp_context=ctx) as pool:
                 futures = {pool.submit(_worker, (scenario, model, strategy, *t, *extra), q): i
                            for i, t in todo.items()}
                 pending = set(futures)
