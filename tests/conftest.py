@@ -1,4 +1,5 @@
-"""Shared fixtures: the compiled scene and its home-pose data (read-only use)."""
+"""Shared fixtures (the compiled scene and its home-pose data, read-only use), and the
+order the suite runs in on its two CI workers."""
 
 from __future__ import annotations
 
@@ -6,6 +7,61 @@ import mujoco
 import pytest
 
 from pushsim.sim.model import home_data, load_model
+
+# Modules whose tests share an expensive module fixture (a rendered run, a LIP map, a
+# wheel, a long LIP run) run on one xdist worker, so that the fixture is built once, not
+# once per worker (`--dist loadgroup`, pyproject.toml).
+SHARED_FIXTURE_MODULES = ("test_video", "test_map", "test_lip", "test_packaging")
+
+# Measured seconds of the longest tests, and of the grouped modules as a whole (2-core
+# CI machine, 2026-12-17; a test's setup included). Only the order comes from them: the
+# longest start first, so that the two workers finish together instead of one running
+# the last long test alone. A test not listed counts as short.
+SECONDS = {
+    "test_wholebody.py::test_mujoco_scenario_expectations_hold[paper_fig7]": 160,
+    "test_ablate.py::test_ablation_scenario_holds_and_footsteps_extend_survival": 144,
+    "test_wholebody.py::test_mujoco_scenario_expectations_hold[walk_in_place]": 137,
+    "test_wholebody.py::test_mujoco_scenario_expectations_hold[push_85_in_place]": 103,
+    "test_wholebody.py::test_mujoco_scenario_expectations_hold[push_timing]": 91,
+    "test_wholebody.py::test_mujoco_scenario_expectations_hold[push_mid_swing]": 86,
+    "test_wholebody.py::test_mujoco_scenario_expectations_hold[push_walking]": 86,
+    "test_wholebody.py::test_mujoco_scenario_expectations_hold[push_lateral_swing]": 80,
+    "test_wholebody.py::test_mujoco_scenario_expectations_hold[push_85_walking]": 79,
+    "test_wholebody.py::test_mujoco_scenario_expectations_hold[push_backward]": 79,
+    "test_wholebody.py::test_mujoco_scenario_expectations_hold[push_lateral_stance]": 78,
+    "test_wholebody.py::test_mujoco_scenario_expectations_hold[walk_turn]": 76,
+    "test_wholebody.py::test_mujoco_scenario_expectations_hold[walk_forward]": 68,
+    "test_wholebody.py::test_mujoco_scenario_expectations_hold[push_walking_strong]": 64,
+    "test_wholebody.py::test_walking_forward_keeps_the_modified_zmp_off_its_limit_in_single_"
+    "support": 59,
+    "test_wholebody.py::test_mujoco_scenario_expectations_hold[ablation_forward]": 58,
+    "test_timing.py::test_only_step_timing_survives_timing_forward": 53,
+    "test_timing.py::test_a_map_probe_with_timing_agrees_with_the_full_run": 48,
+    "test_fall.py::test_a_stance_foot_spinning_is_named": 43,
+    "test_wholebody.py::test_weight_transfers_follow_the_modified_zmp_sideways": 40,
+    "test_wholebody.py::test_lockstep_runs_are_bit_identical": 31,
+    "test_wholebody.py::test_mujoco_scenario_expectations_hold[stand]": 31,
+    "test_fall.py::test_a_swing_foot_lifted_under_load_is_named": 30,
+    "test_fall.py::test_a_push_far_beyond_capability_saturates_first": 27,
+    "test_wholebody.py::test_mujoco_scenario_expectations_hold[push_beyond_capability]": 26,
+    "test_wholebody.py::test_mujoco_scenario_expectations_hold[timing_forward]": 26,
+    "test_wholebody.py::test_a_negligible_push_is_no_response_on_the_robot": 26,
+    "test_map": 300, "test_video": 130, "test_lip": 150, "test_packaging": 60,
+}
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """Group the shared-fixture modules, then sort the longest first (stable)."""
+    def seconds(item: pytest.Item) -> float:
+        module = item.path.stem
+        if module in SHARED_FIXTURE_MODULES:
+            return SECONDS.get(module, 0.0)
+        return SECONDS.get(item.nodeid.removeprefix("tests/"), 0.0)
+
+    for item in items:
+        if item.path.stem in SHARED_FIXTURE_MODULES:
+            item.add_marker(pytest.mark.xdist_group(item.path.stem))
+    items.sort(key=seconds, reverse=True)
 
 
 @pytest.fixture(scope="session")
