@@ -34,6 +34,11 @@ import mink
 import mujoco
 import numpy as np
 
+try:  # mink's compiled SE(3) operations (its wheels carry them; else mink's own path)
+    from mink.lie import _lie_ops_c as _lie
+except ImportError:  # pragma: no cover
+    _lie = None
+
 from pushsim.sim.model import HOME_KEY, load_model
 
 DT_IK = 0.002  # [s] 500 Hz
@@ -44,6 +49,8 @@ MAX_JOINT_SPEED = 8.0  # [rad/s] joint velocity limit of the reference (drives o
 
 
 _AXES = np.eye(3)
+_JAC = {"site": mujoco.mj_jacSite, "body": mujoco.mj_jacBody}
+_POSE = {"site": ("site_xpos", "site_xmat"), "body": ("xpos", "xmat")}
 
 
 def _axis_quat(i: int, angle: float, out: np.ndarray) -> None:
@@ -98,6 +105,19 @@ class WholeBodyIK:
         # each sole's position), the IK's own tracking error
         self.errors = {"com": 0.0, "left": 0.0, "right": 0.0}
         self.mass = float(self.model.body_subtreemass[1])
+        # the lean objective's frames, rows and scratch (_objective); the data's arrays
+        # are fetched per call, never kept (a deep copy of the IK would keep stale ones)
+        m = self.model
+        self._frames = [(task, self.cfg._resolve_frame_id(task.frame_name, task.frame_type),
+                         _JAC[task.frame_type], *_POSE[task.frame_type])
+                        for task in (*self.feet.values(), self.pelvis, self.torso)]
+        n_rows = 6 * len(self._frames) + 3 + m.nv
+        self._w, self._e = np.zeros((n_rows, m.nv)), np.zeros(n_rows)
+        self._jac = np.empty((6, m.nv))
+        self._posture_jac = np.eye(m.nv)
+        self._posture_jac[:, self.posture._v_ids] = 0.0
+        self._no_rows = np.zeros((0, m.nv))
+        self._last_mu = 0.0
         self.angular_momentum = np.zeros(3)  # of the reference motion about its CoM [N·m·s]
 
     def _legs_apart(self) -> mink.CollisionAvoidanceLimit:
@@ -144,25 +164,96 @@ class WholeBodyIK:
         return self.cfg.q.copy()
 
     def _solve_ik(self, dt: float) -> np.ndarray:
-        """mink.solve_ik's velocity, its QP built by mink and given to DAQP directly.
+        """mink.solve_ik's velocity: mink's QP objective, the joint limits as DAQP's bounds.
 
-        The same QP (``mink.build_ik``: the tasks' objective, the limits' inequalities) and
-        the same DAQP call as through qpsolvers; what is left out is the per-tick
-        repacking and mink's configuration-limit warning (the limits are constraints of
-        the QP). Other solvers go through ``mink.solve_ik``.
+        The objective is mink's, built by :meth:`_objective` with the same operations in
+        the same order (so the same H and c, to the bit). The configuration and velocity
+        limits are mink's too, but as what they are, one box per joint
+        (:meth:`_bounds`), where ``mink.build_ik`` gives DAQP 4 rows of 39 per joint; the
+        optimum is the same, to the solver's precision (a test holds the joint targets
+        within 1e-9 of ``mink.solve_ik``'s). The legs' collision limit, when on, is
+        mink's own rows. Other solvers go through ``mink.solve_ik``.
         """
-        if self.solver != "daqp":
+        if self.solver != "daqp" or _lie is None:
             return mink.solve_ik(self.cfg, self.tasks, dt, self.solver, damping=IK_DAMPING,
                                  limits=self.limits)
-        prob = mink.build_ik(self.cfg, self.tasks, dt, IK_DAMPING, self.limits)
-        g, h = prob.G, prob.h
-        if g is None:  # no limit active
-            g, h = np.zeros((0, self.model.nv)), np.zeros(0)
-        x, _obj, flag, _info = daqp.solve(prob.P, prob.q, g, h, np.full(h.size, -1e30),
-                                          np.zeros(h.size, dtype=ctypes.c_int))
+        H, c = self._objective()
+        lo, hi = self._bounds(dt)
+        rows = [lim.compute_qp_inequalities(self.cfg, dt) for lim in self.limits[2:]]
+        rows = [r for r in rows if not r.inactive]
+        if rows:
+            a = np.vstack([r.G for r in rows])
+            hi = np.concatenate([hi, *(r.h for r in rows)])
+            lo = np.concatenate([lo, np.full(a.shape[0], -1e30)])
+        else:
+            a = self._no_rows
+        x, _obj, flag, _info = daqp.solve(H, c, a, hi, lo, np.zeros(hi.size, dtype=ctypes.c_int))
         if flag <= 0:
             raise mink.NoSolutionFound("daqp")
         return x / dt
+
+    def _objective(self) -> tuple[np.ndarray, np.ndarray]:
+        """The IK objective (H, c), as mink.solve_ik's _compute_qp_objective makes it.
+
+        Over these FrameTask, ComTask and PostureTask residuals, with IK_DAMPING. Each
+        task's cost-weighted Jacobian and error go into preallocated rows, with mink's own
+        native SE(3) operations, in mink's order.
+        """
+        m, d, w, e = self.model, self.cfg.data, self._w, self._e
+        mu = 0.0
+        r = 0
+        for task, fid, jac_fn, pos, mat in self._frames:
+            xmat = getattr(d, mat)[fid]
+            frame = _lie.xmat_xpos_to_wxyz_xyz(xmat, getattr(d, pos)[fid])
+            target = task.transform_target_to_world.wxyz_xyz
+            jac = self._jac
+            jac_fn(m, d, jac[:3], jac[3:], fid)
+            jac = _lie.se3_rotation_adjoint_from_xmat(xmat) @ jac
+            jac = -_lie.se3_jlog(_lie.se3_inverse_multiply(target, frame)) @ jac
+            r = self._rows(task, _lie.se3_rminus(target, frame), jac, r, w, e)
+            mu += task.lm_damping * self._last_mu
+            if task is self.feet["right"]:  # the CoM task comes after the feet
+                jac = np.empty((3, m.nv))
+                mujoco.mj_jacSubtreeCom(m, d, jac, 1)
+                r = self._rows(self.com, d.subtree_com[1] - self.com.target_com, jac, r, w, e)
+                mu += self.com.lm_damping * self._last_mu
+        post = self.posture
+        err = np.empty(m.nv)
+        mujoco.mj_differentiatePos(m, err, 1.0, post.target_q, self.cfg.q)
+        err[post._v_ids] = 0.0
+        r = self._rows(post, err, self._posture_jac, r, w, e)
+        mu += post.lm_damping * self._last_mu
+        H = w.T @ w
+        c = -(e @ w)
+        H.flat[:: m.nv + 1] += IK_DAMPING + mu
+        return H, c
+
+    def _rows(self, task: mink.Task, error: np.ndarray, jac: np.ndarray, r: int,
+              w: np.ndarray, e: np.ndarray) -> int:
+        """A task's weighted rows into w, e from row r (mink's Task._weighted_residual)."""
+        k = error.shape[0]
+        we = task.cost * (-task.gain * error)
+        w[r:r + k] = task.cost[:, None] * jac
+        e[r:r + k] = we
+        self._last_mu = float(we @ we)
+        return r + k
+
+    def _bounds(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
+        """Per-dof bounds of the step (lower, upper); the base is free.
+
+        mink's ConfigurationLimit (its gain of the way to each joint limit) and
+        VelocityLimit (MAX_JOINT_SPEED), met.
+        """
+        m, q, pos, vel = self.model, self.cfg.q, self.limits[0], self.limits[1]
+        up, down = np.empty(m.nv), np.empty(m.nv)
+        mujoco.mj_differentiatePos(m, up, 1.0, q, pos.upper)
+        mujoco.mj_differentiatePos(m, down, 1.0, pos.lower, q)
+        hi, lo = np.full(m.nv, 1e30), np.full(m.nv, -1e30)
+        hi[pos.indices] = pos.gain * up[pos.indices]
+        lo[pos.indices] = -(pos.gain * down[pos.indices])
+        hi[vel.indices] = np.minimum(hi[vel.indices], dt * vel.limit)
+        lo[vel.indices] = np.maximum(lo[vel.indices], -(dt * vel.limit))
+        return lo, hi
 
     def joint_targets(self) -> np.ndarray:
         """Hinge angles [rad] in actuator order (the model's joint order)."""

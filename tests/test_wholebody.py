@@ -112,6 +112,45 @@ def test_ik_poses_are_minks_to_the_bit():
         assert np.array_equal(_se3(pos, yaw, roll, pitch).wxyz_xyz, want.wxyz_xyz)
 
 
+@pytest.mark.parametrize("knees_apart", [False, True])
+def test_the_lean_ik_qp_is_minks(knees_apart):
+    """The IK's own QP path gives mink's objective to the bit and mink.solve_ik's step
+    within 1e-9, joint and speed limits active, over random reachable configurations."""
+    import mink
+
+    from pushsim.sim.ik import IK_DAMPING, _se3
+
+    ik = WholeBodyIK(knees_apart=knees_apart)
+    rng = np.random.default_rng(3)
+    lim = ik.model.jnt_range[1:]
+    home = ik.cfg.q.copy()
+    bound = 0
+    for _ in range(150):
+        q = home.copy()
+        q[:3] += rng.normal(scale=0.05, size=3)
+        q[7:] = np.clip(q[7:] + rng.normal(scale=0.3, size=q.size - 7), lim[:, 0] + 1e-4,
+                        lim[:, 1] - 1e-4)
+        ik.cfg.update(q)
+        for side in ("left", "right"):
+            pos = ik.cfg.data.site_xpos[ik._sites[side]] + rng.normal(scale=0.05, size=3)
+            ik.feet[side].set_target(_se3(pos, *rng.normal(scale=[0.3, 0.1, 0.1])))
+        ik.com.set_target(ik.cfg.data.subtree_com[1] + rng.normal(scale=0.05, size=3))
+        upright = _se3(np.zeros(3), rng.normal(scale=0.3))
+        ik.pelvis.set_target(upright)
+        ik.torso.set_target(upright)
+        dt = 0.002 * (1.0 + 20.0 * rng.random())
+        prob = mink.build_ik(ik.cfg, ik.tasks, dt, IK_DAMPING, ik.limits)
+        H, c = ik._objective()
+        assert np.array_equal(H, prob.P) and np.array_equal(c, prob.q)
+        step = dt * ik._solve_ik(dt)
+        want = dt * mink.solve_ik(ik.cfg, ik.tasks, dt, "daqp", damping=IK_DAMPING,
+                                  limits=ik.limits)
+        np.testing.assert_allclose(step, want, rtol=0.0, atol=1e-9)
+        lo, hi = ik._bounds(dt)
+        bound += int(np.sum(np.isclose(step, lo, atol=1e-12) | np.isclose(step, hi, atol=1e-12)))
+    assert bound > 100  # the limits were active, not only stated
+
+
 MUJOCO_SCENARIOS = [p for p in sorted((SCENARIO_DIR).glob("*.toml"))
                     if load_scenario(p).model == "mujoco"]
 
