@@ -57,7 +57,9 @@ def _panels(trace, k: np.ndarray, pushes, title: str, measured: np.ndarray | Non
         a.grid(alpha=0.3)
         a.legend(loc="upper right", fontsize=7)
     fig.suptitle(title)
-    fig.tight_layout()
+    # a fixed layout: tight_layout draws the whole figure once more to measure it (about
+    # 1 s a figure here, a third of a run folder's figures), for margins that never change
+    fig.subplots_adjust(left=0.1, right=0.98, bottom=0.04, top=0.96, hspace=0.1)
     return fig
 
 
