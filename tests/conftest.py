@@ -8,6 +8,12 @@ import pytest
 
 from pushsim.sim.model import home_data, load_model
 
+# Built-in scenarios whose one run several tests read (the scenario test, and tests of
+# unpushed walking): ``shared_run(name)`` runs each once per worker, and the tests
+# marked ``pytest.mark.shared_run(name)`` run on one worker.
+SHARED_RUNS = ("walk_forward", "walk_in_place")
+_RUNS: dict = {}
+
 # Modules whose tests share an expensive module fixture (a rendered run, a LIP map, a
 # wheel, a long LIP run) run on one xdist worker, so that the fixture is built once, not
 # once per worker (`--dist loadgroup`, pyproject.toml).
@@ -20,7 +26,6 @@ SHARED_FIXTURE_MODULES = ("test_video", "test_map", "test_lip", "test_packaging"
 SECONDS = {
     "test_wholebody.py::test_mujoco_scenario_expectations_hold[paper_fig7]": 160,
     "test_ablate.py::test_ablation_scenario_holds_and_footsteps_extend_survival": 144,
-    "test_wholebody.py::test_mujoco_scenario_expectations_hold[walk_in_place]": 137,
     "test_wholebody.py::test_mujoco_scenario_expectations_hold[push_85_in_place]": 103,
     "test_wholebody.py::test_mujoco_scenario_expectations_hold[push_timing]": 91,
     "test_wholebody.py::test_mujoco_scenario_expectations_hold[push_mid_swing]": 86,
@@ -30,10 +35,7 @@ SECONDS = {
     "test_wholebody.py::test_mujoco_scenario_expectations_hold[push_backward]": 79,
     "test_wholebody.py::test_mujoco_scenario_expectations_hold[push_lateral_stance]": 78,
     "test_wholebody.py::test_mujoco_scenario_expectations_hold[walk_turn]": 76,
-    "test_wholebody.py::test_mujoco_scenario_expectations_hold[walk_forward]": 68,
     "test_wholebody.py::test_mujoco_scenario_expectations_hold[push_walking_strong]": 64,
-    "test_wholebody.py::test_walking_forward_keeps_the_modified_zmp_off_its_limit_in_single_"
-    "support": 59,
     "test_wholebody.py::test_mujoco_scenario_expectations_hold[ablation_forward]": 58,
     "test_timing.py::test_only_step_timing_survives_timing_forward": 53,
     "test_timing.py::test_a_map_probe_with_timing_agrees_with_the_full_run": 48,
@@ -47,21 +49,48 @@ SECONDS = {
     "test_wholebody.py::test_mujoco_scenario_expectations_hold[timing_forward]": 26,
     "test_wholebody.py::test_a_negligible_push_is_no_response_on_the_robot": 26,
     "test_map": 300, "test_video": 130, "test_lip": 150, "test_packaging": 60,
+    "run_walk_in_place": 140, "run_walk_forward": 90,
 }
 
 
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
     """Group the shared-fixture modules, then sort the longest first (stable)."""
     def seconds(item: pytest.Item) -> float:
+        shared = item.get_closest_marker("shared_run")
+        if shared is not None:
+            return SECONDS.get(f"run_{shared.args[0]}", 0.0)
         module = item.path.stem
         if module in SHARED_FIXTURE_MODULES:
             return SECONDS.get(module, 0.0)
         return SECONDS.get(item.nodeid.removeprefix("tests/"), 0.0)
 
     for item in items:
-        if item.path.stem in SHARED_FIXTURE_MODULES:
+        shared = item.get_closest_marker("shared_run")
+        if shared is not None:
+            assert shared.args[0] in SHARED_RUNS, shared.args
+            item.add_marker(pytest.mark.xdist_group(f"run_{shared.args[0]}"))
+        elif item.path.stem in SHARED_FIXTURE_MODULES:
             item.add_marker(pytest.mark.xdist_group(item.path.stem))
     items.sort(key=seconds, reverse=True)
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    config.addinivalue_line("markers", "shared_run(name): reads the worker's one run of a "
+                            "built-in scenario (conftest.SHARED_RUNS)")
+
+
+@pytest.fixture(scope="session")
+def shared_run(tmp_path_factory):
+    """``get(name)``: the :class:`pushsim.Result` of ``pushsim.run(name)`` (its folder
+    written, as ``pushsim run`` writes it), run once per worker."""
+    import pushsim
+
+    def get(name: str):
+        assert name in SHARED_RUNS, name
+        if name not in _RUNS:
+            _RUNS[name] = pushsim.run(name, out=tmp_path_factory.mktemp(name))
+        return _RUNS[name]
+    return get
 
 
 @pytest.fixture(scope="session")

@@ -27,12 +27,14 @@ def _short(name: str, duration: float, steps: int, **gait):
                       gait=sc.gait.model_dump() | {"steps": steps} | gait)
 
 
-@pytest.mark.parametrize("name", ["walk_in_place", "walk_forward"])
-def test_unpushed_walking_shows_no_cause(name):
-    """The thresholds sit above what walking itself does: no cause in 8 steps."""
-    sc = _short(name, 8.5, 8)
-    result = run_mujoco(sc, shadows=False)
-    assert not result.fell
+@pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.shared_run(n))
+                                  for n in ("walk_in_place", "walk_forward")])
+def test_unpushed_walking_shows_no_cause(name, shared_run):
+    """The thresholds sit above what walking itself does: no cause in the scenario's 44
+    steps on the spot, or its 20 at 0.3 m/s (the worker's one run of it, conftest)."""
+    run = shared_run(name)
+    sc, result = run.scenario, run.run_result
+    assert not result.fell and not sc.push
     assert events(result, sc, 0.0, sc.duration) == []
     assert analyse(result, sc) is None
 

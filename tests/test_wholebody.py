@@ -153,13 +153,21 @@ def test_the_lean_ik_qp_is_minks(knees_apart):
 
 MUJOCO_SCENARIOS = [p for p in sorted((SCENARIO_DIR).glob("*.toml"))
                     if load_scenario(p).model == "mujoco"]
+SHARED = ("walk_forward", "walk_in_place")  # conftest.SHARED_RUNS: one run, several tests
 
 
-@pytest.mark.parametrize("path", MUJOCO_SCENARIOS, ids=[p.stem for p in MUJOCO_SCENARIOS])
-def test_mujoco_scenario_expectations_hold(path, tmp_path):
+@pytest.mark.parametrize("path", [
+    pytest.param(p, id=p.stem, marks=[pytest.mark.shared_run(p.stem)] if p.stem in SHARED
+                 else []) for p in MUJOCO_SCENARIOS])
+def test_mujoco_scenario_expectations_hold(path, tmp_path, request):
     """Every whole-body scenario runs as a test through its [expect] table, writing a run.rrd
-    that Rerun verifies and that holds the entities of issue #4."""
-    assert main(["run", str(path), "--out", str(tmp_path)]) == 0
+    that Rerun verifies and that holds the entities of issue #4. The scenarios other tests
+    read too run once, through the API (``pushsim run`` is the API's call); the rest
+    through the CLI."""
+    if path.stem in SHARED:
+        tmp_path = request.getfixturevalue("shared_run")(path.stem).out
+    else:
+        assert main(["run", str(path), "--out", str(tmp_path)]) == 0
     text = (tmp_path / "summary.json").read_text()
     assert "NaN" not in text and "Infinity" not in text  # a fall is a verdict, not a crash
     s = json.loads(text)
@@ -299,7 +307,8 @@ def test_the_stabilizer_pole_hands_a_push_over_before_the_landing():
     assert late[-1] == params.alpha_max and all(np.diff(late) >= 0)
 
 
-def test_walking_forward_keeps_the_modified_zmp_off_its_limit_in_single_support():
+@pytest.mark.shared_run("walk_forward")
+def test_walking_forward_keeps_the_modified_zmp_off_its_limit_in_single_support(shared_run):
     """Walking at 0.3 m/s unpushed, the modified ZMP stays at least 10 mm inside the
     stabilizer's sole in single support and the true CoM within 6 mm of the desired
     model's, so a push meets a stabilizer with room. Measured over 17 steps: at least
@@ -313,8 +322,8 @@ def test_walking_forward_keeps_the_modified_zmp_off_its_limit_in_single_support(
     from pushsim.planner.support import Foot, Sole, region
     from pushsim.sim.plant import timing_of
 
-    sc = load_scenario("walk_forward")
-    run = run_mujoco(sc, shadows=False)
+    result = shared_run("walk_forward")  # no push: the same run as run_mujoco(..., shadows=False)
+    sc, run = result.scenario, result.run_result
     assert not run.fell
     timing, sole = timing_of(sc), Sole(margin=WholeBodyParams().stab_margin)
     margins, errors = [], []
