@@ -33,10 +33,18 @@ def time_row(degree: int, tau: float, order: int = 0, duration: float = 1.0) -> 
     Returns:
         Array of shape (degree + 1,).
     """
+    perms, powers = _row_factors(degree, order)
     row = np.zeros(degree + 1)
-    for j in range(order, degree + 1):
-        row[j] = math.perm(j, order) * tau ** (j - order)
+    row[order:] = perms * np.power(tau, powers)  # perm(j, order) * tau**(j - order)
     return row / duration**order
+
+
+@cache
+def _row_factors(degree: int, order: int) -> tuple[np.ndarray, np.ndarray]:
+    """perm(j, order) and j - order for j = order..degree, as floats (time_row)."""
+    j = range(order, degree + 1)
+    return (np.array([float(math.perm(k, order)) for k in j]),
+            np.array([float(k - order) for k in j]))
 
 
 @cache

@@ -89,7 +89,10 @@ class SwingLimits(NamedTuple):
 
 
 def _quintic(p: np.ndarray, v: np.ndarray, a: np.ndarray, target: np.ndarray, T: float):
-    """Coefficients c0..c5 of the quintic from (p, v, a) to ``target`` at rest after T."""
+    """Coefficients c0..c5 of the quintic from (p, v, a) to ``target`` at rest after T.
+
+    On arrays (one axis per element) or on one axis's floats, with the same bits.
+    """
     # p(s) = c0 + c1 s + c2 s^2 + c3 s^3 + c4 s^4 + c5 s^5 with end conditions at T
     c0, c1, c2 = p, v, a / 2.0
     d = target - (c0 + c1 * T + c2 * T**2)

@@ -75,12 +75,17 @@ def quintic_step(p: np.ndarray, v: np.ndarray, a: np.ndarray, target: np.ndarray
     """Advance (p, v, a) by dt along the quintic reaching ``target`` at rest after ``remaining``."""
     if remaining <= dt:
         return target.copy(), np.zeros_like(v), np.zeros_like(a)
-    c0, c1, c2, c3, c4, c5 = _quintic(p, v, a, target, remaining)
+    # Axis by axis in Python floats: the same operations in the same order as on the
+    # arrays (so the same bits), without numpy's per-operation cost on 1-3 elements
+    # (the LIP model steps this every millisecond).
     s = dt
-    pos = c0 + c1 * s + c2 * s**2 + c3 * s**3 + c4 * s**4 + c5 * s**5
-    vel = c1 + 2 * c2 * s + 3 * c3 * s**2 + 4 * c4 * s**3 + 5 * c5 * s**4
-    acc = 2 * c2 + 6 * c3 * s + 12 * c4 * s**2 + 20 * c5 * s**3
-    return pos, vel, acc
+    pos, vel, acc = [], [], []
+    for axis in zip(p.tolist(), v.tolist(), a.tolist(), target.tolist(), strict=True):
+        c0, c1, c2, c3, c4, c5 = _quintic(*axis, remaining)
+        pos.append(c0 + c1 * s + c2 * s**2 + c3 * s**3 + c4 * s**4 + c5 * s**5)
+        vel.append(c1 + 2 * c2 * s + 3 * c3 * s**2 + 4 * c4 * s**3 + 5 * c5 * s**4)
+        acc.append(2 * c2 + 6 * c3 * s + 12 * c4 * s**2 + 20 * c5 * s**3)
+    return np.array(pos), np.array(vel), np.array(acc)
 
 
 class Swing:

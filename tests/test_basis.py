@@ -53,3 +53,16 @@ def test_subdivision_is_the_restricted_curve(start, stop):
                                evaluate(m @ c, start + (stop - start) * s), atol=1e-10)
     assert np.all(sub >= -1e-15)  # convex weights: the sub-curve's hull lies in the piece's
     np.testing.assert_allclose(sub.sum(axis=1), 1.0)
+
+
+def test_time_row_is_the_rows_definition_to_the_bit():
+    """time_row's cached factors give perm(j, order) tau^(j - order) / T^order exactly."""
+    rng = np.random.default_rng(0)
+    for k in range(3000):
+        degree, order = int(rng.integers(3, 12)), int(rng.integers(0, 4))
+        tau = float(rng.random()) if k % 7 else float(k % 2)
+        duration = float(rng.uniform(0.05, 2.0))
+        want = np.zeros(degree + 1)
+        for j in range(order, degree + 1):
+            want[j] = math.perm(j, order) * tau ** (j - order)
+        assert np.array_equal(time_row(degree, tau, order, duration), want / duration**order)

@@ -94,6 +94,24 @@ def test_swing_lands_at_rest_on_a_moving_target():
     assert vel[0] == pytest.approx(1.0, abs=1e-4)  # starts from the current velocity
 
 
+def test_the_swing_step_on_floats_is_the_array_formula_to_the_bit():
+    """quintic_step works axis by axis in floats: the quintic's formula on the arrays
+    gives the same bits."""
+    from pushsim.planner.reach import _quintic
+
+    rng = np.random.default_rng(1)
+    for _ in range(2000):
+        p, v, a, goal = (rng.normal(size=3) for _ in range(4))
+        remaining, dt = float(rng.uniform(0.003, 0.6)), 0.002
+        c0, c1, c2, c3, c4, c5 = _quintic(p, v, a, goal, remaining)
+        s = dt
+        want = (c0 + c1 * s + c2 * s**2 + c3 * s**3 + c4 * s**4 + c5 * s**5,
+                c1 + 2 * c2 * s + 3 * c3 * s**2 + 4 * c4 * s**3 + 5 * c5 * s**4,
+                2 * c2 + 6 * c3 * s + 12 * c4 * s**2 + 20 * c5 * s**3)
+        got = quintic_step(p, v, a, goal, remaining, dt)
+        assert all(np.array_equal(g, w) for g, w in zip(got, want, strict=True))
+
+
 def test_ik_poses_are_minks_to_the_bit():
     """The IK's targets built with MuJoCo's quaternion calls directly are mink's
     SO3.from_rpy_radians poses, bit for bit (zero and tiny angles included)."""
