@@ -155,7 +155,13 @@ class LipState(NamedTuple):
 def lip_step(state: LipState, zmp: npt.ArrayLike, dt: float, omega: float,
              accel: npt.ArrayLike = (0.0, 0.0)) -> LipState:
     """Exact LIP step ``x'' = omega² (x - p) + a`` with p and a held over dt (zero-order hold)."""
-    p = np.asarray(zmp, float) - np.asarray(accel, float) / omega**2
     c, s = math.cosh(omega * dt), math.sinh(omega * dt)
-    e = state.x - p
-    return LipState(p + c * e + s * state.v / omega, omega * s * e + c * state.v)
+    w2 = omega**2
+    x, v = np.asarray(state.x, float).tolist(), np.asarray(state.v, float).tolist()
+    new_x, new_v = [], []
+    for i in range(2):  # per axis in floats: numpy's array operations, in order, to the bit
+        p = float(zmp[i]) - float(accel[i]) / w2
+        e = x[i] - p
+        new_x.append(p + c * e + s * v[i] / omega)
+        new_v.append(omega * s * e + c * v[i])
+    return LipState(np.array(new_x), np.array(new_v))
