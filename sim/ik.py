@@ -114,10 +114,13 @@ class WholeBodyIK:
         n_rows = 6 * len(self._frames) + 3 + m.nv
         self._w, self._e = np.zeros((n_rows, m.nv)), np.zeros(n_rows)
         self._jac = np.empty((6, m.nv))
+        self._com_jac = np.empty((3, m.nv))
+        self._posture_err = np.empty(m.nv)
         self._posture_jac = np.eye(m.nv)
         self._posture_jac[:, self.posture._v_ids] = 0.0
+        self._up, self._down = np.empty(m.nv), np.empty(m.nv)
         self._no_rows = np.zeros((0, m.nv))
-        self._last_mu = 0.0
+        self._sense = np.zeros(m.nv, dtype=ctypes.c_int)  # all inequalities, none active
         self.angular_momentum = np.zeros(3)  # of the reference motion about its CoM [N·m·s]
 
     def _legs_apart(self) -> mink.CollisionAvoidanceLimit:
@@ -185,9 +188,10 @@ class WholeBodyIK:
             a = np.vstack([r.G for r in rows])
             hi = np.concatenate([hi, *(r.h for r in rows)])
             lo = np.concatenate([lo, np.full(a.shape[0], -1e30)])
+            sense = np.zeros(hi.size, dtype=ctypes.c_int)
         else:
-            a = self._no_rows
-        x, _obj, flag, _info = daqp.solve(H, c, a, hi, lo, np.zeros(hi.size, dtype=ctypes.c_int))
+            a, sense = self._no_rows, self._sense
+        x, _obj, flag, _info = daqp.solve(H, c, a, hi, lo, sense)
         if flag <= 0:
             raise mink.NoSolutionFound("daqp")
         return x / dt
@@ -210,33 +214,19 @@ class WholeBodyIK:
             jac_fn(m, d, jac[:3], jac[3:], fid)
             jac = _lie.se3_rotation_adjoint_from_xmat(xmat) @ jac
             jac = -_lie.se3_jlog(_lie.se3_inverse_multiply(target, frame)) @ jac
-            r = self._rows(task, _lie.se3_rminus(target, frame), jac, r, w, e)
-            mu += task.lm_damping * self._last_mu
+            r, mu = _rows(task, _lie.se3_rminus(target, frame), jac, r, w, e, mu)
             if task is self.feet["right"]:  # the CoM task comes after the feet
-                jac = np.empty((3, m.nv))
-                mujoco.mj_jacSubtreeCom(m, d, jac, 1)
-                r = self._rows(self.com, d.subtree_com[1] - self.com.target_com, jac, r, w, e)
-                mu += self.com.lm_damping * self._last_mu
-        post = self.posture
-        err = np.empty(m.nv)
+                mujoco.mj_jacSubtreeCom(m, d, self._com_jac, 1)
+                r, mu = _rows(self.com, d.subtree_com[1] - self.com.target_com,
+                              self._com_jac, r, w, e, mu)
+        post, err = self.posture, self._posture_err
         mujoco.mj_differentiatePos(m, err, 1.0, post.target_q, self.cfg.q)
         err[post._v_ids] = 0.0
-        r = self._rows(post, err, self._posture_jac, r, w, e)
-        mu += post.lm_damping * self._last_mu
+        r, mu = _rows(post, err, self._posture_jac, r, w, e, mu)
         H = w.T @ w
         c = -(e @ w)
         H.flat[:: m.nv + 1] += IK_DAMPING + mu
         return H, c
-
-    def _rows(self, task: mink.Task, error: np.ndarray, jac: np.ndarray, r: int,
-              w: np.ndarray, e: np.ndarray) -> int:
-        """A task's weighted rows into w, e from row r (mink's Task._weighted_residual)."""
-        k = error.shape[0]
-        we = task.cost * (-task.gain * error)
-        w[r:r + k] = task.cost[:, None] * jac
-        e[r:r + k] = we
-        self._last_mu = float(we @ we)
-        return r + k
 
     def _bounds(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
         """Per-dof bounds of the step (lower, upper); the base is free.
@@ -245,7 +235,7 @@ class WholeBodyIK:
         VelocityLimit (MAX_JOINT_SPEED), met.
         """
         m, q, pos, vel = self.model, self.cfg.q, self.limits[0], self.limits[1]
-        up, down = np.empty(m.nv), np.empty(m.nv)
+        up, down = self._up, self._down
         mujoco.mj_differentiatePos(m, up, 1.0, q, pos.upper)
         mujoco.mj_differentiatePos(m, down, 1.0, pos.lower, q)
         hi, lo = np.full(m.nv, 1e30), np.full(m.nv, -1e30)
@@ -258,6 +248,19 @@ class WholeBodyIK:
     def joint_targets(self) -> np.ndarray:
         """Hinge angles [rad] in actuator order (the model's joint order)."""
         return self.cfg.q[7:].copy()
+
+
+def _rows(task: mink.Task, error: np.ndarray, jac: np.ndarray, r: int, w: np.ndarray,
+          e: np.ndarray, mu: float) -> tuple[int, float]:
+    """A task's weighted rows into w, e from row r: (the next row, mu plus the task's term).
+
+    mink's Task._weighted_residual; mu sums the Levenberg-Marquardt terms as mink sums them.
+    """
+    k = error.shape[0]
+    we = task.cost * (-task.gain * error)
+    w[r:r + k] = task.cost[:, None] * jac
+    e[r:r + k] = we
+    return r + k, mu + task.lm_damping * float(we @ we)
 
 
 def yaw_between(yaw_a: float, yaw_b: float) -> float:

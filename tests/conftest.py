@@ -8,12 +8,6 @@ import pytest
 
 from pushsim.sim.model import home_data, load_model
 
-# Built-in scenarios whose one run several tests read (the scenario test, and tests of
-# unpushed walking): ``shared_run(name)`` runs each once per worker, and the tests
-# marked ``pytest.mark.shared_run(name)`` run on one worker.
-SHARED_RUNS = ("walk_forward", "walk_in_place")
-_RUNS: dict = {}
-
 # Modules whose tests share an expensive module fixture (a rendered run, a LIP map, a
 # wheel, a long LIP run) run on one xdist worker, so that the fixture is built once, not
 # once per worker (`--dist loadgroup`, pyproject.toml).
@@ -67,7 +61,6 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
     for item in items:
         shared = item.get_closest_marker("shared_run")
         if shared is not None:
-            assert shared.args[0] in SHARED_RUNS, shared.args
             item.add_marker(pytest.mark.xdist_group(f"run_{shared.args[0]}"))
         elif item.path.stem in SHARED_FIXTURE_MODULES:
             item.add_marker(pytest.mark.xdist_group(item.path.stem))
@@ -75,21 +68,24 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
 
 
 def pytest_configure(config: pytest.Config) -> None:
-    config.addinivalue_line("markers", "shared_run(name): reads the worker's one run of a "
-                            "built-in scenario (conftest.SHARED_RUNS)")
+    config.addinivalue_line("markers", "shared_run(name): reads the worker's one run of the "
+                            "built-in scenario `name` (the shared_run fixture); the tests "
+                            "marked with the same name run on one worker")
 
 
 @pytest.fixture(scope="session")
 def shared_run(tmp_path_factory):
     """``get(name)``: the :class:`pushsim.Result` of ``pushsim.run(name)`` (its folder
-    written, as ``pushsim run`` writes it), run once per worker."""
+    written, as ``pushsim run`` writes it), run once per worker for the tests marked
+    ``shared_run(name)``."""
     import pushsim
 
+    runs: dict = {}
+
     def get(name: str):
-        assert name in SHARED_RUNS, name
-        if name not in _RUNS:
-            _RUNS[name] = pushsim.run(name, out=tmp_path_factory.mktemp(name))
-        return _RUNS[name]
+        if name not in runs:
+            runs[name] = pushsim.run(name, out=tmp_path_factory.mktemp(name))
+        return runs[name]
     return get
 
 

@@ -171,7 +171,7 @@ def test_the_lean_ik_qp_is_minks(knees_apart):
 
 MUJOCO_SCENARIOS = [p for p in sorted((SCENARIO_DIR).glob("*.toml"))
                     if load_scenario(p).model == "mujoco"]
-SHARED = ("walk_forward", "walk_in_place")  # conftest.SHARED_RUNS: one run, several tests
+SHARED = ("walk_forward", "walk_in_place")  # read by other tests too: one run (conftest)
 
 
 @pytest.mark.parametrize("path", [
@@ -182,7 +182,7 @@ def test_mujoco_scenario_expectations_hold(path, tmp_path, request):
     that Rerun verifies and that holds the entities of issue #4. The scenarios other tests
     read too run once, through the API (``pushsim run`` is the API's call); the rest
     through the CLI."""
-    if path.stem in SHARED:
+    if request.node.get_closest_marker("shared_run") is not None:
         tmp_path = request.getfixturevalue("shared_run")(path.stem).out
     else:
         assert main(["run", str(path), "--out", str(tmp_path)]) == 0
