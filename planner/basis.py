@@ -33,18 +33,18 @@ def time_row(degree: int, tau: float, order: int = 0, duration: float = 1.0) -> 
     Returns:
         Array of shape (degree + 1,).
     """
-    perms, powers = _row_factors(degree, order)
+    perms = _row_factors(degree, order)
     row = np.zeros(degree + 1)
-    row[order:] = perms * np.power(tau, powers)  # perm(j, order) * tau**(j - order)
+    # perm(j, order) * tau**(j - order); the powers by libm's pow as Python's ** does,
+    # not np.power, whose SIMD loops (AVX-512 machines) can differ in the last bit
+    row[order:] = perms * np.array([tau ** k for k in range(degree + 1 - order)])
     return row / duration**order
 
 
 @cache
-def _row_factors(degree: int, order: int) -> tuple[np.ndarray, np.ndarray]:
-    """perm(j, order) and j - order for j = order..degree, as floats (time_row)."""
-    j = range(order, degree + 1)
-    return (np.array([float(math.perm(k, order)) for k in j]),
-            np.array([float(k - order) for k in j]))
+def _row_factors(degree: int, order: int) -> np.ndarray:
+    """perm(j, order) for j = order..degree, as floats (time_row)."""
+    return np.array([float(math.perm(j, order)) for j in range(order, degree + 1)])
 
 
 @cache
