@@ -40,6 +40,7 @@ from pushsim.sim.scenario import Scenario
 from pushsim.sim.sensors import SensorMap
 from pushsim.sim.walker import Walker
 from pushsim.stabilizer import FootCompliance, ForceDifference, Gains, distribute, stabilize
+from pushsim.stabilizer.hip import Hip, HipParams, to_heading, to_world
 from pushsim.stabilizer.laws import handover_pole, momentum_accel, momentum_dcm_offset
 from pushsim.stabilizer.level import level_swing
 
@@ -127,6 +128,9 @@ class WholeBodyParams(NamedTuple):
             stabilizer would saturate anyway. A push that needs the sole's last 3 cm then
             gets a strict plan that uses them instead of a relaxed one that does not
             capture; unpushed walking never needs it (planner/README.md).
+        hip: The hip strategy's constants (:mod:`pushsim.stabilizer.hip`): the trunk
+            stores the angular momentum a push gives beyond the reference's; None: the
+            trunk is held upright (the strategies but ``hip``).
     """
 
     plan_margin: float = 0.03
@@ -142,6 +146,7 @@ class WholeBodyParams(NamedTuple):
     momentum_filter: float = 0.01
     ground_seek: float = 0.1
     fallback_margin: float | None = 0.005
+    hip: HipParams | None = None
 
 
 class Controller:
@@ -177,6 +182,8 @@ class Controller:
         self.stabilizer_on, self.compliance_on = stabilizer_on, compliance_on
         self.swing_level = params.swing_level
         self._imu_ik = self.ik.model.site("imu").id
+        self.hip = None if params.hip is None else Hip(params.hip)
+        self._yaw = 0.0  # the IK's heading of the last tick (the hip strategy's frame)
         self._landed_z = {LEFT: 0.0, RIGHT: 0.0}  # levelled height at touch-down, decaying
         self._seek = {LEFT: 0.0, RIGHT: 0.0}  # how far a landed foot is lowered to find the floor
         self._ang: np.ndarray | None = None  # low-passed reference angular momentum x, y
@@ -207,14 +214,29 @@ class Controller:
             virt, p_mod = out.virt, out.modified
         else:
             virt, p_mod = np.zeros(2), p_ref.copy()
+        trunk = self._trunk(r, dt)
         walker.advance(virt, dt, self._momentum_accel(dt))
         targets = self._feet(t, r, p_mod, dt)
         yaw = yaw_between(targets["left"][1], targets["right"][1])  # follows the swing
-        self.ik.solve(walker.des.x, targets, yaw, dt)
+        self.ik.solve(walker.des.x, targets, yaw, dt, trunk)
+        self._yaw = yaw
         data.ctrl[:] = self.ik.joint_targets()
         self.tick_ms.append(1e3 * (time.perf_counter() - tick0))
         return {"p_ref": p_ref, "p_mod": p_mod, "virt": virt, "dx": dx, "x_est": x_est,
                 "readings": r}
+
+    def _trunk(self, r, dt: float) -> tuple[float, float] | None:
+        """The hip strategy's trunk turn (roll, pitch) [rad], or None (upright).
+
+        The measured centroidal angular momentum against the IK reference's of the last
+        tick, in the heading frame (:mod:`pushsim.stabilizer.hip`).
+        """
+        if self.hip is None:
+            return None
+        measured = self.estimator.angular_momentum(r.quat, r.q, r.gyro, dt)
+        excess = to_heading(measured[:2] - self.ik.angular_momentum[:2], self._yaw)
+        roll, pitch = self.hip.update(excess, dt)
+        return (float(roll), float(pitch)) if self.hip.active else None
 
     def _momentum_accel(self, dt: float) -> np.ndarray:
         """What the reference's angular momentum adds to the desired model's CoM [m/s²].
@@ -228,6 +250,8 @@ class Controller:
         which is no motion of the robot's.
         """
         ang = self.ik.angular_momentum[:2]
+        if self.hip is not None:  # the push's stored momentum is not the ground's doing
+            ang = ang - to_world(self.hip.stored, self._yaw)
         if self._ang is None:
             self._ang = ang.copy()
         before = self._ang.copy()

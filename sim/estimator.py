@@ -11,6 +11,12 @@ This is the paper's inclination error (its Fig. 4) computed through the whole
 kinematic chain instead of one pendulum angle: here the servos' deflection
 under load moves the CoM by centimetres while the pelvis tilts by a fraction
 of a degree, which the single-pendulum reading would miss.
+
+The centroidal angular momentum (:meth:`ComEstimator.angular_momentum`, for the hip
+strategy, :mod:`pushsim.stabilizer.hip`) comes from the same kinematics with the IMU's
+gyro as the base's angular velocity and the encoders' differences over the tick as the
+joint rates. About the CoM it does not depend on the base's linear velocity, which
+the robot cannot sense.
 """
 
 from __future__ import annotations
@@ -34,6 +40,9 @@ class ComEstimator:
         self.tc = velocity_filter
         self.x: np.ndarray | None = None
         self.v = np.zeros(2)
+        self._q = np.zeros(self.model.nq)
+        self._v = np.zeros(self.model.nv)
+        self._joints: np.ndarray | None = None  # the last tick's encoders (joint rates)
 
     def update(self, quat_wxyz: np.ndarray, joints: np.ndarray, footholds: list[np.ndarray],
                weights: list[float], dt: float) -> tuple[np.ndarray, np.ndarray]:
@@ -53,6 +62,22 @@ class ComEstimator:
             self.v = self.v + (raw - self.v) * (dt / (self.tc + dt))
         self.x = est
         return est, self.v.copy()
+
+    def angular_momentum(self, quat_wxyz: np.ndarray, joints: np.ndarray, gyro: np.ndarray,
+                         dt: float) -> np.ndarray:
+        """Centroidal angular momentum [N·m·s], world axes, (3,), from the IMU and encoders.
+
+        ``gyro``: the IMU's angular velocity in its own frame (the pelvis's) [rad/s]; the
+        joint rates are the encoders' change since the last call over ``dt`` (zero at
+        the first call).
+        """
+        q, v = self._q, self._v
+        q[3:7] = wxyz_to_xyzw(quat_wxyz)
+        q[7:] = joints
+        v[3:6] = gyro
+        v[6:] = 0.0 if self._joints is None else (joints - self._joints) / dt
+        self._joints = np.array(joints, float)
+        return np.array(pin.computeCentroidalMomentum(self.model, self.data, q, v).angular)
 
     def sole_offset(self, stance: int, other: int) -> np.ndarray:
         """Where sole ``other`` is seen from sole ``stance`` (xy [m], 0 left, 1 right).

@@ -146,14 +146,24 @@ class WholeBodyIK:
         return self.cfg.data.subtree_com[1].copy()
 
     def solve(self, com_xy: np.ndarray, feet: dict[str, tuple[np.ndarray, float, float, float]],
-              yaw: float, dt: float = DT_IK) -> np.ndarray:
-        """One IK step; ``feet[side] = (xyz of the sole point, yaw, roll, pitch)``. Returns q."""
+              yaw: float, dt: float = DT_IK, trunk: tuple[float, float] | None = None
+              ) -> np.ndarray:
+        """One IK step; ``feet[side] = (xyz of the sole point, yaw, roll, pitch)``. Returns q.
+
+        ``trunk``: (roll, pitch) [rad] turn of the upper body from upright about the
+        heading's axes (the hip strategy, :mod:`pushsim.stabilizer.hip`): the pelvis
+        and the torso roll, the torso pitches. None: both upright.
+        """
         for side, (pos, f_yaw, roll, pitch) in feet.items():
             self.feet[side].set_target(_se3(pos, f_yaw, roll, pitch))
         self.com.set_target(np.array([com_xy[0], com_xy[1], self.com_height]))
-        upright = _se3(np.zeros(3), yaw)
-        self.pelvis.set_target(upright)
-        self.torso.set_target(upright)
+        if trunk is None:
+            upright = _se3(np.zeros(3), yaw)
+            self.pelvis.set_target(upright)
+            self.torso.set_target(upright)
+        else:
+            self.pelvis.set_target(_se3(np.zeros(3), yaw, trunk[0]))
+            self.torso.set_target(_se3(np.zeros(3), yaw, trunk[0], trunk[1]))
         vel = self._solve_ik(dt)
         self.cfg.integrate_inplace(vel, dt)
         data = self.cfg.data

@@ -273,6 +273,7 @@ class Ablation(_Frozen):
         timing: ``full`` plus step timing (beyond the paper).
         timing_crossover: ``timing`` plus crossover steps; the TOML key is
             ``"timing+crossover"``, the strategy's name.
+        hip: ``full`` plus the upper body's angular momentum (beyond the paper).
     """
 
     stabilizer: _Outcomes = None
@@ -280,6 +281,7 @@ class Ablation(_Frozen):
     full: _Outcomes = None
     timing: _Outcomes = None
     timing_crossover: _Outcomes = Field(None, alias="timing+crossover")
+    hip: _Outcomes = None
 
     def outcomes(self, strategy: str) -> tuple[str, ...] | None:
         """The expected outcomes of a strategy by its name (None: not given)."""
@@ -338,7 +340,7 @@ class Scenario(_Frozen):
                 f"got {len(self.expect.responses)}"
             )
         ablation = self.expect.ablation
-        for name in ("stabilizer", "zmp", "full", "timing", "timing+crossover"):
+        for name in ("stabilizer", "zmp", "full", "timing", "timing+crossover", "hip"):
             got = None if ablation is None else ablation.outcomes(name)
             if got is not None and len(got) != len(self.push):
                 raise ValueError(

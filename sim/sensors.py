@@ -37,6 +37,7 @@ class Readings(NamedTuple):
     q: np.ndarray  # joint encoders [rad] (33,)
     quat: np.ndarray  # IMU attitude, wxyz
     attitude: np.ndarray  # the same as a rotation matrix (3, 3), world from IMU
+    gyro: np.ndarray  # IMU angular velocity in its own frame (the pelvis's) [rad/s]
 
 
 class SensorMap:
@@ -67,7 +68,8 @@ class SensorMap:
         zmp = (sum(f.force_z * f.cop for f in feet if f.loaded) / fz if fz > 0
                else np.full(2, np.nan))
         return Readings(roll, pitch, float(gyro_world[0]), float(gyro_world[1]), feet[0], feet[1],
-                        zmp, sd[self.joints].copy(), sd[self.quat:self.quat + 4].copy(), rot)
+                        zmp, sd[self.joints].copy(), sd[self.quat:self.quat + 4].copy(), rot,
+                        sd[self.gyro:self.gyro + 3].copy())
 
     @staticmethod
     def _foot(data: mujoco.MjData, f_adr: int, t_adr: int, site: int) -> FootWrench:

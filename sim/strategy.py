@@ -15,6 +15,10 @@
 * ``timing+crossover``: ``timing`` plus crossover steps: when no clock has a solution,
   the landing may cross in front of or behind the stance foot (``[planner]
   crossover``; planner/README.md, "Crossover steps").
+* ``hip``: beyond the paper, ``full`` plus the upper body's angular momentum on the
+  whole-body robot: the trunk stores what a push gave beyond the reference's instead of
+  handing it to the ground at once (:mod:`pushsim.stabilizer.hip`). The two-LIP model
+  has no upper body: there it is ``full``.
 """
 
 from __future__ import annotations
@@ -23,7 +27,7 @@ from typing import Literal, get_args
 
 from pushsim.sim.scenario import Scenario
 
-Strategy = Literal["stabilizer", "zmp", "full", "timing", "timing+crossover"]
+Strategy = Literal["stabilizer", "zmp", "full", "timing", "timing+crossover", "hip"]
 STRATEGIES: tuple[str, ...] = get_args(Strategy)
 
 
@@ -43,3 +47,8 @@ def apply(scenario: Scenario, strategy: Strategy) -> tuple[Scenario, bool]:
         planner = scenario.planner.model_copy(update=update)
         scenario = scenario.model_copy(update={"planner": planner})
     return scenario, strategy != "stabilizer"
+
+
+def upper_body(strategy: Strategy) -> bool:
+    """Whether the strategy turns the robot's trunk to store a push's angular momentum."""
+    return strategy == "hip"

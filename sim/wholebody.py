@@ -27,6 +27,8 @@ from pushsim.sim.plant import RunResult, Trace
 from pushsim.sim.scenario import Scenario
 from pushsim.sim.strategy import Strategy
 from pushsim.sim.strategy import apply as apply_strategy
+from pushsim.sim.strategy import upper_body
+from pushsim.stabilizer.hip import HipParams
 
 CONTROL_EVERY = 2  # physics steps per control tick (1 kHz / 500 Hz)
 POSE_EVERY = 15  # control ticks between recorded body poses (33 Hz, the Rerun log's rate)
@@ -151,6 +153,8 @@ def run_mujoco(scenario: Scenario, progress: Callable[[float], None] | None = No
     """
     wall0 = time.perf_counter()
     scenario, model_zmp = apply_strategy(scenario, strategy)
+    if upper_body(strategy) and params.hip is None:
+        params = params._replace(hip=HipParams())
     model = load_model()
     data = home_data(model)
     mujoco.mj_forward(model, data)

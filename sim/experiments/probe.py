@@ -173,14 +173,16 @@ class RobotSnapshot:
 
         from pushsim.sim.controller import Controller, WholeBodyParams
         from pushsim.sim.model import home_data, load_model
-        from pushsim.sim.strategy import apply
+        from pushsim.sim.strategy import apply, upper_body
         from pushsim.sim.wholebody import CONTROL_EVERY, physics
+        from pushsim.stabilizer.hip import HipParams
 
         scenario, model_zmp = apply(scenario, strategy)
         self.model = load_model()
         self.data = home_data(self.model)
         mujoco.mj_forward(self.model, self.data)
-        self.ctl = Controller(self.model, self.data, scenario, WholeBodyParams(), "lockstep",
+        params = WholeBodyParams(hip=HipParams() if upper_body(strategy) else None)
+        self.ctl = Controller(self.model, self.data, scenario, params, "lockstep",
                               True, True, model_zmp)
         self.dt = CONTROL_EVERY * self.model.opt.timestep
         self.k0 = int(round(t_push / self.dt))

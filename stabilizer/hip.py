@@ -1,0 +1,97 @@
+"""The upper body keeps a push's angular momentum for a while (a hip strategy).
+
+A push on the torso, 0.29 m above the CoM, gives the robot an angular momentum of
+0.29 m times the impulse as well as its linear momentum. A controller that holds the
+trunk upright hands that angular momentum to the ground at once, and the ground takes
+it out only through the centroidal moment pivot leaving the ZMP, which accelerates the
+CoM along the push: on a rigid body pivoting at its ankle the push acts as
+``1 + 0.29 / 0.85 = 1.34`` times the same push at the CoM (README, "Where the robot/LIP
+gap is"). With the ZMP already at the sole's edge that is what decides a fall.
+
+Instead the controller compares the measured centroidal angular momentum
+(:meth:`pushsim.sim.estimator.ComEstimator.angular_momentum`: IMU and encoders) with its
+IK reference's. What exceeds the reference by more than ``deadband`` (the gait's own
+tracking lag stays within it) is taken into a stored momentum ``S`` (heading frame:
+roll, pitch), which the trunk carries by turning at ``S / inertia``: in roll the pelvis
+and the torso about the stance hip, in pitch the torso about its pitch joint. The IK's
+CoM task keeps the CoM where the desired model wants it, so the lower body moves the
+other way and the turn stores the momentum instead of tipping the robot. ``S`` is let go
+to the ground with time constant ``release``, once the push has passed and mostly after
+the next touch-down has widened the support, and the trunk returns upright with the
+same time constant. At ``max_angle`` the trunk stops and what it still holds goes to
+the ground at once (as without this layer).
+
+``S`` follows the excess with time constant ``follow``: ::
+
+    S'     = deadzone(L_meas - L_ref) / follow - S / release
+    angle' = S / inertia - angle / release
+
+``inertia`` is the reference's angular momentum per unit trunk rate (the IK's whole
+response, lower body included; tests/test_hip.py measures it on the model). The
+desired model's angular-momentum terms
+(:func:`pushsim.stabilizer.laws.momentum_accel`) leave ``S`` out: it came from the
+push, not from the ground; its release is the ground's and they see it.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+import numpy.typing as npt
+
+
+class HipParams(NamedTuple):
+    """The hip strategy's constants (module docstring)."""
+
+    inertia: tuple[float, float] = (5.3, 3.2)  # [kg·m²] reference momentum per trunk rate: roll, pitch
+    deadband: float = 1.0  # [N·m·s] excess momentum left to the ground as before
+    follow: float = 0.02  # [s] how fast the stored momentum follows the excess
+    release: float = 0.6  # [s] how fast it is let go, and the trunk returns upright
+    max_angle: float = 0.25  # [rad] the trunk's turn from upright, roll and pitch
+    axes: tuple[bool, bool] = (True, False)  # which turns store momentum: roll, pitch
+
+
+class Hip:
+    """The hip strategy's state: stored momentum, trunk angle and rate (heading frame)."""
+
+    def __init__(self, params: HipParams = HipParams()):
+        self.params = params
+        self.stored = np.zeros(2)  # [N·m·s] S: roll (about the heading's x), pitch (its y)
+        self.angle = np.zeros(2)  # [rad] the trunk's turn: roll, pitch
+        self.rate = np.zeros(2)  # [rad/s]
+
+    def update(self, excess: npt.ArrayLike, dt: float) -> np.ndarray:
+        """One tick: ``excess`` = measured minus reference angular momentum (heading frame,
+        roll and pitch) [N·m·s]; returns the trunk's turn (roll, pitch) [rad]."""
+        p = self.params
+        e = np.where(p.axes, np.asarray(excess, float), 0.0)
+        over = np.sign(e) * np.maximum(np.abs(e) - p.deadband, 0.0)
+        self.stored = self.stored + (over / p.follow - self.stored / p.release) * dt
+        self.rate = self.stored / np.asarray(p.inertia) - self.angle / p.release
+        angle = self.angle + self.rate * dt
+        stop = np.abs(angle) > p.max_angle
+        if np.any(stop):  # the trunk's range is used up: the ground takes the rest
+            angle = np.clip(angle, -p.max_angle, p.max_angle)
+            self.stored = np.where(stop, 0.0, self.stored)
+            self.rate = np.where(stop, 0.0, self.rate)
+        self.angle = angle
+        return angle
+
+    @property
+    def active(self) -> bool:
+        """Whether the trunk is off upright or holds momentum (else the IK is upright)."""
+        return bool(np.any(self.angle != 0.0) or np.any(self.stored != 0.0))
+
+
+def to_heading(v: npt.ArrayLike, yaw: float) -> np.ndarray:
+    """World x, y components into the heading frame (x forward, y left)."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.array([c * v[0] + s * v[1], -s * v[0] + c * v[1]])
+
+
+def to_world(v: npt.ArrayLike, yaw: float) -> np.ndarray:
+    """Heading-frame x, y components into the world frame."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.array([c * v[0] - s * v[1], s * v[0] + c * v[1]])
