@@ -25,9 +25,8 @@ from pushsim.sim.model import home_data, load_model
 from pushsim.sim.planner_process import Mode, PlannerClient
 from pushsim.sim.plant import RunResult, Trace
 from pushsim.sim.scenario import Scenario
-from pushsim.sim.strategy import Strategy
+from pushsim.sim.strategy import Strategy, upper_body
 from pushsim.sim.strategy import apply as apply_strategy
-from pushsim.sim.strategy import upper_body
 from pushsim.stabilizer.hip import HipParams
 
 CONTROL_EVERY = 2  # physics steps per control tick (1 kHz / 500 Hz)

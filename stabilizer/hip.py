@@ -45,7 +45,7 @@ import numpy.typing as npt
 class HipParams(NamedTuple):
     """The hip strategy's constants (module docstring)."""
 
-    inertia: tuple[float, float] = (5.3, 3.2)  # [kg·m²] reference momentum per trunk rate: roll, pitch
+    inertia: tuple[float, float] = (5.3, 3.2)  # [kg·m²] reference momentum per trunk rate
     deadband: float = 1.0  # [N·m·s] excess momentum left to the ground as before
     follow: float = 0.02  # [s] how fast the stored momentum follows the excess
     release: float = 0.6  # [s] how fast it is let go, and the trunk returns upright
@@ -63,8 +63,11 @@ class Hip:
         self.rate = np.zeros(2)  # [rad/s]
 
     def update(self, excess: npt.ArrayLike, dt: float) -> np.ndarray:
-        """One tick: ``excess`` = measured minus reference angular momentum (heading frame,
-        roll and pitch) [N·m·s]; returns the trunk's turn (roll, pitch) [rad]."""
+        """One tick; returns the trunk's turn (roll, pitch) [rad].
+
+        ``excess``: the measured minus the reference angular momentum, heading frame
+        (about its x: roll; about its y: pitch) [N·m·s].
+        """
         p = self.params
         e = np.where(p.axes, np.asarray(excess, float), 0.0)
         over = np.sign(e) * np.maximum(np.abs(e) - p.deadband, 0.0)
