@@ -93,3 +93,18 @@ def test_the_inertia_is_the_ik_references(axis):
 
     per_rate = (momentum(rate) - momentum(0.0))[axis] / rate
     assert per_rate == pytest.approx(HipParams().inertia[axis], rel=0.1)
+
+
+def test_only_the_hip_strategy_survives_hip_lateral_stance(tmp_path):
+    """The built-in scenario's [expect.ablation]: full falls, hip survives (the paper's
+    strategy's run, which falls, is the scenario test's)."""
+    import json
+
+    from pushsim.sim.cli import main
+    from pushsim.sim.resources import builtin_scenarios
+
+    path = builtin_scenarios()["hip_lateral_stance"]
+    assert main(["ablate", str(path), "--out", str(tmp_path), "--jobs", "2",
+                 "--strategies", "full,hip"]) == 0
+    runs = json.loads((tmp_path / "ablation.json").read_text())["runs"]
+    assert {r["strategy"]: r["survived"] for r in runs} == {"full": False, "hip": True}
