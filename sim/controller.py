@@ -229,12 +229,18 @@ class Controller:
         """The hip strategy's trunk turn (roll, pitch) [rad], or None (upright).
 
         The measured centroidal angular momentum against the IK reference's of the last
-        tick, in the heading frame (:mod:`pushsim.stabilizer.hip`).
+        tick, in the heading frame (:mod:`pushsim.stabilizer.hip`). In single support a
+        roll toward the swing foot's side is left to the step, which the planner moves
+        out to meet it: storing that too cost pushes toward the swing side in the middle
+        and late in single support up to 8.3 N·s on the maps (stabilizer/README.md).
         """
         if self.hip is None:
             return None
         measured = self.estimator.angular_momentum(r.quat, r.q, r.gyro, dt)
         excess = to_heading(measured[:2] - self.ik.angular_momentum[:2], self._yaw)
+        ph = self.walker.phase
+        if ph.kind == "ss" and excess[0] * ph.stance > 0.0:  # a roll toward the swing side
+            excess[0] = 0.0
         roll, pitch = self.hip.update(excess, dt)
         return (float(roll), float(pitch)) if self.hip.active else None
 

@@ -13,7 +13,10 @@ Instead the controller compares the measured centroidal angular momentum
 IK reference's. What exceeds the reference by more than ``deadband`` (the gait's own
 tracking lag stays within it) is taken into a stored momentum ``S`` (heading frame:
 roll, pitch), which the trunk carries by turning at ``S / inertia``: in roll the pelvis
-and the torso about the stance hip, in pitch the torso about its pitch joint. The IK's
+and the torso about the stance hip, in pitch the torso about its pitch joint. Only roll
+by default (``axes``): with pitch too, an earlier form of this law lost forward pushes
+in the middle of single support on the spot (68.9 -> 60.9 N·s, against 64.9 with roll
+only) and its map mean was lower (35.0 against 35.3 N·s). The IK's
 CoM task keeps the CoM where the desired model wants it, so the lower body moves the
 other way and the turn stores the momentum instead of tipping the robot. ``S`` is let go
 to the ground with time constant ``release``, once the push has passed and mostly after
