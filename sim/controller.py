@@ -229,7 +229,9 @@ class Controller:
         """The hip strategy's trunk turn (roll, pitch) [rad], or None (upright).
 
         The measured centroidal angular momentum against the IK reference's of the last
-        tick, in the heading frame (:mod:`pushsim.stabilizer.hip`). In single support a
+        tick, in the heading frame (:mod:`pushsim.stabilizer.hip`); none for
+        ``REBASE_HOLD`` ticks after a touch-down, whose re-based foothold makes the
+        reference's momentum jump (unpushed, up to 10.6 N·m·s). In single support a
         roll toward the swing foot's side is left to the step, which the planner moves
         out to meet it: storing that too cost pushes toward the swing side in the middle
         and late in single support up to 8.3 N·s on the maps (stabilizer/README.md).
@@ -241,6 +243,8 @@ class Controller:
         ph = self.walker.phase
         if ph.kind == "ss" and excess[0] * ph.stance > 0.0:  # a roll toward the swing side
             excess[0] = 0.0
+        if self._ang_hold > 0:  # the reference jumped to the re-based foothold: not a motion
+            excess[:] = 0.0
         roll, pitch = self.hip.update(excess, dt)
         return (float(roll), float(pitch)) if self.hip.active else None
 
