@@ -223,7 +223,7 @@ class Controller:
         data.ctrl[:] = self.ik.joint_targets()
         self.tick_ms.append(1e3 * (time.perf_counter() - tick0))
         return {"p_ref": p_ref, "p_mod": p_mod, "virt": virt, "dx": dx, "x_est": x_est,
-                "readings": r}
+                "readings": r, "trunk": trunk}
 
     def _trunk(self, r, dt: float) -> tuple[float, float] | None:
         """The hip strategy's trunk turn (roll, pitch) [rad], or None (upright).

@@ -57,6 +57,8 @@ class WholeBodyTrace(NamedTuple):
     planner_mode: str = "lockstep"
     health: Health = empty()  # what the fall analysis reads (pushsim.sim.health)
     planner_wait: float = 0.0  # [s] the controller sent requests and waited for plans
+    trunk: np.ndarray = np.zeros((0, 2))  # (N, 2) the hip strategy's trunk turn (roll, pitch)
+    # [rad] (pushsim.stabilizer.hip); empty without it
 
 
 def copy_run(ctl: Controller, model: mujoco.MjModel, data: mujoco.MjData
@@ -170,6 +172,7 @@ def run_mujoco(scenario: Scenario, progress: Callable[[float], None] | None = No
                                                 "xi_des", "delta", "p_meas", "tilt", "est",
                                                 "des")}
     rec3 = {k: np.zeros((n, 3)) for k in ("force", "com", "com_ik")}
+    trunk = np.zeros((n, 2)) if ctl.hip is not None else None
     feet_rec = np.zeros((n, 2, 2))
     fell, fall_time, fall_reason, last = False, None, None, n
     poses: list[tuple[float, np.ndarray, np.ndarray, np.ndarray]] = []
@@ -207,6 +210,8 @@ def run_mujoco(scenario: Scenario, progress: Callable[[float], None] | None = No
             rec["delta"][k] = walker.plan.delta
             rec["p_meas"][k], rec["tilt"][k] = r.zmp, (r.roll, r.pitch)
             rec["est"][k], rec["des"][k] = out["x_est"], walker.des.x
+            if trunk is not None and out["trunk"] is not None:
+                trunk[k] = out["trunk"]
             rec3["force"][k] = np.sum([p.force(t) for p in pushes], axis=0) if pushes else 0.0
             rec3["com"][k], rec3["com_ik"][k] = com, ctl.ik.com_position()
             feet_rec[k] = [walker.feet[LEFT].xy, walker.feet[RIGHT].xy]
@@ -234,7 +239,8 @@ def run_mujoco(scenario: Scenario, progress: Callable[[float], None] | None = No
         (np.array([p[0] for p in poses]), *(np.array([p[i] for p in poses]) for i in (1, 2, 3))),
         ctl.client.faults, ctl.client.restarts, 1e3 * np.array(ctl.client.latencies),
         (np.array([c[0] for c in configs]), np.array([c[1] for c in configs])), planner_mode,
-        health.result(trace.t), ctl.client.wait)
+        health.result(trace.t), ctl.client.wait,
+        np.zeros((0, 2)) if trunk is None else trunk[sl])
     return RunResult(trace, fell, fall_time, fall_reason, walker.steps_taken,
                      time.perf_counter() - wall0, ctl.client.solver_name,
                      float(np.sum(model.body_mass)), extra, ctl.timing)

@@ -108,3 +108,32 @@ def test_only_the_hip_strategy_survives_hip_lateral_stance(tmp_path):
                  "--strategies", "full,hip"]) == 0
     runs = json.loads((tmp_path / "ablation.json").read_text())["runs"]
     assert {r["strategy"]: r["survived"] for r in runs} == {"full": False, "hip": True}
+
+
+def test_unpushed_the_hip_strategy_is_full_bit_for_bit():
+    """Walking at 0.3 m/s unpushed, the measured excess stays inside the deadband (touch-downs
+    included): the trunk never turns and the run is the paper's strategy's, bit for bit."""
+    from pushsim.sim.resources import builtin_scenarios
+    from pushsim.sim.scenario import load_scenario
+    from pushsim.sim.wholebody import run_mujoco
+
+    sc = load_scenario(builtin_scenarios()["walk_forward"])
+    sc = sc.replace(duration=4.5, gait=sc.gait.model_copy(update={"steps": 4}))
+    full, hip = (run_mujoco(sc, shadows=False, strategy=s) for s in ("full", "hip"))
+    assert full.steps_taken >= 4 and not hip.fell
+    for a, b in ((full.trace.xi_act, hip.trace.xi_act), (full.trace.p_ref, hip.trace.p_ref),
+                 (full.wholebody.com, hip.wholebody.com)):
+        assert np.array_equal(a, b)
+
+
+def test_a_hip_run_says_how_far_the_trunk_turned(tmp_path):
+    """summary.json's ``hip`` and run.rrd's trunk plot, for a run that turns it."""
+    import pushsim
+
+    result = pushsim.run("hip_lateral_stance", strategy="hip", out=tmp_path)
+    assert not result["fell"]
+    hip = result["hip"]
+    assert 0.5 < hip["max_roll_deg"] <= np.degrees(HipParams().max_angle) + 1e-9
+    assert hip["max_pitch_deg"] == 0.0  # roll only by default
+    assert hip["turned_s"] > 0.2
+    assert (tmp_path / "run.rrd").stat().st_size > 0

@@ -76,9 +76,9 @@ def _series(rec: rr.RecordingStream, path: str, t: np.ndarray, values: np.ndarra
                          columns=rr.Scalars.columns(scalars=values[ok]))
 
 
-def _blueprint() -> rrb.Blueprint:
+def _blueprint(extra: tuple[str, ...] = ()) -> rrb.Blueprint:
     plots = ["force", "inclination_error", "virtual_zmp", "zmp_x", "zmp_y", "footstep_change",
-             "foot_x", "qp"]
+             "foot_x", "qp", *extra]
     return rrb.Blueprint(
         rrb.Horizontal(
             rrb.Tabs(  # the video tab is filled by --video or `pushsim render`
@@ -113,7 +113,8 @@ def write_rrd(path: Path, scenario, model: mujoco.MjModel, trace, extra,
     text at ``fall/why``.
     """
     rec = recording(scenario.name, scenario.seed)
-    rec.save(str(path), default_blueprint=_blueprint())
+    trunk = getattr(extra, "trunk", np.zeros((0, 2)))
+    rec.save(str(path), default_blueprint=_blueprint(("trunk",) if len(trunk) else ()))
     _geoms(rec, model)
     rec.log("world/floor", rr.Boxes3D(half_sizes=[[3.0, 3.0, 0.0005]], centers=[[0, 0, -0.0005]],
                                       colors=[[200, 200, 200]]), static=True)
@@ -131,6 +132,9 @@ def write_rrd(path: Path, scenario, model: mujoco.MjModel, trace, extra,
     for i, (s_t, s_ref, *_) in (trace.shadows or {}).items():  # what the plan was without it
         for j, a in enumerate("xy"):
             _series(rec, f"plots/zmp_{a}/unpushed/push_{i}", np.asarray(s_t), s_ref[:, j])
+    for i, a in enumerate(("roll", "pitch")):  # the hip strategy's trunk turn [rad]
+        if len(trunk):
+            _series(rec, f"plots/trunk/{a}", t, trunk[:, i])
     _series(rec, "plots/foot_x/left", t, trace.feet[:, 0, 0])
     _series(rec, "plots/foot_x/right", t, trace.feet[:, 1, 0])
     rp = trace.replans

@@ -188,6 +188,14 @@ def build_summary(scenario: Scenario, model: str, result, wall_time: float,
         summary["landing_drift_m"] = _stats(wb.landing_drift)
         summary["planner"].update(mode=wb.planner_mode, process_faults=wb.planner_faults,
                                   restarts=wb.planner_restarts, latency_ms=_stats(wb.latency_ms))
+        trunk = getattr(wb, "trunk", np.zeros((0, 2)))
+        if len(trunk):  # the hip strategy (pushsim.stabilizer.hip): how far the trunk turned
+            dt = float(tr.t[1] - tr.t[0]) if len(tr.t) > 1 else 0.0
+            peak = np.degrees(np.abs(trunk).max(axis=0))
+            turned = int(np.count_nonzero(np.any(trunk != 0.0, axis=1)))
+            summary["hip"] = {"max_roll_deg": round(float(peak[0]), 3),
+                              "max_pitch_deg": round(float(peak[1]), 3),
+                              "turned_s": round(dt * turned, 3)}
     return summary
 
 
