@@ -592,9 +592,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-log", action="store_true", help="do not write run.rrd")
     p.add_argument("--strategy", choices=STRATEGIES, default="full",
                    help="full (the paper; default), zmp (footstep optimization off) or "
-                   "stabilizer (no re-planning): ablations; timing: full plus step timing, "
-                   "timing+crossover: timing plus crossover steps, hip: full plus the "
-                   "upper body's angular momentum (beyond the paper); "
+                   "stabilizer (no re-planning): ablations; hip: full plus the upper body's "
+                   "angular momentum, timing: hip plus step timing, timing+crossover: "
+                   "timing plus crossover steps (beyond the paper); "
                    "[expect] is then not checked")
     p.add_argument("--planner", choices=("lockstep", "realtime", "inprocess"),
                    default="lockstep", help="planner process mode (mujoco model; default "
@@ -637,9 +637,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="ZMP re-planning only (same as --strategy zmp)")
     p.add_argument("--strategy", choices=STRATEGIES, default="full",
                    help="full (the paper), zmp (footstep optimization off), stabilizer "
-                   "(no re-planning), timing (full plus step timing), timing+crossover "
-                   "(timing plus crossover steps) or hip (full plus the upper body's "
-                   "angular momentum)")
+                   "(no re-planning), hip (full plus the upper body's angular momentum), "
+                   "timing (hip plus step timing) or timing+crossover (timing plus "
+                   "crossover steps)")
     p.add_argument("--direction", default="forward",
                    help="push direction: forward, backward, left, right (world axes; the "
                    "push comes while the left foot swings) or x,y,z (write --direction=-1,0,0 "

@@ -270,7 +270,7 @@ class Ablation(_Frozen):
         stabilizer: The stabilizer alone, no re-planning (pushsim.sim.strategy).
         zmp: ZMP re-planning, footstep optimization off.
         full: The paper's simultaneous ZMP/footstep optimization.
-        timing: ``full`` plus step timing (beyond the paper).
+        timing: ``hip`` plus step timing (beyond the paper).
         timing_crossover: ``timing`` plus crossover steps; the TOML key is
             ``"timing+crossover"``, the strategy's name.
         hip: ``full`` plus the upper body's angular momentum (beyond the paper).

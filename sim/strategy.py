@@ -9,7 +9,7 @@
   re-planned, the footholds are the gait's.
 * ``full``: the paper: stabilizer (36), model ZMP control (37) feeding the virtual
   ZMP to the desired model, and the simultaneous ZMP/footstep re-planning.
-* ``timing``: beyond the paper, ``full`` plus step timing: when the strict QP has no
+* ``timing``: beyond the paper, ``hip`` plus step timing: when the strict QP has no
   solution on the gait clock in force, the step in force is re-timed
   (``[planner] timing``; planner/README.md, "Step timing").
 * ``timing+crossover``: ``timing`` plus crossover steps: when no clock has a solution,
@@ -19,6 +19,11 @@
   whole-body robot: the trunk stores what a push gave beyond the reference's instead of
   handing it to the ground at once (:mod:`pushsim.stabilizer.hip`). The two-LIP model
   has no upper body: there it is ``full``.
+
+The layers beyond the paper stack: ``hip`` < ``timing`` < ``timing+crossover``, each
+with the ones before it (on the robot, step timing and crossover steps with the trunk
+held upright measured lower toward the stance side: 15.5 and 14.5 N·s against 16.9 and
+18.8 with it).
 """
 
 from __future__ import annotations
@@ -27,7 +32,7 @@ from typing import Literal, get_args
 
 from pushsim.sim.scenario import Scenario
 
-Strategy = Literal["stabilizer", "zmp", "full", "timing", "timing+crossover", "hip"]
+Strategy = Literal["stabilizer", "zmp", "full", "hip", "timing", "timing+crossover"]
 STRATEGIES: tuple[str, ...] = get_args(Strategy)
 
 
@@ -51,4 +56,4 @@ def apply(scenario: Scenario, strategy: Strategy) -> tuple[Scenario, bool]:
 
 def upper_body(strategy: Strategy) -> bool:
     """Whether the strategy turns the robot's trunk to store a push's angular momentum."""
-    return strategy == "hip"
+    return strategy in ("hip", "timing", "timing+crossover")

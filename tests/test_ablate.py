@@ -21,7 +21,7 @@ ABLATION = SCENARIO_DIR / "ablation_forward.toml"
 def test_unknown_strategy_is_refused():
     sc, _ = base_scenario()
     with pytest.raises(ValueError,
-                       match="unknown strategy 'ankle'; one of stabilizer, zmp, full, timing"):
+                       match="unknown strategy 'ankle'; one of stabilizer, zmp, full, hip, timing"):
         apply(sc, "ankle")
 
 
