@@ -130,7 +130,8 @@ class WholeBodyParams(NamedTuple):
             capture; unpushed walking never needs it (planner/README.md).
         hip: The hip strategy's constants (:mod:`pushsim.stabilizer.hip`): the trunk
             stores the angular momentum a push gives beyond the reference's; None: the
-            trunk is held upright (the strategies but ``hip``).
+            trunk is held upright (``full`` and its ablations; ``hip``, ``timing`` and
+            ``timing+crossover`` set it, :func:`pushsim.sim.strategy.upper_body`).
     """
 
     plan_margin: float = 0.03
