@@ -340,7 +340,7 @@ class Scenario(_Frozen):
                 f"got {len(self.expect.responses)}"
             )
         ablation = self.expect.ablation
-        for name in ("stabilizer", "zmp", "full", "timing", "timing+crossover", "hip"):
+        for name in ("stabilizer", "zmp", "full", "hip", "timing", "timing+crossover"):
             got = None if ablation is None else ablation.outcomes(name)
             if got is not None and len(got) != len(self.push):
                 raise ValueError(

@@ -57,13 +57,14 @@ class HipParams(NamedTuple):
 
 
 class Hip:
-    """The hip strategy's state: stored momentum, trunk angle and rate (heading frame)."""
+    """The hip strategy's state: stored momentum and trunk angle (heading frame)."""
 
     def __init__(self, params: HipParams = HipParams()):
         self.params = params
         self.stored = np.zeros(2)  # [N·m·s] S: roll (about the heading's x), pitch (its y)
         self.angle = np.zeros(2)  # [rad] the trunk's turn: roll, pitch
-        self.rate = np.zeros(2)  # [rad/s]
+        self._axes = np.array(params.axes, bool)
+        self._inertia = np.array(params.inertia, float)
 
     def update(self, excess: npt.ArrayLike, dt: float) -> np.ndarray:
         """One tick; returns the trunk's turn (roll, pitch) [rad].
@@ -72,16 +73,14 @@ class Hip:
         (about its x: roll; about its y: pitch) [N·m·s].
         """
         p = self.params
-        e = np.where(p.axes, np.asarray(excess, float), 0.0)
+        e = np.where(self._axes, np.asarray(excess, float), 0.0)
         over = np.sign(e) * np.maximum(np.abs(e) - p.deadband, 0.0)
         self.stored = self.stored + (over / p.follow - self.stored / p.release) * dt
-        self.rate = self.stored / np.asarray(p.inertia) - self.angle / p.release
-        angle = self.angle + self.rate * dt
+        angle = self.angle + (self.stored / self._inertia - self.angle / p.release) * dt
         stop = np.abs(angle) > p.max_angle
         if np.any(stop):  # the trunk's range is used up: the ground takes the rest
             angle = np.clip(angle, -p.max_angle, p.max_angle)
             self.stored = np.where(stop, 0.0, self.stored)
-            self.rate = np.where(stop, 0.0, self.rate)
         self.angle = angle
         return angle
 

@@ -48,7 +48,7 @@ def test_at_its_range_the_trunk_stops_and_lets_go():
     for _ in range(200):
         angle = hip.update([20.0, 0.0], DT)
     assert angle[0] == pytest.approx(p.max_angle)
-    assert hip.stored[0] == 0.0 and hip.rate[0] == 0.0
+    assert hip.stored[0] == 0.0
 
 
 def test_heading_frame_round_trip():
