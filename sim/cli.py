@@ -48,6 +48,23 @@ def _load(path: str | Path) -> Scenario:
         raise BadInput(exc.messages) from None
 
 
+def _with_robot(scenario: Scenario, preset: str | None) -> Scenario:
+    """The scenario with ``--robot``'s preset in force (None: its own [robot] preset).
+
+    The scenario's explicit [robot] and [sensors] fields still override the preset.
+    """
+    if preset is None or preset == scenario.robot.preset:
+        return scenario
+    return scenario.replace(robot={**scenario.robot.model_dump(), "preset": preset})
+
+
+def _robot_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--robot", choices=("ideal", "realistic"), default=None,
+                   help="the robot preset: ideal sensors and model, or realistic noise, "
+                        "latency and mass errors (default: the scenario's [robot] preset; "
+                        "ideal for capability)")
+
+
 def cmd_check(args: argparse.Namespace) -> int:
     """Validate scenario files; report every bad one, not only the first."""
     problems: list[str] = []
@@ -130,7 +147,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     """Run a scenario; write its folder; exit 0/1 by its [expect] table (3: no video here)."""
     from pushsim.sim.api import run
 
-    scenario = _load(args.scenario or DEFAULT_SCENARIO)
+    scenario = _with_robot(_load(args.scenario or DEFAULT_SCENARIO), args.robot)
     model = args.model or scenario.model
     if args.video and model != "mujoco":
         raise BadInput([f"--video: only the whole-body robot is drawn (this run's model is "
@@ -241,7 +258,7 @@ def cmd_capability(args: argparse.Namespace) -> int:
     direction = _direction(args.direction)
     if args.regimes:
         reg = regimes(args.model, direction, progress=lambda j, r: _err.print(
-            f"  probe {j:7.2f} N·s: {r}"), peak=args.peak)
+            f"  probe {j:7.2f} N·s: {r}"), peak=args.peak, robot=args.robot or "ideal")
         m = MASS
         _out.print(f"none -> zmp between {reg.zmp[0]:.2f} and {reg.zmp[1]:.2f} N·s (Δv "
                    f"{reg.zmp[1] / m:.3f} m/s); zmp -> footstep between {reg.footstep[0]:.2f} "
@@ -256,12 +273,12 @@ def cmd_capability(args: argparse.Namespace) -> int:
     cap = capability(args.model, direction, strategy, args.tol,
                      progress=lambda j, ok: _err.print(
                          f"  probe {j:7.2f} N·s: {'survived' if ok else 'fell'}"),
-                     peak=args.peak)
+                     peak=args.peak, robot=args.robot or "ideal")
     # the 50 ms profile's impulse factor; a --peak push's length varies with its impulse
     factor = half_sine_factor(0.05, math.sqrt(9.81 / 0.871)) if args.peak is None else None
     lim = cap.limits
     result = {
-        "model": args.model, "strategy": strategy,
+        "model": args.model, "strategy": strategy, "robot": args.robot or "ideal",
         "footstep_optimization": strategy == "full",
         "direction": list(direction), "peak_force": args.peak,
         "survived_impulse": round(cap.survived, 3),
@@ -289,7 +306,7 @@ def cmd_ablate(args: argparse.Namespace) -> int:
     """Each push alone under each strategy; exit 0/1 by the scenario's [expect.ablation]."""
     from pushsim.sim.experiments.ablate import ablate, check, figure
 
-    scenario = _load(args.scenario)
+    scenario = _with_robot(_load(args.scenario), args.robot)
     if not scenario.push:
         raise BadInput([f"{args.scenario}: no [[push]] to ablate"])
     if args.jobs is not None and args.jobs < 1:
@@ -346,7 +363,7 @@ def cmd_map(args: argparse.Namespace) -> int:
     from pushsim.sim.experiments.pushmap import PHASES, make_map, push_step, write_map
     from pushsim.sim.model import robot_body_names
 
-    scenario = _load(args.scenario or "walk_in_place")
+    scenario = _with_robot(_load(args.scenario or "walk_in_place"), args.robot)
     phases = tuple(args.phases.split(",")) if args.phases else PHASES
     problems = [f"--phases: unknown phase {p!r}; any of {', '.join(PHASES)}"
                 for p in phases if p not in PHASES]
@@ -601,6 +618,7 @@ def build_parser() -> argparse.ArgumentParser:
                    "lockstep: deterministic)")
     p.add_argument("--video", action="store_true",
                    help="also write run.mp4 (headless, MuJoCo's renderer) and add it to run.rrd")
+    _robot_option(p)
     p.set_defaults(func=cmd_run)
 
     p = sub.add_parser("render", help="write run.mp4 of a finished whole-body run")
@@ -619,6 +637,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="runs in parallel (default: one per core)")
     p.add_argument("--strategies", default=None, metavar="S,...",
                    help="only these strategies, comma separated (default: all)")
+    _robot_option(p)
     p.set_defaults(func=cmd_ablate)
 
     p = sub.add_parser("report", help="figures like the paper's Fig. 7-9 from a run folder")
@@ -651,6 +670,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="half-sine pushes with this peak force [N], as long as the impulse "
                    "needs (rigid-bar pushes); default: 50 ms long")
     p.add_argument("--json", metavar="PATH", help="also write the result as JSON")
+    _robot_option(p)
     p.set_defaults(func=cmd_capability)
 
     p = sub.add_parser("map", help="push-recovery map: capability over direction x gait phase, "
@@ -679,6 +699,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-lip", action="store_true",
                    help="with --model mujoco, skip the two-LIP map drawn beside it")
     p.add_argument("--json", metavar="PATH", help="also write the cells as JSON here")
+    _robot_option(p)
     p.set_defaults(func=cmd_map)
 
     p = sub.add_parser("bench", help="benchmarks")

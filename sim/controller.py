@@ -1,7 +1,9 @@
 """The robot's controller, one control tick (500 Hz): sense, estimate, stabilize, feet, IK.
 
-It reads only sensors and writes only joint targets; the true state never reaches
-it. The wiring, in order:
+It reads only sensors (``data.sensordata``, through :class:`pushsim.sim.realism.Sensing`:
+noisy and late as the scenario's ``[robot]`` and ``[sensors]`` say) and writes only
+joint targets; the true state never reaches it, and its models of the robot carry the
+scenario's mass errors and know nothing of a payload. The wiring, in order:
 
 1. :class:`pushsim.sim.walker.Walker`: phase bookkeeping, re-plans (the planner
    process), the ZMP reference; at each touch-down the foothold is re-based by leg
@@ -36,7 +38,8 @@ from pushsim.sim.estimator import ComEstimator
 from pushsim.sim.ik import WholeBodyIK, yaw_between
 from pushsim.sim.planner_process import Mode, PlannerClient
 from pushsim.sim.plant import options_of, timing_of
-from pushsim.sim.scenario import Scenario
+from pushsim.sim.realism import Sensing, mass_factors, realism_of
+from pushsim.sim.scenario import CONTROL_TICK, Scenario
 from pushsim.sim.sensors import SensorMap
 from pushsim.sim.walker import Walker
 from pushsim.stabilizer import FootCompliance, ForceDifference, Gains, distribute, stabilize
@@ -160,8 +163,11 @@ class Controller:
     def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, scenario: Scenario,
                  params: WholeBodyParams, planner_mode: Mode, stabilizer_on: bool,
                  compliance_on: bool, model_zmp: bool = True):
+        self.realism = realism_of(scenario)
+        factors = mass_factors(model, self.realism.mass_error, scenario.seed)
+        self.sensing = Sensing(model, self.realism, scenario.seed, CONTROL_TICK)
         self.sensors = SensorMap(model)
-        self.ik = WholeBodyIK(knees_apart=scenario.planner.crossover)
+        self.ik = WholeBodyIK(knees_apart=scenario.planner.crossover, mass_factors=factors)
         self.omega = math.sqrt(G / self.ik.com_height)
         timing = timing_of(scenario)
         fallback = None if params.fallback_margin is None else \
@@ -175,8 +181,9 @@ class Controller:
         self.walker = Walker(timing, opts, self.gains.alpha,
                              feet=(Foot(0.0, 0.09), Foot(0.0, -0.09)), planner=self.client,
                              model_zmp=model_zmp)
-        self.walker.des = self.walker.des._replace(x=data.subtree_com[1][:2].copy())
-        self.estimator = ComEstimator(params.velocity_filter)
+        # the robot starts still in its home pose, where its own model puts the CoM
+        self.walker.des = self.walker.des._replace(x=self.ik.com_position()[:2])
+        self.estimator = ComEstimator(params.velocity_filter, factors)
         self.compliance = FootCompliance(params.damping)
         self.force_diff = None if params.force_damping is None else \
             ForceDifference(params.force_damping)
@@ -201,9 +208,9 @@ class Controller:
             self._rebase()
             self._ang_hold = REBASE_HOLD
         tick0 = time.perf_counter()
-        r = self.sensors.read(data)
-        x_est, v_est = self.estimator.update(
-            r.quat, r.q, [walker.feet[LEFT].xy, walker.feet[RIGHT].xy], self._weights(r), dt)
+        holds = [walker.feet[LEFT].xy, walker.feet[RIGHT].xy]
+        r = self.sensors.read(self.sensing.read(data.sensordata), self.estimator, holds)
+        x_est, v_est = self.estimator.update(r.quat, r.q, holds, self._weights(r), dt)
         dx, dv = walker.des.x - x_est, walker.des.v - v_est
         if self.params.alpha is None:  # the pole that hands a push over before the landing
             self.gains = Gains.from_poles(self.omega, handover_pole(

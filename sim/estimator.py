@@ -28,31 +28,80 @@ from pushsim.sim.conventions import wxyz_to_xyzw
 from pushsim.sim.model import ROBOT_XML
 
 SOLES = ("left_sole_site", "right_sole_site")
+ANKLES = ("left_ankle", "right_ankle")  # the F/T sensors' sites
+
+
+def scale_inertias(model: pin.Model, factors: dict[str, float]) -> None:
+    """Scale each named body's mass and inertia in a Pinocchio model built from the MJCF.
+
+    Every body of the robot has a joint of its own, so a body's inertia is its joint's.
+    """
+    for name, f in factors.items():
+        if f == 1.0:
+            continue
+        joint = model.frames[model.getFrameId(name, pin.BODY)].parentJoint
+        inertia = model.inertias[joint]
+        model.inertias[joint] = pin.Inertia(f * inertia.mass, inertia.lever.copy(),
+                                            f * inertia.inertia)
 
 
 class ComEstimator:
-    """CoM position and (filtered) velocity from IMU quaternion, encoders and footholds."""
+    """CoM position and (filtered) velocity from IMU quaternion, encoders and footholds.
 
-    def __init__(self, velocity_filter: float = 0.02):
+    Args:
+        velocity_filter: Time constant of the velocity's low-pass [s].
+        mass_factors: The controller's link masses over the model file's, by body name
+            (:func:`pushsim.sim.realism.mass_factors`; None: the file's).
+    """
+
+    def __init__(self, velocity_filter: float = 0.02,
+                 mass_factors: dict[str, float] | None = None):
         self.model = pin.buildModelFromMJCF(str(ROBOT_XML))
+        if mass_factors is not None:
+            scale_inertias(self.model, mass_factors)
         self.data = self.model.createData()
         self.soles = [self.model.getFrameId(s) for s in SOLES]
+        self.ankles = [self.model.getFrameId(s) for s in ANKLES]
         self.tc = velocity_filter
         self.x: np.ndarray | None = None
         self.v = np.zeros(2)
         self._q = np.zeros(self.model.nq)
         self._v = np.zeros(self.model.nv)
         self._joints: np.ndarray | None = None  # the last tick's encoders (joint rates)
+        self._com = np.zeros(3)
+        self._seen: tuple | None = None  # the arrays the kinematics were computed for
 
-    def update(self, quat_wxyz: np.ndarray, joints: np.ndarray, footholds: list[np.ndarray],
-               weights: list[float], dt: float) -> tuple[np.ndarray, np.ndarray]:
-        """CoM xy [m] and its velocity [m/s]; ``footholds``/``weights`` per sole (left, right)."""
+    def kinematics(self, quat_wxyz: np.ndarray, joints: np.ndarray) -> None:
+        """Set the kinematics to the measured configuration (base at the origin)."""
         q = np.zeros(self.model.nq)
         q[3:7] = wxyz_to_xyzw(quat_wxyz)
         q[7:] = joints
         pin.forwardKinematics(self.model, self.data, q)
         pin.updateFramePlacements(self.model, self.data)
-        com = pin.centerOfMass(self.model, self.data, q)
+        self._com = pin.centerOfMass(self.model, self.data, q)
+        self._seen = (quat_wxyz, joints)
+
+    def ankle(self, foot: int, foothold: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The ankle frame of ``foot`` (0 left, 1 right) in the world: position, rotation.
+
+        With the foot's sole on the floor at ``foothold`` (xy [m]) and the rest as the
+        last :meth:`kinematics` see it: where the F/T sensor is, as far as the robot knows.
+        """
+        a, s = self.data.oMf[self.ankles[foot]], self.data.oMf[self.soles[foot]]
+        pos = a.translation - s.translation
+        pos[:2] += foothold
+        return pos, a.rotation.copy()
+
+    def update(self, quat_wxyz: np.ndarray, joints: np.ndarray, footholds: list[np.ndarray],
+               weights: list[float], dt: float) -> tuple[np.ndarray, np.ndarray]:
+        """CoM xy [m] and its velocity [m/s]; ``footholds``/``weights`` per sole (left, right).
+
+        The kinematics are those of the last :meth:`kinematics` call if it was given these
+        very arrays (the sensor map's reading), else computed here.
+        """
+        if self._seen is None or self._seen[0] is not quat_wxyz or self._seen[1] is not joints:
+            self.kinematics(quat_wxyz, joints)
+        com = self._com
         total = sum(weights)
         est = np.zeros(2)
         for fid, hold, w in zip(self.soles, footholds, weights, strict=True):

@@ -40,6 +40,7 @@ except ImportError:  # pragma: no cover
     _lie = None
 
 from pushsim.sim.model import HOME_KEY, load_model
+from pushsim.sim.realism import scale_masses
 
 DT_IK = 0.002  # [s] 500 Hz
 LEG_GAP = 0.02  # [m] least distance the reference keeps between the legs (knees_apart)
@@ -79,8 +80,11 @@ def _se3(pos: np.ndarray, yaw: float, roll: float = 0.0, pitch: float = 0.0) -> 
 class WholeBodyIK:
     """mink IK on the robot model (no floor), one solve per control tick."""
 
-    def __init__(self, solver: str = "daqp", knees_apart: bool = False):
+    def __init__(self, solver: str = "daqp", knees_apart: bool = False,
+                 mass_factors: dict[str, float] | None = None):
         self.model = load_model(scene=False)
+        if mass_factors is not None:  # the controller's model of the robot, not the true one
+            scale_masses(self.model, mass_factors)
         self.cfg = mink.Configuration(self.model)
         self.cfg.update_from_keyframe(HOME_KEY)
         self.solver = solver

@@ -259,6 +259,79 @@ class Push(_Frozen):
         return (f * self.direction[0], f * self.direction[1], f * self.direction[2])
 
 
+CONTROL_TICK = 0.002  # [s] the whole-body controller's tick (500 Hz; sim.wholebody)
+
+
+class Payload(_Frozen):
+    """A load carried on the torso, unknown to the controller (a 0.2 m box of uniform density).
+
+    Attributes:
+        mass: [kg], up to 40 (half the robot's mass).
+        position: Its centre [m] in the torso's body frame, each coordinate within 0.5 m.
+    """
+
+    mass: Annotated[float, Field(gt=0.0, le=40.0)]
+    position: Annotated[tuple[Annotated[float, Field(ge=-0.5, le=0.5)], ...],
+                        BeforeValidator(_vec3)] = (0.0, 0.0, 0.0)
+
+
+class RobotSettings(_Frozen):
+    """``[robot]``: the robot the controller faces (issue #14; ``pushsim.sim.realism``).
+
+    Fields left out take the preset's values.
+
+    Attributes:
+        preset: "ideal" (ideal sensors, no delay, the controller's model the simulator's)
+            or "realistic" (values of typical humanoid hardware, ``pushsim.sim.realism``).
+        latency: Sensing to actuation [s], whole control ticks (0.002 s), at most 0.05.
+        payload: A load on the torso the controller does not know of.
+        mass_error: Relative error of the controller's link masses, drawn per link
+            from the scenario's seed, uniform within +-mass_error (at most 0.3).
+    """
+
+    preset: Literal["ideal", "realistic"] = "ideal"
+    latency: Annotated[float, Field(ge=0.0, le=0.05)] | None = None
+    payload: Payload | None = None
+    mass_error: Annotated[float, Field(ge=0.0, le=0.3)] | None = None
+
+    @field_validator("latency")
+    @classmethod
+    def _whole_ticks(cls, v: float | None) -> float | None:
+        if v is not None and abs(v / CONTROL_TICK - round(v / CONTROL_TICK)) > 1e-6:
+            raise ValueError(f"must be a whole number of control ticks of {CONTROL_TICK:g} s "
+                             f"(got {v:g})")
+        return v
+
+
+class SensorSettings(_Frozen):
+    """``[sensors]``: 1-sigma noise of each sensor (None: the robot preset's value).
+
+    Attributes:
+        imu_attitude_noise: [rad] about each axis, and a constant bias of the same size
+            (drawn once per run); at most 0.1.
+        gyro_noise: [rad/s], at most 1.
+        ft_force_noise: [N] per axis of each ankle F/T sensor, at most 50.
+        ft_torque_noise: [N·m] per axis, at most 5.
+        encoder_noise: [rad] per joint, at most 0.01.
+    """
+
+    imu_attitude_noise: Annotated[float, Field(ge=0.0, le=0.1)] | None = None
+    gyro_noise: Annotated[float, Field(ge=0.0, le=1.0)] | None = None
+    ft_force_noise: Annotated[float, Field(ge=0.0, le=50.0)] | None = None
+    ft_torque_noise: Annotated[float, Field(ge=0.0, le=5.0)] | None = None
+    encoder_noise: Annotated[float, Field(ge=0.0, le=0.01)] | None = None
+
+
+class WorldSettings(_Frozen):
+    """``[world]``: the floor.
+
+    Attributes:
+        friction: Sliding friction coefficient between the soles and the floor, 0.1-2.
+    """
+
+    friction: Annotated[float, Field(ge=0.1, le=2.0)] = 1.0
+
+
 Outcome = Literal["survived", "fell"]
 _Outcomes = Annotated[tuple[Outcome, ...], BeforeValidator(_list_to_tuple)] | None
 
@@ -319,6 +392,9 @@ class Scenario(_Frozen):
     planner: PlannerOptions = PlannerOptions()
     push: Annotated[tuple[Push, ...], BeforeValidator(_list_to_tuple)] = ()
     expect: Expect = Expect()
+    robot: RobotSettings = RobotSettings()
+    sensors: SensorSettings = SensorSettings()
+    world: WorldSettings = WorldSettings()
 
     @model_validator(mode="after")
     def _check(self) -> Self:

@@ -6,7 +6,15 @@
   force the shank exerts on the foot, in the ankle frame; the ground's is its
   negative, the foot's 1.6 kg weight neglected) and its centre of pressure on the
   sole, 0.09 m below the sensor: ``p = (-tau_y - f_x d, tau_x - f_y d) / f_z``.
+  The wrench goes to the world through the robot's own kinematics
+  (:meth:`pushsim.sim.estimator.ComEstimator.ankle`): the IMU's attitude, the
+  encoders, and the foot's sole where the controller believes it stands (its
+  foothold, leg odometry), never the simulator's poses.
 * The measured ZMP of both feet: the CoPs weighted by vertical force.
+
+The readings are a sensor-data vector (``data.sensordata``, or what
+:class:`pushsim.sim.realism.Sensing` made of it: noisy and late), nothing else of
+``MjData``.
 """
 
 from __future__ import annotations
@@ -18,6 +26,7 @@ import mujoco
 import numpy as np
 
 from pushsim.sim.conventions import quat_to_matrix
+from pushsim.sim.estimator import ComEstimator
 from pushsim.stabilizer.ankle import FootWrench
 
 ANKLE_HEIGHT = 0.09  # [m] F/T sensor above the sole
@@ -49,35 +58,45 @@ class SensorMap:
 
         self.quat = adr("imu_quat")
         self.gyro = adr("imu_gyro")
-        self.feet = {s: (adr(f"{s}_foot_force"), adr(f"{s}_foot_torque"),
-                         model.site(f"{s}_ankle").id) for s in ("left", "right")}
+        self.feet = {s: (adr(f"{s}_foot_force"), adr(f"{s}_foot_torque"))
+                     for s in ("left", "right")}
         self.joints = np.array([adr(f"{model.joint(j).name}_pos") for j in range(1, model.njnt)])
 
-    def read(self, data: mujoco.MjData) -> Readings:
-        """Readings from ``data.sensordata`` (and the ankle sites' placements)."""
-        sd = data.sensordata
-        rot = quat_to_matrix(sd[self.quat:self.quat + 4])
+    def read(self, sd: np.ndarray, kinematics: ComEstimator,
+             footholds: list[np.ndarray]) -> Readings:
+        """Readings from a sensor-data vector ``sd``.
+
+        Args:
+            sd: ``data.sensordata`` as the controller gets it.
+            kinematics: The controller's estimator; its kinematics are set to this
+                reading's attitude and encoders (:meth:`ComEstimator.kinematics`).
+            footholds: Where each sole (left, right) stands, xy [m] (the plan's feet,
+                re-based by leg odometry at each touch-down).
+        """
+        quat = sd[self.quat:self.quat + 4].copy()
+        q = sd[self.joints].copy()
+        kinematics.kinematics(quat, q)
+        rot = quat_to_matrix(quat)
         yaw = math.atan2(rot[1, 0], rot[0, 0])
         c, s = math.cos(yaw), math.sin(yaw)
         local = np.array([[c, s, 0], [-s, c, 0], [0, 0, 1]]) @ rot  # yaw removed
         roll = math.atan2(local[2, 1], local[2, 2])
         pitch = math.atan2(-local[2, 0], math.hypot(local[2, 1], local[2, 2]))
         gyro_world = rot @ sd[self.gyro:self.gyro + 3]
-        feet = [self._foot(data, *self.feet[side]) for side in ("left", "right")]
+        feet = [self._foot(sd, *self.feet[side][:2], *kinematics.ankle(i, footholds[i]))
+                for i, side in enumerate(("left", "right"))]
         fz = sum(f.force_z for f in feet if f.loaded)
         zmp = (sum(f.force_z * f.cop for f in feet if f.loaded) / fz if fz > 0
                else np.full(2, np.nan))
         return Readings(roll, pitch, float(gyro_world[0]), float(gyro_world[1]), feet[0], feet[1],
-                        zmp, sd[self.joints].copy(), sd[self.quat:self.quat + 4].copy(), rot,
-                        sd[self.gyro:self.gyro + 3].copy())
+                        zmp, q, quat, rot, sd[self.gyro:self.gyro + 3].copy())
 
     @staticmethod
-    def _foot(data: mujoco.MjData, f_adr: int, t_adr: int, site: int) -> FootWrench:
-        sd = data.sensordata
+    def _foot(sd: np.ndarray, f_adr: int, t_adr: int, pos: np.ndarray,
+              rot: np.ndarray) -> FootWrench:
+        """A foot's wrench in the world, its ankle frame at ``pos``, ``rot``."""
         f = -sd[f_adr:f_adr + 3]  # ground on foot, ankle frame
         tau = -sd[t_adr:t_adr + 3]
-        rot = data.site_xmat[site].reshape(3, 3)
-        pos = data.site_xpos[site]
         if f[2] <= CONTACT_FORCE:
             return FootWrench(max(float(f[2]), 0.0), pos[:2].copy(), False)
         d = ANKLE_HEIGHT

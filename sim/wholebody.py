@@ -21,9 +21,10 @@ import numpy as np
 from pushsim.planner.gait import LEFT, RIGHT
 from pushsim.sim.controller import Controller, WholeBodyParams
 from pushsim.sim.health import Health, HealthRecorder, empty
-from pushsim.sim.model import home_data, load_model
+from pushsim.sim.model import home_data
 from pushsim.sim.planner_process import Mode, PlannerClient
 from pushsim.sim.plant import RunResult, Trace
+from pushsim.sim.realism import plant_model
 from pushsim.sim.scenario import Scenario
 from pushsim.sim.strategy import Strategy, upper_body
 from pushsim.sim.strategy import apply as apply_strategy
@@ -156,7 +157,7 @@ def run_mujoco(scenario: Scenario, progress: Callable[[float], None] | None = No
     scenario, model_zmp = apply_strategy(scenario, strategy)
     if upper_body(strategy) and params.hip is None:
         params = params._replace(hip=HipParams())
-    model = load_model()
+    model = plant_model(scenario)  # the payload and the floor's friction, unknown to the controller
     data = home_data(model)
     mujoco.mj_forward(model, data)
     ctl = Controller(model, data, scenario, params, planner_mode, stabilizer_on,

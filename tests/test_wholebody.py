@@ -50,9 +50,14 @@ def _contact_cop(model, data) -> np.ndarray:
     return moment / total
 
 
+def _soles(model, data) -> list[np.ndarray]:
+    """Where the soles stand (the footholds a controller would hold)."""
+    return [data.site_xpos[model.site(f"{s}_sole_site").id][:2].copy() for s in ("left", "right")]
+
+
 def test_ft_sensors_give_the_contact_zmp():
     model, data = _settled()
-    r = SensorMap(model).read(data)
+    r = SensorMap(model).read(data.sensordata, ComEstimator(), _soles(model, data))
     assert r.left.loaded and r.right.loaded
     np.testing.assert_allclose(r.zmp, _contact_cop(model, data), atol=3e-3)
     weight = float(np.sum(model.body_mass)) * 9.81
@@ -61,9 +66,9 @@ def test_ft_sensors_give_the_contact_zmp():
 
 def test_estimator_finds_the_true_com_from_imu_and_encoders():
     model, data = _settled()
-    r = SensorMap(model).read(data)
     est = ComEstimator()
-    holds = [data.site_xpos[model.site(f"{s}_sole_site").id][:2].copy() for s in ("left", "right")]
+    holds = _soles(model, data)
+    r = SensorMap(model).read(data.sensordata, est, holds)
     x, _ = est.update(r.quat, r.q, holds, [0.5, 0.5], 0.002)
     np.testing.assert_allclose(x, data.subtree_com[1][:2], atol=1e-6)
 

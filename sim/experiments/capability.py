@@ -14,7 +14,7 @@ from typing import NamedTuple
 
 from pushsim.planner.limits import Limits
 from pushsim.sim.model import MASS
-from pushsim.sim.scenario import Gait, PlannerOptions, Push, Scenario
+from pushsim.sim.scenario import Gait, PlannerOptions, Push, RobotSettings, Scenario
 from pushsim.sim.strategy import Strategy
 
 
@@ -40,13 +40,18 @@ def make_push(t: float, impulse: float, direction=(1.0, 0.0, 0.0),
 
 
 def base_scenario(direction=(1.0, 0.0, 0.0), footsteps: bool = True, step: int = 4,
-                  after: float = 4.0, impulse: float = 1.0) -> tuple[Scenario, float]:
-    """Walking in place with one push at the start of single support of ``step``."""
+                  after: float = 4.0, impulse: float = 1.0, robot: str = "ideal"
+                  ) -> tuple[Scenario, float]:
+    """Walking in place with one push at the start of single support of ``step``.
+
+    ``robot``: the robot preset ([robot] preset; :mod:`pushsim.sim.realism`).
+    """
     gait = Gait()
     t_push = gait.step_start(step) + gait.double_support_time
     sc = Scenario(name="capability", duration=t_push + after, gait=gait,
                   planner=PlannerOptions(footstep_optimization=footsteps),
-                  push=(make_push(t_push, impulse, direction),))
+                  push=(make_push(t_push, impulse, direction),),
+                  robot=RobotSettings(preset=robot))
     return sc, t_push
 
 
@@ -115,13 +120,15 @@ def _runner(model: str, shadows: bool, strategy: Strategy = "full"):
 
 
 def capability(model: str = "lip", direction=(1.0, 0.0, 0.0), strategy: Strategy = "full",
-               tol: float = 0.5, progress=None, peak: float | None = None) -> Capability:
+               tol: float = 0.5, progress=None, peak: float | None = None,
+               robot: str = "ideal") -> Capability:
     """Bisection on the two-LIP model ("lip") or the whole-body robot ("mujoco").
 
-    ``strategy``: the paper's ("full") or an ablation (:mod:`pushsim.sim.strategy`).
+    ``strategy``: the paper's ("full") or an ablation (:mod:`pushsim.sim.strategy`);
+    ``robot``: the robot preset (:mod:`pushsim.sim.realism`; the two-LIP model is ideal).
     """
     run, mass = _runner(model, shadows=False, strategy=strategy)
-    base, t_push = base_scenario(direction)
+    base, t_push = base_scenario(direction, robot=robot)
 
     def survives(j: float) -> bool:
         return not run(base, (make_push(t_push, j, direction, peak),)).fell
@@ -158,12 +165,12 @@ class Regimes(NamedTuple):
 
 
 def regimes(model: str = "lip", direction=(1.0, 0.0, 0.0), tol: float = 0.25,
-            progress=None, peak: float | None = None) -> Regimes:
+            progress=None, peak: float | None = None, robot: str = "ideal") -> Regimes:
     """Bisect the response thresholds of a push at the start of single support."""
     from pushsim.sim.outputs.summary import push_response
 
     run, _ = _runner(model, shadows=True)
-    base, t_push = base_scenario(direction, True)
+    base, t_push = base_scenario(direction, True, robot=robot)
     rank = {"none": 0, "zmp": 1, "footstep": 2}
     probes: list = []
 

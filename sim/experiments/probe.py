@@ -172,13 +172,14 @@ class RobotSnapshot:
         import mujoco
 
         from pushsim.sim.controller import Controller, WholeBodyParams
-        from pushsim.sim.model import home_data, load_model
+        from pushsim.sim.model import home_data
+        from pushsim.sim.realism import plant_model
         from pushsim.sim.strategy import apply, upper_body
         from pushsim.sim.wholebody import CONTROL_EVERY, physics
         from pushsim.stabilizer.hip import HipParams
 
         scenario, model_zmp = apply(scenario, strategy)
-        self.model = load_model()
+        self.model = plant_model(scenario)
         self.data = home_data(self.model)
         mujoco.mj_forward(self.model, self.data)
         params = WholeBodyParams(hip=HipParams() if upper_body(strategy) else None)

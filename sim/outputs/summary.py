@@ -188,6 +188,10 @@ def build_summary(scenario: Scenario, model: str, result, wall_time: float,
         summary["landing_drift_m"] = _stats(wb.landing_drift)
         summary["planner"].update(mode=wb.planner_mode, process_faults=wb.planner_faults,
                                   restarts=wb.planner_restarts, latency_ms=_stats(wb.latency_ms))
+        # the robot the controller faced (issue #14): presets, noise, delay, model error
+        from pushsim.sim.realism import realism_of
+
+        summary["robot"] = realism_of(scenario).as_dict()
         trunk = getattr(wb, "trunk", np.zeros((0, 2)))
         if len(trunk):  # the hip strategy (pushsim.stabilizer.hip): how far the trunk turned
             dt = float(tr.t[1] - tr.t[0]) if len(tr.t) > 1 else 0.0
