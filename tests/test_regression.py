@@ -21,7 +21,11 @@ second (30.3 -> 20.2 mm); and for the robot when its soles' contacts gained tors
 friction, elliptic cones and stiffer friction (model 0.3.0): both pushes are met as before,
 the second's virtual ZMP 20.2 -> 22.6 mm; and for both when summary.json's planner gained
 ``full_sole`` (the robot's strict plans on the full soles; 0 in both runs, nothing else
-moved). If a later change is
+moved); and for the robot when its F/T wrenches went to the world through its own
+kinematics instead of the simulator's ankle poses, its desired model started from its
+own model's CoM, and summary.json gained ``robot`` (issue #14): the second push's
+virtual ZMP 22.59 -> 22.71 mm, its ZMP shift 14.18 -> 14.23 mm, nothing else by more than
+0.05 mm. If a later change is
 meant to change behaviour, rewrite them from a run of tests/data/regression.toml and say in
 the commit what moved and why.
 """
