@@ -135,6 +135,9 @@ class WholeBodyParams(NamedTuple):
             stores the angular momentum a push gives beyond the reference's; None: the
             trunk is held upright (``full`` and its ablations; ``hip``, ``timing`` and
             ``timing+crossover`` set it, :func:`pushsim.sim.strategy.upper_body`).
+        level_time: Time constant [s] over which the estimator learns the IMU's tilt
+            error from the loaded soles, which lie flat on the floor
+            (:meth:`pushsim.sim.estimator.ComEstimator.level`; None: the IMU as it reads).
     """
 
     plan_margin: float = 0.03
@@ -151,6 +154,7 @@ class WholeBodyParams(NamedTuple):
     ground_seek: float = 0.1
     fallback_margin: float | None = 0.005
     hip: HipParams | None = None
+    level_time: float | None = 1.0
 
 
 class Controller:
@@ -183,7 +187,7 @@ class Controller:
                              model_zmp=model_zmp)
         # the robot starts still in its home pose, where its own model puts the CoM
         self.walker.des = self.walker.des._replace(x=self.ik.com_position()[:2])
-        self.estimator = ComEstimator(params.velocity_filter, factors)
+        self.estimator = ComEstimator(params.velocity_filter, factors, params.level_time)
         self.compliance = FootCompliance(params.damping)
         self.force_diff = None if params.force_damping is None else \
             ForceDifference(params.force_damping)
@@ -210,7 +214,9 @@ class Controller:
         tick0 = time.perf_counter()
         holds = [walker.feet[LEFT].xy, walker.feet[RIGHT].xy]
         r = self.sensors.read(self.sensing.read(data.sensordata), self.estimator, holds)
-        x_est, v_est = self.estimator.update(r.quat, r.q, holds, self._weights(r), dt)
+        weights = self._weights(r)
+        x_est, v_est = self.estimator.update(r.quat, r.q, holds, weights, dt)
+        self.estimator.level(weights, dt)
         dx, dv = walker.des.x - x_est, walker.des.v - v_est
         if self.params.alpha is None:  # the pole that hands a push over before the landing
             self.gains = Gains.from_poles(self.omega, handover_pole(

@@ -21,6 +21,7 @@ the robot cannot sense.
 
 from __future__ import annotations
 
+import mujoco
 import numpy as np
 import pinocchio as pin
 
@@ -29,6 +30,7 @@ from pushsim.sim.model import ROBOT_XML
 
 SOLES = ("left_sole_site", "right_sole_site")
 ANKLES = ("left_ankle", "right_ankle")  # the F/T sensors' sites
+LEVEL_GATE = 0.015  # [rad] a sole's apparent tilt beyond which it is not taken as flat
 
 
 def scale_inertias(model: pin.Model, factors: dict[str, float]) -> None:
@@ -50,12 +52,15 @@ class ComEstimator:
 
     Args:
         velocity_filter: Time constant of the velocity's low-pass [s].
+        level_time: Time constant [s] over which the IMU's tilt error is learnt from the
+            loaded soles (:meth:`level`); None: the IMU is taken as it reads.
         mass_factors: The controller's link masses over the model file's, by body name
             (:func:`pushsim.sim.realism.mass_factors`; None: the file's).
     """
 
     def __init__(self, velocity_filter: float = 0.02,
-                 mass_factors: dict[str, float] | None = None):
+                 mass_factors: dict[str, float] | None = None,
+                 level_time: float | None = None):
         self.model = pin.buildModelFromMJCF(str(ROBOT_XML))
         if mass_factors is not None:
             scale_inertias(self.model, mass_factors)
@@ -70,9 +75,23 @@ class ComEstimator:
         self._joints: np.ndarray | None = None  # the last tick's encoders (joint rates)
         self._com = np.zeros(3)
         self._seen: tuple | None = None  # the arrays the kinematics were computed for
+        self.level_time = level_time
+        self.tilt_error = np.zeros(2)  # [rad] the IMU's roll, pitch error, world x, y (level)
 
-    def kinematics(self, quat_wxyz: np.ndarray, joints: np.ndarray) -> None:
-        """Set the kinematics to the measured configuration (base at the origin)."""
+    def kinematics(self, quat_wxyz: np.ndarray, joints: np.ndarray) -> np.ndarray:
+        """Set the kinematics to the measured configuration (base at the origin).
+
+        The IMU's attitude is first corrected by the tilt error :meth:`level` has found
+        (none until it has). Returns the attitude used, wxyz (the same array if no
+        correction).
+        """
+        if self.tilt_error[0] != 0.0 or self.tilt_error[1] != 0.0:
+            turn = -np.array([self.tilt_error[0], self.tilt_error[1], 0.0])
+            angle = float(np.linalg.norm(turn))
+            dq, out = np.empty(4), np.empty(4)
+            mujoco.mju_axisAngle2Quat(dq, turn / angle, angle)
+            mujoco.mju_mulQuat(out, dq, quat_wxyz)
+            quat_wxyz = out / np.linalg.norm(out)
         q = np.zeros(self.model.nq)
         q[3:7] = wxyz_to_xyzw(quat_wxyz)
         q[7:] = joints
@@ -80,6 +99,30 @@ class ComEstimator:
         pin.updateFramePlacements(self.model, self.data)
         self._com = pin.centerOfMass(self.model, self.data, q)
         self._seen = (quat_wxyz, joints)
+        return quat_wxyz
+
+    def level(self, weights: list[float], dt: float) -> None:
+        """Learn the IMU's tilt error from the loaded soles, which lie flat on the floor.
+
+        Seen through the last :meth:`kinematics` (the corrected attitude and the
+        encoders), a sole flat on the floor looks tilted by what is left of the
+        attitude's error about the world's x and y axes: its z axis is
+        ``(w_y, -w_x, 1)``. The error estimate integrates that, over ``level_time``,
+        weighted by each sole's share of the load; a residual over ``LEVEL_GATE`` (a
+        sole rolling on its edge, which the kinematics cannot tell from an IMU error)
+        is not learnt from.
+        """
+        if self.level_time is None:
+            return
+        total = sum(weights)
+        if total <= 0.0:
+            return
+        residual = np.zeros(2)
+        for fid, w in zip(self.soles, weights, strict=True):
+            z = self.data.oMf[fid].rotation[:, 2]
+            residual += (w / total) * np.array([-z[1], z[0]])
+        if float(np.abs(residual).max()) < LEVEL_GATE:
+            self.tilt_error += residual * (dt / self.level_time)
 
     def ankle(self, foot: int, foothold: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The ankle frame of ``foot`` (0 left, 1 right) in the world: position, rotation.

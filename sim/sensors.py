@@ -69,13 +69,14 @@ class SensorMap:
         Args:
             sd: ``data.sensordata`` as the controller gets it.
             kinematics: The controller's estimator; its kinematics are set to this
-                reading's attitude and encoders (:meth:`ComEstimator.kinematics`).
+                reading's attitude (corrected by the tilt error the estimator has learnt)
+                and encoders (:meth:`ComEstimator.kinematics`); the readings carry that
+                corrected attitude.
             footholds: Where each sole (left, right) stands, xy [m] (the plan's feet,
                 re-based by leg odometry at each touch-down).
         """
-        quat = sd[self.quat:self.quat + 4].copy()
         q = sd[self.joints].copy()
-        kinematics.kinematics(quat, q)
+        quat = kinematics.kinematics(sd[self.quat:self.quat + 4].copy(), q)
         rot = quat_to_matrix(quat)
         yaw = math.atan2(rot[1, 0], rot[0, 0])
         c, s = math.cos(yaw), math.sin(yaw)

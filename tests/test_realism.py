@@ -262,3 +262,43 @@ def test_a_realistic_run_is_reproducible_and_records_its_settings(tmp_path):
     keep = ("landing_error_m", "landing_drift_m", "steps_taken", "fell")
     assert [runs[0][k] for k in keep] == [runs[1][k] for k in keep]
     assert runs[0]["landing_error_m"] != runs[2]["landing_error_m"]
+
+
+def _tilted(quat: np.ndarray, turn: tuple[float, float, float]) -> np.ndarray:
+    """``quat`` turned by the rotation vector ``turn`` about world axes (an IMU error)."""
+    v = np.array(turn)
+    dq, out = np.empty(4), np.empty(4)
+    mujoco.mju_axisAngle2Quat(dq, v / np.linalg.norm(v), float(np.linalg.norm(v)))
+    mujoco.mju_mulQuat(out, dq, quat)
+    return out
+
+
+def test_the_estimator_learns_the_imus_tilt_error_from_the_flat_soles():
+    """Standing, an IMU biased by (4, -3) mrad: the estimator finds the bias from the soles
+    and its CoM comes back to the true one; a sole on its edge (50 mrad) is not learnt."""
+    from pushsim.sim.estimator import ComEstimator
+    from pushsim.sim.sensors import SensorMap
+
+    model = load_model()
+    data = home_data(model)
+    sensors = SensorMap(model)
+    holds = [data.site_xpos[model.site(f"{s}_sole_site").id][:2].copy() for s in ("left", "right")]
+    sd = data.sensordata.copy()
+    q_imu = sensors.quat
+    sd[q_imu:q_imu + 4] = _tilted(data.sensordata[q_imu:q_imu + 4], (0.004, -0.003, 0.0))
+    est = ComEstimator(level_time=0.5)
+    first = None
+    for _ in range(int(5.0 / DT)):
+        r = sensors.read(sd, est, holds)
+        x, _ = est.update(r.quat, r.q, holds, [0.5, 0.5], DT)
+        first = x if first is None else first
+        est.level([0.5, 0.5], DT)
+    np.testing.assert_allclose(est.tilt_error, [0.004, -0.003], atol=2e-5)
+    assert np.linalg.norm(first - data.subtree_com[1][:2]) > 2e-3  # the bias moved it
+    np.testing.assert_allclose(x, data.subtree_com[1][:2], atol=1e-4)
+    edge = ComEstimator(level_time=0.5)
+    sd[q_imu:q_imu + 4] = _tilted(data.sensordata[q_imu:q_imu + 4], (0.05, 0.0, 0.0))
+    for _ in range(100):
+        r = sensors.read(sd, edge, holds)
+        edge.level([0.5, 0.5], DT)
+    np.testing.assert_array_equal(edge.tilt_error, 0.0)
