@@ -12,6 +12,13 @@ kinematic chain instead of one pendulum angle: here the servos' deflection
 under load moves the CoM by centimetres while the pelvis tilts by a fraction
 of a degree, which the single-pendulum reading would miss.
 
+The IMU's attitude carries its own error (a bias, a slow wander; ``pushsim.sim.realism``),
+which tilts every CoM estimate by the CoM height times it (3 mm for 0.2°). The loaded
+soles lie flat on the floor, so, seen through the IMU's attitude and the encoders, a sole
+that looks tilted shows that error: :meth:`ComEstimator.level` learns it over a second,
+and the attitude is corrected by it before the kinematics (the fast part stays the
+IMU's, the slow part becomes the legs').
+
 The centroidal angular momentum (:meth:`ComEstimator.angular_momentum`, for the hip
 strategy, :mod:`pushsim.stabilizer.hip`) comes from the same kinematics with the IMU's
 gyro as the base's angular velocity and the encoders' differences over the tick as the

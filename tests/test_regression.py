@@ -25,7 +25,10 @@ moved); and for the robot when its F/T wrenches went to the world through its ow
 kinematics instead of the simulator's ankle poses, its desired model started from its
 own model's CoM, and summary.json gained ``robot`` (issue #14): the second push's
 virtual ZMP 22.59 -> 22.71 mm, its ZMP shift 14.18 -> 14.23 mm, nothing else by more than
-0.05 mm. If a later change is
+0.05 mm; and for the robot when its estimator began to learn the IMU's tilt error from
+the flat loaded soles (what it learns here is the soles' own sub-milliradian tilt on
+the soft contact): the second push's virtual ZMP 22.71 -> 19.91 mm, its ZMP shift
+14.23 -> 12.72 mm, the largest landing error 5.2 -> 5.0 mm. If a later change is
 meant to change behaviour, rewrite them from a run of tests/data/regression.toml and say in
 the commit what moved and why.
 """
