@@ -259,9 +259,17 @@ def test_a_realistic_run_is_reproducible_and_records_its_settings(tmp_path):
     assert robot["sensors"]["gyro_noise_rad_s"] == 0.05  # the scenario's field wins
     assert robot["sensors"]["ft_force_noise_n"] == PRESETS["realistic"].ft_force_noise
     assert robot["friction"] == 1.0 and robot["payload"] is None
-    keep = ("landing_error_m", "landing_drift_m", "steps_taken", "fell")
-    assert [runs[0][k] for k in keep] == [runs[1][k] for k in keep]
-    assert runs[0]["landing_error_m"] != runs[2]["landing_error_m"]
+    wall = {"wall_time", "realtime_factor", "machine", "control_tick_ms", "qp_solve_ms",
+            "cycle_ms", "latency_ms"}
+
+    def verdict(x):
+        if isinstance(x, dict):
+            return {k: verdict(v) for k, v in x.items() if k not in wall}
+        return [verdict(v) for v in x] if isinstance(x, list) else x
+
+    assert verdict(runs[0]) == verdict(runs[1])  # the same seed: the same run
+    assert runs[0]["landing_error_m"] != runs[2]["landing_error_m"]  # another: other noise
+    assert not runs[0]["fell"]
 
 
 def _tilted(quat: np.ndarray, turn: tuple[float, float, float]) -> np.ndarray:
