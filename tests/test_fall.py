@@ -16,6 +16,7 @@ from pushsim.sim.experiments import pushmap
 from pushsim.sim.experiments.probe import PUSH_DURATION
 from pushsim.sim.model import home_data, load_model
 from pushsim.sim.outputs.fall import CAUSES, analyse, events, why_lines
+from pushsim.sim.realism import plant_model
 from pushsim.sim.scenario import load_scenario
 from pushsim.sim.swing import SwingLimits, quintic_demand
 from pushsim.sim.wholebody import run_mujoco
@@ -136,13 +137,13 @@ def test_a_stance_foot_spinning_is_named(monkeypatch):
     sc, t = _on_the_spot_diagonal_push()
     assert not run_mujoco(sc, shadows=False).fell
 
-    def point_contacts():
-        model = load_model()
+    def point_contacts(scenario):
+        model = plant_model(scenario)
         for name in ("left_sole", "right_sole"):
             model.geom(name).condim[0] = 3
         return model
 
-    monkeypatch.setattr(wholebody, "load_model", point_contacts)
+    monkeypatch.setattr(wholebody, "plant_model", point_contacts)
     result = run_mujoco(sc, shadows=False)
     fa = analyse(result, sc)
     assert result.fell
