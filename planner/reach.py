@@ -114,20 +114,23 @@ def _rates(coefficients: tuple, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 def quintic_demand(p: np.ndarray, v: np.ndarray, a: np.ndarray, target: np.ndarray,
                    remaining: float, samples: int = 24) -> tuple[float, float]:
-    """Peak speed [m/s] and acceleration [m/s²] of the horizontal quintic still to go.
+    """Peak speed [m/s] and acceleration [m/s²] of the horizontal quintic still to go, per axis.
 
     ``p, v, a`` and ``target`` are (x, y) (yaw is left out); sampled at ``samples``
-    instants over ``remaining``. With no time left, a target not yet reached needs
-    infinite acceleration.
+    instants over ``remaining``. Each figure is the larger of the two axes' peaks, as
+    :class:`SwingLimits` bounds each axis (the hip's pitch and roll joints drive x and y)
+    and :func:`reachable_box` keeps each inside it: a diagonal landing at the box's
+    corner needs the limit on both axes, not sqrt(2) times it. With no time left, a
+    target not yet reached needs infinite acceleration.
     """
     p, v, a, target = (np.asarray(x, float)[:2] for x in (p, v, a, target))
     if remaining <= 1e-9:
         off = float(np.linalg.norm(target - p)) > 1e-6
-        return (math.inf, math.inf) if off else (float(np.linalg.norm(v)),
-                                                 float(np.linalg.norm(a)))
+        return (math.inf, math.inf) if off else (float(np.abs(v).max()),
+                                                 float(np.abs(a).max()))
     vel, acc = _rates(_quintic(p, v, a, target, remaining),
                       np.linspace(0.0, remaining, samples)[:, None])
-    return float(np.linalg.norm(vel, axis=1).max()), float(np.linalg.norm(acc, axis=1).max())
+    return float(np.abs(vel).max()), float(np.abs(acc).max())
 
 
 def reachable_box(p: np.ndarray, v: np.ndarray, a: np.ndarray, remaining: float,

@@ -48,6 +48,20 @@ def test_box_edges_are_where_the_demand_meets_the_limits():
             assert max(speed / LIM.max_speed, acc / LIM.max_acc) > 1.0
 
 
+def test_the_demand_check_is_the_box_s_on_a_diagonal():
+    """The box's corner is a landing the planner may ask for: the fall analysis's demand
+    (per axis, as the box) calls it within the limits, where the norm of the two axes would
+    be sqrt(2) over; a little past the corner on either axis is over."""
+    p, v, a, T = np.zeros(2), np.zeros(2), np.zeros(2), 0.12
+    lo, hi = reachable_box(p, v, a, T)
+    speed, acc = quintic_demand(p, v, a, hi, T, 400)
+    assert speed <= LIM.max_speed * 1.01 and acc <= LIM.max_acc * 1.01
+    assert acc == pytest.approx(LIM.max_acc, rel=0.02)  # the acceleration binds at this T
+    for axis in range(2):
+        past = hi + 0.01 * np.eye(2)[axis]
+        assert quintic_demand(p, v, a, past, T, 400)[1] > LIM.max_acc
+
+
 def test_a_landing_in_the_air_stays_in_the_box():
     """A 60 N*s kick forward late in single support: the QP moves the landing only as far as
     the swing's box allows; without the box it goes to the octagon's 0.4 m."""

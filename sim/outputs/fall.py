@@ -164,9 +164,9 @@ def events(result, scenario, t0: float, t1: float,
         speed, acc, reach = sw[i]
         why = []
         if speed > lim.max_speed:
-            why.append(f"peak foot speed {speed:.1f} m/s > {lim.max_speed:g}")
+            why.append(f"peak foot speed along x or y {speed:.1f} m/s > {lim.max_speed:g}")
         if acc > lim.max_acc:
-            why.append(f"peak foot acceleration {acc:.0f} m/s² > {lim.max_acc:g}")
+            why.append(f"peak foot acceleration along x or y {acc:.0f} m/s² > {lim.max_acc:g}")
         if reach > opts.max_reach + th.reach_margin:
             why.append(f"{reach:.2f} m from the stance foot > reach {opts.max_reach:g} m")
         out.append(_event("landing_unreachable", ht[i], dur,
