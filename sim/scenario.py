@@ -3,7 +3,8 @@
 The contract (field names and units) is DESIGN.md's "Scenario TOML". Every
 field except ``name`` and ``duration`` has a default. Bad input raises
 :class:`ScenarioError`, whose lines each name the file, the field and the
-problem, e.g. ``bad.toml: push[0].impulse: must be > 0 (got -3.0)``.
+problem, e.g. ``bad.toml: push[0].impulse: must be > 0 (got -3.0)``. Every number is
+finite and inside the physical range :mod:`pushsim.sim.bounds` gives, with its reason.
 
 Gait clock: step ``k`` occupies ``[start + k*step_time, start + (k+1)*step_time)``,
 double support first, then single support while the other foot swings; step 0
@@ -29,6 +30,8 @@ from pydantic import (
     model_validator,
 )
 
+from pushsim.sim import bounds
+from pushsim.sim.bounds import CONTROL_TICK
 from pushsim.sim.resources import builtin_scenarios
 
 Response = Literal["none", "zmp", "footstep"]
@@ -57,9 +60,9 @@ PositiveFloat = Annotated[float, Field(gt=0.0)]
 
 
 class _Frozen(BaseModel):
-    """Frozen, strict, no unknown keys; built in code, it fails as a TOML file would."""
+    """Frozen, strict, no unknown keys, finite floats; built in code, fails as a file would."""
 
-    model_config = ConfigDict(strict=True, extra="forbid", frozen=True)
+    model_config = ConfigDict(strict=True, extra="forbid", frozen=True, allow_inf_nan=False)
 
     def __init__(self, **data: Any) -> None:
         if _VALIDATING.get():  # a nested table: the outermost call reports
@@ -102,20 +105,37 @@ class Gait(_Frozen):
         commands: Piecewise-constant velocity commands in time order.
     """
 
-    start: Annotated[float, Field(ge=0.0)] = 1.0
-    step_time: PositiveFloat = 0.75
-    double_support_time: PositiveFloat = 0.25
+    start: Annotated[float, Field(ge=0.0, le=bounds.MAX_DURATION)] = 1.0
+    step_time: Annotated[float, Field(ge=bounds.STEP_TIME[0], le=bounds.STEP_TIME[1])] = 0.75
+    double_support_time: Annotated[float, Field(ge=bounds.MIN_DOUBLE_SUPPORT)] = 0.25
     first_swing: Side = "left"
     steps: Annotated[int, Field(ge=0)] | None = None
     commands: Annotated[tuple[Command, ...], BeforeValidator(_list_to_tuple)] = (Command(),)
 
     @model_validator(mode="after")
     def _check(self) -> Self:
-        if self.double_support_time >= self.step_time:
+        for name in ("step_time", "double_support_time"):
+            if not bounds.whole_ticks(getattr(self, name)):
+                raise ValueError(f"@{name}: must be a whole number of control ticks of "
+                                 f"{bounds.CONTROL_TICK:g} s (got {getattr(self, name):g})")
+        if self.double_support_time > 0.5 * self.step_time + 1e-12:
             raise ValueError(
-                f"@double_support_time: must be shorter than step_time = {self.step_time:g} "
-                f"(got {self.double_support_time:g})"
+                f"@double_support_time: must be at most half of step_time = "
+                f"{self.step_time:g} (got {self.double_support_time:g})"
             )
+        T = self.step_time
+        for i, c in enumerate(self.commands):
+            step = bounds.step_of(c.vx, c.vy, T)
+            if step > bounds.MAX_STEP + 1e-12:
+                raise ValueError(
+                    f"@commands[{i}]: vx = {c.vx:g}, vy = {c.vy:g} m/s put each landing "
+                    f"{step:.3f} m from its stance foot in {T:g} s steps; the step region "
+                    f"allows {bounds.MAX_STEP:.3f} m (sim/bounds.py)")
+            if abs(c.yaw_rate) * T > bounds.MAX_TURN_PER_STEP + 1e-12:
+                raise ValueError(
+                    f"@commands[{i}].yaw_rate: turns each step by {abs(c.yaw_rate) * T:.2f} rad;"
+                    f" at most {bounds.MAX_TURN_PER_STEP:g} rad (sim/bounds.py; got "
+                    f"{c.yaw_rate:g} rad/s)")
         times = [c.t for c in self.commands]
         for i in range(1, len(times)):
             if times[i] <= times[i - 1]:
@@ -199,9 +219,10 @@ class Push(_Frozen):
     """
 
     t: Annotated[float, Field(ge=0.0)]
-    impulse: PositiveFloat | None = None
-    peak_force: PositiveFloat | None = None
-    duration: PositiveFloat = 0.05
+    impulse: Annotated[float, Field(gt=0.0, le=bounds.MAX_IMPULSE)] | None = None
+    peak_force: Annotated[float, Field(gt=0.0, le=bounds.MAX_PEAK_FORCE)] | None = None
+    duration: Annotated[float, Field(ge=bounds.PUSH_DURATION[0],
+                                     le=bounds.PUSH_DURATION[1])] = 0.05
     direction: Vec3 = (1.0, 0.0, 0.0)
     body: str = "torso"
 
@@ -239,6 +260,14 @@ class Push(_Frozen):
                 data["duration"] = j * math.pi / (2.0 * f)
         return data
 
+    @model_validator(mode="after")
+    def _peak_bounded(self) -> Self:
+        if self.peak > bounds.MAX_PEAK_FORCE:
+            raise ValueError(f"@duration: {self.magnitude:g} N*s in {self.duration:g} s peaks at "
+                             f"{self.peak:.0f} N; at most {bounds.MAX_PEAK_FORCE:g} N "
+                             "(sim/bounds.py)")
+        return self
+
     @property
     def magnitude(self) -> float:
         """Impulse [N·s] whichever way the push was given."""
@@ -257,9 +286,6 @@ class Push(_Frozen):
         s = (t - self.t) / self.duration
         f = self.peak * math.sin(math.pi * s) if 0.0 <= s <= 1.0 else 0.0
         return (f * self.direction[0], f * self.direction[1], f * self.direction[2])
-
-
-CONTROL_TICK = 0.002  # [s] the whole-body controller's tick (500 Hz; sim.wholebody)
 
 
 class Payload(_Frozen):
@@ -386,8 +412,8 @@ class Scenario(_Frozen):
     name: Annotated[str, Field(pattern=r"^[a-z0-9_-]+$")]
     description: str = ""
     model: Literal["mujoco", "lip"] = "mujoco"
-    duration: PositiveFloat
-    seed: Annotated[int, Field(ge=0)] = 0
+    duration: Annotated[float, Field(gt=0.0, le=bounds.MAX_DURATION)]
+    seed: Annotated[int, Field(ge=0, lt=2**63)] = 0
     gait: Gait = Gait()
     planner: PlannerOptions = PlannerOptions()
     push: Annotated[tuple[Push, ...], BeforeValidator(_list_to_tuple)] = ()
@@ -398,6 +424,9 @@ class Scenario(_Frozen):
 
     @model_validator(mode="after")
     def _check(self) -> Self:
+        if len(self.push) > bounds.MAX_PUSHES:
+            raise ValueError(f"@push: at most {bounds.MAX_PUSHES} pushes, each forks a shadow "
+                             f"of the run (sim/bounds.py; got {len(self.push)})")
         for i, p in enumerate(self.push):
             if p.t + p.duration > self.duration:
                 raise ValueError(
@@ -482,8 +511,11 @@ def _loc(loc: Iterable[int | str]) -> str:
 
 def _message(err: dict[str, Any]) -> str:
     msg = str(err["msg"]).removeprefix("Value error, ")
+    msg = msg.replace("Input should be greater than or equal to", "must be >=")
+    msg = msg.replace("Input should be less than or equal to", "must be <=")
     msg = msg.replace("Input should be greater than", "must be >")
     msg = msg.replace("Input should be less than", "must be <")
+    msg = msg.replace("Input should be a finite number", "must be finite")
     msg = msg.replace("Input should be", "must be")
     msg = msg.replace("String should match pattern", "must match")
     if err["type"] == "extra_forbidden":

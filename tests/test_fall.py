@@ -17,7 +17,7 @@ from pushsim.sim.experiments.probe import PUSH_DURATION
 from pushsim.sim.model import home_data, load_model
 from pushsim.sim.outputs.fall import CAUSES, analyse, events, why_lines
 from pushsim.sim.realism import plant_model
-from pushsim.sim.scenario import load_scenario
+from pushsim.sim.scenario import Command, load_scenario
 from pushsim.sim.swing import SwingLimits, quintic_demand
 from pushsim.sim.wholebody import run_mujoco
 
@@ -65,8 +65,12 @@ def test_an_impossible_step_is_named_first():
     controller starts this 1.6 m/s gait with the ZMP at the heels' edge in the first
     double support (the legs' momentum as the pelvis speeds up over them asks for it),
     which is then, rightly, the first cause named."""
-    sc = _short("walk_forward", 4.0, 10, step_time=0.25, double_support_time=0.1,
-                commands=[{"t": 0.0, "vx": 1.6}])
+    # a gait the scenario bounds refuse (steps under 0.3 s, landings 0.42 m away: sim/bounds.py),
+    # which is what this case needs: built past the validation, on purpose
+    sc = _short("walk_forward", 4.0, 4)
+    sc = sc.model_copy(update={"gait": sc.gait.model_copy(update={
+        "steps": 10, "step_time": 0.25, "double_support_time": 0.1,
+        "commands": (Command(t=0.0, vx=1.6),)})})
     result = run_mujoco(sc, shadows=False, params=WholeBodyParams(momentum=0.0))
     fa = analyse(result, sc)
     assert result.fell and fa["first"] == "landing_unreachable"

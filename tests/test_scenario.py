@@ -32,14 +32,45 @@ BAD = [
     ("type_side", HEAD + "[gait]\nfirst_swing = 3\n", "gait.first_swing", "'left' or 'right'"),
     ("zero_duration", 'name = "bad"\nduration = 0.0\n', "duration", "must be > 0"),
     ("negative_step_time", HEAD + "[gait]\nstep_time = -0.5\n", "gait.step_time",
-     "must be > 0"),
+     "must be >= 0.3"),
     ("zero_ds", HEAD + "[gait]\ndouble_support_time = 0.0\n", "gait.double_support_time",
-     "must be > 0"),
-    ("ds_not_shorter", HEAD + "[gait]\nstep_time = 0.5\ndouble_support_time = 0.5\n",
-     "gait.double_support_time", "shorter than step_time"),
+     "must be >= 0.002"),
+    ("ds_over_half", HEAD + "[gait]\nstep_time = 0.5\ndouble_support_time = 0.3\n",
+     "gait.double_support_time", "at most half of step_time"),
+    # issue #15's table: each passed `pushsim check` and then broke `pushsim run`
+    ("duration_inf", 'name = "bad"\nduration = inf\n', "duration", "must be finite"),
+    ("duration_huge", 'name = "bad"\nduration = 1e12\n', "duration", "must be <= 3600"),
+    ("tiny_steps", HEAD + "[gait]\nstep_time = 1e-6\ndouble_support_time = 1e-7\n",
+     "gait.step_time", "must be >= 0.3"),
+    ("too_many_pushes", HEAD + "[[push]]\nt = 1.0\nimpulse = 1.0\n" * 3000, "push",
+     "at most 100 pushes"),
+    # and the other bounds (sim/bounds.py)
+    ("long_steps", HEAD + "[gait]\nstep_time = 2.5\n", "gait.step_time", "must be <= 2"),
+    ("step_off_tick", HEAD + "[gait]\nstep_time = 0.7513\n", "gait.step_time",
+     "whole number of control ticks"),
+    ("ds_off_tick", HEAD + "[gait]\ndouble_support_time = 0.2501\n",
+     "gait.double_support_time", "whole number of control ticks"),
+    ("too_fast", HEAD + "[gait]\ncommands = [{ t = 0.0, vx = 0.6 }]\n", "gait.commands[0]",
+     "the step region allows 0.370 m"),
+    ("too_wide", HEAD + "[gait]\ncommands = [{ t = 0.0, vy = 0.3 }]\n", "gait.commands[0]",
+     "the step region allows"),
+    ("too_much_turn", HEAD + "[gait]\ncommands = [{ t = 0.0, yaw_rate = 1.0 }]\n",
+     "gait.commands[0].yaw_rate", "at most 0.7 rad"),
+    ("command_nan", HEAD + "[gait]\ncommands = [{ t = 0.0, vx = nan }]\n",
+     "gait.commands[0].vx", "must be finite"),
+    ("push_t_inf", HEAD + "[[push]]\nt = inf\nimpulse = 5.0\n", "push[0].t", "must be finite"),
+    ("huge_impulse", HEAD + "[[push]]\nt = 12.0\nimpulse = 1e4\n", "push[0].impulse",
+     "must be <= 600"),
+    ("huge_force", HEAD + "[[push]]\nt = 12.0\npeak_force = 1e6\nduration = 0.05\n",
+     "push[0].peak_force", "must be <= 20000"),
+    ("push_too_short", HEAD + PUSH + "duration = 0.0005\n", "push[0].duration",
+     "must be >= 0.001"),
+    ("push_peak_too_high", HEAD + "[[push]]\nt = 12.0\nimpulse = 500.0\nduration = 0.01\n",
+     "push[0].duration", "peaks at 78540 N"),
     ("negative_impulse", HEAD + "[[push]]\nt = 12.0\nimpulse = -3.0\n", "push[0].impulse",
      "must be > 0"),
-    ("zero_push_duration", HEAD + PUSH + "duration = 0.0\n", "push[0].duration", "must be > 0"),
+    ("zero_push_duration", HEAD + PUSH + "duration = 0.0\n", "push[0].duration",
+     "must be >= 0.001"),
     ("zero_direction", HEAD + PUSH + "direction = [0.0, 0.0, 0.0]\n", "push[0].direction",
      "non-zero"),
     ("short_direction", HEAD + PUSH + "direction = [1.0, 0.0]\n", "push[0].direction",
@@ -165,3 +196,18 @@ def test_gait_clock():
     clock = timing_of(s)  # the planner's gait clock, built from [gait]
     assert [clock.swing(k) for k in range(3)] == [LEFT, RIGHT, LEFT]
     assert clock.command_at(0.5).vx == 0.0
+
+
+def test_the_bounds_hold_for_scenarios_built_in_code():
+    """The same bounds refuse a scenario built in code (sim/bounds.py), naming the field."""
+    from pushsim.sim.scenario import Gait, Push
+
+    with pytest.raises(ScenarioError, match=r"impulse: must be <= 600"):
+        Push(t=1.0, impulse=1e4)
+    with pytest.raises(ScenarioError, match=r"step_time: must be >= 0.3"):
+        Gait(step_time=1e-6, double_support_time=1e-7)
+    s = load_scenario(SCENARIO_DIR / "walk_in_place.toml")
+    with pytest.raises(ScenarioError, match=r"duration: must be finite"):
+        s.replace(duration=math.inf)
+    with pytest.raises(ScenarioError, match=r"at most 100 pushes"):
+        s.replace(push=[{"t": 2.0 + 0.01 * i, "impulse": 1.0} for i in range(101)])

@@ -1,0 +1,59 @@
+"""The physical bounds of every scenario input, in one place, with the reason for each.
+
+``pushsim.sim.scenario`` validates against these, for TOML files and for scenarios built
+in code alike (issue #15). A value outside them is refused before anything runs: a
+scenario that passes ``pushsim check`` runs to a verdict.
+
+Every float of a scenario must also be finite: NaN and infinity are refused everywhere.
+"""
+
+from __future__ import annotations
+
+import math
+
+PHYSICS_STEP = 0.001  # [s] MuJoCo's timestep (models/e2dr: <option timestep="0.001">)
+CONTROL_TICK = 0.002  # [s] the whole-body controller's tick (500 Hz; sim.wholebody)
+
+# [s] an hour of simulated time: a soak is minutes; an hour of the whole body is hours of
+# wall time here, and a run's records grow with it (a 1e12 s run asked numpy for 7 PiB)
+MAX_DURATION = 3600.0
+
+# [s] the step times a humanoid of this size walks with: 0.3 s is a fast walk's step (the
+# planner's shortest re-timed swing is 0.3 s too), 2 s a very careful one. Both whole
+# control ticks, so that the gait clock's phases begin on a tick.
+STEP_TIME = (0.3, 2.0)
+# double support: at least one control tick (the weight must move over), at most half the
+# step (a longer one is standing with steps in between, and leaves the swing under 0.15 s
+# at the shortest step)
+MIN_DOUBLE_SUPPORT = CONTROL_TICK
+
+# [m] the farthest a nominal landing may be from its stance foot: the inradius of the
+# planner's step region (an octagon of circumradius 0.4 m, planner.limits.step_region),
+# so that the command's own steps leave the footstep optimization room
+MAX_STEP = 0.4 * math.cos(math.pi / 8)
+NOMINAL_WIDTH = 0.18  # [m] planner.gait.Timing.width: the feet's lateral distance
+# [rad] the turn of one step: half the range of the two hip yaws (+-0.7 rad each; the pelvis
+# turns midway between the feet, so each hip takes half of a step's turn)
+MAX_TURN_PER_STEP = 0.7
+
+# pushes: each forks a shadow of the run (two steps of simulation, for its response), so a
+# scenario with many costs that many times more; 100 is a push every 2 s of a 200 s run
+MAX_PUSHES = 100
+# [N*s] 600 N*s is a change of velocity of 7 m/s for the 85 kg robot, ten times what any
+# cell of the maps survives: no push-recovery question needs more
+MAX_IMPULSE = 600.0
+# [N] 20 kN: 24 times the robot's weight, the peak of a 600 N*s push over 50 ms is 19 kN
+MAX_PEAK_FORCE = 20000.0
+# [s] a push lasts at least one physics step (shorter ones fall between steps and act as
+# nothing) and at most 10 s (a steady shove, not a push)
+PUSH_DURATION = (PHYSICS_STEP, 10.0)
+
+
+def whole_ticks(value: float, tick: float = CONTROL_TICK) -> bool:
+    """Whether ``value`` [s] is a whole number of ``tick``s (to 1e-6 of a tick)."""
+    return abs(value / tick - round(value / tick)) <= 1e-6
+
+
+def step_of(vx: float, vy: float, step_time: float) -> float:
+    """How far [m] the nominal landing lies from its stance foot for a command (planner.gait)."""
+    return math.hypot(vx * step_time, NOMINAL_WIDTH + abs(vy) * step_time)
