@@ -17,6 +17,7 @@ CONTROL_TICK = 0.002  # [s] the whole-body controller's tick (500 Hz; sim.wholeb
 # [s] an hour of simulated time: a soak is minutes; an hour of the whole body is hours of
 # wall time here, and a run's records grow with it (a 1e12 s run asked numpy for 7 PiB)
 MAX_DURATION = 3600.0
+MIN_DURATION = CONTROL_TICK  # [s] a shorter run simulates nothing (no tick to record)
 
 # [s] the step times a humanoid of this size walks with: 0.3 s is a fast walk's step (the
 # planner's shortest re-timed swing is 0.3 s too), 2 s a very careful one. Both whole

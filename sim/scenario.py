@@ -412,7 +412,7 @@ class Scenario(_Frozen):
     name: Annotated[str, Field(pattern=r"^[a-z0-9_-]+$")]
     description: str = ""
     model: Literal["mujoco", "lip"] = "mujoco"
-    duration: Annotated[float, Field(gt=0.0, le=bounds.MAX_DURATION)]
+    duration: Annotated[float, Field(ge=bounds.MIN_DURATION, le=bounds.MAX_DURATION)]
     seed: Annotated[int, Field(ge=0, lt=2**63)] = 0
     gait: Gait = Gait()
     planner: PlannerOptions = PlannerOptions()
