@@ -41,7 +41,7 @@ def test_run_by_name_returns_the_summary_trace_and_folder(tmp_path, monkeypatch)
 def test_a_scenario_built_in_code_is_validated_like_a_file():
     with pytest.raises(ScenarioError) as exc:
         Scenario(name="x", duration=-1.0)
-    assert exc.value.messages == ["Scenario(...): duration: must be > 0 (got -1.0)"]
+    assert exc.value.messages == ["Scenario(...): duration: must be >= 0.002 (got -1.0)"]
     with pytest.raises(ScenarioError, match=r"Push\(\.\.\.\): impulse: must be > 0"):
         Push(t=1.0, impulse=-3.0)
     sc = Scenario(name="code", duration=4.0, model="lip")
