@@ -59,10 +59,10 @@ class ComEstimator:
 
     Args:
         velocity_filter: Time constant of the velocity's low-pass [s].
-        level_time: Time constant [s] over which the IMU's tilt error is learnt from the
-            loaded soles (:meth:`level`); None: the IMU is taken as it reads.
         mass_factors: The controller's link masses over the model file's, by body name
             (:func:`pushsim.sim.realism.mass_factors`; None: the file's).
+        level_time: Time constant [s] over which the IMU's tilt error is learnt from the
+            loaded soles (:meth:`level`); None: the IMU is taken as it reads.
     """
 
     def __init__(self, velocity_filter: float = 0.02,

@@ -84,7 +84,7 @@ class SensorMap:
         roll = math.atan2(local[2, 1], local[2, 2])
         pitch = math.atan2(-local[2, 0], math.hypot(local[2, 1], local[2, 2]))
         gyro_world = rot @ sd[self.gyro:self.gyro + 3]
-        feet = [self._foot(sd, *self.feet[side][:2], *kinematics.ankle(i, footholds[i]))
+        feet = [self._foot(sd, *self.feet[side], *kinematics.ankle(i, footholds[i]))
                 for i, side in enumerate(("left", "right"))]
         fz = sum(f.force_z for f in feet if f.loaded)
         zmp = (sum(f.force_z * f.cop for f in feet if f.loaded) / fz if fz > 0
