@@ -58,7 +58,7 @@ def _with_robot(scenario: Scenario, preset: str | None) -> Scenario:
     return scenario.replace(robot={**scenario.robot.model_dump(), "preset": preset})
 
 
-def _lip_is_ideal(scenario: Scenario, model: str) -> None:
+def _note_realism_on_lip(scenario: Scenario, model: str) -> None:
     """Say so when realism settings meet the two-LIP model, which has none of it."""
     from pushsim.sim.realism import Realism, realism_of
 
@@ -158,7 +158,7 @@ def cmd_run(args: argparse.Namespace) -> int:
 
     scenario = _with_robot(_load(args.scenario or DEFAULT_SCENARIO), args.robot)
     model = args.model or scenario.model
-    _lip_is_ideal(scenario, model)
+    _note_realism_on_lip(scenario, model)
     if args.video and model != "mujoco":
         raise BadInput([f"--video: only the whole-body robot is drawn (this run's model is "
                         f"{model!r})"])
@@ -322,7 +322,7 @@ def cmd_ablate(args: argparse.Namespace) -> int:
     if args.jobs is not None and args.jobs < 1:
         raise BadInput([f"--jobs: must be >= 1 (got {args.jobs})"])
     model = args.model or scenario.model
-    _lip_is_ideal(scenario, model)
+    _note_realism_on_lip(scenario, model)
     out = Path(args.out) if args.out else Path("runs") / scenario.name / "ablation"
     strategies = STRATEGIES if args.strategies is None else \
         tuple(dict.fromkeys(x.strip() for x in args.strategies.split(",")))
@@ -405,7 +405,7 @@ def cmd_map(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out else Path("runs") / scenario.name / \
         f"map_{args.model}_{args.strategy}{robot}" \
         f"{'' if args.body == 'torso' else '_' + args.body}"
-    _lip_is_ideal(scenario, args.model)
+    _note_realism_on_lip(scenario, args.model)
     kw = dict(scenario=scenario, strategy=args.strategy, directions=args.directions,
               phases=phases, tol=args.tol, jobs=args.jobs, backend=args.backend,
               address=args.address, regimes=args.regimes, body=args.body)

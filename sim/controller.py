@@ -167,9 +167,9 @@ class Controller:
     def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, scenario: Scenario,
                  params: WholeBodyParams, planner_mode: Mode, stabilizer_on: bool,
                  compliance_on: bool, model_zmp: bool = True):
-        self.realism = realism_of(scenario)
-        factors = mass_factors(model, self.realism.mass_error, scenario.seed)
-        self.sensing = Sensing(model, self.realism, scenario.seed, CONTROL_TICK)
+        real = realism_of(scenario)
+        factors = mass_factors(model, real.mass_error, scenario.seed)
+        self.sensing = Sensing(model, real, scenario.seed, CONTROL_TICK)
         self.sensors = SensorMap(model)
         self.ik = WholeBodyIK(knees_apart=scenario.planner.crossover, mass_factors=factors)
         self.omega = math.sqrt(G / self.ik.com_height)

@@ -8,10 +8,13 @@
   frame, so ``v[:3] = R.T @ qvel[:3]``.
 * Joint order: ``pin.buildModelFromMJCF`` keeps MuJoCo's order, so the hinge
   part of ``q``/``v`` is copied unchanged.
+* Small attitude errors (an IMU's, the estimator's correction of it) are rotation
+  vectors about the **world** axes: :func:`turned` applies one from the left.
 """
 
 from __future__ import annotations
 
+import mujoco
 import numpy as np
 import numpy.typing as npt
 
@@ -64,3 +67,19 @@ def pin_to_mj_v(q: npt.ArrayLike, v: npt.ArrayLike) -> np.ndarray:
     qvel = np.array(v, dtype=float)
     qvel[:3] = quat_to_matrix(xyzw_to_wxyz(np.asarray(q)[3:7])) @ qvel[:3]
     return qvel
+
+
+def turned(wxyz: npt.ArrayLike, rotvec: npt.ArrayLike) -> np.ndarray:
+    """The unit quaternion ``[w x y z]`` turned by ``rotvec`` [rad] about the world axes.
+
+    ``exp(rotvec) * q``, normalised; a zero turn returns a copy.
+    """
+    q = np.asarray(wxyz, dtype=float)
+    v = np.asarray(rotvec, dtype=float)
+    angle = float(np.linalg.norm(v))
+    if angle == 0.0:
+        return q.copy()
+    dq, out = np.empty(4), np.empty(4)
+    mujoco.mju_axisAngle2Quat(dq, v / angle, angle)
+    mujoco.mju_mulQuat(out, dq, q)
+    return out / np.linalg.norm(out)

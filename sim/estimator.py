@@ -28,11 +28,10 @@ the robot cannot sense.
 
 from __future__ import annotations
 
-import mujoco
 import numpy as np
 import pinocchio as pin
 
-from pushsim.sim.conventions import wxyz_to_xyzw
+from pushsim.sim.conventions import turned, wxyz_to_xyzw
 from pushsim.sim.model import ROBOT_XML
 
 SOLES = ("left_sole_site", "right_sole_site")
@@ -93,12 +92,7 @@ class ComEstimator:
         correction).
         """
         if self.tilt_error[0] != 0.0 or self.tilt_error[1] != 0.0:
-            turn = -np.array([self.tilt_error[0], self.tilt_error[1], 0.0])
-            angle = float(np.linalg.norm(turn))
-            dq, out = np.empty(4), np.empty(4)
-            mujoco.mju_axisAngle2Quat(dq, turn / angle, angle)
-            mujoco.mju_mulQuat(out, dq, quat_wxyz)
-            quat_wxyz = out / np.linalg.norm(out)
+            quat_wxyz = turned(quat_wxyz, (-self.tilt_error[0], -self.tilt_error[1], 0.0))
         q = np.zeros(self.model.nq)
         q[3:7] = wxyz_to_xyzw(quat_wxyz)
         q[7:] = joints

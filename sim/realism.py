@@ -46,6 +46,7 @@ from typing import NamedTuple
 import mujoco
 import numpy as np
 
+from pushsim.sim.conventions import turned
 from pushsim.sim.model import load_model
 from pushsim.sim.scenario import Scenario
 
@@ -269,14 +270,8 @@ class Sensing:
             drive[:] = self._decay * drive + self._drive * self._rng.normal(
                 0.0, math.sqrt(2.0) * self.real.imu_attitude_noise, 3)
             slow += (1.0 - self._decay) * (drive - slow)
-            turn = self.imu_bias + slow
-            angle = float(np.linalg.norm(turn))
-            if angle > 0.0:  # the attitude turned about a world axis by the error
-                q = np.empty(4)
-                mujoco.mju_axisAngle2Quat(q, turn / angle, angle)
-                out = np.empty(4)
-                mujoco.mju_mulQuat(out, q, sensordata[self._quat])
-                reading[self._quat] = out / math.sqrt(out @ out)
+            # the attitude turned about the world axes by its error
+            reading[self._quat] = turned(sensordata[self._quat], self.imu_bias + slow)
         if self.delay == 0:
             return reading
         self._line.append(reading)

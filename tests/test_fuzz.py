@@ -111,8 +111,13 @@ document = st.fixed_dictionaries(
 FIELD_LINE = re.compile(r"^(?P<src>.+?\.toml): (?P<field>[^:]+): .+")
 
 
-@settings(max_examples=300, derandomize=True, database=None, deadline=None,
-          suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
+# the same examples every run (CI reproducible), nothing written to a database; each
+# example writes its own file into the test's tmp_path, which is safe to share
+FIXED = dict(derandomize=True, database=None, deadline=None, suppress_health_check=[
+    HealthCheck.function_scoped_fixture, HealthCheck.too_slow, HealthCheck.filter_too_much])
+
+
+@settings(max_examples=300, **FIXED)
 @given(doc=document)
 def test_any_document_is_refused_naming_a_field_or_accepted(tmp_path, doc):
     path = tmp_path / "fuzz.toml"
@@ -130,9 +135,7 @@ def test_any_document_is_refused_naming_a_field_or_accepted(tmp_path, doc):
     assert main(["check", str(path)]) == 0
 
 
-@settings(max_examples=12, derandomize=True, database=None, deadline=None,
-          suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow,
-                                 HealthCheck.filter_too_much])
+@settings(max_examples=12, **FIXED)
 @given(doc=document)
 def test_a_valid_document_runs_to_a_clean_verdict_on_the_lip(tmp_path, doc):
     path = tmp_path / "fuzz.toml"

@@ -11,6 +11,7 @@ import pytest
 
 from pushsim.sim.cli import main
 from pushsim.sim.controller import Controller, WholeBodyParams
+from pushsim.sim.conventions import turned
 from pushsim.sim.model import MASS, home_data, load_model
 from pushsim.sim.realism import (
     ATTITUDE_CORRELATION,
@@ -82,10 +83,6 @@ friction = 0.6
     assert real == want
     assert realism_of(load_scenario(SCENARIO_DIR / "walk_in_place.toml")) == Realism()
     assert PRESETS["realistic"].noisy and not PRESETS["ideal"].noisy
-
-
-def _sensordata(model, data):
-    return data.sensordata.copy()
 
 
 def test_the_ideal_sensors_are_mujocos_readings():
@@ -272,15 +269,6 @@ def test_a_realistic_run_is_reproducible_and_records_its_settings(tmp_path):
     assert not runs[0]["fell"]
 
 
-def _tilted(quat: np.ndarray, turn: tuple[float, float, float]) -> np.ndarray:
-    """``quat`` turned by the rotation vector ``turn`` about world axes (an IMU error)."""
-    v = np.array(turn)
-    dq, out = np.empty(4), np.empty(4)
-    mujoco.mju_axisAngle2Quat(dq, v / np.linalg.norm(v), float(np.linalg.norm(v)))
-    mujoco.mju_mulQuat(out, dq, quat)
-    return out
-
-
 def test_the_estimator_learns_the_imus_tilt_error_from_the_flat_soles():
     """Standing, an IMU biased by (4, -3) mrad: the estimator finds the bias from the soles
     and its CoM comes back to the true one; a sole on its edge (50 mrad) is not learnt."""
@@ -293,7 +281,7 @@ def test_the_estimator_learns_the_imus_tilt_error_from_the_flat_soles():
     holds = [data.site_xpos[model.site(f"{s}_sole_site").id][:2].copy() for s in ("left", "right")]
     sd = data.sensordata.copy()
     q_imu = sensors.quat
-    sd[q_imu:q_imu + 4] = _tilted(data.sensordata[q_imu:q_imu + 4], (0.004, -0.003, 0.0))
+    sd[q_imu:q_imu + 4] = turned(data.sensordata[q_imu:q_imu + 4], (0.004, -0.003, 0.0))
     est = ComEstimator(level_time=0.5)
     first = None
     for _ in range(int(5.0 / DT)):
@@ -305,7 +293,7 @@ def test_the_estimator_learns_the_imus_tilt_error_from_the_flat_soles():
     assert np.linalg.norm(first - data.subtree_com[1][:2]) > 2e-3  # the bias moved it
     np.testing.assert_allclose(x, data.subtree_com[1][:2], atol=1e-4)
     edge = ComEstimator(level_time=0.5)
-    sd[q_imu:q_imu + 4] = _tilted(data.sensordata[q_imu:q_imu + 4], (0.05, 0.0, 0.0))
+    sd[q_imu:q_imu + 4] = turned(data.sensordata[q_imu:q_imu + 4], (0.05, 0.0, 0.0))
     for _ in range(100):
         r = sensors.read(sd, edge, holds)
         edge.level([0.5, 0.5], DT)
