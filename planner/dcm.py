@@ -107,7 +107,10 @@ def xi_poly(w: npt.ArrayLike, t: npt.ArrayLike, omega: float) -> np.ndarray:
         xi_p(t) [m].
     """
     w = np.asarray(w, dtype=float)
-    return sum(w[j] * xi_mon(j, t, omega) for j in range(len(w)))
+    out = np.zeros(np.shape(t))
+    for j in range(len(w)):
+        out = out + w[j] * xi_mon(j, t, omega)
+    return out
 
 
 def xi_piecewise(w: npt.ArrayLike, durations: npt.ArrayLike, omega: float) -> float:

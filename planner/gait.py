@@ -231,9 +231,9 @@ class Timing(NamedTuple):
         T = self.step_time
         yaw = stance.yaw + rate * T
         lateral = side * max(self.min_width, side * (side * self.width + vy * T))
-        c, s = math.cos(yaw), math.sin(yaw)
+        cy, sy = math.cos(yaw), math.sin(yaw)
         dx, dy = vx * T, lateral
-        return Foot(stance.x + c * dx - s * dy, stance.y + s * dx + c * dy, yaw)
+        return Foot(stance.x + cy * dx - sy * dy, stance.y + sy * dx + cy * dy, yaw)
 
 
 def stand_point(left: Foot, right: Foot) -> np.ndarray:

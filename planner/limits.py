@@ -22,7 +22,7 @@ from typing import NamedTuple
 import numpy as np
 import numpy.typing as npt
 
-from pushsim.planner.gait import LEFT, RIGHT, Timing
+from pushsim.planner.gait import LEFT, RIGHT, Phase, Timing
 from pushsim.planner.support import Foot, Sole, distance_outside, hull_vertices, polygon
 
 
@@ -221,7 +221,7 @@ def gait_pieces(timing: Timing, t: float, feet: dict[int, Foot], sole: Sole = So
     """
     feet = dict(feet)
     supports, changes = [], []
-    ph = timing.phase_at(t)
+    ph: Phase | None = timing.phase_at(t)
     while ph is not None and ph.t0 - t < horizon:
         if ph.kind == "ss":
             poly = polygon((feet[ph.stance],), sole)

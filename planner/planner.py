@@ -335,8 +335,8 @@ class Planner:
                 side = tm.swing(phase.step)
                 stance = feet[-side]
                 nom = tm.landing(phase.step, stance)
-                frozen = phase.step != j and phase.t0 < req.t and req.swing_landing is not None
-                foot = req.swing_landing if frozen else nom
+                held = req.swing_landing if phase.step != j and phase.t0 < req.t else None
+                foot = held if held is not None else nom
                 steps.append(Footstep(phase.step, side, foot, phase.t1))
                 if phase.step == j:
                     landing = Landing(foot.xy, stance.xy, stance.yaw, float(side),
@@ -635,7 +635,7 @@ class Planner:
             self._static = (static_key, {})
         mkey = _matrix_key(prob) if relax is None and prob.degree >= 5 else None
         cached = self._mats.get(mkey) if mkey is not None else None
-        if cached is not None:  # same matrices as a re-plan before: vectors only
+        if cached is not None and mkey is not None:  # same matrices: vectors only
             self._mats.move_to_end(mkey)
             mats = refresh(prob, cached[0], cached[1], self._static[1], cached[2])
         else:

@@ -215,8 +215,18 @@ def _box_bounds(problem: Problem, h_land: np.ndarray) -> np.ndarray:
     return h
 
 
+class _Blocks(NamedTuple):
+    """Structure-only blocks of one piece, in Bernstein control points (rows times M)."""
+
+    M: np.ndarray  # Bernstein to monomial coefficients
+    ends: dict[tuple[float, int], np.ndarray]  # (t' in {0, 1}, derivative order) -> row
+    sub: np.ndarray  # the control points of each subdivision
+    t_ctrl: np.ndarray  # t' of each subdivision's control points
+    H: np.ndarray  # Hessian of the squared ZMP acceleration over t' in [0, 1] (25)
+
+
 @cache
-def _constants(degree: int, subdivisions: int) -> dict[str, np.ndarray]:
+def _constants(degree: int, subdivisions: int) -> _Blocks:
     """Structure-only blocks, in Bernstein control points (rows times M)."""
     m_b = bernstein_to_monomial(degree)
     n1 = degree + 1
@@ -226,8 +236,7 @@ def _constants(degree: int, subdivisions: int) -> dict[str, np.ndarray]:
                      for s in range(subdivisions)])
     t_ctrl = np.concatenate([(s + np.arange(n1) / degree) / subdivisions
                              for s in range(subdivisions)])  # t' of each control point
-    return {"M": m_b, "ends": ends, "sub": sub, "t_ctrl": t_ctrl,
-            "H": m_b.T @ (2.0 * h_bar(degree)) @ m_b}
+    return _Blocks(m_b, ends, sub, t_ctrl, m_b.T @ (2.0 * h_bar(degree)) @ m_b)
 
 
 def _shift_pair(shift: Shift) -> tuple[float, float]:
@@ -247,14 +256,14 @@ def _static_rows(problem: Problem, nz: int, nc: int) -> tuple:
     blocks, bounds = [], []
     for i, pc in enumerate(problem.pieces):
         kc = k if i == 0 else _constants(deg, 1)
-        t_ctrl = kc["t_ctrl"]
+        t_ctrl = kc.t_ctrl
         g0, g1 = _shift_pair(pc.shift)
         g = g0 + (g1 - g0) * t_ctrl  # region shift at each control point (linear in t')
         a_reg, d_reg = pc.region.A, pc.region.d
         m, n_ctrl = len(d_reg), len(t_ctrl)
         blk = np.zeros((m, n_ctrl, nz))
-        blk[:, :, i * n1:(i + 1) * n1] = a_reg[:, 0, None, None] * kc["sub"][None]
-        blk[:, :, nc + i * n1:nc + (i + 1) * n1] = a_reg[:, 1, None, None] * kc["sub"][None]
+        blk[:, :, i * n1:(i + 1) * n1] = a_reg[:, 0, None, None] * kc.sub[None]
+        blk[:, :, nc + i * n1:nc + (i + 1) * n1] = a_reg[:, 1, None, None] * kc.sub[None]
         blk[:, :, 2 * nc:] = -g[None, :, None] * (a_reg @ S)[:, None, :]
         blocks.append(blk.reshape(m * n_ctrl, nz))
         bounds.append(np.repeat(d_reg, n_ctrl))
@@ -290,7 +299,7 @@ def assemble(problem: Problem, relax: float | None = None, static: dict | None =
     nc = n_p * n1
     nz = 2 * nc + 4
     k = _constants(deg, problem.subdivisions)
-    m_b = k["M"]
+    m_b = k.M
     durations = np.array([pc.duration for pc in problem.pieces])
     decay = math.exp(-problem.omega * float(durations.sum()))
     n_chain = 3 * n_p if chain else 0
@@ -304,18 +313,18 @@ def assemble(problem: Problem, relax: float | None = None, static: dict | None =
         off = axis * nc
         row = r0
         for order in range(3 if chain else 0):  # initial ZMP state
-            a_eq[r0 + order, off:off + n1] = k["ends"][0.0, order] / durations[0] ** order
+            a_eq[r0 + order, off:off + n1] = k.ends[0.0, order] / durations[0] ** order
             b_eq[r0 + order] = problem.p0[order, axis]
             row += 1
         for i in range(1, n_p if chain else 0):  # continuity (21)-(23)
             for order in range(3):
                 c0 = off + (i - 1) * n1
-                a_eq[row, c0:c0 + n1] = k["ends"][1.0, order] / durations[i - 1] ** order
-                a_eq[row, c0 + n1:c0 + 2 * n1] = -k["ends"][0.0, order] / durations[i] ** order
+                a_eq[row, c0:c0 + n1] = k.ends[1.0, order] / durations[i - 1] ** order
+                a_eq[row, c0 + n1:c0 + 2 * n1] = -k.ends[0.0, order] / durations[i] ** order
                 row += 1
         for pin in problem.pins:  # desired positions (24), (34)
             c0 = off + pin.piece * n1
-            a_eq[row, c0:c0 + n1] = (k["ends"][pin.tau, 0] if pin.tau in (0.0, 1.0)
+            a_eq[row, c0:c0 + n1] = (k.ends[pin.tau, 0] if pin.tau in (0.0, 1.0)
                                      else time_row(deg, pin.tau) @ m_b)
             a_eq[row, 2 * nc:] = -pin.shift * S[axis]
             b_eq[row] = pin.point[axis]
@@ -346,14 +355,14 @@ def assemble(problem: Problem, relax: float | None = None, static: dict | None =
     for axis in range(2):
         for i, T in enumerate(durations):
             c0 = axis * nc + i * n1
-            p[c0:c0 + n1, c0:c0 + n1] = k["H"] / T**3
+            p[c0:c0 + n1, c0:c0 + n1] = k.H / T**3
     p[2 * nc:, 2 * nc:] = problem.mu * np.eye(4)
     q = np.zeros(nz)
     q[2 * nc:] = problem.epsilon
     if relax is not None:  # rho |(a z - b) / decay|^2, in metres of DCM at the horizon end
-        for row, rhs in relaxed:
-            p += (2.0 * relax / decay**2) * np.outer(row, row)
-            q -= (2.0 * relax / decay**2) * rhs * row
+        for a_row, rhs in relaxed:
+            p += (2.0 * relax / decay**2) * np.outer(a_row, a_row)
+            q -= (2.0 * relax / decay**2) * rhs * a_row
     return Matrices(p, q, a, lower, upper, nc, n_eq_axis, n_chain=n_chain)
 
 
@@ -605,6 +614,7 @@ def refresh(problem: Problem, full: Matrices, red: Matrices, static: dict,
     up[empty] = np.maximum(up[empty], 0.0)
     q = np.zeros(2 * nc + 4)
     q[2 * nc:] = problem.epsilon
+    assert red.expand is not None  # reduce() always sets it
     e_mat = red.expand[0]
     first = problem.pieces[0]
     consistent = _shift_pair(first.shift)[0] != 0.0 or \

@@ -61,7 +61,10 @@ def _csc(dense: np.ndarray, mask: np.ndarray) -> sparse.csc_matrix:
     return sparse.csc_matrix((dense[rows, cols], rows, indptr), shape=mask.shape)
 
 
-def _index(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+_Index = tuple[np.ndarray, np.ndarray]  # (rows, cols) of a sparse pattern's nonzeros
+
+
+def _index(mask: np.ndarray) -> _Index:
     """(rows, cols) of the mask's entries in CSC (column-major) order."""
     cols, rows = np.nonzero(mask.T)
     return rows, cols
@@ -79,7 +82,7 @@ class OsqpBackend:
         self._settings = dict(eps_abs=eps, eps_rel=eps, max_iter=max_iter, polishing=polish,
                               verbose=False, warm_starting=True, adaptive_rho=True,
                               check_termination=5)  # warm-started solves converge in ~15
-        self._solvers: dict[object, tuple[object, tuple[np.ndarray, np.ndarray]]] = {}
+        self._solvers: dict[object, tuple[osqp.OSQP, tuple[_Index, _Index]]] = {}
 
     def solve(self, mats: Matrices, key: object, pattern: tuple[np.ndarray, np.ndarray],
               x0: np.ndarray | None = None, same_matrices: bool = False,
@@ -136,8 +139,8 @@ class DaqpBackend:
     primal_guess = False
     BIG = 1e20  # an infinite bound
 
-    def __init__(self):
-        self._models: dict[object, tuple[object, np.ndarray]] = {}
+    def __init__(self) -> None:
+        self._models: dict[object, tuple[daqp.Model, np.ndarray]] = {}
 
     def solve(self, mats: Matrices, key: object, pattern: tuple[np.ndarray, np.ndarray],
               x0: np.ndarray | None = None, same_matrices: bool = False,

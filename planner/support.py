@@ -8,6 +8,7 @@ is ``x in [back, front]``, ``y in [-half_width, half_width]`` in the foot frame
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from functools import lru_cache
 from typing import NamedTuple
 
@@ -102,7 +103,7 @@ def polygon(feet: tuple[Foot, ...], sole: Sole) -> np.ndarray:
     return hull_vertices(np.concatenate([corners(f, sole) for f in feet]))
 
 
-def project(p: npt.ArrayLike, vertices: np.ndarray) -> np.ndarray:
+def project(p: Sequence[float] | np.ndarray, vertices: np.ndarray) -> np.ndarray:
     """Closest point of the convex polygon ``vertices`` (CCW) to p (p itself if inside).
 
     In plain floats: called for every tick's ZMP on polygons of 4 to 8 vertices, where
@@ -128,4 +129,5 @@ def project(p: npt.ArrayLike, vertices: np.ndarray) -> np.ndarray:
 
 def distance_outside(p: npt.ArrayLike, vertices: np.ndarray) -> float:
     """Distance [m] from p to the polygon (0 inside)."""
-    return float(np.linalg.norm(project(p, vertices) - np.asarray(p, float)))
+    q = np.asarray(p, float)
+    return float(np.linalg.norm(project(q, vertices) - q))

@@ -29,16 +29,16 @@ import os
 import time
 from collections.abc import Callable, Iterator, Mapping
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeAlias
 
 from pushsim.sim.plant import MODELS, RunResult, Trace, simulate
 from pushsim.sim.resources import builtin_scenarios as _builtin_paths
-from pushsim.sim.scenario import Scenario, check_scenario
+from pushsim.sim.scenario import Model, Scenario, check_scenario
 from pushsim.sim.scenario import load_scenario as _load
-from pushsim.sim.strategy import STRATEGIES
+from pushsim.sim.strategy import STRATEGIES, Strategy
 
 PLANNER_MODES = ("lockstep", "realtime", "inprocess")
-ScenarioLike = Scenario | str | os.PathLike
+ScenarioLike: TypeAlias = Scenario | str | os.PathLike
 
 
 class SpawnGuardError(RuntimeError):
@@ -82,7 +82,7 @@ class Result(Mapping):
         files: What was written, by kind ("summary", "figures", "trace", "rrd", "video").
     """
 
-    def __init__(self, scenario: Scenario, model: str, strategy: str, run: RunResult,
+    def __init__(self, scenario: Scenario, model: Model, strategy: Strategy, run: RunResult,
                  summary: dict, out: Path | None, files: dict[str, Any]):
         self.scenario, self.model, self.strategy = scenario, model, strategy
         self.run_result, self.summary = run, summary
@@ -132,7 +132,7 @@ def _choice(name: str, value: str, allowed: tuple[str, ...]) -> None:
         raise ValueError(f"{name}: one of {', '.join(allowed)} (got {value!r})")
 
 
-def run(scenario: ScenarioLike, model: str | None = None, strategy: str = "full",
+def run(scenario: ScenarioLike, model: Model | None = None, strategy: Strategy = "full",
         log: bool = True, out: str | os.PathLike | None = None, *, video: bool = False,
         planner: str = "lockstep", progress: Callable[[float], None] | None = None
         ) -> Result:
@@ -175,7 +175,7 @@ def run(scenario: ScenarioLike, model: str | None = None, strategy: str = "full"
             getattr(multiprocessing.current_process(), "_inheriting", False):
         raise SpawnGuardError(GUARD_MESSAGE)
     wall0 = time.perf_counter()
-    options = {"planner_mode": planner} if model == "mujoco" else {}
+    options: dict[str, Any] = {"planner_mode": planner} if model == "mujoco" else {}
     result = simulate(sc, model, strategy, progress=progress, **options)
     folder = Path(out) if out is not None else Path("runs") / sc.name
     from pushsim.sim.outputs.write import write_run

@@ -15,6 +15,7 @@ import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import cast
 
 from rich.console import Console
 from rich.markup import escape
@@ -25,7 +26,7 @@ from pushsim.sim.model import MASS, ModelNotFoundError, model_info
 from pushsim.sim.outputs.fall import why_lines
 from pushsim.sim.resources import DEFAULT_SCENARIO
 from pushsim.sim.scenario import Scenario, ScenarioError, load_scenario
-from pushsim.sim.strategy import STRATEGIES
+from pushsim.sim.strategy import STRATEGIES, Strategy
 
 EXIT_OK, EXIT_EXPECTATION, EXIT_BAD_INPUT, EXIT_NOT_HERE = 0, 1, 2, 3
 
@@ -165,6 +166,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     with _progress(scenario) as tick:
         result = run(scenario, model, args.strategy, log=not args.no_log, out=args.out,
                      planner=args.planner, progress=tick)
+    assert result.out is not None  # run() always writes its folder
     _report(result.summary, result.out, result.files["figures"])
     code = EXIT_OK if result.held else EXIT_EXPECTATION
     if args.video:  # after everything else is on disk
@@ -279,7 +281,8 @@ def cmd_capability(args: argparse.Namespace) -> int:
                  "none_to_zmp": list(reg.zmp),
                  "zmp_to_footstep": list(reg.footstep), "probes": reg.probes}, indent=2) + "\n")
         return EXIT_OK
-    strategy = "zmp" if args.no_footsteps else args.strategy
+    # argparse's choices checked the name
+    strategy = cast(Strategy, "zmp" if args.no_footsteps else args.strategy)
     cap = capability(args.model, direction, strategy, args.tol,
                      progress=lambda j, ok: _err.print(
                          f"  probe {j:7.2f} N·s: {'survived' if ok else 'fell'}"),
@@ -314,6 +317,8 @@ def cmd_capability(args: argparse.Namespace) -> int:
 
 def cmd_ablate(args: argparse.Namespace) -> int:
     """Each push alone under each strategy; exit 0/1 by the scenario's [expect.ablation]."""
+    from dataclasses import asdict
+
     from pushsim.sim.experiments.ablate import ablate, check, figure
 
     scenario = _with_robot(_load(args.scenario), args.robot)
@@ -357,7 +362,7 @@ def cmd_ablate(args: argparse.Namespace) -> int:
     result = {"scenario": scenario.name, "model": model,
               "pushes": [{"t": p.t, "impulse": p.magnitude, "direction": list(p.direction),
                           "delta_v": round(p.magnitude / mass, 4)} for p in scenario.push],
-              "runs": [o._asdict() for o in outcomes],
+              "runs": [asdict(o) for o in outcomes],
               "expectations": {"held": not failed, "failed": failed}}
     (out / "ablation.json").write_text(json.dumps(result, indent=2) + "\n")
     png = figure(scenario, outcomes, out / "ablation.png")

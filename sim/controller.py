@@ -352,6 +352,7 @@ class Controller:
             foot = walker.feet[side]
             wrench = r.left if side == LEFT else r.right
             if ph.kind == "ss" and side == -ph.stance:
+                assert walker.swing_out is not None  # walker.advance sets it in a swing
                 xyyaw, z = walker.swing_out  # moved by walker.advance, toward the plan
                 tilt = self.compliance.update(side, wrench, None, dt)  # relaxing to flat
                 pos, yaw = np.array([xyyaw[0], xyyaw[1], z]), xyyaw[2]

@@ -28,19 +28,21 @@ from __future__ import annotations
 
 import ctypes
 import math
+from typing import Any
 
 import daqp
 import mink
 import mujoco
 import numpy as np
 
-try:  # mink's compiled SE(3) operations (its wheels carry them; else mink's own path)
+from pushsim.sim.model import HOME_KEY, load_model
+from pushsim.sim.realism import scale_masses
+
+_lie: Any  # mink's compiled SE(3) operations (its wheels carry them; else mink's own path)
+try:
     from mink.lie import _lie_ops_c as _lie
 except ImportError:  # pragma: no cover
     _lie = None
-
-from pushsim.sim.model import HOME_KEY, load_model
-from pushsim.sim.realism import scale_masses
 
 DT_IK = 0.002  # [s] 500 Hz
 LEG_GAP = 0.02  # [m] least distance the reference keeps between the legs (knees_apart)
@@ -98,8 +100,9 @@ class WholeBodyIK:
         self.posture.set_target_from_configuration(self.cfg)
         self.tasks = [*self.feet.values(), self.com, self.pelvis, self.torso, self.posture]
         speeds = {self.model.joint(j).name: MAX_JOINT_SPEED for j in range(1, self.model.njnt)}
-        self.limits = [mink.ConfigurationLimit(self.model),
-                       mink.VelocityLimit(self.model, speeds)]
+        self._joint_limit = mink.ConfigurationLimit(self.model)
+        self._speed_limit = mink.VelocityLimit(self.model, speeds)
+        self.limits: list[mink.Limit] = [self._joint_limit, self._speed_limit]
         if knees_apart:
             self.limits.append(self._legs_apart())
         data = self.cfg.data
@@ -196,11 +199,11 @@ class WholeBodyIK:
                                  limits=self.limits)
         H, c = self._objective()
         lo, hi = self._bounds(dt)
-        rows = [lim.compute_qp_inequalities(self.cfg, dt) for lim in self.limits[2:]]
-        rows = [r for r in rows if not r.inactive]
+        found = (lim.compute_qp_inequalities(self.cfg, dt) for lim in self.limits[2:])
+        rows = [(r.G, r.h) for r in found if r.G is not None and r.h is not None]  # active
         if rows:
-            a = np.vstack([r.G for r in rows])
-            hi = np.concatenate([hi, *(r.h for r in rows)])
+            a = np.vstack([g for g, _ in rows])
+            hi = np.concatenate([hi, *(h for _, h in rows)])
             lo = np.concatenate([lo, np.full(a.shape[0], -1e30)])
             sense = np.zeros(hi.size, dtype=ctypes.c_int)
         else:
@@ -223,7 +226,9 @@ class WholeBodyIK:
         for task, fid, jac_fn, pos, mat in self._frames:
             xmat = getattr(d, mat)[fid]
             frame = _lie.xmat_xpos_to_wxyz_xyz(xmat, getattr(d, pos)[fid])
-            target = task.transform_target_to_world.wxyz_xyz
+            pose = task.transform_target_to_world
+            assert pose is not None  # solve() sets every target first
+            target = pose.wxyz_xyz
             jac = self._jac
             jac_fn(m, d, jac[:3], jac[3:], fid)
             jac = _lie.se3_rotation_adjoint_from_xmat(xmat) @ jac
@@ -248,7 +253,7 @@ class WholeBodyIK:
         mink's ConfigurationLimit (its gain of the way to each joint limit) and
         VelocityLimit (MAX_JOINT_SPEED), met.
         """
-        m, q, pos, vel = self.model, self.cfg.q, self.limits[0], self.limits[1]
+        m, q, pos, vel = self.model, self.cfg.q, self._joint_limit, self._speed_limit
         up, down = self._up, self._down
         mujoco.mj_differentiatePos(m, up, 1.0, q, pos.upper)
         mujoco.mj_differentiatePos(m, down, 1.0, pos.lower, q)

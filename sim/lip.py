@@ -102,7 +102,7 @@ def run_lip(scenario: Scenario, params: LipParams = LipParams(),
         rec["p_ref"][k], rec["p_mod"][k], rec["virt"][k] = p_ref, out.modified, out.virt
         rec["dx"][k] = des.x - act.x
         rec["xi_act"][k], rec["xi_des"][k] = act.dcm(omega), des.dcm(omega)
-        rec["delta"][k] = walker.plan.delta
+        rec["delta"][k] = walker.in_force.delta
         force_rec[k] = f
         feet_rec[k] = [walker.feet[LEFT].xy, walker.feet[RIGHT].xy]
         fall_reason = lip_fall(act, poly, opts)
@@ -113,11 +113,10 @@ def run_lip(scenario: Scenario, params: LipParams = LipParams(),
         walker.advance(out.virt, DT)
         if progress is not None and k % 100 == 0:
             progress(t)
-    trace = Trace(np.arange(last) * DT, force_rec[:last],
-                  *(rec[key][:last] for key in ("p_ref", "p_mod", "virt", "dx", "xi_act",
-                                                 "xi_des")),
-                  feet_rec[:last], rec["delta"][:last], walker.replans, walker.plans,
-                  shadow_runs)
+    sl = slice(0, last)
+    trace = Trace(np.arange(last) * DT, force_rec[sl], rec["p_ref"][sl], rec["p_mod"][sl],
+                  rec["virt"][sl], rec["dx"][sl], rec["xi_act"][sl], rec["xi_des"][sl],
+                  feet_rec[sl], rec["delta"][sl], walker.replans, walker.plans, shadow_runs)
     return RunResult(trace, fell, fall_time, fall_reason, walker.steps_taken,
                      time.perf_counter() - wall0, walker.planner.solver_name, params.mass,
                      timing=walker.timing)

@@ -330,7 +330,7 @@ class PlannerClient:
             self._check_started()
             self._fault()
             return None
-        if self.mode == "realtime":
+        if self.mode == "realtime" and self._sent is not None:
             self.latencies.append(time.perf_counter() - self._sent)
         self._sent = None
         self._fresh = False

@@ -15,16 +15,15 @@ own records in ``RunResult.wholebody``.
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Any, Literal, NamedTuple, get_args
+from typing import Any, NamedTuple, get_args
 
 import numpy as np
 
 from pushsim.planner.gait import LEFT, RIGHT, Command, Timing
 from pushsim.planner.planner import Options
-from pushsim.sim.scenario import Scenario
+from pushsim.sim.scenario import Model, Scenario
 from pushsim.sim.strategy import Strategy
 
-Model = Literal["mujoco", "lip"]
 MODELS: tuple[str, ...] = get_args(Model)
 
 

@@ -118,8 +118,9 @@ def realism_of(scenario: Scenario) -> Realism:
                                **sensors.model_dump()}.items() if v is not None}
     out = out._replace(**given)
     if robot.payload is not None:
+        x, y, z = robot.payload.position
         out = out._replace(payload_mass=robot.payload.mass,
-                           payload_position=tuple(robot.payload.position))
+                           payload_position=(x, y, z))
     return out
 
 
@@ -143,9 +144,9 @@ def add_payload(model: mujoco.MjModel, body: str, mass: float, position: np.ndar
     """
     b = model.body(body).id
     m0, c0 = float(model.body_mass[b]), model.body_ipos[b].copy()
-    rot = np.empty(9)
-    mujoco.mju_quat2Mat(rot, model.body_iquat[b])
-    rot = rot.reshape(3, 3)
+    flat = np.empty(9)
+    mujoco.mju_quat2Mat(flat, model.body_iquat[b])
+    rot = flat.reshape(3, 3)
     inertia0 = rot @ np.diag(model.body_inertia[b]) @ rot.T  # about c0, body axes
     m = m0 + mass
     c = (m0 * c0 + mass * position) / m

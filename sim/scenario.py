@@ -14,8 +14,9 @@ swings ``first_swing`` and the feet alternate.
 from __future__ import annotations
 
 import math
+import os
 import tomllib
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 from contextvars import ContextVar
 from pathlib import Path
 from typing import Annotated, Any, Literal, Self
@@ -42,6 +43,9 @@ _VALIDATING: ContextVar[bool] = ContextVar("pushsim_validating", default=False)
 # rather than pydantic's validation context, which does not reach nested tables' __init__.
 _BODIES: ContextVar[frozenset[str] | None] = ContextVar("pushsim_bodies", default=None)
 Side = Literal["left", "right"]
+Model = Literal["mujoco", "lip"]  # the plant (pushsim.sim.plant)
+Solver = Literal["osqp", "daqp"]  # the planner's QP solver
+Preset = Literal["ideal", "realistic"]  # the robot's realism preset (pushsim.sim.realism)
 
 
 def _list_to_tuple(value: Any) -> Any:
@@ -185,7 +189,7 @@ class PlannerOptions(_Frozen):
     horizon_steps: Annotated[int, Field(ge=1, le=6)] = 2
     mu: PositiveFloat = 1.0e3
     epsilon: Annotated[float, Field(ge=0.0)] = 1.0e3
-    solver: Literal["osqp", "daqp"] = "daqp"
+    solver: Solver = "daqp"
     timing: bool = False
     min_swing: Annotated[float, Field(ge=0.3, le=1.0)] = 0.3
     max_swing: Annotated[float, Field(ge=0.3, le=1.0)] = 1.0
@@ -315,7 +319,7 @@ class RobotSettings(_Frozen):
             from the scenario's seed, uniform within +-mass_error (at most 0.3).
     """
 
-    preset: Literal["ideal", "realistic"] = "ideal"
+    preset: Preset = "ideal"
     latency: Annotated[float, Field(ge=0.0, le=0.05)] | None = None
     payload: Payload | None = None
     mass_error: Annotated[float, Field(ge=0.0, le=0.3)] | None = None
@@ -411,7 +415,7 @@ class Scenario(_Frozen):
 
     name: Annotated[str, Field(pattern=r"^[a-z0-9_-]+$")]
     description: str = ""
-    model: Literal["mujoco", "lip"] = "mujoco"
+    model: Model = "mujoco"
     duration: Annotated[float, Field(ge=bounds.MIN_DURATION, le=bounds.MAX_DURATION)]
     seed: Annotated[int, Field(ge=0, lt=2**63)] = 0
     gait: Gait = Gait()
@@ -509,7 +513,7 @@ def _loc(loc: Iterable[int | str]) -> str:
     return out
 
 
-def _message(err: dict[str, Any]) -> str:
+def _message(err: Mapping[str, Any]) -> str:
     msg = str(err["msg"]).removeprefix("Value error, ")
     msg = msg.replace("Input should be greater than or equal to", "must be >=")
     msg = msg.replace("Input should be less than or equal to", "must be <=")
@@ -565,7 +569,7 @@ def _lines(exc: ValidationError, source: str) -> list[str]:
     return lines
 
 
-def scenario_path(source: str | Path) -> Path:
+def scenario_path(source: str | os.PathLike) -> Path:
     """The file a scenario argument names: a path, or a built-in scenario's name.
 
     An existing file wins; otherwise a bare name (no ``.toml``, no folder) is looked up
@@ -587,7 +591,8 @@ def scenario_path(source: str | Path) -> Path:
     return path  # a missing file: load_scenario says so
 
 
-def load_scenario(source: str | Path, bodies: Iterable[str] | None = None) -> Scenario:
+def load_scenario(source: str | os.PathLike, bodies: Iterable[str] | None = None
+                  ) -> Scenario:
     """Read and validate a scenario: a TOML file, or a built-in scenario by name.
 
     Args:

@@ -87,7 +87,7 @@ class SensorMap:
         feet = [self._foot(sd, *self.feet[side], *kinematics.ankle(i, footholds[i]))
                 for i, side in enumerate(("left", "right"))]
         fz = sum(f.force_z for f in feet if f.loaded)
-        zmp = (sum(f.force_z * f.cop for f in feet if f.loaded) / fz if fz > 0
+        zmp = (np.asarray(sum(f.force_z * f.cop for f in feet if f.loaded) / fz) if fz > 0
                else np.full(2, np.nan))
         return Readings(roll, pitch, float(gyro_world[0]), float(gyro_world[1]), feet[0], feet[1],
                         zmp, q, quat, rot, sd[self.gyro:self.gyro + 3].copy())

@@ -155,11 +155,12 @@ class Swing:
     def step(self, t: float, target: np.ndarray, dt: float) -> tuple[np.ndarray, float]:
         """Advance to t + dt toward ``target`` (x, y, yaw); returns (x, y, yaw) and height."""
         target = np.asarray(target, float)
-        self.crossing = self.around is not None and self._must_cross(target)
+        ar = self.around
+        self.crossing = ar is not None and _must_cross(ar, self.p, target)
         self.went_around = self.went_around or self.crossing
         move0, move1 = self.move_window()
-        if t + dt > move0 and self.crossing:
-            self._step_around(t, target, dt, move1)
+        if t + dt > move0 and ar is not None and self.crossing:
+            self._step_around(ar, t, target, dt, move1)
         elif t + dt > move0:
             self.p, self.v, self.a = quintic_step(self.p, self.v, self.a, target,
                                                   max(move1 - t, 0.0), dt)
@@ -167,28 +168,15 @@ class Swing:
         z = self.params.height * math.sin(math.pi * s) ** 2
         return self.p.copy(), z
 
-    def _frame(self) -> tuple[np.ndarray, np.ndarray]:
-        """Stance-foot frame: its ankle (2,) and the world-to-stance rotation (2, 2)."""
-        ar = self.around
-        c, s = math.cos(ar.yaw), math.sin(ar.yaw)
-        return np.array([ar.x, ar.y]), np.array([[c, s], [-s, c]])
-
-    def _must_cross(self, target: np.ndarray) -> bool:
-        """Whether the straight way to ``target`` passes through the keep-out box."""
-        origin, rot = self._frame()
-        ar = self.around
-        return _segment_hits_box(rot @ (self.p[:2] - origin), rot @ (target[:2] - origin),
-                                 ar.clear_x - ar.slack, ar.clear_y - ar.slack)
-
-    def _step_around(self, t: float, target: np.ndarray, dt: float, move1: float) -> None:
+    def _step_around(self, ar: Around, t: float, target: np.ndarray, dt: float,
+                     move1: float) -> None:
         """One tick of a crossing swing, in the stance foot's frame (module docstring).
 
         Beside the stance foot (within the box's length), the foot holds its lateral
         place outside the box and moves along the foot first, on the short window; past
         an end of the box, it holds that end and moves across first.
         """
-        origin, rot = self._frame()
-        ar = self.around
+        origin, rot = _frame(ar)
         r, q = rot @ (self.p[:2] - origin), rot @ (target[:2] - origin)
         v, a = rot @ self.v[:2], rot @ self.a[:2]
         goal = q.copy()
@@ -231,6 +219,19 @@ class Swing:
     def demand(self, t: float, target: np.ndarray) -> tuple[float, float]:
         """Peak foot speed and acceleration the horizontal motion still needs from t."""
         return quintic_demand(self.p, self.v, self.a, target, self.remaining(t))
+
+
+def _frame(ar: Around) -> tuple[np.ndarray, np.ndarray]:
+    """Stance-foot frame: its ankle (2,) and the world-to-stance rotation (2, 2)."""
+    c, s = math.cos(ar.yaw), math.sin(ar.yaw)
+    return np.array([ar.x, ar.y]), np.array([[c, s], [-s, c]])
+
+
+def _must_cross(ar: Around, p: np.ndarray, target: np.ndarray) -> bool:
+    """Whether the straight way from ``p`` to ``target`` passes through the keep-out box."""
+    origin, rot = _frame(ar)
+    return _segment_hits_box(rot @ (p[:2] - origin), rot @ (target[:2] - origin),
+                             ar.clear_x - ar.slack, ar.clear_y - ar.slack)
 
 
 def _segment_hits_box(r: np.ndarray, q: np.ndarray, cx: float, cy: float) -> bool:

@@ -22,6 +22,7 @@ import numpy as np
 from pushsim.planner.gait import LEFT, RIGHT, Phase, Timing
 from pushsim.planner.planner import Options, Plan, Planner, Request
 from pushsim.planner.support import Foot, polygon
+from pushsim.sim.planner_process import PlannerClient
 from pushsim.sim.swing import Around, Swing
 from pushsim.stabilizer.laws import LipState, lip_step
 
@@ -49,12 +50,13 @@ class Walker:
 
     def __init__(self, timing: Timing, options: Options, virt_rate: float,
                  feet: tuple[Foot, Foot] = (Foot(0.0, HALF_WIDTH), Foot(0.0, -HALF_WIDTH)),
-                 planner=None, model_zmp: bool = True):
+                 planner: Planner | PlannerClient | None = None, model_zmp: bool = True):
         self.timing, self.options, self.virt_rate = timing, options, virt_rate
         # False: the virtual ZMP does not reach the desired model, so the plan never
         # answers a push (the "stabilizer only" ablation, sim.strategy)
         self.model_zmp = model_zmp
-        self.planner = planner if planner is not None else Planner(timing, options)
+        self.planner: Planner | PlannerClient = planner if planner is not None else \
+            Planner(timing, options)
         self.feet = {LEFT: feet[0], RIGHT: feet[1]}
         mid = 0.5 * (feet[0].xy + feet[1].xy)
         self.des = LipState(mid.copy(), np.zeros(2))
@@ -74,8 +76,8 @@ class Walker:
         # period), computed meanwhile in its process while the controller and the
         # physics run — the paper's two-process timing, and still deterministic.
         self.plan_delay = REPLAN_PERIOD
-        self._pipelined = hasattr(self.planner, "submit") and \
-            getattr(self.planner, "mode", "") != "realtime"
+        self._client = planner if isinstance(planner, PlannerClient) and \
+            planner.mode != "realtime" else None  # the pipelined planner, if any
         self._pending: float | None = None
         self.pending_request: Request | None = None
         # the foot in the air (both plants): its horizontal quintic toward the plan's
@@ -84,6 +86,12 @@ class Walker:
         self.swing_step: int | None = None
         self.swing_out: tuple[np.ndarray, float] | None = None  # (x, y, yaw), height
         self._t = 0.0
+
+    @property
+    def in_force(self) -> Plan:
+        """The plan in force (there is one from the first :meth:`tick` on)."""
+        assert self.plan is not None, "no plan before the first tick"
+        return self.plan
 
     @property
     def omega(self) -> float:
@@ -95,7 +103,7 @@ class Walker:
         w = Walker.__new__(Walker)
         w.__dict__.update(self.__dict__)
         w.planner = Planner(self.timing, self.options)
-        w._pipelined, w._pending = False, None
+        w._client, w._pending = None, None
         w.feet = dict(self.feet)
         w.swing = copy.copy(self.swing)
         w.replans, w.plans = [], []
@@ -118,15 +126,17 @@ class Walker:
             self.swing = Swing(np.array([foot.x, foot.y, foot.yaw]), now.t0, now.t1,
                                around=self._around(self.feet[now.stance]))
             self.swing_step = now.step
-        if self._pending is not None and t >= self._pending + self.plan_delay - 1e-9:
-            self._accept(self.planner.collect(), self._pending)
+        client = self._client
+        if self._pending is not None and client is not None and \
+                t >= self._pending + self.plan_delay - 1e-9:
+            self._accept(client.collect(), self._pending)
             self._pending = None
         plan = self.plan
         due = plan is None or t >= self._next_replan - 1e-9 or plan.t0 < self.phase.t0
         if due and self._pending is None and self.planner.due(t):
-            if plan is not None and self._pipelined:
+            if plan is not None and client is not None:
                 self.pending_request = self.request(t)
-                self.planner.submit(self.pending_request)
+                client.submit(self.pending_request)
                 self._pending = t
                 self._next_replan = t + REPLAN_PERIOD
             else:
@@ -147,11 +157,10 @@ class Walker:
         p0 = plan.state(t) if plan is not None else np.array([self.p_ref, [0, 0], [0, 0]])
         swing = plan.landing(self.phase.step) if plan is not None and \
             self.phase.kind == "ss" else None
-        goal = self.swing_goal()
-        box = None if goal is None else self.swing.reachable(t, goal.xy)
+        goal, sw = self.swing_goal(), self.swing
+        box = None if goal is None or sw is None else sw.reachable(t, goal.xy)
         state = None
-        if goal is not None and self.options.timing:
-            sw = self.swing
+        if goal is not None and sw is not None and self.options.timing:
             start = sw.move_window()[0]
             state = (sw.p[:2].copy(), sw.v[:2].copy(), sw.a[:2].copy(), sw.t0,
                      sw.params.move_start, sw.end_fraction(), start if t >= start else None,
@@ -249,7 +258,7 @@ class Walker:
         self.virt = np.asarray(virt, float) if self.model_zmp else np.zeros(2)
         self.des = lip_step(self.des, self.p_ref + self.virt, dt, self.omega, accel)
         goal = self.swing_goal()
-        self.swing_out = None if goal is None else \
+        self.swing_out = None if goal is None or self.swing is None else \
             self.swing.step(self._t, np.array([goal.x, goal.y, goal.yaw]), dt)
 
     def swing_goal(self) -> Foot | None:

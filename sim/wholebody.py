@@ -72,11 +72,8 @@ def copy_run(ctl: Controller, model: mujoco.MjModel, data: mujoco.MjData
     start empty.
     """
     client, planner = ctl.client, ctl.walker.planner
-    ctl.client = ctl.walker.planner = None  # a process and a pipe do not copy
-    try:
-        twin = copy.deepcopy(ctl)
-    finally:
-        ctl.client, ctl.walker.planner = client, planner
+    # a process and a pipe do not copy: the copy's references to them are None, until set
+    twin = copy.deepcopy(ctl, {id(client): None, id(planner): None})
     if client.mode == "lockstep":  # an exact copy of the planner process, request in flight
         twin.client = client.fork()
     else:
@@ -84,6 +81,7 @@ def copy_run(ctl: Controller, model: mujoco.MjModel, data: mujoco.MjData
         if ctl.walker.pending_request is not None and twin.walker._pending is not None:
             twin.client.submit(ctl.walker.pending_request)  # the plan the run waits for
     twin.walker.planner = twin.client
+    twin.walker._client = twin.client if ctl.walker._client is not None else None
     twin.walker.replans, twin.walker.plans = [], []
     twin_data = mujoco.MjData(model)
     mujoco.mj_copyData(twin_data, model, data)
@@ -197,7 +195,7 @@ def run_mujoco(scenario: Scenario, progress: Callable[[float], None] | None = No
             out = ctl.step(t, data, dt_c)
             if walker.steps_taken > steps_before:  # true touch-down vs the planned foothold
                 side = ctl.timing.swing(walker.steps_taken - 1)
-                planned = walker.plan.landing(walker.steps_taken - 1) or walker.feet[side]
+                planned = walker.in_force.landing(walker.steps_taken - 1) or walker.feet[side]
                 drift.append(float(np.linalg.norm(data.site_xpos[soles[side]][:2] -
                                                   planned.xy)))
             # record (the true state for the log and the verdict only)
@@ -208,7 +206,7 @@ def run_mujoco(scenario: Scenario, progress: Callable[[float], None] | None = No
                 rec[key][k] = out[key]
             rec["xi_act"][k] = com[:2] + data.subtree_linvel[1][:2] / omega
             rec["xi_des"][k] = walker.des.dcm(omega)
-            rec["delta"][k] = walker.plan.delta
+            rec["delta"][k] = walker.in_force.delta
             rec["p_meas"][k], rec["tilt"][k] = r.zmp, (r.roll, r.pitch)
             rec["est"][k], rec["des"][k] = out["x_est"], walker.des.x
             if trunk is not None and out["trunk"] is not None:
@@ -231,8 +229,8 @@ def run_mujoco(scenario: Scenario, progress: Callable[[float], None] | None = No
     finally:
         ctl.client.close()
     sl = slice(0, last)
-    trace = Trace(np.arange(last) * dt_c, rec3["force"][sl],
-                  *(rec[key][sl] for key in ("p_ref", "p_mod", "virt", "dx", "xi_act", "xi_des")),
+    trace = Trace(np.arange(last) * dt_c, rec3["force"][sl], rec["p_ref"][sl], rec["p_mod"][sl],
+                  rec["virt"][sl], rec["dx"][sl], rec["xi_act"][sl], rec["xi_des"][sl],
                   feet_rec[sl], rec["delta"][sl], walker.replans, walker.plans, shadow_runs)
     extra = WholeBodyTrace(
         rec["p_meas"][sl], rec3["com"][sl], rec["tilt"][sl], rec["des"][sl], rec3["com_ik"][sl],

@@ -21,6 +21,7 @@ backward push, with p_mod along the heels' diagonal edge, up to 0.2 m.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import NamedTuple
 
 import daqp
@@ -39,7 +40,7 @@ EXACT = 1e-9  # [m] a closed-form CoP moved less than this by its sole was not c
 class Split(NamedTuple):
     """Per-foot CoP targets [m] (None: no target) and the left foot's share of the load."""
 
-    cops: dict[int, np.ndarray | None]
+    cops: Mapping[int, np.ndarray | None]
     share: float | None  # None in single support
 
 

@@ -39,6 +39,7 @@ push, not from the ground; its release is the ground's and they see it.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from typing import NamedTuple
 
 import numpy as np
@@ -90,13 +91,13 @@ class Hip:
         return bool(np.any(self.angle != 0.0) or np.any(self.stored != 0.0))
 
 
-def to_heading(v: npt.ArrayLike, yaw: float) -> np.ndarray:
+def to_heading(v: Sequence[float] | np.ndarray, yaw: float) -> np.ndarray:
     """World x, y components into the heading frame (x forward, y left)."""
     c, s = math.cos(yaw), math.sin(yaw)
     return np.array([c * v[0] + s * v[1], -s * v[0] + c * v[1]])
 
 
-def to_world(v: npt.ArrayLike, yaw: float) -> np.ndarray:
+def to_world(v: Sequence[float] | np.ndarray, yaw: float) -> np.ndarray:
     """Heading-frame x, y components into the world frame."""
     c, s = math.cos(yaw), math.sin(yaw)
     return np.array([c * v[0] - s * v[1], s * v[0] + c * v[1]])

@@ -32,6 +32,7 @@ which is the prediction the planner uses for (38): ``virt(s) = virt(0) e^(-alpha
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from typing import NamedTuple
 
 import numpy as np
@@ -152,8 +153,8 @@ class LipState(NamedTuple):
         return self.x + self.v / omega
 
 
-def lip_step(state: LipState, zmp: npt.ArrayLike, dt: float, omega: float,
-             accel: npt.ArrayLike = (0.0, 0.0)) -> LipState:
+def lip_step(state: LipState, zmp: Sequence[float] | np.ndarray, dt: float, omega: float,
+             accel: Sequence[float] | np.ndarray = (0.0, 0.0)) -> LipState:
     """Exact LIP step ``x'' = omega² (x - p) + a`` with p and a held over dt (zero-order hold)."""
     c, s = math.cosh(omega * dt), math.sinh(omega * dt)
     w2 = omega**2

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import numpy as np
@@ -60,7 +61,7 @@ def test_check_names_each_miss():
     outcomes = [Outcome(s, i, getattr(want, s)[i] == "survived", None, None, None, None, None)
                 for s in ("stabilizer", "zmp", "full") for i in range(n)]
     assert check(sc, outcomes) == []
-    flipped = outcomes[0]._replace(survived=not outcomes[0].survived)
+    flipped = dataclasses.replace(outcomes[0], survived=not outcomes[0].survived)
     failed = check(sc, [flipped, *outcomes[1:]])
     assert len(failed) == 1 and failed[0].startswith("ablation.stabilizer[0]")
 

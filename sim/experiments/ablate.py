@@ -11,21 +11,22 @@ from __future__ import annotations
 import os
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
 from multiprocessing import get_context
 from pathlib import Path
-from typing import NamedTuple
 
 from pushsim.sim.planner_process import one_blas_thread
-from pushsim.sim.scenario import Scenario
-from pushsim.sim.strategy import STRATEGIES
+from pushsim.sim.scenario import Model, Scenario
+from pushsim.sim.strategy import STRATEGIES, Strategy
 
 AFTER = 4.0  # [s] of run after each push
 
 
-class Outcome(NamedTuple):
+@dataclass(frozen=True)
+class Outcome:
     """One (push, strategy) run."""
 
-    strategy: str
+    strategy: Strategy
     index: int  # the push's index in the scenario
     survived: bool
     fall_time: float | None
@@ -42,7 +43,7 @@ def one_push(scenario: Scenario, index: int) -> Scenario:
     return scenario.model_copy(update={"push": (push,), "duration": end})
 
 
-def _run(scenario: Scenario, model: str, strategy: str, index: int) -> Outcome:
+def _run(scenario: Scenario, model: Model, strategy: Strategy, index: int) -> Outcome:
     from pushsim.sim.outputs.summary import push_response
     from pushsim.sim.plant import simulate
 
@@ -54,7 +55,7 @@ def _run(scenario: Scenario, model: str, strategy: str, index: int) -> Outcome:
                    r["response"], r["max_zmp_reference_shift"], r["footstep_change"])
 
 
-def ablate(scenario: Scenario, model: str, strategies=STRATEGIES, jobs: int | None = None,
+def ablate(scenario: Scenario, model: Model, strategies=STRATEGIES, jobs: int | None = None,
            progress: Callable[[Outcome], None] | None = None) -> list[Outcome]:
     """All (strategy, push) runs, sorted by strategy (as given) then push."""
     pairs = [(s, i) for s in strategies for i in range(len(scenario.push))]
@@ -79,7 +80,7 @@ def ablate(scenario: Scenario, model: str, strategies=STRATEGIES, jobs: int | No
 def check(scenario: Scenario, outcomes: list[Outcome]) -> list[str]:
     """What ``[expect.ablation]`` wanted and did not get (empty: held)."""
     want = scenario.expect.ablation
-    failed = []
+    failed: list[str] = []
     if want is None:
         return failed
     for o in outcomes:

@@ -26,7 +26,8 @@ from pathlib import Path
 
 from pushsim.sim.experiments.probe import PUSH_BODY
 from pushsim.sim.planner_process import one_blas_thread
-from pushsim.sim.scenario import Scenario
+from pushsim.sim.scenario import Model, Scenario
+from pushsim.sim.strategy import Strategy
 
 Task = tuple[str, list[float]]
 RETRIES = 1
@@ -62,7 +63,7 @@ def _worker(args: tuple, q) -> list[dict]:
                     report=None if q is None else q.put, regimes=regimes, body=body)
 
 
-def run_tasks(tasks: list[Task], scenario: Scenario, model: str, strategy: str, tol: float,
+def run_tasks(tasks: list[Task], scenario: Scenario, model: Model, strategy: Strategy, tol: float,
               jobs: int, backend: str, address: str | None,
               record: Callable[[dict], None], regimes: bool = False, body: str = PUSH_BODY
               ) -> list[tuple[Task, str]]:

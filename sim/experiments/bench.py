@@ -25,7 +25,7 @@ import numpy as np
 
 from pushsim.sim.lip import run_lip
 from pushsim.sim.outputs.summary import _stats, cpu_model
-from pushsim.sim.scenario import Gait, PlannerOptions, Push, Scenario
+from pushsim.sim.scenario import Gait, PlannerOptions, Push, Scenario, Solver
 
 BENCH_IMPULSES = (5.0, 10.0, 15.0, 20.0, 25.0, 30.0, 35.0, 40.0, 45.0)  # [N·s]
 
@@ -34,7 +34,7 @@ TIMING_IMPULSES = (55.0, 65.0, 75.0)  # [N·s] beyond fixed timing's 62.8: only 
 BENCH_STRATEGIES = ("full", "timing")
 
 
-def bench_scenario(solver: str = "daqp", strategy: str = "full") -> Scenario:
+def bench_scenario(solver: Solver = "daqp", strategy: str = "full") -> Scenario:
     """44 steps in place with the nine pushes of BENCH_IMPULSES (timing: 56, and three more).
 
     Raises:
@@ -53,7 +53,7 @@ def bench_scenario(solver: str = "daqp", strategy: str = "full") -> Scenario:
                     push=pushes)
 
 
-def bench_planner(solver: str = "daqp", progress=None, strategy: str = "full") -> dict:
+def bench_planner(solver: Solver = "daqp", progress=None, strategy: str = "full") -> dict:
     """Run the benchmark; the dict has DESIGN.md's keys plus iterations and machine facts."""
     scenario = bench_scenario(solver, strategy)
     result = run_lip(scenario, progress=progress)

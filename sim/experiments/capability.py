@@ -14,7 +14,7 @@ from typing import NamedTuple
 
 from pushsim.planner.limits import Limits
 from pushsim.sim.model import MASS
-from pushsim.sim.scenario import Gait, PlannerOptions, Push, RobotSettings, Scenario
+from pushsim.sim.scenario import Gait, Model, PlannerOptions, Preset, Push, RobotSettings, Scenario
 from pushsim.sim.strategy import Strategy
 
 
@@ -40,7 +40,7 @@ def make_push(t: float, impulse: float, direction=(1.0, 0.0, 0.0),
 
 
 def base_scenario(direction=(1.0, 0.0, 0.0), footsteps: bool = True, step: int = 4,
-                  after: float = 4.0, impulse: float = 1.0, robot: str = "ideal"
+                  after: float = 4.0, impulse: float = 1.0, robot: Preset = "ideal"
                   ) -> tuple[Scenario, float]:
     """Walking in place with one push at the start of single support of ``step``.
 
@@ -98,7 +98,7 @@ def bisect(survives: Callable[[float], bool], lo: float = 0.0, hi: float = 120.0
     return lo, hi, probes
 
 
-def _runner(model: str, shadows: bool, strategy: Strategy = "full"):
+def _runner(model: Model, shadows: bool, strategy: Strategy = "full"):
     """A function (scenario, pushes) -> RunResult for the model, and the model's mass.
 
     The whole-body runs use the lockstep planner process: its shadows (``shadows``,
@@ -119,9 +119,9 @@ def _runner(model: str, shadows: bool, strategy: Strategy = "full"):
     return run, MASS
 
 
-def capability(model: str = "lip", direction=(1.0, 0.0, 0.0), strategy: Strategy = "full",
+def capability(model: Model = "lip", direction=(1.0, 0.0, 0.0), strategy: Strategy = "full",
                tol: float = 0.5, progress=None, peak: float | None = None,
-               robot: str = "ideal") -> Capability:
+               robot: Preset = "ideal") -> Capability:
     """Bisection on the two-LIP model ("lip") or the whole-body robot ("mujoco").
 
     ``strategy``: the paper's ("full") or an ablation (:mod:`pushsim.sim.strategy`);
@@ -164,8 +164,8 @@ class Regimes(NamedTuple):
     probes: list
 
 
-def regimes(model: str = "lip", direction=(1.0, 0.0, 0.0), tol: float = 0.25,
-            progress=None, peak: float | None = None, robot: str = "ideal") -> Regimes:
+def regimes(model: Model = "lip", direction=(1.0, 0.0, 0.0), tol: float = 0.25,
+            progress=None, peak: float | None = None, robot: Preset = "ideal") -> Regimes:
     """Bisect the response thresholds of a push at the start of single support."""
     from pushsim.sim.outputs.summary import push_response
 

@@ -27,7 +27,7 @@ from collections import deque
 
 import numpy as np
 
-from pushsim.sim.scenario import Push, Scenario
+from pushsim.sim.scenario import Model, Push, Scenario
 from pushsim.sim.strategy import Strategy
 
 PUSH_DURATION = 0.05  # [s] the maps' half-sine pushes
@@ -268,7 +268,7 @@ def _classify(rec: list, plans: list, shadow: tuple, push: Push, step_time: floa
     return push_response(trace, 0, push, step_time)["response"]
 
 
-def snapshot(model: str, scenario: Scenario, strategy: Strategy, t_push: float):
+def snapshot(model: Model, scenario: Scenario, strategy: Strategy, t_push: float):
     """A :class:`LipSnapshot` or a :class:`RobotSnapshot`."""
     cls = LipSnapshot if model == "lip" else RobotSnapshot
     return cls(scenario, strategy, t_push)

@@ -34,7 +34,8 @@ from typing import Any, NamedTuple
 
 from pushsim.sim.experiments.capability import bisect
 from pushsim.sim.experiments.probe import PUSH_BODY, PUSH_DURATION, heading_direction, snapshot
-from pushsim.sim.scenario import Push, Scenario
+from pushsim.sim.scenario import Model, Push, Scenario
+from pushsim.sim.strategy import Strategy
 
 PHASES = ("ds", "ss_start", "ss_mid", "ss_late")
 FIRST_HI = 60.0  # [N·s] first bracket top where no bound is known
@@ -117,7 +118,7 @@ def code_version() -> str:
     return h.hexdigest()[:16]
 
 
-def cell_key(version: str, scenario: Scenario, model: str, strategy: str, cell: Cell,
+def cell_key(version: str, scenario: Scenario, model: Model, strategy: Strategy, cell: Cell,
              tol: float, regimes: bool = False, body: str = PUSH_BODY) -> str:
     """The cache key of a cell: what decides its result."""
     text = json.dumps([version, scenario.model_dump(mode="json"), model, strategy,
@@ -159,7 +160,7 @@ def thresholds(respond: Callable[[float], str], survived: float, tol: float
     return out, probes
 
 
-def run_task(scenario: Scenario, model: str, strategy: str, phase: str,
+def run_task(scenario: Scenario, model: Model, strategy: Strategy, phase: str,
              angles: list[float], tol: float, report: Callable[[dict], None] | None = None,
              regimes: bool = False, body: str = PUSH_BODY) -> list[dict]:
     """One task: the phase's snapshot, then each direction's bisection (cell dicts).
@@ -181,7 +182,7 @@ def run_task(scenario: Scenario, model: str, strategy: str, phase: str,
     omega = LipParams().omega  # the bounds are the two-LIP model's
     factor = half_sine_factor(PUSH_DURATION, omega)
     ratio = GUESS[model]
-    out = []
+    out: list[dict[str, Any]] = []
     try:
         for angle in angles:
             cell0 = time.perf_counter()
@@ -262,7 +263,7 @@ def angles_of(n: int) -> list[float]:
     return [round(360.0 * i / n, 6) for i in range(n)]
 
 
-def make_map(scenario: Scenario, model: str = "lip", strategy: str = "full",
+def make_map(scenario: Scenario, model: Model = "lip", strategy: Strategy = "full",
              directions: int = 8, phases: tuple[str, ...] = PHASES, tol: float = 1.0,
              jobs: int | None = None, backend: str = "local", address: str | None = None,
              out: Path | None = None, progress: Callable[[int, int], None] | None = None,

@@ -47,6 +47,7 @@ import math
 from typing import NamedTuple
 
 import numpy as np
+import numpy.typing as npt
 
 from pushsim.sim.swing import SwingLimits
 
@@ -80,7 +81,7 @@ CAUSES = ("zmp_saturated", "dcm_error", "qp_full_sole", "qp_relaxed", "qp_failed
 SIDES = ("left", "right")
 
 
-def _first(t: np.ndarray, flag: np.ndarray, min_len: float = 0.0) -> tuple[int, float] | None:
+def _first(t: np.ndarray, flag: npt.ArrayLike, min_len: float = 0.0) -> tuple[int, float] | None:
     """Start index and length [s] of the first stretch of True at least ``min_len`` long."""
     dt = float(t[1] - t[0]) if len(t) > 1 else 0.0
     f = np.concatenate([[False], np.asarray(flag, bool), [False]])

@@ -13,6 +13,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -46,7 +47,8 @@ def _plan_arrays(plans: list) -> dict[str, np.ndarray]:
 
 def save_trace(path: Path, trace, wholebody=None) -> Path:
     """Write ``trace.npz`` (module docstring); ``wholebody``: the robot's own records."""
-    arrays = {k: np.asarray(getattr(trace, k)) for k in TRACE_FIELDS}
+    # Any: numpy's stub reads ** of a dict as possibly its own allow_pickle flag
+    arrays: dict[str, Any] = {k: np.asarray(getattr(trace, k)) for k in TRACE_FIELDS}
     arrays.update(_plan_arrays(trace.plans))
     if wholebody is not None:
         arrays["p_meas"] = np.asarray(wholebody.p_meas)
@@ -65,6 +67,10 @@ class SavedTrace:
     def __init__(self, path: Path):
         with np.load(path) as z:
             self.__dict__.update({k: z[k] for k in z.files})
+
+    def __getattr__(self, name: str) -> np.ndarray:
+        """Reached only for a name the file lacks (its arrays are instance attributes)."""
+        raise AttributeError(f"{name}: not in this trace.npz")
 
     @property
     def shadows(self) -> dict[int, tuple[np.ndarray, np.ndarray]]:

@@ -47,6 +47,7 @@ def _geoms(rec: rr.RecordingStream, model: mujoco.MjModel) -> None:
                                      quaternion=rr.Quaternion(xyzw=wxyz_to_xyzw(model.geom_quat[g]))),
                 static=True)
         kind = model.geom_type[g]
+        shape: rr.Boxes3D | rr.Capsules3D | rr.Cylinders3D | rr.Ellipsoids3D
         if kind == mujoco.mjtGeom.mjGEOM_BOX:
             shape = rr.Boxes3D(half_sizes=[size], colors=[color], fill_mode="solid")
         elif kind == mujoco.mjtGeom.mjGEOM_CAPSULE:
@@ -185,7 +186,7 @@ def write_rrd(path: Path, scenario, model: mujoco.MjModel, trace, extra,
             after, before = plan_footsteps(plans[j][1])
             moved = [_ring(foot, sole, 0.003) for foot in after]
             nominal = [_ring(foot, sole, 0.002) for foot in before]
-            empty = np.zeros((0, 2, 3))
+            empty = np.zeros((0, 2, 3), np.float32)
             rec.log("world/footsteps/modified", rr.LineStrips3D(moved or empty,
                                                                 colors=[(30, 120, 255)]))
             rec.log("world/footsteps/nominal", rr.LineStrips3D(nominal or empty,

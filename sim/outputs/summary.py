@@ -29,7 +29,8 @@ from typing import NamedTuple
 import numpy as np
 
 from pushsim.sim.outputs.fall import analyse
-from pushsim.sim.scenario import Scenario
+from pushsim.sim.scenario import Model, Scenario
+from pushsim.sim.strategy import Strategy
 
 
 class Thresholds(NamedTuple):
@@ -92,8 +93,8 @@ def push_response(trace, index: int, push, step_time: float) -> dict:
         k = np.searchsorted(trace.t, s_t[0] - 1e-9)
         n = min(len(s_t), len(trace.t) - k)
         if n > 0:
-            along, across = split(trace.p_ref[k:k + n] - s_ref[:n])
-            zmp_shift, zmp_across = float(along.max()), float(across.max())
+            z_along, z_across = split(trace.p_ref[k:k + n] - s_ref[:n])
+            zmp_shift, zmp_across = float(z_along.max()), float(z_across.max())
     win = (trace.t >= t0) & (trace.t <= t1)
     virt, virt_across = (float(v.max()) for v in split(trace.virt[win])) if np.any(win) \
         else (0.0, 0.0)
@@ -111,8 +112,8 @@ def push_response(trace, index: int, push, step_time: float) -> dict:
                             "max_footstep_change": round(moved_across, 5)}}
 
 
-def build_summary(scenario: Scenario, model: str, result, wall_time: float,
-                  strategy: str = "full", fall_analysis: dict | None = None) -> dict:
+def build_summary(scenario: Scenario, model: Model, result, wall_time: float,
+                  strategy: Strategy = "full", fall_analysis: dict | None = None) -> dict:
     """The summary dict of a finished run (``result``: a :class:`pushsim.sim.plant.RunResult`).
 
     ``wall_time`` [s]: what the run cost, logging included; ``strategy``: the run's

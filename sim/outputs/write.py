@@ -16,10 +16,11 @@ from pushsim.sim.outputs.figures import write_figures
 from pushsim.sim.outputs.records import save_trace
 from pushsim.sim.outputs.summary import build_summary, write_summary
 from pushsim.sim.plant import RunResult
-from pushsim.sim.scenario import Scenario
+from pushsim.sim.scenario import Model, Scenario
+from pushsim.sim.strategy import Strategy
 
 
-def write_run(out: Path, scenario: Scenario, model: str, strategy: str, result: RunResult,
+def write_run(out: Path, scenario: Scenario, model: Model, strategy: Strategy, result: RunResult,
               wall0: float, log: bool = True) -> tuple[dict, dict]:
     """Write the folder; returns (the summary, the written files by kind).
 
