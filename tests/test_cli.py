@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import re
+import socket
 import subprocess
 import sys
 from pathlib import Path
@@ -82,3 +83,26 @@ def test_capability_direction_names_and_bad_direction(capsys):
     assert _direction("backward") == (-1.0, 0.0, 0.0) and _direction("0,3,4") == (0.0, 0.6, 0.8)
     assert main(["capability", "--direction", "up-ish"]) == 2
     assert "forward, backward, left, right (got 'up-ish')" in capsys.readouterr().err
+
+
+def test_view_without_a_display_points_to_the_web_viewer(tmp_path, capsys, monkeypatch):
+    (tmp_path / "run.rrd").write_bytes(b"")
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    assert main(["view", str(tmp_path)]) == 3
+    assert "--web" in capsys.readouterr().err
+
+
+def test_view_web_refuses_a_taken_port_and_a_missing_log(tmp_path, capsys):
+    """`pushsim view --web` checks its ports before it starts anything (exit 2)."""
+    assert main(["view", str(tmp_path), "--web"]) == 2
+    assert "run.rrd: no such file" in capsys.readouterr().err
+    (tmp_path / "run.rrd").write_bytes(b"")
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        s.listen()
+        port = s.getsockname()[1]
+        assert main(["view", str(tmp_path), "--web", "--port", str(port)]) == 2
+    assert f"port {port} on 127.0.0.1 is taken (--port)" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(["view", str(tmp_path), "--web", "--port", "70000"])

@@ -18,6 +18,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from pushsim.planner.support import Foot, Sole, corners  # noqa: E402
+from pushsim.sim.outputs import palette  # noqa: E402
+from pushsim.sim.outputs.palette import mpl  # noqa: E402
 
 _AXES = ("x", "y")
 
@@ -26,28 +28,32 @@ def _panels(trace, k: np.ndarray, pushes, title: str, measured: np.ndarray | Non
             shadow: tuple | None = None):
     t = trace.t[k]
     fig, ax = plt.subplots(7, 1, figsize=(10, 15), sharex=True)
-    ax[0].plot(t, trace.force[k, 0], label="x")
-    ax[0].plot(t, trace.force[k, 1], label="y")
+    ax[0].plot(t, trace.force[k, 0], label="x", color=mpl(palette.AXIS_X))
+    ax[0].plot(t, trace.force[k, 1], label="y", color=mpl(palette.AXIS_Y))
     ax[0].set_ylabel("push force [N]")
     for i, a in enumerate(_AXES):
-        ax[1].plot(t, 1e3 * trace.dx[k, i], label=f"Δ{a}")
-        ax[2].plot(t, 1e3 * trace.virt[k, i], label=f"Δp_virt {a}")
+        color = mpl(palette.AXIS_X if i == 0 else palette.AXIS_Y)
+        ax[1].plot(t, 1e3 * trace.dx[k, i], label=f"Δ{a}", color=color)
+        ax[2].plot(t, 1e3 * trace.virt[k, i], label=f"Δp_virt {a}", color=color)
     ax[1].set_ylabel("inclination error\nΔx = x_des − x_act [mm]")
     ax[2].set_ylabel("virtual ZMP (37) [mm]")
     for i, a in enumerate(_AXES):
-        ax[3 + i].plot(t, trace.p_ref[k, i], label="reference (plan)")
-        ax[3 + i].plot(t, trace.p_mod[k, i], label="modified (saturated)", alpha=0.8)
+        ax[3 + i].plot(t, trace.p_ref[k, i], label="reference (plan)",
+                       color=mpl(palette.ZMP_REFERENCE))
+        ax[3 + i].plot(t, trace.p_mod[k, i], label="modified (saturated)", alpha=0.8,
+                       color=mpl(palette.ZMP_MODIFIED))
         if measured is not None:
-            ax[3 + i].plot(t, measured[k, i], label="measured (F/T)", alpha=0.6, lw=0.8)
+            ax[3 + i].plot(t, measured[k, i], label="measured (F/T)", alpha=0.6, lw=0.8,
+                           color=mpl(palette.ZMP_MEASURED))
         if shadow is not None:
-            ax[3 + i].plot(shadow[0], shadow[1][:, i], color="0.2", ls="--", lw=1.0,
-                           label="reference, unpushed (shadow)")
+            ax[3 + i].plot(shadow[0], shadow[1][:, i], color=mpl(palette.UNPUSHED), ls="--",
+                           lw=1.0, label="reference, unpushed (shadow)")
         ax[3 + i].set_ylabel(f"ZMP {a} [m]")
-    ax[5].plot(t, trace.delta[k, 0], label="Δx_foot")
-    ax[5].plot(t, trace.delta[k, 1], label="Δy_foot")
+    ax[5].plot(t, trace.delta[k, 0], label="Δx_foot", color=mpl(palette.AXIS_X))
+    ax[5].plot(t, trace.delta[k, 1], label="Δy_foot", color=mpl(palette.AXIS_Y))
     ax[5].set_ylabel("footstep change\nof the plan [m]")
-    ax[6].plot(t, trace.feet[k, 0, 0], label="left")
-    ax[6].plot(t, trace.feet[k, 1, 0], label="right")
+    ax[6].plot(t, trace.feet[k, 0, 0], label="left", color=mpl(palette.LEFT))
+    ax[6].plot(t, trace.feet[k, 1, 0], label="right", color=mpl(palette.RIGHT))
     ax[6].set_ylabel("foot x [m]")
     ax[6].set_xlabel("time [s]")
     for a in ax:
@@ -99,7 +105,7 @@ def _topview(trace, scenario, path: Path) -> Path:
     fig, ax = plt.subplots(figsize=(width, float(np.clip(width * span[1] / span[0], 2.5, 10)) + 1))
     sole = Sole()
     seen = set()
-    for side, color in ((0, "tab:blue"), (1, "tab:red")):
+    for side, color in ((0, mpl(palette.LEFT)), (1, mpl(palette.RIGHT))):
         for x, y in trace.feet[:, side]:
             key = (side, round(float(x), 4), round(float(y), 4))
             if key in seen:

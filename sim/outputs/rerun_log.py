@@ -6,21 +6,27 @@ loop nothing but storing body poses at 33 Hz. Entities (timeline ``sim_time``):
 * ``robot/<body>``: per-body transforms; ``robot/<body>/<geom>``: the visual geoms
   as primitives (MuJoCo has no Rerun importer);
 * ``world/push``: the push force as an arrow at the body it acts on (1 mm per N);
-* ``world/zmp/{reference,modified,measured}``, ``world/dcm``, ``world/com``: ground
-  projections; ``world/support``: the support polygon; ``world/footsteps/modified``
-  and ``.../nominal``: the plan in force's footsteps as sole rectangles, after and
+* ``world/zmp/{reference,modified,measured}``, ``world/dcm``, ``world/com``: pins
+  standing on their ground projections (a ball PIN high on a stem, so that a foot does
+  not hide it); ``world/support``: the support polygon; ``world/footsteps/modified``
+  and ``.../nominal``: the plan in force's footsteps as sole outlines, after and
   before its footstep change;
 * ``plots/...``: the paper's Fig. 7 series — force, inclination error, virtual ZMP,
-  ZMP x and y (reference, modified, measured), footstep change, foot x — and the QP's
-  solve time and status (0 solved, 1 relaxed, 2 failed).
+  ZMP x and y (reference, modified, measured, and each push's unpushed shadow),
+  footstep change, foot x — and the QP's solve time and status (0 solved, 1 relaxed,
+  2 failed).
 
-A default blueprint opens on the 3-D view beside the plots, with the video (entity
-``video``, added by :func:`pushsim.sim.outputs.video.add_to_rrd`) in a tab behind it.
+Every quantity has its colour from :mod:`pushsim.sim.outputs.palette`, as in the
+figures and the video. A default blueprint opens on the 3-D view, its camera following
+the pelvis, beside the plots in three tabs (TABS); each plot's y range keeps its
+legend's height free above the data. The video (entity ``video``, added by
+:func:`pushsim.sim.outputs.video.add_to_rrd`) is in a tab behind the 3-D view.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
+from typing import NamedTuple
 
 import mujoco
 import numpy as np
@@ -29,9 +35,25 @@ import rerun.blueprint as rrb
 
 from pushsim.planner.support import Foot, Sole, corners, polygon
 from pushsim.sim.conventions import wxyz_to_xyzw
+from pushsim.sim.outputs import palette
 from pushsim.sim.outputs.records import plan_footsteps
 
 STATUS_CODE = {"solved": 0, "full_sole": 0.5, "relaxed": 1, "failed": 2}  # 0.5: strict, full soles
+# The plots (the paper's Fig. 7 and more), in tabs of a few, so that each plot is tall
+# enough to keep its legend clear of its data
+TABS = (("push", ("force", "inclination_error", "virtual_zmp")),
+        ("ZMP", ("zmp_x", "zmp_y")),
+        ("steps, QP", ("footstep_change", "foot_x", "qp")))
+TITLES = {"force": "push force [N]", "inclination_error": "inclination error Δx [m]",
+          "virtual_zmp": "virtual ZMP [m]", "zmp_x": "ZMP x [m]", "zmp_y": "ZMP y [m]",
+          "footstep_change": "footstep change [m]", "foot_x": "foot x [m]", "qp": "QP",
+          "trunk": "trunk turn [rad]"}
+# The legend's height [px] per entry and its margin, and a plot's height [px] in a tab of
+# n plots at the viewer's default size (1000 px high): what to keep free above the data
+LEGEND_ROW, LEGEND_PAD, TAB_HEIGHT, PLOT_CHROME = 23.0, 20.0, 840.0, 50.0
+PIN = 0.15  # [m] height of the ZMP, DCM and CoM markers' balls (as in the video)
+MARKER_RADIUS, STEM_RADIUS = 0.03, 0.005  # [m]
+FLOOR_MARGIN = 1.5  # [m] of floor around the footholds
 
 
 def _geoms(rec: rr.RecordingStream, model: mujoco.MjModel) -> None:
@@ -70,30 +92,116 @@ def _ring(foot: Foot, sole: Sole, z: float) -> np.ndarray:
     return np.c_[np.vstack([c, c[:1]]), np.full(5, z)]
 
 
-def _series(rec: rr.RecordingStream, path: str, t: np.ndarray, values: np.ndarray) -> None:
-    ok = np.isfinite(values)
-    if np.any(ok):
-        rec.send_columns(path, indexes=[rr.TimeColumn("sim_time", duration=t[ok])],
-                         columns=rr.Scalars.columns(scalars=values[ok]))
+def _blueprint(ranges: dict[str, tuple[float, float]], extra: tuple[str, ...] = ()
+               ) -> rrb.Blueprint:
+    """The 3-D view, its eye following the pelvis, beside the plots in tabs (TABS).
 
+    ``ranges``: each plot's y range, with room above the data for its legend
+    (:func:`_ranges`); ``extra``: plots for the last tab.
+    """
+    def plots(names: tuple[str, ...]) -> list[rrb.TimeSeriesView]:
+        return [rrb.TimeSeriesView(origin=f"/plots/{p}", name=TITLES.get(p, p),
+                                   axis_y=rrb.ScalarAxis(range=ranges[p]) if p in ranges
+                                   else None,
+                                   plot_legend=rrb.PlotLegend("RightTop")) for p in names]
 
-def _blueprint(extra: tuple[str, ...] = ()) -> rrb.Blueprint:
-    plots = ["force", "inclination_error", "virtual_zmp", "zmp_x", "zmp_y", "footstep_change",
-             "foot_x", "qp", *extra]
     return rrb.Blueprint(
         rrb.Horizontal(
             rrb.Tabs(  # the video tab is filled by --video or `pushsim render`
                 rrb.Spatial3DView(origin="/", contents=["/world/**", "/robot/**"],
-                                  name="robot"),
+                                  name="robot",
+                                  eye_controls=rrb.EyeControls3D(
+                                      eye_up=(0.0, 0.0, 1.0),
+                                      tracking_entity="/robot/pelvis")),
                 rrb.Spatial2DView(origin="/video", name="video"),
                 rrb.TextLogView(origin="/fall", name="why it fell"),  # a fall's causes
                 active_tab=0,
             ),
-            rrb.Vertical(*[rrb.TimeSeriesView(origin=f"/plots/{p}", name=p) for p in plots]),
+            rrb.Tabs(*[rrb.Vertical(*plots(names + (extra if k == len(TABS) - 1 else ())),
+                                    name=tab) for k, (tab, names) in enumerate(TABS)],
+                     active_tab=0),
             column_shares=[3, 2],
         ),
         collapse_panels=True,
     )
+
+
+class _Series(NamedTuple):
+    path: str  # under plots/<panel>/
+    t: np.ndarray
+    values: np.ndarray
+    color: palette.RGB
+    name: str
+
+
+def _plot_series(trace, extra, trunk: np.ndarray) -> list[_Series]:
+    """Every plotted series, in the figures' colours (:mod:`pushsim.sim.outputs.palette`)."""
+    t = trace.t
+    axes = {"x": palette.AXIS_X, "y": palette.AXIS_Y, "z": palette.AXIS_Z}
+    out = [_Series(f"force/{a}", t, trace.force[:, i], axes[a], a) for i, a in enumerate("xyz")]
+    for panel, arr in (("inclination_error", trace.dx), ("virtual_zmp", trace.virt)):
+        out += [_Series(f"{panel}/{a}", t, arr[:, i], axes[a], a) for i, a in enumerate("xy")]
+    for i, a in enumerate("xy"):
+        out += [_Series(f"zmp_{a}/reference", t, trace.p_ref[:, i], palette.ZMP_REFERENCE,
+                        "reference (plan)"),
+                _Series(f"zmp_{a}/modified", t, trace.p_mod[:, i], palette.ZMP_MODIFIED,
+                        "modified"),
+                _Series(f"zmp_{a}/measured", t, extra.p_meas[:, i], palette.ZMP_MEASURED,
+                        "measured (F/T)")]
+        if trace.shadows:  # each push's plan without it, one series broken between them
+            runs = [(np.asarray(s_t), np.asarray(s_ref)[:, i])
+                    for s_t, s_ref, *_ in trace.shadows.values()]
+            st = np.concatenate([np.r_[r_t, r_t[-1] + 1e-6] for r_t, _ in runs if len(r_t)])
+            sv = np.concatenate([np.r_[r_v, np.nan] for r_t, r_v in runs if len(r_t)])
+            out.append(_Series(f"zmp_{a}/unpushed", st, sv, palette.UNPUSHED,
+                               "unpushed (shadow)"))
+    out += [_Series(f"footstep_change/{a}", t, trace.delta[:, i], axes[a], a)
+            for i, a in enumerate("xy")]
+    out += [_Series("foot_x/left", t, trace.feet[:, 0, 0], palette.LEFT, "left"),
+            _Series("foot_x/right", t, trace.feet[:, 1, 0], palette.RIGHT, "right")]
+    rp = trace.replans
+    if rp:
+        t_rp = np.array([r.t for r in rp])
+        out += [_Series("qp/solve_ms", t_rp, np.array([r.solve_ms for r in rp]),
+                        palette.AXIS_X, "solve [ms]"),
+                _Series("qp/status", t_rp, np.array([STATUS_CODE.get(r.status, 3) for r in rp],
+                                                    float), palette.AXIS_Y,
+                        "status (0 solved, 1 relaxed, 2 failed)")]
+    if len(trunk):  # the hip strategy's trunk turn [rad]
+        out += [_Series(f"trunk/{a}", t, trunk[:, i], axes["xy"[i]], a)
+                for i, a in enumerate(("roll", "pitch"))]
+    return out
+
+
+def _ranges(series: list[_Series], extra: tuple[str, ...] = ()
+            ) -> dict[str, tuple[float, float]]:
+    """Each plot's y range: its data below, its legend's height free above it.
+
+    The legend (top right) needs LEGEND_ROW per entry; the plot is TAB_HEIGHT shared by
+    its tab's plots, less PLOT_CHROME (title and time axis).
+    """
+    values: dict[str, list[np.ndarray]] = {}
+    names: dict[str, set[str]] = {}
+    for s in series:
+        v = s.values[np.isfinite(s.values)]
+        if v.size:
+            panel = s.path.split("/")[0]
+            values.setdefault(panel, []).append(v)
+            names.setdefault(panel, set()).add(s.name)
+    shown = {p: len(ps) + (len(extra) if k == len(TABS) - 1 else 0)
+             for k, (_, ps) in enumerate(TABS) for p in ps}
+    shown.update({p: shown[TABS[-1][1][0]] for p in extra})
+    out = {}
+    for panel, vs in values.items():
+        lo, hi = float(min(v.min() for v in vs)), float(max(v.max() for v in vs))
+        if hi - lo < 1e-9:  # flat (no push, say): that value mid-plot
+            lo, hi = lo - 1.0, hi + 1.0
+        span = hi - lo
+        height = TAB_HEIGHT / shown.get(panel, 1) - PLOT_CHROME
+        room = min((LEGEND_ROW * len(names[panel]) + LEGEND_PAD) / height, 0.7)
+        lo -= 0.05 * span
+        out[panel] = (lo, lo + 1.05 * span / (1.0 - room))
+    return out
 
 
 def recording(name: str, seed: int) -> rr.RecordingStream:
@@ -103,6 +211,32 @@ def recording(name: str, seed: int) -> rr.RecordingStream:
     the same recording.
     """
     return rr.RecordingStream("pushsim", recording_id=f"{name}-seed{seed}")
+
+
+def _markers(rec: rr.RecordingStream, t_pose: np.ndarray, at: np.ndarray, trace, extra
+             ) -> None:
+    """The ZMPs, the DCM and the CoM as pins: a ball PIN high on a stem from the floor.
+
+    ``at``: each pose's index into the trace. A marker with no value (the measured ZMP
+    with both feet in the air) has no pin in that frame.
+    """
+    time = [rr.TimeColumn("sim_time", duration=t_pose)]
+    for name, arr, color in (("zmp/reference", trace.p_ref, palette.ZMP_REFERENCE),
+                             ("zmp/modified", trace.p_mod, palette.ZMP_MODIFIED),
+                             ("zmp/measured", extra.p_meas, palette.ZMP_MEASURED),
+                             ("dcm", trace.xi_act, palette.DCM),
+                             ("com", extra.com[:, :2], palette.COM)):
+        xy = np.asarray(arr)[at, :2]
+        ok = np.all(np.isfinite(xy), axis=1)
+        n = int(ok.sum())
+        top = np.c_[xy[ok], np.full(n, PIN)]
+        rec.send_columns(f"world/{name}", indexes=time, columns=rr.Points3D.columns(
+            positions=top, colors=[color] * n, radii=np.full(n, MARKER_RADIUS)
+        ).partition(ok.astype(int)))
+        stems = np.stack([np.c_[xy[ok], np.zeros(n)], top], axis=1)
+        rec.send_columns(f"world/{name}/stem", indexes=time, columns=rr.LineStrips3D.columns(
+            strips=stems, colors=[color] * n, radii=np.full(n, STEM_RADIUS)
+        ).partition(ok.astype(int)))
 
 
 def write_rrd(path: Path, scenario, model: mujoco.MjModel, trace, extra,
@@ -115,35 +249,22 @@ def write_rrd(path: Path, scenario, model: mujoco.MjModel, trace, extra,
     """
     rec = recording(scenario.name, scenario.seed)
     trunk = getattr(extra, "trunk", np.zeros((0, 2)))
-    rec.save(str(path), default_blueprint=_blueprint(("trunk",) if len(trunk) else ()))
+    series = _plot_series(trace, extra, trunk)
+    more = ("trunk",) if len(trunk) else ()
+    rec.save(str(path), default_blueprint=_blueprint(_ranges(series, more), more))
     _geoms(rec, model)
-    rec.log("world/floor", rr.Boxes3D(half_sizes=[[3.0, 3.0, 0.0005]], centers=[[0, 0, -0.0005]],
+    feet = trace.feet.reshape(-1, 2) if len(trace.feet) else np.zeros((1, 2))
+    lo, hi = feet.min(axis=0) - FLOOR_MARGIN, feet.max(axis=0) + FLOOR_MARGIN
+    rec.log("world/floor", rr.Boxes3D(half_sizes=[[*(hi - lo) / 2, 0.0005]],
+                                      centers=[[*(hi + lo) / 2, -0.0005]],
                                       colors=[[200, 200, 200]]), static=True)
-    t = trace.t
-    # time series (the paper's Fig. 7)
-    for i, a in enumerate("xyz"):
-        _series(rec, f"plots/force/{a}", t, trace.force[:, i])
-    for i, a in enumerate("xy"):
-        _series(rec, f"plots/inclination_error/{a}", t, trace.dx[:, i])
-        _series(rec, f"plots/virtual_zmp/{a}", t, trace.virt[:, i])
-        _series(rec, f"plots/footstep_change/{a}", t, trace.delta[:, i])
-        for name, arr in (("reference", trace.p_ref), ("modified", trace.p_mod),
-                          ("measured", extra.p_meas)):
-            _series(rec, f"plots/zmp_{a}/{name}", t, arr[:, i])
-    for i, (s_t, s_ref, *_) in (trace.shadows or {}).items():  # what the plan was without it
-        for j, a in enumerate("xy"):
-            _series(rec, f"plots/zmp_{a}/unpushed/push_{i}", np.asarray(s_t), s_ref[:, j])
-    for i, a in enumerate(("roll", "pitch")):  # the hip strategy's trunk turn [rad]
-        if len(trunk):
-            _series(rec, f"plots/trunk/{a}", t, trunk[:, i])
-    _series(rec, "plots/foot_x/left", t, trace.feet[:, 0, 0])
-    _series(rec, "plots/foot_x/right", t, trace.feet[:, 1, 0])
-    rp = trace.replans
-    if rp:
-        t_rp = np.array([r.t for r in rp])
-        _series(rec, "plots/qp/solve_ms", t_rp, np.array([r.solve_ms for r in rp]))
-        _series(rec, "plots/qp/status", t_rp, np.array([STATUS_CODE.get(r.status, 3)
-                                                          for r in rp], float))
+    for s in series:  # time series; a NaN breaks the line
+        if np.any(np.isfinite(s.values)):
+            rec.log(f"plots/{s.path}", rr.SeriesLines(colors=[s.color], names=[s.name]),
+                    static=True)
+            rec.send_columns(f"plots/{s.path}",
+                             indexes=[rr.TimeColumn("sim_time", duration=s.t)],
+                             columns=rr.Scalars.columns(scalars=s.values))
     # robot body transforms
     t_pose, xpos, xquat, xipos = extra.poses
     for b in range(1, model.nbody):
@@ -151,46 +272,42 @@ def write_rrd(path: Path, scenario, model: mujoco.MjModel, trace, extra,
                          indexes=[rr.TimeColumn("sim_time", duration=t_pose)],
                          columns=rr.Transform3D.columns(
                              translation=xpos[:, b], quaternion=xquat[:, b][:, [1, 2, 3, 0]]))
-    # ground projections, push arrows, support polygon and footsteps at the pose rate
+    t = trace.t
+    dt = float(t[1] - t[0]) if len(t) > 1 else 1.0
+    at = np.minimum(np.round(np.asarray(t_pose) / dt).astype(int), max(len(t) - 1, 0))
+    _markers(rec, np.asarray(t_pose), at, trace, extra)
+    # push arrows, the support polygon and the footsteps at the pose rate
     sole = Sole()
     plans = trace.plans
-    j = 0
+    j, shown = 0, -1
     bodies = [model.body(p.body).id for p in scenario.push]
     for k, tk in enumerate(t_pose):
-        i = min(int(round(tk / (t[1] - t[0]))), len(t) - 1) if len(t) > 1 else 0
+        i = int(at[k])
         rec.set_time("sim_time", duration=float(tk))
-        for name, arr, color in (("reference", trace.p_ref, (30, 120, 255)),
-                                 ("modified", trace.p_mod, (255, 140, 0)),
-                                 ("measured", extra.p_meas, (220, 30, 30))):
-            if np.all(np.isfinite(arr[i])):
-                rec.log(f"world/zmp/{name}", rr.Points3D([[*arr[i], 0.002]], colors=[color],
-                                                         radii=[0.012]))
-        rec.log("world/dcm", rr.Points3D([[*trace.xi_act[i], 0.002]], colors=[(0, 170, 0)],
-                                         radii=[0.012]))
-        rec.log("world/com", rr.Points3D([[*extra.com[i, :2], 0.002]], colors=[(120, 0, 160)],
-                                         radii=[0.01]))
         f = trace.force[i] * 1e-3  # the arrow ends at the body's CoM, where the force acts
         if np.linalg.norm(f) > 1e-9:
             rec.log("world/push", rr.Arrows3D(origins=[xipos[k, b] - f for b in bodies],
-                                              vectors=[f] * len(bodies), colors=[(255, 0, 0)]))
+                                              vectors=[f] * len(bodies), colors=[palette.PUSH],
+                                              radii=[0.012]))
         else:
             rec.log("world/push", rr.Clear(recursive=False))
         left, right = Foot(*trace.feet[i, 0]), Foot(*trace.feet[i, 1])
         ring = polygon((left, right), sole)
         rec.log("world/support", rr.LineStrips3D([np.c_[np.vstack([ring, ring[:1]]),
                                                         np.full(len(ring) + 1, 0.001)]],
-                                                 colors=[(0, 0, 0)]))
+                                                 colors=[palette.SUPPORT], radii=[0.003]))
         while j + 1 < len(plans) and plans[j + 1][0] <= tk:
             j += 1
-        if plans:
+        if plans and j != shown:  # a new plan in force: its footsteps
+            shown = j
             after, before = plan_footsteps(plans[j][1])
-            moved = [_ring(foot, sole, 0.003) for foot in after]
+            moved = [_ring(foot, sole, 0.004) for foot in after]
             nominal = [_ring(foot, sole, 0.002) for foot in before]
             empty = np.zeros((0, 2, 3), np.float32)
-            rec.log("world/footsteps/modified", rr.LineStrips3D(moved or empty,
-                                                                colors=[(30, 120, 255)]))
-            rec.log("world/footsteps/nominal", rr.LineStrips3D(nominal or empty,
-                                                               colors=[(150, 150, 150)]))
+            rec.log("world/footsteps/modified", rr.LineStrips3D(
+                moved or empty, colors=[palette.FOOTSTEP_MODIFIED], radii=[0.006]))
+            rec.log("world/footsteps/nominal", rr.LineStrips3D(
+                nominal or empty, colors=[palette.FOOTSTEP_NOMINAL], radii=[0.004]))
     _fall_log(rec, analysis)
     rec.flush()
     rec.disconnect()

@@ -40,6 +40,9 @@ from pathlib import Path
 
 import numpy as np
 
+from pushsim.sim.outputs import palette
+from pushsim.sim.outputs.palette import unit
+
 FPS = 30
 SLOW = 4  # slow motion: 1/SLOW of real speed
 BEFORE, AFTER = 0.25, 1.25  # [s] slow-motion window about each push (before it, after it ends)
@@ -244,11 +247,11 @@ def _render(run_dir: Path, out: Path, at: float | None = None) -> int:
             for flag in (mujoco.mjtRndFlag.mjRND_SHADOW, mujoco.mjtRndFlag.mjRND_REFLECTION):
                 scene.flags[flag] = 0  # software GL: each multiplies a frame's cost
             if j >= 0:
-                _soles(scene, trace.plan_nominal[j], (0.75, 0.75, 0.75, 0.9), 0.002)
-                _soles(scene, trace.plan_steps[j], (0.15, 0.55, 1.0, 0.9), 0.005)
-            for p, rgba in ((trace.p_ref[i], (0.12, 0.47, 1.0, 1)),
-                            (trace.p_mod[i], (1.0, 0.55, 0.0, 1)),
-                            (trace.xi_act[i], (0.0, 0.67, 0.0, 1))):
+                _soles(scene, trace.plan_nominal[j], unit(palette.FOOTSTEP_NOMINAL, 0.9), 0.002)
+                _soles(scene, trace.plan_steps[j], unit(palette.FOOTSTEP_MODIFIED, 0.9), 0.005)
+            for p, rgba in ((trace.p_ref[i], unit(palette.ZMP_REFERENCE)),
+                            (trace.p_mod[i], unit(palette.ZMP_MODIFIED)),
+                            (trace.xi_act[i], unit(palette.DCM))):
                 if np.all(np.isfinite(p)):  # a pin, so that a foot does not hide it
                     _add(scene, mujoco.mjtGeom.mjGEOM_CYLINDER, [0.005, PIN / 2, 0],
                          [p[0], p[1], PIN / 2], rgba)
@@ -257,7 +260,7 @@ def _render(run_dir: Path, out: Path, at: float | None = None) -> int:
             if np.linalg.norm(force) > 1e-6:
                 for b in bodies:
                     tip = data.xipos[b]
-                    _arrow(scene, tip - 1e-3 * force, tip, (0.9, 0.1, 0.1, 1.0), 0.03)
+                    _arrow(scene, tip - 1e-3 * force, tip, unit(palette.PUSH), 0.03)
             views.append(renderer.render())
         frame = np.concatenate(views, axis=1)
         lines = [f"t = {t:6.2f} s"]
