@@ -497,6 +497,8 @@ def cmd_bench(args: argparse.Namespace) -> int:
     """Planner timing along a walking-in-place LIP run with pushes; or the loop's timing."""
     if args.what == "sim":
         return _bench_sim(args)
+    if args.what == "soak":
+        return _bench_soak(args)
     from pushsim.sim.experiments.bench import bench_planner
 
     result = bench_planner(args.solver, progress=None, strategy=args.strategy)
@@ -551,6 +553,37 @@ def _bench_sim(args: argparse.Namespace) -> int:
     if args.json:
         Path(args.json).write_text(json.dumps(r, indent=2) + "\n")
     return EXIT_OK
+
+
+def _bench_soak(args: argparse.Namespace) -> int:
+    from pushsim.sim.experiments.soak import SHORT, soak
+
+    spans = SHORT if args.short else (600.0, 300.0, 60.0, 60.0)
+
+    def progress(name, sc) -> None:
+        _err.print(f"bench soak: {name}, {sc.duration:g} s simulated, {len(sc.push)} pushes "
+                   "...")
+
+    r = soak(*spans, out=Path(args.out) if args.out else None, progress=progress)
+    table = Table(title=f"soak: the first against the last {r['minute_s']:g} s simulated")
+    for col in ("run", "fell", "peak RSS [MB] (vs baseline)",
+                "RSS first / last [MB] (the records' growth)",
+                "tick p99 first / last [ms]", "foothold creep x [mm] (per step)"):
+        table.add_column(escape(col))
+    for name, x in r["runs"].items():
+        table.add_row(
+            f"{name} ({x['sim_time_s']:g} s)", "[red]fell[/red]" if x["fell"] else "no",
+            f"{x['peak_rss_mb']:.0f}" + (f" ({x['peak_rss_vs_baseline']:.2f}x)"
+                                         if "peak_rss_vs_baseline" in x else ""),
+            f"{x['rss_mb']['first_minute_max']:.0f} / {x['rss_mb']['last_minute_max']:.0f} "
+            f"(+{x['records_growth_mb']:.0f})",
+            f"{x['tick_p99_ms']['first_minute']:.2f} / {x['tick_p99_ms']['last_minute']:.2f}",
+            f"{x['foothold_creep_mm']['x']:.1f} ({x['foothold_creep_mm']['per_step_x']:.3f})"
+            if name != "mixed" else "-")
+    _out.print(table)
+    if args.json:
+        Path(args.json).write_text(json.dumps(r, indent=2) + "\n")
+    return EXIT_EXPECTATION if any(x["fell"] for x in r["runs"].values()) else EXIT_OK
 
 
 def cmd_report(args: argparse.Namespace) -> int:
@@ -791,6 +824,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", metavar="PATH", help="also write the result as JSON")
     p.set_defaults(func=cmd_bench)
     p = bench.add_parser("sim", help="the whole-body loop against bare physics (8 steps, log on)")
+    p.add_argument("--json", metavar="PATH", help="also write the result as JSON")
+    p.set_defaults(func=cmd_bench)
+    p = bench.add_parser("soak", help="10 min on the spot, 5 min mixed with pushes: memory, "
+                         "tick time, foothold creep (exit 1 on a fall)")
+    p.add_argument("--short", action="store_true",
+                   help="a minute in all: 30 s on the spot, 30 s mixed, a 15 s baseline (CI)")
+    p.add_argument("--out", metavar="DIR", help="keep the three run folders here")
     p.add_argument("--json", metavar="PATH", help="also write the result as JSON")
     p.set_defaults(func=cmd_bench)
     return parser

@@ -42,6 +42,7 @@ SECONDS = {
     "test_wholebody.py::test_mujoco_scenario_expectations_hold[push_beyond_capability]": 26,
     "test_wholebody.py::test_mujoco_scenario_expectations_hold[timing_forward]": 26,
     "test_wholebody.py::test_a_negligible_push_is_no_response_on_the_robot": 26,
+    "test_soak.py::test_a_minute_of_soak_holds_memory_and_footholds": 60,
     "test_map": 300, "test_video": 130, "test_lip": 150, "test_packaging": 60,
     "run_walk_in_place": 140, "run_walk_forward": 150,  # its group has the browser test
 }
