@@ -207,14 +207,15 @@ def test_mujoco_scenario_expectations_hold(path, tmp_path, request):
     stats = subprocess.run([rerun, "rrd", "stats", str(rrd)], check=False, capture_output=True,
                            text=True).stdout
     for entity in ("/robot/pelvis", "/robot/left_foot", "/world/push", "/world/zmp/reference",
-                   "/world/zmp/measured", "/world/dcm", "/world/footsteps/modified",
+                   "/world/zmp/measured", "/world/dcm", "/world/dcm/stem", "/world/com",
+                   "/world/footsteps/modified",
                    "/world/footsteps/nominal", "/world/support",
                    "/plots/force/x", "/plots/inclination_error/y", "/plots/virtual_zmp/x",
                    "/plots/zmp_x/modified", "/plots/footstep_change/x", "/plots/foot_x/left",
                    "/plots/qp/solve_ms", "/plots/qp/status"):
         assert entity in stats, entity
-    if s["pushes"]:
-        assert "/plots/zmp_x/unpushed/push_0" in stats
+    if s["pushes"]:  # every push's unpushed shadow, one series broken between them
+        assert "/plots/zmp_x/unpushed" in stats
 
 
 def test_lockstep_runs_are_bit_identical():
