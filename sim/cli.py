@@ -648,8 +648,8 @@ def _serve_web(rrd: Path, args: argparse.Namespace) -> int:
     """``pushsim view --web``: serve until Ctrl-C (pushsim.sim.outputs.webview)."""
     from pushsim.sim.outputs.webview import ServeError, WebViewer
 
-    viewer = WebViewer(rrd, args.port, args.grpc_port, args.bind)
     try:
+        viewer = WebViewer(rrd, args.port, args.grpc_port, args.bind)
         viewer.start()
     except ServeError as exc:
         raise BadInput([f"view --web: {exc}"]) from None

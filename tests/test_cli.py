@@ -104,5 +104,7 @@ def test_view_web_refuses_a_taken_port_and_a_missing_log(tmp_path, capsys):
         port = s.getsockname()[1]
         assert main(["view", str(tmp_path), "--web", "--port", str(port)]) == 2
     assert f"port {port} on 127.0.0.1 is taken (--port)" in capsys.readouterr().err
+    assert main(["view", str(tmp_path), "--web", "--bind", "no.such.host.invalid"]) == 2
+    assert "--bind no.such.host.invalid: not an address" in capsys.readouterr().err
     with pytest.raises(SystemExit):
         main(["view", str(tmp_path), "--web", "--port", "70000"])

@@ -98,10 +98,19 @@ class WebViewer:
         web_port: HTTP port of the viewer page (0: a free one).
         grpc_port: gRPC port of the recording (0: a free one).
         bind: Address to listen on (``127.0.0.1``: this machine only).
+
+    Raises:
+        ServeError: ``bind`` is not an address of this machine.
     """
 
     def __init__(self, rrd: Path, web_port: int = WEB_PORT, grpc_port: int = GRPC_PORT,
                  bind: str = "127.0.0.1"):
+        try:
+            with socket.socket(_family(bind), socket.SOCK_STREAM) as s:
+                s.bind((bind, 0))
+        except OSError as exc:
+            raise ServeError(f"--bind {bind}: not an address to listen on here "
+                             f"({exc.strerror or exc})") from None
         self.rrd, self.bind = Path(rrd), bind
         self.web_port = web_port or free_port(bind)
         self.grpc_port = grpc_port or free_port(bind)
