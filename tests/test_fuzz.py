@@ -13,6 +13,7 @@ import json
 import math
 import re
 import time
+from pathlib import Path
 
 import hypothesis
 from hypothesis import HealthCheck, given, settings
@@ -117,14 +118,22 @@ FIXED = dict(derandomize=True, database=None, deadline=None, suppress_health_che
     HealthCheck.function_scoped_fixture, HealthCheck.too_slow, HealthCheck.filter_too_much])
 
 
-@settings(max_examples=300, **FIXED)
-@given(doc=document)
-def test_any_document_is_refused_naming_a_field_or_accepted(tmp_path, doc):
+def _loaded(tmp_path, doc: dict) -> tuple[Path, ScenarioError | None]:
+    """The document written as a TOML file, and the loader's refusal of it (None: valid)."""
     path = tmp_path / "fuzz.toml"
     path.write_text(_toml(doc), encoding="utf-8")
     try:
         load_scenario(path)
     except ScenarioError as exc:
+        return path, exc
+    return path, None
+
+
+@settings(max_examples=300, **FIXED)
+@given(doc=document)
+def test_any_document_is_refused_naming_a_field_or_accepted(tmp_path, doc):
+    path, exc = _loaded(tmp_path, doc)
+    if exc is not None:
         assert exc.messages
         for line in exc.messages:
             m = FIELD_LINE.match(line)
@@ -138,12 +147,8 @@ def test_any_document_is_refused_naming_a_field_or_accepted(tmp_path, doc):
 @settings(max_examples=12, **FIXED)
 @given(doc=document)
 def test_a_valid_document_runs_to_a_clean_verdict_on_the_lip(tmp_path, doc):
-    path = tmp_path / "fuzz.toml"
-    path.write_text(_toml(doc), encoding="utf-8")
-    try:
-        load_scenario(path)
-    except ScenarioError:
-        hypothesis.assume(False)
+    path, exc = _loaded(tmp_path, doc)
+    hypothesis.assume(exc is None)
     out = tmp_path / "run"
     t0 = time.perf_counter()
     summary = pushsim.run(path, model="lip", log=False, out=out)

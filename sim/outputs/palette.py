@@ -2,11 +2,15 @@
 
 Matplotlib's default cycle ("tab10"), so that a figure drawn with no colour given
 agrees too: the plan's reference ZMP is the first colour, the modified ZMP the second.
+The 3-D markers' height is shared too (PIN).
 """
 
 from __future__ import annotations
 
 RGB = tuple[int, int, int]
+
+PIN = 0.15  # [m] the ZMP, DCM and CoM markers: a ball this high on a stem from the floor,
+# so that a foot does not hide them (the Rerun log's 3-D view and the video)
 
 ZMP_REFERENCE: RGB = (31, 119, 180)  # tab:blue, the plan's ZMP
 ZMP_MODIFIED: RGB = (255, 127, 14)  # tab:orange, after the stabilizer (saturated)

@@ -36,6 +36,7 @@ import rerun.blueprint as rrb
 from pushsim.planner.support import Foot, Sole, corners, polygon
 from pushsim.sim.conventions import wxyz_to_xyzw
 from pushsim.sim.outputs import palette
+from pushsim.sim.outputs.palette import PIN
 from pushsim.sim.outputs.records import plan_footsteps
 
 STATUS_CODE = {"solved": 0, "full_sole": 0.5, "relaxed": 1, "failed": 2}  # 0.5: strict, full soles
@@ -51,7 +52,6 @@ TITLES = {"force": "push force [N]", "inclination_error": "inclination error Δx
 # The legend's height [px] per entry and its margin, and a plot's height [px] in a tab of
 # n plots at the viewer's default size (1000 px high): what to keep free above the data
 LEGEND_ROW, LEGEND_PAD, TAB_HEIGHT, PLOT_CHROME = 23.0, 20.0, 840.0, 50.0
-PIN = 0.15  # [m] height of the ZMP, DCM and CoM markers' balls (as in the video)
 MARKER_RADIUS, STEM_RADIUS = 0.03, 0.005  # [m]
 FLOOR_MARGIN = 1.5  # [m] of floor around the footholds
 
@@ -92,6 +92,12 @@ def _ring(foot: Foot, sole: Sole, z: float) -> np.ndarray:
     return np.c_[np.vstack([c, c[:1]]), np.full(5, z)]
 
 
+def _tabs(extra: tuple[str, ...]) -> list[tuple[str, tuple[str, ...]]]:
+    """TABS with ``extra`` plots in the last tab."""
+    return [(tab, names + (extra if k == len(TABS) - 1 else ()))
+            for k, (tab, names) in enumerate(TABS)]
+
+
 def _blueprint(ranges: dict[str, tuple[float, float]], extra: tuple[str, ...] = ()
                ) -> rrb.Blueprint:
     """The 3-D view, its eye following the pelvis, beside the plots in tabs (TABS).
@@ -117,8 +123,7 @@ def _blueprint(ranges: dict[str, tuple[float, float]], extra: tuple[str, ...] = 
                 rrb.TextLogView(origin="/fall", name="why it fell"),  # a fall's causes
                 active_tab=0,
             ),
-            rrb.Tabs(*[rrb.Vertical(*plots(names + (extra if k == len(TABS) - 1 else ())),
-                                    name=tab) for k, (tab, names) in enumerate(TABS)],
+            rrb.Tabs(*[rrb.Vertical(*plots(names), name=tab) for tab, names in _tabs(extra)],
                      active_tab=0),
             column_shares=[3, 2],
         ),
@@ -188,9 +193,7 @@ def _ranges(series: list[_Series], extra: tuple[str, ...] = ()
             panel = s.path.split("/")[0]
             values.setdefault(panel, []).append(v)
             names.setdefault(panel, set()).add(s.name)
-    shown = {p: len(ps) + (len(extra) if k == len(TABS) - 1 else 0)
-             for k, (_, ps) in enumerate(TABS) for p in ps}
-    shown.update({p: shown[TABS[-1][1][0]] for p in extra})
+    shown = {p: len(names) for _, names in _tabs(extra) for p in names}  # plots in its tab
     out = {}
     for panel, vs in values.items():
         lo, hi = float(min(v.min() for v in vs)), float(max(v.max() for v in vs))

@@ -41,7 +41,7 @@ from pathlib import Path
 import numpy as np
 
 from pushsim.sim.outputs import palette
-from pushsim.sim.outputs.palette import unit
+from pushsim.sim.outputs.palette import PIN, unit
 
 FPS = 30
 SLOW = 4  # slow motion: 1/SLOW of real speed
@@ -51,7 +51,6 @@ VIEW_W, VIEW_H = 480, 360
 # front quarter, from higher up, the footsteps on the ground
 VIEWS = (("side", 90.0, -8.0), ("front quarter", 225.0, -28.0))
 EXIT_NO_GL = 3
-PIN = 0.15  # [m] height of the ZMP and DCM pins
 
 
 class VideoUnavailable(RuntimeError):
