@@ -31,9 +31,9 @@ from pushsim.sim.strategy import apply as apply_strategy
 from pushsim.stabilizer.hip import HipParams
 
 CONTROL_EVERY = 2  # physics steps per control tick (1 kHz / 500 Hz)
-POSE_EVERY = 15  # control ticks between recorded body poses (33 Hz, the Rerun log's rate)
 QPOS_EVERY = 4  # control ticks between recorded configurations (125 Hz: the video's
-#                 0.25x slow motion at 30 fps needs 120 Hz)
+#                 0.25x slow motion at 30 fps needs 120 Hz; the Rerun log's body poses
+#                 are these configurations' forward kinematics)
 FALL_HEIGHT = 0.5  # [m] pelvis height below which the robot has fallen
 FALL_TILT = math.radians(45.0)  # trunk tilt beyond which it has fallen
 
@@ -50,11 +50,10 @@ class WholeBodyTrace(NamedTuple):
     tick_ms: np.ndarray  # control-tick time (sensors + stabilizer + IK) [ms], planner excluded
     landing_error: np.ndarray  # (steps,) touch-down vs its foothold [m], seen from the stance foot
     landing_drift: np.ndarray  # (steps,) true touch-down vs the planned foothold, world [m]
-    poses: tuple  # (t, xpos, xquat, xipos) of every body at 33 Hz, for the Rerun log
     planner_faults: int = 0  # planner process deaths or stalls (each followed by a restart)
     planner_restarts: int = 0
     latency_ms: np.ndarray = np.zeros(0)  # realtime mode: request -> plan applied [ms]
-    qpos: tuple = (np.zeros(0), np.zeros((0, 0)))  # (t, qpos) at 125 Hz, for the video
+    qpos: tuple = (np.zeros(0), np.zeros((0, 0)))  # (t, qpos) at 125 Hz: the video, run.rrd
     planner_mode: str = "lockstep"
     health: Health = empty()  # what the fall analysis reads (pushsim.sim.health)
     planner_wait: float = 0.0  # [s] the controller sent requests and waited for plans
@@ -174,8 +173,7 @@ def run_mujoco(scenario: Scenario, progress: Callable[[float], None] | None = No
     trunk = np.zeros((n, 2)) if ctl.hip is not None else None
     feet_rec = np.zeros((n, 2, 2))
     fell, fall_time, fall_reason, last = False, None, None, n
-    poses: list[tuple[float, np.ndarray, np.ndarray, np.ndarray]] = []
-    configs: list[tuple[float, np.ndarray]] = []
+    configs = np.zeros((n // QPOS_EVERY + 1, model.nq))
     drift: list[float] = []
     soles = {LEFT: model.site("left_sole_site").id, RIGHT: model.site("right_sole_site").id}
     health = HealthRecorder(model, n)
@@ -215,10 +213,8 @@ def run_mujoco(scenario: Scenario, progress: Callable[[float], None] | None = No
             rec3["com"][k], rec3["com_ik"][k] = com, ctl.ik.com_position()
             feet_rec[k] = [walker.feet[LEFT].xy, walker.feet[RIGHT].xy]
             health.record(k, t, dt_c, data, ctl, r, rec["xi_act"][k])
-            if k % POSE_EVERY == 0:
-                poses.append((t, data.xpos.copy(), data.xquat.copy(), data.xipos.copy()))
             if k % QPOS_EVERY == 0:
-                configs.append((t, data.qpos.copy()))
+                configs[k // QPOS_EVERY] = data.qpos
             fall_reason = _fall(model, data)
             if fall_reason is not None:
                 fell, fall_time, last = True, t, k + 1
@@ -235,9 +231,9 @@ def run_mujoco(scenario: Scenario, progress: Callable[[float], None] | None = No
     extra = WholeBodyTrace(
         rec["p_meas"][sl], rec3["com"][sl], rec["tilt"][sl], rec["des"][sl], rec3["com_ik"][sl],
         rec["est"][sl], np.array(ctl.tick_ms), np.array(ctl.landing_error), np.array(drift),
-        (np.array([p[0] for p in poses]), *(np.array([p[i] for p in poses]) for i in (1, 2, 3))),
         ctl.client.faults, ctl.client.restarts, 1e3 * np.array(ctl.client.latencies),
-        (np.array([c[0] for c in configs]), np.array([c[1] for c in configs])), planner_mode,
+        (np.arange(0, last, QPOS_EVERY) * dt_c, configs[:(last + QPOS_EVERY - 1) // QPOS_EVERY]),
+        planner_mode,
         health.result(trace.t), ctl.client.wait,
         np.zeros((0, 2)) if trunk is None else trunk[sl])
     return RunResult(trace, fell, fall_time, fall_reason, walker.steps_taken,

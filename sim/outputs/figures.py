@@ -22,38 +22,68 @@ from pushsim.sim.outputs import palette  # noqa: E402
 from pushsim.sim.outputs.palette import mpl  # noqa: E402
 
 _AXES = ("x", "y")
+BUCKETS = 2000  # a line's buckets across the figure's 700 px wide axes (envelope)
+PATH_POINTS = 20000  # the top view's paths: at most this many points each
 
 
-def _panels(trace, k: np.ndarray, pushes, title: str, measured: np.ndarray | None = None,
+def envelope(t: np.ndarray, y: np.ndarray, buckets: int = BUCKETS
+             ) -> tuple[np.ndarray, np.ndarray]:
+    """(t, y) thinned to each bucket's least and greatest sample, in time order.
+
+    A line drawn through them covers the pixels the full series would (BUCKETS, a few
+    per pixel column), so a spike of one sample still shows. A bucket with no finite
+    sample keeps one NaN (the line breaks there); shorter series are returned as they
+    are. Bounds a figure's memory and drawing time whatever the run's length.
+    """
+    n = len(t)
+    if n <= 2 * buckets:
+        return t, y
+    size = -(-n // buckets)  # samples per bucket, the last one short
+    pad = size * buckets - n
+    bad = ~np.isfinite(y)
+    lo = np.r_[np.where(bad, np.inf, y), np.full(pad, np.inf)].reshape(buckets, size)
+    hi = np.r_[np.where(bad, -np.inf, y), np.full(pad, -np.inf)].reshape(buckets, size)
+    start = np.arange(buckets) * size
+    i_lo = np.minimum(start + lo.argmin(axis=1), n - 1)
+    i_hi = np.minimum(start + hi.argmax(axis=1), n - 1)
+    keep = np.unique(np.r_[i_lo, i_hi])  # sorted: time order
+    return t[keep], y[keep]
+
+
+def _panels(trace, k: slice, pushes, title: str, measured: np.ndarray | None = None,
             shadow: tuple | None = None):
     t = trace.t[k]
     fig, ax = plt.subplots(7, 1, figsize=(10, 15), sharex=True)
-    ax[0].plot(t, trace.force[k, 0], label="x", color=mpl(palette.AXIS_X))
-    ax[0].plot(t, trace.force[k, 1], label="y", color=mpl(palette.AXIS_Y))
+
+    def line(axis, y: np.ndarray, **style) -> None:
+        axis.plot(*envelope(t, y), **style)
+
+    line(ax[0], trace.force[k, 0], label="x", color=mpl(palette.AXIS_X))
+    line(ax[0], trace.force[k, 1], label="y", color=mpl(palette.AXIS_Y))
     ax[0].set_ylabel("push force [N]")
     for i, a in enumerate(_AXES):
         color = mpl(palette.AXIS_X if i == 0 else palette.AXIS_Y)
-        ax[1].plot(t, 1e3 * trace.dx[k, i], label=f"Δ{a}", color=color)
-        ax[2].plot(t, 1e3 * trace.virt[k, i], label=f"Δp_virt {a}", color=color)
+        line(ax[1], 1e3 * trace.dx[k, i], label=f"Δ{a}", color=color)
+        line(ax[2], 1e3 * trace.virt[k, i], label=f"Δp_virt {a}", color=color)
     ax[1].set_ylabel("inclination error\nΔx = x_des − x_act [mm]")
     ax[2].set_ylabel("virtual ZMP (37) [mm]")
     for i, a in enumerate(_AXES):
-        ax[3 + i].plot(t, trace.p_ref[k, i], label="reference (plan)",
-                       color=mpl(palette.ZMP_REFERENCE))
-        ax[3 + i].plot(t, trace.p_mod[k, i], label="modified (saturated)", alpha=0.8,
-                       color=mpl(palette.ZMP_MODIFIED))
+        line(ax[3 + i], trace.p_ref[k, i], label="reference (plan)",
+             color=mpl(palette.ZMP_REFERENCE))
+        line(ax[3 + i], trace.p_mod[k, i], label="modified (saturated)", alpha=0.8,
+             color=mpl(palette.ZMP_MODIFIED))
         if measured is not None:
-            ax[3 + i].plot(t, measured[k, i], label="measured (F/T)", alpha=0.6, lw=0.8,
-                           color=mpl(palette.ZMP_MEASURED))
+            line(ax[3 + i], measured[k, i], label="measured (F/T)", alpha=0.6, lw=0.8,
+                 color=mpl(palette.ZMP_MEASURED))
         if shadow is not None:
             ax[3 + i].plot(shadow[0], shadow[1][:, i], color=mpl(palette.UNPUSHED), ls="--",
                            lw=1.0, label="reference, unpushed (shadow)")
         ax[3 + i].set_ylabel(f"ZMP {a} [m]")
-    ax[5].plot(t, trace.delta[k, 0], label="Δx_foot", color=mpl(palette.AXIS_X))
-    ax[5].plot(t, trace.delta[k, 1], label="Δy_foot", color=mpl(palette.AXIS_Y))
+    line(ax[5], trace.delta[k, 0], label="Δx_foot", color=mpl(palette.AXIS_X))
+    line(ax[5], trace.delta[k, 1], label="Δy_foot", color=mpl(palette.AXIS_Y))
     ax[5].set_ylabel("footstep change\nof the plan [m]")
-    ax[6].plot(t, trace.feet[k, 0, 0], label="left", color=mpl(palette.LEFT))
-    ax[6].plot(t, trace.feet[k, 1, 0], label="right", color=mpl(palette.RIGHT))
+    line(ax[6], trace.feet[k, 0, 0], label="left", color=mpl(palette.LEFT))
+    line(ax[6], trace.feet[k, 1, 0], label="right", color=mpl(palette.RIGHT))
     ax[6].set_ylabel("foot x [m]")
     ax[6].set_xlabel("time [s]")
     for a in ax:
@@ -78,14 +108,14 @@ def write_figures(trace, scenario, out: Path, model: str,
     """
     out.mkdir(parents=True, exist_ok=True)
     paths = []
-    everything = np.ones(len(trace.t), bool)
-    fig = _panels(trace, everything, scenario.push, f"{scenario.name} ({model})", measured)
+    fig = _panels(trace, slice(None), scenario.push, f"{scenario.name} ({model})", measured)
     paths.append(out / "timeseries.png")
     fig.savefig(paths[-1], dpi=80)
     plt.close(fig)
     for i, p in enumerate(scenario.push):
-        k = (trace.t >= p.t - 0.5) & (trace.t <= p.t + 2.0)
-        if not np.any(k):
+        k = slice(int(np.searchsorted(trace.t, p.t - 0.5, side="left")),
+                  int(np.searchsorted(trace.t, p.t + 2.0, side="right")))
+        if k.stop <= k.start:
             continue
         shadow = (getattr(trace, "shadows", None) or {}).get(i)
         fig = _panels(trace, k, (p,), f"{scenario.name}: push {i} at t = {p.t:g} s, "
@@ -104,18 +134,15 @@ def _topview(trace, scenario, path: Path) -> Path:
     width = 10.0
     fig, ax = plt.subplots(figsize=(width, float(np.clip(width * span[1] / span[0], 2.5, 10)) + 1))
     sole = Sole()
-    seen = set()
     for side, color in ((0, mpl(palette.LEFT)), (1, mpl(palette.RIGHT))):
-        for x, y in trace.feet[:, side]:
-            key = (side, round(float(x), 4), round(float(y), 4))
-            if key in seen:
-                continue
-            seen.add(key)
+        for x, y in np.unique(np.round(trace.feet[:, side], 4), axis=0):  # each foothold once
             c = corners(Foot(float(x), float(y)), sole)
             ax.fill(c[:, 0], c[:, 1], facecolor=color, alpha=0.12, edgecolor=color)
-    ax.plot(trace.p_ref[:, 0], trace.p_ref[:, 1], lw=1, label="ZMP reference")
-    ax.plot(trace.p_mod[:, 0], trace.p_mod[:, 1], lw=1, alpha=0.8, label="modified ZMP")
-    ax.plot(trace.xi_act[:, 0], trace.xi_act[:, 1], lw=1, label="DCM (actual)")
+    every = max(1, -(-len(trace.t) // PATH_POINTS))  # a long run's paths, sampled
+    for xy, style in ((trace.p_ref, {"label": "ZMP reference"}),
+                      (trace.p_mod, {"alpha": 0.8, "label": "modified ZMP"}),
+                      (trace.xi_act, {"label": "DCM (actual)"})):
+        ax.plot(xy[::every, 0], xy[::every, 1], lw=1, **style)
     ax.set_aspect("equal")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")

@@ -1,7 +1,8 @@
 """run.rrd: the run in the Rerun viewer, written headless after the run from its records.
 
 Logged after the run rather than during it, so that logging costs the control
-loop nothing but storing body poses at 33 Hz. Entities (timeline ``sim_time``):
+loop nothing but storing its configuration at 125 Hz (body poses at 31.25 Hz are
+their forward kinematics). Entities (timeline ``sim_time``):
 
 * ``robot/<body>``: per-body transforms; ``robot/<body>/<geom>``: the visual geoms
   as primitives (MuJoCo has no Rerun importer);
@@ -53,6 +54,8 @@ TITLES = {"force": "push force [N]", "inclination_error": "inclination error Δx
 # n plots at the viewer's default size (1000 px high): what to keep free above the data
 LEGEND_ROW, LEGEND_PAD, TAB_HEIGHT, PLOT_CHROME = 23.0, 20.0, 840.0, 50.0
 MARKER_RADIUS, STEM_RADIUS = 0.03, 0.005  # [m]
+POSE_STRIDE = 4  # recorded configurations (125 Hz) per logged body pose: 31.25 Hz
+POSE_CHUNK = 1000  # body poses computed and sent at a time (memory on long runs)
 FLOOR_MARGIN = 1.5  # [m] of floor around the footholds
 
 
@@ -240,13 +243,29 @@ def _markers(rec: rr.RecordingStream, t_pose: np.ndarray, at: np.ndarray, trace,
         rec.send_columns(f"world/{name}/stem", indexes=time, columns=rr.LineStrips3D.columns(
             strips=stems, colors=[color] * n, radii=np.full(n, STEM_RADIUS)
         ).partition(ok.astype(int)))
+        rec.flush()
+
+
+def _body_poses(model: mujoco.MjModel, qpos: np.ndarray
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(xpos, xquat, xipos) of every body for each configuration (forward kinematics)."""
+    data = mujoco.MjData(model)
+    n = len(qpos)
+    xpos, xquat = np.zeros((n, model.nbody, 3)), np.zeros((n, model.nbody, 4))
+    xipos = np.zeros((n, model.nbody, 3))
+    for k, q in enumerate(qpos):
+        data.qpos[:] = q
+        mujoco.mj_kinematics(model, data)
+        xpos[k], xquat[k], xipos[k] = data.xpos, data.xquat, data.xipos
+    return xpos, xquat, xipos
 
 
 def write_rrd(path: Path, scenario, model: mujoco.MjModel, trace, extra,
               analysis: dict | None = None) -> Path:
     """Write ``path`` from a whole-body run's trace and records.
 
-    ``extra.poses``: (t, xpos, xquat, xipos) of every body at the pose rate;
+    ``extra.qpos``: (t, qpos) at 125 Hz, whose forward kinematics in ``model`` (the
+    simulator's: its payload moves the pushed body's CoM) are the logged body poses;
     ``analysis``: a fall's causes (:func:`pushsim.sim.outputs.fall.analyse`), logged as
     text at ``fall/why``.
     """
@@ -268,37 +287,49 @@ def write_rrd(path: Path, scenario, model: mujoco.MjModel, trace, extra,
             rec.send_columns(f"plots/{s.path}",
                              indexes=[rr.TimeColumn("sim_time", duration=s.t)],
                              columns=rr.Scalars.columns(scalars=s.values))
-    # robot body transforms
-    t_pose, xpos, xquat, xipos = extra.poses
-    for b in range(1, model.nbody):
-        rec.send_columns(f"robot/{model.body(b).name}",
-                         indexes=[rr.TimeColumn("sim_time", duration=t_pose)],
-                         columns=rr.Transform3D.columns(
-                             translation=xpos[:, b], quaternion=xquat[:, b][:, [1, 2, 3, 0]]))
+            rec.flush()  # else the stream holds every series until the end (memory)
+    # robot body transforms, from the configurations' forward kinematics, a chunk at a time
+    q_t, q = extra.qpos
+    t_pose, q_pose = np.asarray(q_t)[::POSE_STRIDE], np.asarray(q)[::POSE_STRIDE]
+    bodies = [model.body(p.body).id for p in scenario.push]
+    origins = np.zeros((len(t_pose), len(bodies), 3))  # the pushed bodies' CoM
+    for c in range(0, len(t_pose), POSE_CHUNK):
+        xpos, xquat, xipos = _body_poses(model, q_pose[c:c + POSE_CHUNK])
+        time = [rr.TimeColumn("sim_time", duration=t_pose[c:c + POSE_CHUNK])]
+        for b in range(1, model.nbody):
+            rec.send_columns(f"robot/{model.body(b).name}", indexes=time,
+                             columns=rr.Transform3D.columns(
+                                 translation=xpos[:, b], quaternion=xquat[:, b][:, [1, 2, 3, 0]]))
+        origins[c:c + POSE_CHUNK] = xipos[:, bodies]
+        rec.flush()
     t = trace.t
     dt = float(t[1] - t[0]) if len(t) > 1 else 1.0
-    at = np.minimum(np.round(np.asarray(t_pose) / dt).astype(int), max(len(t) - 1, 0))
-    _markers(rec, np.asarray(t_pose), at, trace, extra)
-    # push arrows, the support polygon and the footsteps at the pose rate
+    at = np.minimum(np.round(t_pose / dt).astype(int), max(len(t) - 1, 0))
+    _markers(rec, t_pose, at, trace, extra)
+    # push arrows, the support polygon and the footsteps at the pose rate, each logged
+    # when it changes
     sole = Sole()
     plans = trace.plans
-    j, shown = 0, -1
-    bodies = [model.body(p.body).id for p in scenario.push]
+    j, shown, pushing, support = 0, -1, True, None  # (no push at first: one Clear)
     for k, tk in enumerate(t_pose):
         i = int(at[k])
+        if k % POSE_CHUNK == POSE_CHUNK - 1:
+            rec.flush()
         rec.set_time("sim_time", duration=float(tk))
         f = trace.force[i] * 1e-3  # the arrow ends at the body's CoM, where the force acts
         if np.linalg.norm(f) > 1e-9:
-            rec.log("world/push", rr.Arrows3D(origins=[xipos[k, b] - f for b in bodies],
-                                              vectors=[f] * len(bodies), colors=[palette.PUSH],
-                                              radii=[0.012]))
-        else:
+            rec.log("world/push", rr.Arrows3D(origins=origins[k] - f, vectors=[f] * len(bodies),
+                                              colors=[palette.PUSH], radii=[0.012]))
+            pushing = True
+        elif pushing:
             rec.log("world/push", rr.Clear(recursive=False))
-        left, right = Foot(*trace.feet[i, 0]), Foot(*trace.feet[i, 1])
-        ring = polygon((left, right), sole)
-        rec.log("world/support", rr.LineStrips3D([np.c_[np.vstack([ring, ring[:1]]),
-                                                        np.full(len(ring) + 1, 0.001)]],
-                                                 colors=[palette.SUPPORT], radii=[0.003]))
+            pushing = False
+        if support is None or not np.array_equal(trace.feet[i], support):
+            support = trace.feet[i].copy()
+            ring = polygon((Foot(*support[0]), Foot(*support[1])), sole)
+            rec.log("world/support", rr.LineStrips3D([np.c_[np.vstack([ring, ring[:1]]),
+                                                            np.full(len(ring) + 1, 0.001)]],
+                                                     colors=[palette.SUPPORT], radii=[0.003]))
         while j + 1 < len(plans) and plans[j + 1][0] <= tk:
             j += 1
         if plans and j != shown:  # a new plan in force: its footsteps

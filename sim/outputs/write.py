@@ -38,10 +38,10 @@ def write_run(out: Path, scenario: Scenario, model: Model, strategy: Strategy, r
     wb = result.wholebody
     analysis = analyse(result, scenario)  # into run.rrd and summary.json
     if wb is not None and log:
-        from pushsim.sim.model import load_model
         from pushsim.sim.outputs.rerun_log import write_rrd
+        from pushsim.sim.realism import plant_model
 
-        files["rrd"] = write_rrd(out / "run.rrd", scenario, load_model(), result.trace, wb,
+        files["rrd"] = write_rrd(out / "run.rrd", scenario, plant_model(scenario), result.trace, wb,
                                  analysis)
     wall = time.perf_counter() - wall0 if wb is not None else result.wall_time
     summary = build_summary(scenario, model, result, wall, strategy, analysis)
