@@ -15,6 +15,7 @@ d, grows as ``d e^(omega t)``:
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 from typing import NamedTuple
@@ -184,16 +185,12 @@ def push_bounds(mass: float, omega: float, xi0: npt.ArrayLike, direction: npt.Ar
                     for ch in ((), tuple(changes[:1]), tuple(changes))))
 
 
-def step_region(stance: Foot, side: int, nominal: Foot, max_reach: float = 0.4,
-                min_lateral: float = 0.16) -> np.ndarray:
-    """The changes d [m] (CCW vertices) of a landing that the planner's QP allows.
+@functools.lru_cache(maxsize=64)
+def _step_band(side: int, max_reach: float, min_lateral: float) -> np.ndarray:
+    """:func:`step_region`'s polygon in the stance foot's frame, read-only.
 
-    The landing must lie in the octagon of circumradius ``max_reach`` about the stance
-    foot and on its own side of it, ``min_lateral`` to ``max_reach`` across (no crossing;
-    :func:`pushsim.planner.qp._landing_rows`), in the stance foot's frame.
+    Cached: the fall analysis asks for it ten times a simulated second.
     """
-    c, s = math.cos(stance.yaw), math.sin(stance.yaw)
-    rot = np.array([[c, -s], [s, c]])
     octagon = [max_reach * np.array([math.cos(a), math.sin(a)])
                for a in (math.pi / 8 + k * math.pi / 4 for k in range(8))]
     lo, hi = min_lateral, max_reach
@@ -205,6 +202,21 @@ def step_region(stance: Foot, side: int, nominal: Foot, max_reach: float = 0.4,
             if (a[1] - y) * (b[1] - y) < 0.0:
                 pts.append(a + (y - a[1]) / (b[1] - a[1]) * (b - a))
     local = hull_vertices(np.array(pts))
+    local.flags.writeable = False
+    return local
+
+
+def step_region(stance: Foot, side: int, nominal: Foot, max_reach: float = 0.4,
+                min_lateral: float = 0.16) -> np.ndarray:
+    """The changes d [m] (CCW vertices) of a landing that the planner's QP allows.
+
+    The landing must lie in the octagon of circumradius ``max_reach`` about the stance
+    foot and on its own side of it, ``min_lateral`` to ``max_reach`` across (no crossing;
+    :func:`pushsim.planner.qp._landing_rows`), in the stance foot's frame.
+    """
+    c, s = math.cos(stance.yaw), math.sin(stance.yaw)
+    rot = np.array([[c, -s], [s, c]])
+    local = _step_band(side, max_reach, min_lateral)
     rel = rot.T @ (nominal.xy - stance.xy)
     return (rot @ (local - rel).T).T
 

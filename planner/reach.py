@@ -133,6 +133,30 @@ def quintic_demand(p: np.ndarray, v: np.ndarray, a: np.ndarray, target: np.ndarr
     return float(np.abs(vel).max()), float(np.abs(acc).max())
 
 
+def quintic_demands(p: np.ndarray, v: np.ndarray, a: np.ndarray, target: np.ndarray,
+                    remaining: np.ndarray, samples: int = 24) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`quintic_demand` of m swings at once, to the bit.
+
+    ``p, v, a, target``: (m, 2); ``remaining``: (m,). The same element-wise operations in
+    the same order as m calls, without their per-call cost.
+    """
+    p, v, a, target = (np.asarray(x, float)[:, :2] for x in (p, v, a, target))
+    remaining = np.asarray(remaining, float)
+    speed, acc = np.empty(len(remaining)), np.empty(len(remaining))
+    done = remaining <= 1e-9
+    off = np.linalg.norm(target - p, axis=1) > 1e-6
+    speed[done] = np.where(off[done], math.inf, np.abs(v[done]).max(axis=1, initial=0.0))
+    acc[done] = np.where(off[done], math.inf, np.abs(a[done]).max(axis=1, initial=0.0))
+    go = ~done
+    if np.any(go):
+        T = remaining[go][:, None]
+        c = _quintic(p[go], v[go], a[go], target[go], T)
+        s = np.linspace(0.0, remaining[go], samples, axis=1)[:, :, None]  # (m, samples, 1)
+        vel, ac = _rates(tuple(x[:, None, :] for x in c), s)
+        speed[go], acc[go] = np.abs(vel).max(axis=(1, 2)), np.abs(ac).max(axis=(1, 2))
+    return speed, acc
+
+
 def reachable_box(p: np.ndarray, v: np.ndarray, a: np.ndarray, remaining: float,
                   limits: SwingLimits = SwingLimits(), samples: int = 24
                   ) -> tuple[np.ndarray, np.ndarray]:

@@ -24,9 +24,11 @@ import mujoco
 import numpy as np
 
 from pushsim.planner.limits import capture_distance
+from pushsim.planner.reach import quintic_demands
 from pushsim.planner.support import Sole
 
 CAPTURE_EVERY = 50  # control ticks (0.1 s at 500 Hz) between capture-region checks
+DEMAND_BATCH = 500  # swing ticks whose demands are computed together
 
 
 class Health(NamedTuple):
@@ -72,6 +74,7 @@ class HealthRecorder:
         self.which = np.zeros(n, int)
         self.swing = np.full((n, 3), np.nan)
         self.capture: list[tuple[float, float]] = []
+        self._pending: list[tuple] = []  # (k, swing p, v, a, target, time left) per tick
 
     def record(self, k: int, t: float, dt: float, data: mujoco.MjData, ctl, readings,
                xi_true: np.ndarray) -> None:
@@ -92,18 +95,37 @@ class HealthRecorder:
         self.share[k] = float(share[self.which[k]])
         w = ctl.walker
         goal = w.swing_goal()
-        if goal is not None:
+        if goal is not None:  # the demand is computed a batch at a time (_demands)
             stance = w.feet[w.phase.stance]
-            self.swing[k] = (*w.swing.demand(t + dt, goal.xy),
-                             float(np.hypot(goal.x - stance.x, goal.y - stance.y)))
+            sw = w.swing
+            self._pending.append((k, sw.p[0], sw.p[1], sw.v[0], sw.v[1], sw.a[0], sw.a[1],
+                                  goal.x, goal.y, sw.remaining(t + dt)))
+            self.swing[k, 2] = math.hypot(goal.x - stance.x, goal.y - stance.y)
+            if len(self._pending) >= DEMAND_BATCH:
+                self._demands()
         if k % CAPTURE_EVERY == 0:
             opts = w.options
             self.capture.append((t, capture_distance(ctl.omega, ctl.timing, t, w.feet, xi_true,
                                                      Sole(), opts.max_reach,
                                                      opts.min_lateral)))
 
+    def _demands(self) -> None:
+        """The pending ticks' swing demands, a batch at a time.
+
+        :func:`quintic_demands`: the bits of :meth:`pushsim.sim.swing.Swing.demand` called
+        each tick.
+        """
+        if not self._pending:
+            return
+        rows = np.array(self._pending)
+        self._pending = []
+        k = rows[:, 0].astype(int)
+        self.swing[k, 0], self.swing[k, 1] = quintic_demands(
+            rows[:, 1:3], rows[:, 3:5], rows[:, 5:7], rows[:, 7:9], rows[:, 9])
+
     def result(self, t: np.ndarray) -> Health:
         """The records of the ticks at times ``t`` (the run's first len(t) ticks)."""
+        self._demands()
         n = len(t)
         return Health(t, self.sole[:n], self.tilt[:n], self.yaw[:n], self.fz[:n], self.ik[:n],
                       self.share[:n], self.which[:n], self.swing[:n],

@@ -12,6 +12,7 @@ import pytest
 from pushsim.planner.gait import Timing
 from pushsim.planner.planner import Options, Planner, Request
 from pushsim.planner.qp import assemble, reduce
+from pushsim.planner.reach import quintic_demands
 from pushsim.planner.support import Foot
 from pushsim.sim.lip import run_lip
 from pushsim.sim.scenario import load_scenario
@@ -92,3 +93,20 @@ def test_the_lip_no_longer_survives_what_no_swing_can_do():
     sc = sc.with_push(t=t, impulse=100.0, duration=0.05).replace(expect={})
     result = run_lip(sc, shadows=False)
     assert result.fell
+
+
+def test_the_batched_swing_demand_is_the_one_at_a_time_demand_to_the_bit():
+    """The fall analysis's swing demand, computed a batch of ticks at a time, is each
+    tick's own :func:`quintic_demand`: time left and none, the target reached and not."""
+    rng = np.random.default_rng(0)
+    m = 600
+    p, v, a, target = (rng.normal(size=(m, 2)) * s for s in (0.2, 0.5, 3.0, 0.2))
+    remaining = rng.uniform(0.0, 0.6, m)
+    remaining[::7] = 0.0
+    target[::14] = p[::14]  # no time left, at the target: the motion's own rates
+    speed, acc = quintic_demands(p, v, a, target, remaining)
+    one = np.array([quintic_demand(p[i], v[i], a[i], target[i], float(remaining[i]))
+                    for i in range(m)])
+    np.testing.assert_array_equal(speed, one[:, 0])
+    np.testing.assert_array_equal(acc, one[:, 1])
+    assert np.isinf(speed[7]) and np.isfinite(speed[14]) and np.isfinite(speed[1])
