@@ -50,6 +50,7 @@ from pushsim.planner.qp import (
     free_index,
     reduce,
     refresh,
+    start_columns,
     structural_pattern,
     structure_key,
     unpack,
@@ -642,7 +643,7 @@ class Planner:
             full = assemble(prob, relax, self._static[1], chain=False)
             mats = reduce(full, prob)
             if mkey is not None:
-                self._mats[mkey] = (full, mats, ~np.any(mats.A, axis=1))
+                self._mats[mkey] = (start_columns(full, prob), mats, ~np.any(mats.A, axis=1))
                 if len(self._mats) > MATRIX_CACHE:
                     self._mats.popitem(last=False)
         # A repeat gets its own solver, updated in its vectors only; a first sight updates the

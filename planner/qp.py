@@ -563,7 +563,31 @@ def structural_pattern(problem: Problem, relax: float | None = None
     return np.triu(mats.P) != 0, mats.A != 0
 
 
-def refresh(problem: Problem, full: Matrices, red: Matrices, static: dict,
+class StartColumns(NamedTuple):
+    """What :func:`refresh` reads of a full assembly: the columns of piece 0's start.
+
+    ``A`` and ``P``: those 6 columns (x and y: the start's first three Bernstein
+    coefficients, the only ones the initial ZMP state fixes); kept in place of the whole
+    assembly by the planner's matrix cache, a twentieth of its size.
+    """
+
+    A: np.ndarray
+    P: np.ndarray
+    n_eq_axis: int
+
+
+def _start_cols(problem: Problem) -> np.ndarray:
+    nc = len(problem.pieces) * (problem.degree + 1)
+    return np.array([0, 1, 2, nc, nc + 1, nc + 2])
+
+
+def start_columns(full: Matrices, problem: Problem) -> StartColumns:
+    """The part of ``full`` (:func:`assemble` of ``problem``) that :func:`refresh` reads."""
+    cols = _start_cols(problem)
+    return StartColumns(full.A[:, cols], full.P[:, cols], full.n_eq_axis)
+
+
+def refresh(problem: Problem, full: StartColumns, red: Matrices, static: dict,
             empty: np.ndarray) -> Matrices:
     """The reduced QP of ``problem`` when only its vectors differ from the cached one.
 
@@ -572,8 +596,9 @@ def refresh(problem: Problem, full: Matrices, red: Matrices, static: dict,
     and step-limit directions): only the right-hand sides move — region offsets,
     pins, the DCM, the initial ZMP state. This recomputes just those, for the
     solver to update its vectors without refactoring (see planner.planner).
-    Paper's QP only (no relaxation), degree >= 5. ``empty``: the rows of ``red.A``
-    without a variable (see :func:`reduce`).
+    Paper's QP only (no relaxation), degree >= 5. ``full``: :func:`start_columns` of the
+    cached problem's assembly; ``empty``: the rows of ``red.A`` without a variable (see
+    :func:`reduce`).
     """
     n = problem.degree
     n1 = n + 1
@@ -605,10 +630,10 @@ def refresh(problem: Problem, full: Matrices, red: Matrices, static: dict,
     p, v, acc = problem.p0
     c1 = p + v * (T / n)
     c2 = acc * (T * T / (n * (n - 1))) + 2.0 * c1 - p
-    cols = np.array([0, 1, 2, nc, nc + 1, nc + 2])  # the only non-zeros of e: piece 0's start
+    cols = _start_cols(problem)  # the only non-zeros of e: piece 0's start
     vals = np.array([p[0], c1[0], c2[0], p[1], c1[1], c2[1]])
     e_vec[cols] = vals
-    shift = full.A[:, cols] @ vals
+    shift = full.A @ vals
     lo, up = lower - shift, upper - shift
     lo[empty] = np.minimum(lo[empty], 0.0)
     up[empty] = np.maximum(up[empty], 0.0)
@@ -619,6 +644,6 @@ def refresh(problem: Problem, full: Matrices, red: Matrices, static: dict,
     first = problem.pieces[0]
     consistent = _shift_pair(first.shift)[0] != 0.0 or \
         float(first.region.violation(problem.p0[0])[0]) <= P0_TOLERANCE
-    return red._replace(q=e_mat.T @ (q + full.P[:, cols] @ vals), l=lo, u=up,
+    return red._replace(q=e_mat.T @ (q + full.P @ vals), l=lo, u=up,
                         expand=(e_mat, e_vec),
                         consistent=consistent)

@@ -105,7 +105,7 @@ def test_walking_and_turning_horizons_solve_with_zero_change():
 def test_refreshed_qp_equals_a_fresh_one(walked):
     """The cached-matrices path (vectors only) builds exactly the QP a full assembly builds."""
     from pushsim.planner.planner import _matrix_key
-    from pushsim.planner.qp import refresh
+    from pushsim.planner.qp import refresh, start_columns
 
     planner = Planner(Timing(steps=6), Options(OMEGA))
     req = walked[1.3]
@@ -119,7 +119,7 @@ def test_refreshed_qp_equals_a_fresh_one(walked):
     full_a = assemble(a, chain=False)
     red_a = reduce(full_a, a)
     fresh = reduce(assemble(b, chain=False), b)
-    fast = refresh(b, full_a, red_a, {}, ~np.any(red_a.A, axis=1))
+    fast = refresh(b, start_columns(full_a, a), red_a, {}, ~np.any(red_a.A, axis=1))
     for name in ("P", "A", "q", "l", "u"):
         np.testing.assert_allclose(getattr(fast, name), getattr(fresh, name), atol=1e-12,
                                    err_msg=name)
