@@ -566,15 +566,16 @@ def _bench_soak(args: argparse.Namespace) -> int:
 
     r = soak(*spans, out=Path(args.out) if args.out else None, progress=progress)
     table = Table(title=f"soak: the first against the last {r['minute_s']:g} s simulated")
-    for col in ("run", "fell", "peak RSS [MB] (vs baseline)",
+    for col in ("run", "fell", "peak RSS run / planner [MB] (vs baseline)",
                 "RSS first / last [MB] (the records' growth)",
                 "tick p99 first / last [ms]", "foothold creep x [mm] (per step)"):
         table.add_column(escape(col))
     for name, x in r["runs"].items():
         table.add_row(
             f"{name} ({x['sim_time_s']:g} s)", "[red]fell[/red]" if x["fell"] else "no",
-            f"{x['peak_rss_mb']:.0f}" + (f" ({x['peak_rss_vs_baseline']:.2f}x)"
-                                         if "peak_rss_vs_baseline" in x else ""),
+            " / ".join(f"{x['peak_rss_mb'][k]:.0f}" + (
+                f" ({x['peak_rss_vs_baseline'][k]:.2f}x)" if "peak_rss_vs_baseline" in x else "")
+                for k in ("run", "planner")),
             f"{x['rss_mb']['first_minute_max']:.0f} / {x['rss_mb']['last_minute_max']:.0f} "
             f"(+{x['records_growth_mb']:.0f})",
             f"{x['tick_p99_ms']['first_minute']:.2f} / {x['tick_p99_ms']['last_minute']:.2f}",

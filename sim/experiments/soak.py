@@ -9,9 +9,9 @@ process, run.rrd written), each in its own process so that its peak memory is it
   turn, with a 10 N·s push on the torso every 10 s, from each of 8 directions in turn
   (5 minutes by default).
 
-Each run reports whether it fell; its peak RSS (the run's process, the planner process
-it waited for included; writing the run folder too) and its RSS sampled every simulated
-second while it simulates, the first minute's largest against the last minute's, beside
+Each run reports whether it fell; the peak RSS of its own process (writing the run
+folder included) and of its planner process; its RSS sampled every simulated second
+while it simulates, the first minute's largest against the last minute's, beside
 the run's own records (per-tick arrays, plans), which it keeps until its folder is
 written and which grow linearly with the simulated time;
 the control tick's p99 [ms] over the first and the last minute; and, on the spot, how
@@ -27,6 +27,7 @@ import json
 import math
 import os
 import pickle
+import resource
 import subprocess
 import sys
 import tempfile
@@ -77,14 +78,17 @@ def child(scenario_json: str, out: str, minute: float) -> None:
 
     samples: list[tuple[float, float]] = []  # (simulated time [s], RSS [B])
     page = os.sysconf("SC_PAGE_SIZE")
+    helpers = [0.0]  # the largest peak RSS [MB] of a process this one started (the planner's)
 
     def sample(t: float) -> None:  # the run's progress callback, during the simulation
         if not samples or t >= samples[-1][0] + RSS_EVERY:
             with open("/proc/self/statm") as f:
                 samples.append((t, int(f.read().split()[1]) * page))
+            helpers[0] = max(helpers[0], _children_peak_mb())
 
     sc = Scenario.model_validate_json(scenario_json)
     result = run(sc, out=out, progress=sample)
+    own_peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # Linux: KiB
     wb, tr = result.wholebody, result.trace
     dt = float(tr.t[1] - tr.t[0])
     first, last = _minutes(np.asarray(wb.tick_ms), dt, minute)
@@ -105,6 +109,9 @@ def child(scenario_json: str, out: str, minute: float) -> None:
                            "last_minute": round(float(np.median(last)), 3)},
         "rss_mb": {"first_minute_max": round(float(early.max()), 1),
                    "last_minute_max": round(float(late.max()), 1)},
+        # each process's own peak: the run's (writing its folder included) and its
+        # planner process's (its QP caches, bounded: pushsim.planner.planner.MATRIX_CACHE)
+        "peak_rss_mb": {"run": round(own_peak, 1), "planner": round(helpers[0], 1)},
         # what the run keeps of itself until its folder is written, and what of that
         # accrues between the two minutes (the records grow linearly in time)
         "records_mb": round(records, 1),
@@ -114,6 +121,25 @@ def child(scenario_json: str, out: str, minute: float) -> None:
                               "per_step_x": round(1e3 * float(creep[0]) / steps, 4)},
     }
     (Path(out) / "soak.json").write_text(json.dumps(report, indent=2) + "\n")
+
+
+def _children_peak_mb() -> float:
+    """The largest peak RSS (VmHWM) [MB] among this process's child processes, 0 if none."""
+    peak = 0.0
+    for task in Path("/proc/self/task").iterdir():
+        try:
+            pids = (task / "children").read_text().split()
+        except OSError:
+            continue
+        for pid in pids:
+            try:
+                status = Path(f"/proc/{pid}/status").read_text()
+            except OSError:  # gone meanwhile
+                continue
+            for line in status.splitlines():
+                if line.startswith("VmHWM:"):
+                    peak = max(peak, int(line.split()[1]) / 1024)
+    return peak
 
 
 def _records_mb(trace, wholebody) -> float:
@@ -145,7 +171,9 @@ def _run_one(sc: Scenario, out: Path, minute: float) -> dict:
     if proc.returncode != 0:
         raise RuntimeError(f"soak run {sc.name} exited with code {proc.returncode}")
     report = json.loads((out / "soak.json").read_text())
-    report["peak_rss_mb"] = round(usage.ru_maxrss / 1024, 1)  # Linux: KiB
+    # the largest of the run and the processes it waited for (its planner's), as measured
+    # by the system: at least each of the two the run measured itself
+    report["peak_rss_mb"]["any"] = round(usage.ru_maxrss / 1024, 1)  # Linux: KiB
     return report
 
 
@@ -164,7 +192,8 @@ def soak(in_place_s: float = 600.0, mixed_s: float = 300.0, baseline_s: float = 
     base = reports["baseline"]["peak_rss_mb"]
     for name in ("in_place", "mixed"):
         r = reports[name]
-        r["peak_rss_vs_baseline"] = round(r["peak_rss_mb"] / base, 3)
+        r["peak_rss_vs_baseline"] = {k: round(r["peak_rss_mb"][k] / base[k], 3)
+                                     for k in ("run", "planner")}
         r["tick_p99_last_vs_first"] = round(r["tick_p99_ms"]["last_minute"] /
                                             r["tick_p99_ms"]["first_minute"], 3)
     return {"runs": reports, "minute_s": minute}
