@@ -14,6 +14,8 @@
 
 from __future__ import annotations
 
+import math
+
 import mujoco
 import numpy as np
 import numpy.typing as npt
@@ -33,7 +35,8 @@ def xyzw_to_wxyz(quat: npt.ArrayLike) -> np.ndarray:
 
 def quat_to_matrix(wxyz: npt.ArrayLike) -> np.ndarray:
     """Rotation matrix of a unit quaternion given MuJoCo-style ``[w x y z]``."""
-    w, x, y, z = np.asarray(wxyz, dtype=float) / np.linalg.norm(wxyz)
+    q = np.asarray(wxyz, dtype=float)
+    w, x, y, z = q / norm(q)
     return np.array([
         [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
         [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
@@ -69,6 +72,11 @@ def pin_to_mj_v(q: npt.ArrayLike, v: npt.ArrayLike) -> np.ndarray:
     return qvel
 
 
+def norm(v: np.ndarray) -> float:
+    """``np.linalg.norm`` of a vector, to the bit (its sqrt of the dot), at a tenth of the cost."""
+    return math.sqrt(float(v.dot(v)))
+
+
 def turned(wxyz: npt.ArrayLike, rotvec: npt.ArrayLike) -> np.ndarray:
     """The unit quaternion ``[w x y z]`` turned by ``rotvec`` [rad] about the world axes.
 
@@ -76,10 +84,10 @@ def turned(wxyz: npt.ArrayLike, rotvec: npt.ArrayLike) -> np.ndarray:
     """
     q = np.asarray(wxyz, dtype=float)
     v = np.asarray(rotvec, dtype=float)
-    angle = float(np.linalg.norm(v))
+    angle = norm(v)
     if angle == 0.0:
         return q.copy()
     dq, out = np.empty(4), np.empty(4)
     mujoco.mju_axisAngle2Quat(dq, v / angle, angle)
     mujoco.mju_mulQuat(out, dq, q)
-    return out / np.linalg.norm(out)
+    return out / norm(out)

@@ -35,6 +35,7 @@ import mink
 import mujoco
 import numpy as np
 
+from pushsim.sim.conventions import norm as _norm
 from pushsim.sim.model import HOME_KEY, load_model
 from pushsim.sim.realism import scale_masses
 
@@ -179,7 +180,7 @@ class WholeBodyIK:
         mujoco.mj_subtreeVel(self.model, data)
         self.angular_momentum = data.subtree_angmom[1].copy()
         self.errors = {"com": float(np.hypot(*(data.subtree_com[1][:2] - com_xy[:2]))),
-                       **{side: float(np.linalg.norm(data.site_xpos[self._sites[side]] - pos))
+                       **{side: _norm(data.site_xpos[self._sites[side]] - pos)
                           for side, (pos, *_r) in feet.items()}}
         return self.cfg.q.copy()
 

@@ -78,5 +78,7 @@ class FootCompliance:
             e = p_des - wrench.cop
             err = np.array([c * e[0] + s * e[1], -s * e[0] + c * e[1]])
             rate = rate + wrench.force_z * np.array([-err[1], err[0]]) / self.damping
-        self.tilt[side] = np.clip(th + rate * dt, -self.max_tilt, self.max_tilt)
+        new, lim = th + rate * dt, self.max_tilt  # np.clip's values, without its call cost
+        self.tilt[side] = np.array([min(max(float(new[0]), -lim), lim),
+                                    min(max(float(new[1]), -lim), lim)])
         return self.tilt[side]

@@ -58,7 +58,7 @@ def distribute(phase: Phase, feet: dict[int, Foot], p_mod: np.ndarray, sole: Sol
         return Split({phase.stance: p_mod.copy(), -phase.stance: None}, None)
     left, right = feet[LEFT].xy, feet[RIGHT].xy
     axis = left - right
-    share = float(np.clip((p_mod - right) @ axis / max(axis @ axis, 1e-12), 0.0, 1.0))
+    share = min(max(float((p_mod - right) @ axis / max(axis @ axis, 1e-12)), 0.0), 1.0)
     rest = p_mod - (right + share * axis)
     wanted = {LEFT: left + rest, RIGHT: right + rest}
     rings = {side: polygon((feet[side],), sole) for side in (LEFT, RIGHT)}

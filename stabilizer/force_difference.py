@@ -23,8 +23,6 @@ lowered foot presses harder).
 
 from __future__ import annotations
 
-import numpy as np
-
 from pushsim.planner.gait import LEFT, RIGHT
 
 
@@ -64,5 +62,5 @@ class ForceDifference:
         if share is not None and total > 1.0:
             a = min(max(float(share), 0.0), 1.0)
             rate += ((2.0 * a - 1.0) * total - (f_left - f_right)) / self.damping
-        self.z = float(np.clip(self.z + rate * dt, -self.max_z, self.max_z))
+        self.z = min(max(float(self.z + rate * dt), -self.max_z), self.max_z)
         return {LEFT: -0.5 * self.z, RIGHT: 0.5 * self.z}

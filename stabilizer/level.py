@@ -34,8 +34,8 @@ def lean(measured: np.ndarray, reference: np.ndarray) -> np.ndarray:
     The smallest rotation that takes the vertical where the measured attitude has it.
     """
     up = (measured @ reference.T)[:, 2]
-    axis = np.cross([0.0, 0.0, 1.0], up)
-    s = float(np.linalg.norm(axis))
+    axis = np.array([-up[1], up[0], 0.0])  # z x up
+    s = math.sqrt(up[0] * up[0] + up[1] * up[1])  # np.linalg.norm(axis), to the bit
     if s < 1e-12:
         return np.eye(3)
     return _rodrigues(axis / s, math.atan2(s, float(up[2])))

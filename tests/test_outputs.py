@@ -47,3 +47,20 @@ def test_plan_records_share_equal_parts_and_keep_what_outputs_read():
     assert (c.t0, c.changed_step, c.status, c.polished, c.timing, c.crossover) == \
         (0.02, 3, "solved", True, None, 0)
     assert not hasattr(c, "w")  # the ZMP pieces are not kept
+
+
+def test_the_fast_vector_norm_and_levelling_axis_are_numpys_to_the_bit():
+    """The per-tick shortcuts give numpy's own bits: the norm (sim.conventions.norm) and
+    the levelling's tilt axis and its length (stabilizer.level.lean)."""
+    import math
+
+    from pushsim.sim.conventions import norm
+
+    rng = np.random.default_rng(7)
+    for scale in (1e-9, 1e-3, 1.0, 1e3):
+        for v in rng.normal(size=(2000, 4)) * scale:
+            assert norm(v) == np.linalg.norm(v) and norm(v[:3]) == np.linalg.norm(v[:3])
+            up = v[:3]
+            axis = np.cross([0.0, 0.0, 1.0], up)
+            assert np.array_equal(np.array([-up[1], up[0], 0.0]), axis)
+            assert math.sqrt(up[0] * up[0] + up[1] * up[1]) == np.linalg.norm(axis)
