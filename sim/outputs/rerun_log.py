@@ -56,6 +56,7 @@ LEGEND_ROW, LEGEND_PAD, TAB_HEIGHT, PLOT_CHROME = 23.0, 20.0, 840.0, 50.0
 MARKER_RADIUS, STEM_RADIUS = 0.03, 0.005  # [m]
 POSE_STRIDE = 4  # recorded configurations (125 Hz) per logged body pose: 31.25 Hz
 POSE_CHUNK = 1000  # body poses computed and sent at a time (memory on long runs)
+SERIES_CHUNK = 10000  # a plot series' samples sent at a time (20 s at 500 Hz)
 FLOOR_MARGIN = 1.5  # [m] of floor around the footholds
 
 
@@ -284,10 +285,11 @@ def write_rrd(path: Path, scenario, model: mujoco.MjModel, trace, extra,
         if np.any(np.isfinite(s.values)):
             rec.log(f"plots/{s.path}", rr.SeriesLines(colors=[s.color], names=[s.name]),
                     static=True)
-            rec.send_columns(f"plots/{s.path}",
-                             indexes=[rr.TimeColumn("sim_time", duration=s.t)],
-                             columns=rr.Scalars.columns(scalars=s.values))
-            rec.flush()  # else the stream holds every series until the end (memory)
+            for c in range(0, len(s.t), SERIES_CHUNK):  # a chunk at a time (memory)
+                rec.send_columns(f"plots/{s.path}", indexes=[rr.TimeColumn(
+                    "sim_time", duration=s.t[c:c + SERIES_CHUNK])],
+                    columns=rr.Scalars.columns(scalars=s.values[c:c + SERIES_CHUNK]))
+                rec.flush()  # else the stream holds every series until the end
     # robot body transforms, from the configurations' forward kinematics, a chunk at a time
     q_t, q = extra.qpos
     t_pose, q_pose = np.asarray(q_t)[::POSE_STRIDE], np.asarray(q)[::POSE_STRIDE]
