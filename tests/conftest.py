@@ -14,37 +14,38 @@ from pushsim.sim.model import home_data, load_model
 SHARED_FIXTURE_MODULES = ("test_video", "test_map", "test_lip", "test_packaging")
 
 # Measured seconds of the longest tests, and of the grouped modules as a whole (2-core
-# CI machine, 2026-12-17; a test's setup included). Only the order comes from them: the
-# longest start first, so that the two workers finish together instead of one running
-# the last long test alone. A test not listed counts as short.
+# machine, 2026-12-22, pytest 592 s; a test's setup included). Only the order comes from
+# them: the longest start first, so that the two workers finish together instead of one
+# running the last long test alone. A test not listed counts as short.
 SECONDS = {
-    "test_wholebody.py::test_mujoco_scenario_expectations_hold[paper_fig7]": 160,
-    "test_ablate.py::test_ablation_scenario_holds_and_footsteps_extend_survival": 144,
-    "test_wholebody.py::test_mujoco_scenario_expectations_hold[push_85_in_place]": 103,
-    "test_wholebody.py::test_mujoco_scenario_expectations_hold[push_timing]": 91,
-    "test_wholebody.py::test_mujoco_scenario_expectations_hold[push_mid_swing]": 86,
-    "test_wholebody.py::test_mujoco_scenario_expectations_hold[push_walking]": 86,
-    "test_wholebody.py::test_mujoco_scenario_expectations_hold[push_lateral_swing]": 80,
-    "test_wholebody.py::test_mujoco_scenario_expectations_hold[push_85_walking]": 79,
-    "test_wholebody.py::test_mujoco_scenario_expectations_hold[push_backward]": 79,
-    "test_wholebody.py::test_mujoco_scenario_expectations_hold[push_lateral_stance]": 78,
-    "test_wholebody.py::test_mujoco_scenario_expectations_hold[walk_turn]": 76,
-    "test_wholebody.py::test_mujoco_scenario_expectations_hold[push_walking_strong]": 64,
-    "test_wholebody.py::test_mujoco_scenario_expectations_hold[ablation_forward]": 58,
-    "test_timing.py::test_only_step_timing_survives_timing_forward": 53,
-    "test_timing.py::test_a_map_probe_with_timing_agrees_with_the_full_run": 48,
-    "test_fall.py::test_a_stance_foot_spinning_is_named": 43,
-    "test_wholebody.py::test_weight_transfers_follow_the_modified_zmp_sideways": 40,
-    "test_wholebody.py::test_lockstep_runs_are_bit_identical": 31,
-    "test_wholebody.py::test_mujoco_scenario_expectations_hold[stand]": 31,
-    "test_fall.py::test_a_swing_foot_lifted_under_load_is_named": 30,
-    "test_fall.py::test_a_push_far_beyond_capability_saturates_first": 27,
-    "test_wholebody.py::test_mujoco_scenario_expectations_hold[push_beyond_capability]": 26,
-    "test_wholebody.py::test_mujoco_scenario_expectations_hold[timing_forward]": 26,
-    "test_wholebody.py::test_a_negligible_push_is_no_response_on_the_robot": 26,
-    "test_soak.py::test_a_minute_of_soak_holds_memory_and_footholds": 60,
-    "test_map": 300, "test_video": 130, "test_lip": 150, "test_packaging": 60,
-    "run_walk_in_place": 140, "run_walk_forward": 150,  # its group has the browser test
+    "test_soak.py::test_a_minute_of_soak_holds_memory_and_footholds": 65,
+    "test_ablate.py::test_ablation_scenario_holds_and_footsteps_extend_survival": 63,
+    "test_wholebody.py::test_mujoco_scenario_expectations_hold[paper_fig7]": 40,
+    "test_wholebody.py::test_mujoco_scenario_expectations_hold[paper_fig7_realistic]": 38,
+    "test_wholebody.py::test_mujoco_scenario_expectations_hold[push_lateral_swing]": 30,
+    "test_wholebody.py::test_mujoco_scenario_expectations_hold[push_85_walking]": 28,
+    "test_wholebody.py::test_mujoco_scenario_expectations_hold[push_mid_swing]": 28,
+    "test_fuzz.py::test_a_valid_document_runs_to_a_clean_verdict_on_the_lip": 23,
+    "test_wholebody.py::test_mujoco_scenario_expectations_hold[push_85_in_place]": 23,
+    "test_wholebody.py::test_mujoco_scenario_expectations_hold[push_lateral_stance]": 21,
+    "test_wholebody.py::test_mujoco_scenario_expectations_hold[push_walking]": 21,
+    "test_wholebody.py::test_mujoco_scenario_expectations_hold[push_timing]": 20,
+    "test_timing.py::test_only_step_timing_survives_timing_forward": 20,
+    "test_wholebody.py::test_mujoco_scenario_expectations_hold[push_backward]": 19,
+    "test_wholebody.py::test_mujoco_scenario_expectations_hold[ablation_forward]": 18,
+    "test_wholebody.py::test_mujoco_scenario_expectations_hold[push_walking_strong]": 16,
+    "test_timing.py::test_no_timing_or_crossing_without_a_push_the_clock_cannot_meet"
+    "[walk_forward-None]": 15,
+    "test_wholebody.py::test_mujoco_scenario_expectations_hold[walk_turn]": 15,
+    "test_timing.py::test_a_map_probe_with_timing_agrees_with_the_full_run": 15,
+    "test_wholebody.py::test_mujoco_scenario_expectations_hold[walk_realistic_payload]": 12,
+    "test_fall.py::test_a_stance_foot_spinning_is_named": 12,
+    "test_hip.py::test_only_the_hip_strategy_survives_hip_lateral_stance": 12,
+    "test_crossover.py::test_only_crossover_survives_crossover_lateral": 11,
+    "test_map": 89, "test_video": 37, "test_lip": 60, "test_packaging": 27,
+    # the shared runs' groups: the run, then each test reading it (the browser test in
+    # walk_forward's, the fall analysis's check in walk_in_place's)
+    "run_walk_in_place": 75, "run_walk_forward": 95,
 }
 
 
