@@ -28,6 +28,7 @@ the caller keeps the plan in force.
 
 from __future__ import annotations
 
+import bisect
 import math
 import time
 import warnings
@@ -183,12 +184,13 @@ class Plan(NamedTuple):
     timing: Timing | None = None  # the re-timed clock this plan is made on (None: unchanged)
     candidates: int = 0  # re-timed clocks and step regions tried for this plan
     crossover: int = 0  # step region of the changeable landing (Landing.region)
+    ends: tuple[float, ...] = ()  # np.cumsum(durations) as floats (zmp; () from older code)
 
     def zmp(self, t: float, order: int = 0) -> np.ndarray:
         """ZMP reference (or its derivative) at time t [m, m/s, m/s²]; held after the horizon."""
         s = t - self.t0
-        ends = np.cumsum(self.durations)
-        i = int(np.searchsorted(ends, s, side="right"))
+        ends = self.ends or tuple(np.cumsum(self.durations).tolist())
+        i = bisect.bisect_right(ends, s)  # np.searchsorted(ends, s, side="right")
         if i >= len(self.durations):
             i, tau = len(self.durations) - 1, 1.0
             if order:
@@ -510,7 +512,7 @@ class Planner:
         cycle_ms = 1e3 * (time.perf_counter() - t_start)
         return Plan(req.t, durations, w, steps, delta, j, status, sol.status, solve_ms,
                     iters, cycle_ms, sol.polished, retimed, tried,
-                    region if j is not None else 0)
+                    region if j is not None else 0, tuple(np.cumsum(durations).tolist()))
 
     # --- step timing -------------------------------------------------------------------
 

@@ -147,3 +147,17 @@ def test_a_plan_past_the_planning_margin_goes_to_the_full_soles():
     both = (req.left, req.right)
     assert np.all(region(both, full).violation(zmp) <= 1e-6)
     assert np.max(region(both, margin).violation(zmp)) > 0.01
+
+
+def test_a_plans_stored_piece_ends_give_the_zmp_of_its_durations_to_the_bit():
+    """Plan.zmp through the ends the planner stores is the cumsum path's, at and between
+    the piece boundaries and past the horizon, for the ZMP and its two derivatives."""
+    planner = Planner(Timing(commands=(Command(0.0, vx=0.3),)), Options(OMEGA))
+    plan = planner.plan(Request(1.0, np.zeros(2), np.zeros((3, 2)), LEFT, RIGHT))
+    assert plan.ends == tuple(np.cumsum(plan.durations))
+    bare = plan._replace(ends=())
+    edges = plan.t0 + np.r_[0.0, np.cumsum(plan.durations)]
+    times = np.r_[np.linspace(plan.t0 - 0.1, edges[-1] + 0.5, 997), edges, edges - 1e-12]
+    for t in times:
+        for order in range(3):
+            np.testing.assert_array_equal(plan.zmp(float(t), order), bare.zmp(float(t), order))

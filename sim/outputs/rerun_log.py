@@ -189,18 +189,18 @@ def _ranges(series: list[_Series], extra: tuple[str, ...] = ()
     The legend (top right) needs LEGEND_ROW per entry; the plot is TAB_HEIGHT shared by
     its tab's plots, less PLOT_CHROME (title and time axis).
     """
-    values: dict[str, list[np.ndarray]] = {}
+    values: dict[str, list[tuple[float, float]]] = {}  # each series' (least, greatest)
     names: dict[str, set[str]] = {}
     for s in series:
-        v = s.values[np.isfinite(s.values)]
+        v = s.values[np.isfinite(s.values)]  # a copy: only its range is kept
         if v.size:
             panel = s.path.split("/")[0]
-            values.setdefault(panel, []).append(v)
+            values.setdefault(panel, []).append((float(v.min()), float(v.max())))
             names.setdefault(panel, set()).add(s.name)
     shown = {p: len(names) for _, names in _tabs(extra) for p in names}  # plots in its tab
     out = {}
     for panel, vs in values.items():
-        lo, hi = float(min(v.min() for v in vs)), float(max(v.max() for v in vs))
+        lo, hi = min(v[0] for v in vs), max(v[1] for v in vs)
         if hi - lo < 1e-9:  # flat (no push, say): that value mid-plot
             lo, hi = lo - 1.0, hi + 1.0
         span = hi - lo
