@@ -88,7 +88,8 @@ class SwingLimits(NamedTuple):
     max_acc: float = 87.4  # [m/s²]
 
 
-def _quintic(p: np.ndarray, v: np.ndarray, a: np.ndarray, target: np.ndarray, T: float):
+def _quintic(p: np.ndarray, v: np.ndarray, a: np.ndarray, target: np.ndarray,
+             T: float | np.ndarray):
     """Coefficients c0..c5 of the quintic from (p, v, a) to ``target`` at rest after T.
 
     On arrays (one axis per element) or on one axis's floats, with the same bits.
