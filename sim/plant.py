@@ -60,7 +60,7 @@ class Trace(NamedTuple):
     feet: np.ndarray  # (N, 2, 2) left/right ankle points
     delta: np.ndarray  # (N, 2) footstep change of the plan in force
     replans: list  # [Replan(t, status, solve_ms, cycle_ms, iterations)]
-    plans: list  # [(t, Plan)]: every accepted plan (for responses)
+    plans: list  # [(t, PlanRecord)]: every accepted plan, its footsteps (for responses)
     shadows: dict  # push index -> (t, p_ref, plans) of the unperturbed continuation
 
 
