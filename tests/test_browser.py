@@ -10,6 +10,7 @@ the run's folder and in ``runs/ci/viewer.png`` of the checkout (the CI artifact)
 
 from __future__ import annotations
 
+import contextlib
 import io
 import os
 import shutil
@@ -34,19 +35,47 @@ pytestmark = pytest.mark.skipif(
     reason="no chromium here (Debian: apt-get install chromium); CI installs it")
 
 
+def _as_in_a_terminal() -> None:
+    """Ctrl-C's default in the child, as in a terminal: a shell starting the suite in the
+    background (``cmd &`` without job control) leaves SIGINT ignored in every process it
+    starts, and Python then never turns SIGINT into KeyboardInterrupt."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _serve(run_dir: Path) -> tuple[subprocess.Popen, str]:
-    """``pushsim view RUN --web`` on free ports; the process and the URL it printed."""
+    """``pushsim view RUN --web`` on free ports; the process and the URL it printed.
+
+    The process leads its own group: a failed test kills the group, server and all
+    (:func:`_kill`), rather than leave the server taking a core from the rest of the suite.
+    """
     proc = subprocess.Popen([sys.executable, "-m", "pushsim", "view", str(run_dir), "--web",
                              "--port", "0", "--grpc-port", "0"],
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                            env={**os.environ, "COLUMNS": "400"})
+                            env={**os.environ, "COLUMNS": "400"}, start_new_session=True,
+                            preexec_fn=_as_in_a_terminal)  # noqa: PLW1509 (one signal call)
     assert proc.stdout is not None
     deadline = time.monotonic() + 120.0
-    for line in proc.stdout:
-        if line.startswith("open http"):
-            return proc, line.split()[1]
-        assert time.monotonic() < deadline, "no URL printed"
-    raise AssertionError(f"pushsim view --web exited ({proc.wait()}) without a URL")
+    try:
+        for line in proc.stdout:
+            if line.startswith("open http"):
+                return proc, line.split()[1]
+            assert time.monotonic() < deadline, "no URL printed"
+        raise AssertionError(f"pushsim view --web exited ({proc.wait()}) without a URL")
+    except BaseException:
+        _kill(proc)
+        raise
+
+
+def _kill(proc: subprocess.Popen) -> None:
+    """Kill ``pushsim view`` and the server it started (which leads its own group)."""
+    kids: list[int] = []
+    for task in Path(f"/proc/{proc.pid}/task").glob("*"):
+        with contextlib.suppress(OSError):
+            kids += [int(pid) for pid in (task / "children").read_text().split()]
+    for pid in [*kids, proc.pid]:
+        with contextlib.suppress(ProcessLookupError, PermissionError):
+            os.killpg(pid, signal.SIGKILL)
+    proc.wait()
 
 
 def _regions(shot: np.ndarray) -> tuple[np.ndarray, list[np.ndarray]]:
@@ -120,7 +149,11 @@ def test_the_web_viewer_shows_the_run_in_chromium(shared_run):
             browser.close()
     finally:
         proc.send_signal(signal.SIGINT)  # what Ctrl-C does
-        code = proc.wait(30)
+        try:
+            code = proc.wait(30)
+        except subprocess.TimeoutExpired:
+            _kill(proc)
+            raise
     for folder in (run_dir, REPO_ROOT / "runs" / "ci"):
         folder.mkdir(parents=True, exist_ok=True)
         (folder / "viewer.png").write_bytes(png)
