@@ -175,9 +175,12 @@ def run(scenario: ScenarioLike, model: Model | None = None, strategy: Strategy =
             getattr(multiprocessing.current_process(), "_inheriting", False):
         raise SpawnGuardError(GUARD_MESSAGE)
     wall0 = time.perf_counter()
-    options: dict[str, Any] = {"planner_mode": planner} if model == "mujoco" else {}
-    result = simulate(sc, model, strategy, progress=progress, **options)
     folder = Path(out) if out is not None else Path("runs") / sc.name
+    # the robot's records go to unnamed files in its folder (pushsim.sim.spool): a long
+    # run's memory stays as a short one's
+    options: dict[str, Any] = {"planner_mode": planner, "spool": folder} \
+        if model == "mujoco" else {}
+    result = simulate(sc, model, strategy, progress=progress, **options)
     from pushsim.sim.outputs.write import write_run
 
     summary, files = write_run(folder, sc, model, strategy, result, wall0, log=log)

@@ -201,7 +201,7 @@ class Controller:
         self._ang: np.ndarray | None = None  # low-passed reference angular momentum x, y
         self._ang_hold = 0  # ticks it is held after a touch-down's re-base
         self.landing_error: list[float] = []
-        self.tick_ms: list[float] = []
+        self.tick_ms = 0.0  # the last tick's time [ms] (sensors to joint targets)
 
     def step(self, t: float, data: mujoco.MjData, dt: float) -> dict:
         """One control tick at time t; sets ``data.ctrl``; returns what it decided."""
@@ -235,7 +235,7 @@ class Controller:
         self.ik.solve(walker.des.x, targets, yaw, dt, trunk)
         self._yaw = yaw
         data.ctrl[:] = self.ik.joint_targets()
-        self.tick_ms.append(1e3 * (time.perf_counter() - tick0))
+        self.tick_ms = 1e3 * (time.perf_counter() - tick0)
         return {"p_ref": p_ref, "p_mod": p_mod, "virt": virt, "dx": dx, "x_est": x_est,
                 "readings": r, "trunk": trunk}
 

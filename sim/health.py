@@ -26,6 +26,7 @@ import numpy as np
 from pushsim.planner.limits import capture_distance
 from pushsim.planner.reach import quintic_demands
 from pushsim.planner.support import Sole
+from pushsim.sim.spool import Spool
 
 CAPTURE_EVERY = 50  # control ticks (0.1 s at 500 Hz) between capture-region checks
 DEMAND_BATCH = 500  # swing ticks whose demands are computed together
@@ -58,21 +59,22 @@ def empty() -> Health:
 class HealthRecorder:
     """Fills a :class:`Health` tick by tick."""
 
-    def __init__(self, model: mujoco.MjModel, n: int):
+    def __init__(self, model: mujoco.MjModel, n: int, spool: Spool | None = None):
         self.sites = [model.site("left_sole_site").id, model.site("right_sole_site").id]
         limit = np.abs(model.actuator_forcerange).max(axis=1)
         self.limit = np.where(model.actuator_forcelimited.astype(bool) & (limit > 0), limit,
                               np.inf)
         self.names = tuple(model.actuator(i).name for i in range(model.nu))
         self.weight = float(np.sum(model.body_mass)) * 9.81
-        self.sole = np.full((n, 2, 3), np.nan)
-        self.tilt = np.full((n, 2), np.nan)
-        self.yaw = np.full((n, 2), np.nan)
-        self.fz = np.full((n, 2), np.nan)
-        self.ik = np.full((n, 3), np.nan)
-        self.share = np.zeros(n)
-        self.which = np.zeros(n, int)
-        self.swing = np.full((n, 3), np.nan)
+        spool = spool or Spool()  # the arrays (pushsim.sim.spool: on disk for a long run)
+        self.sole = spool.array((n, 2, 3))
+        self.tilt = spool.array((n, 2))
+        self.yaw = spool.array((n, 2))
+        self.fz = spool.array((n, 2))
+        self.ik = spool.array((n, 3))
+        self.share = spool.array((n,), 0.0)
+        self.which = spool.array((n,), 0, int)
+        self.swing = spool.array((n, 3))
         self.capture: list[tuple[float, float]] = []
         self._pending: list[tuple] = []  # (k, swing p, v, a, target, time left) per tick
 

@@ -14,7 +14,7 @@ own records in ``RunResult.wholebody``.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any, NamedTuple, get_args
 
 import numpy as np
@@ -59,8 +59,8 @@ class Trace(NamedTuple):
     xi_des: np.ndarray  # (N, 2)
     feet: np.ndarray  # (N, 2, 2) left/right ankle points
     delta: np.ndarray  # (N, 2) footstep change of the plan in force
-    replans: list  # [Replan(t, status, solve_ms, cycle_ms, iterations)]
-    plans: list  # [(t, PlanRecord)]: every accepted plan, its footsteps (for responses)
+    replans: Sequence  # [Replan(t, status, solve_ms, cycle_ms, iterations)] (a ReplanLog)
+    plans: Sequence  # [(t, PlanRecord)]: every accepted plan, its footsteps (a PlanLog)
     shadows: dict  # push index -> (t, p_ref, plans) of the unperturbed continuation
 
 

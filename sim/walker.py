@@ -15,74 +15,19 @@ whole-body robot's shadow copies the whole run instead (pushsim.sim.wholebody).
 from __future__ import annotations
 
 import copy
-from typing import NamedTuple
 
 import numpy as np
 
 from pushsim.planner.gait import LEFT, RIGHT, Phase, Timing
-from pushsim.planner.planner import Footstep, Options, Plan, Planner, Request
+from pushsim.planner.planner import Options, Plan, Planner, Request
 from pushsim.planner.support import Foot, polygon
 from pushsim.sim.planner_process import PlannerClient
+from pushsim.sim.runlog import PlanLog, PlanRecord, Replan, ReplanLog
 from pushsim.sim.swing import Around, Swing
 from pushsim.stabilizer.laws import LipState, lip_step
 
 REPLAN_PERIOD = 0.01  # [s]
 HALF_WIDTH = 0.09  # [m] feet at y = +-0.09 when standing
-
-
-class Replan(NamedTuple):
-    """One re-plan's record: when, status, QP and cycle time [ms], iterations.
-
-    ``candidates``: re-timed clocks and step regions the planner tried for it (step
-    timing, crossover steps; 0 without).
-    """
-
-    t: float
-    status: str
-    solve_ms: float
-    cycle_ms: float
-    iterations: int
-    candidates: int = 0
-
-
-class PlanRecord(NamedTuple):
-    """What a run keeps of an accepted plan: its footsteps and how it changed them.
-
-    A :class:`Plan` without its ZMP pieces (``durations``, ``w``: a re-plan's bulk),
-    which nothing reads once a newer plan is in force. Kept for every re-plan (100 Hz),
-    so a record shares its ``footsteps`` and ``delta`` with the previous record's when
-    they are equal: on a long walk most re-plans keep the footsteps of the last.
-    """
-
-    t0: float
-    footsteps: tuple[Footstep, ...]
-    delta: np.ndarray  # (2,) [m], read-only
-    changed_step: int | None
-    status: str
-    polished: bool
-    timing: Timing | None
-    crossover: int
-
-    @classmethod
-    def of(cls, plan: Plan, previous: PlanRecord | None = None) -> PlanRecord:
-        """``plan``'s record; equal parts taken from ``previous`` (memory)."""
-        steps = tuple(plan.footsteps)
-        if previous is not None and steps == previous.footsteps:
-            steps = previous.footsteps
-        if previous is not None and np.array_equal(plan.delta, previous.delta):
-            delta = previous.delta
-        else:
-            delta = np.array(plan.delta, float)
-            delta.flags.writeable = False
-        return cls(plan.t0, steps, delta, plan.changed_step, plan.status, plan.polished,
-                   plan.timing, plan.crossover)
-
-    def landing(self, step: int) -> Foot | None:
-        """Planned landing of ``step`` (after the change), or None if outside the horizon."""
-        for f in self.footsteps:
-            if f.step == step:
-                return f.foot
-        return None
 
 
 class Walker:
@@ -108,8 +53,8 @@ class Walker:
         # added to the desired model's DCM in each request: the whole-body loop's
         # angular momentum term (pushsim.stabilizer.laws.momentum_dcm_offset); 0 on the LIP
         self.dcm_offset = np.zeros(2)
-        self.replans: list[Replan] = []
-        self.plans: list[tuple[float, PlanRecord]] = []  # every accepted plan, when applied
+        self.replans = ReplanLog()  # every re-plan
+        self.plans = PlanLog()  # every accepted plan, when applied
         self._next_replan = 0.0
         # A planner with submit/collect (sim.planner_process, lockstep and in-process) is
         # pipelined: a plan asked for at t is applied from t + plan_delay (one re-plan
@@ -146,7 +91,7 @@ class Walker:
         w._client, w._pending = None, None
         w.feet = dict(self.feet)
         w.swing = copy.copy(self.swing)
-        w.replans, w.plans = [], []
+        w.replans, w.plans = ReplanLog(), PlanLog()
         return w
 
     def tick(self, t: float) -> np.ndarray:
@@ -254,7 +199,7 @@ class Walker:
                                    new.iterations, new.candidates))
         if new.status != "failed" or plan is None:
             self.plan = new
-            self.plans.append((t, PlanRecord.of(new, self.plans[-1][1] if self.plans else None)))
+            self.plans.append((t, PlanRecord.of(new, self.plans.last())))
 
     def _adopt(self, timing: Timing, t: float) -> bool:
         """Take a re-timed clock at t (the planner's, which its plan is made on, or retime's).
@@ -309,8 +254,8 @@ class Walker:
         return landing or self.feet[self.timing.swing(self.phase.step)]
 
 
-def shadow(walker: Walker, t0: float, duration: float, dt: float) -> tuple[np.ndarray, np.ndarray,
-                                                                         list]:
+def shadow(walker: Walker, t0: float, duration: float, dt: float
+           ) -> tuple[np.ndarray, np.ndarray, PlanLog]:
     """Run a fork of ``walker`` unperturbed (virtual ZMP 0) from t0: (t, p_ref, plans)."""
     w = walker.fork()
     n = int(round(duration / dt))

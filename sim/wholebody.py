@@ -12,7 +12,8 @@ from __future__ import annotations
 import copy
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
+from pathlib import Path
 from typing import NamedTuple
 
 import mujoco
@@ -25,7 +26,9 @@ from pushsim.sim.model import home_data
 from pushsim.sim.planner_process import Mode, PlannerClient
 from pushsim.sim.plant import RunResult, Trace
 from pushsim.sim.realism import plant_model
+from pushsim.sim.runlog import PlanLog, ReplanLog
 from pushsim.sim.scenario import Scenario
+from pushsim.sim.spool import Spool
 from pushsim.sim.strategy import Strategy, upper_body
 from pushsim.sim.strategy import apply as apply_strategy
 from pushsim.stabilizer.hip import HipParams
@@ -71,8 +74,11 @@ def copy_run(ctl: Controller, model: mujoco.MjModel, data: mujoco.MjData
     start empty.
     """
     client, planner = ctl.client, ctl.walker.planner
-    # a process and a pipe do not copy: the copy's references to them are None, until set
-    twin = copy.deepcopy(ctl, {id(client): None, id(planner): None})
+    # a process and a pipe do not copy: the copy's references to them are None, until set;
+    # the records start empty (a long run's are not copied for each push)
+    w = ctl.walker
+    twin = copy.deepcopy(ctl, {id(client): None, id(planner): None, id(w.replans): ReplanLog(),
+                               id(w.plans): PlanLog(), id(ctl.landing_error): []})
     if client.mode == "lockstep":  # an exact copy of the planner process, request in flight
         twin.client = client.fork()
     else:
@@ -81,7 +87,6 @@ def copy_run(ctl: Controller, model: mujoco.MjModel, data: mujoco.MjData
             twin.client.submit(ctl.walker.pending_request)  # the plan the run waits for
     twin.walker.planner = twin.client
     twin.walker._client = twin.client if ctl.walker._client is not None else None
-    twin.walker.replans, twin.walker.plans = [], []
     twin_data = mujoco.MjData(model)
     mujoco.mj_copyData(twin_data, model, data)
     return twin, twin_data
@@ -97,7 +102,7 @@ def physics(model: mujoco.MjModel, data: mujoco.MjData, pushes, bodies: list[int
 
 
 def _shadow(ctl: Controller, model: mujoco.MjModel, data: mujoco.MjData, t0: float,
-            duration: float, dt: float) -> tuple[np.ndarray, np.ndarray, list]:
+            duration: float, dt: float) -> tuple[np.ndarray, np.ndarray, Sequence]:
     """The whole robot's unperturbed continuation from t0: (t, p_ref, plans).
 
     The simulation and the controller are copied as they are at the push's start
@@ -138,14 +143,17 @@ def _fall(model: mujoco.MjModel, data: mujoco.MjData) -> str | None:
 def run_mujoco(scenario: Scenario, progress: Callable[[float], None] | None = None,
                stabilizer_on: bool = True, shadows: bool = True, compliance_on: bool = True,
                params: WholeBodyParams = WholeBodyParams(), planner_mode: Mode = "lockstep",
-               fault_at: float | None = None, strategy: Strategy = "full") -> RunResult:
+               fault_at: float | None = None, strategy: Strategy = "full",
+               spool: Path | None = None) -> RunResult:
     """Run a scenario on the whole-body robot.
 
     ``strategy``: the paper's ("full") or an ablation (:mod:`pushsim.sim.strategy`).
     ``stabilizer_on`` / ``compliance_on`` False switch off (36)-(37) or the ankle
     damping control, for diagnosis. ``planner_mode``: see
     :mod:`pushsim.sim.planner_process`; ``fault_at`` kills the planner process at that
-    simulated time (fault injection: the run must go on).
+    simulated time (fault injection: the run must go on). ``spool``: a folder for the
+    per-tick records (:mod:`pushsim.sim.spool`: memory that does not grow with the
+    run's length); None keeps them in memory.
 
     Returns:
         The result, its ``wholebody`` the robot's own records (:class:`WholeBodyTrace`).
@@ -166,21 +174,25 @@ def run_mujoco(scenario: Scenario, progress: Callable[[float], None] | None = No
     push_bodies = [model.body(p.body).id for p in pushes]
     pending = list(range(len(pushes))) if shadows else []
     shadow_runs: dict[int, tuple] = {}
-    rec = {k: np.full((n, 2), np.nan) for k in ("p_ref", "p_mod", "virt", "dx", "xi_act",
-                                                "xi_des", "delta", "p_meas", "tilt", "est",
-                                                "des")}
-    rec3 = {k: np.zeros((n, 3)) for k in ("force", "com", "com_ik")}
-    trunk = np.zeros((n, 2)) if ctl.hip is not None else None
-    feet_rec = np.zeros((n, 2, 2))
+    records = Spool(spool)
+    rec = {k: records.array((n, 2)) for k in ("p_ref", "p_mod", "virt", "dx", "xi_act",
+                                              "xi_des", "delta", "p_meas", "tilt", "est",
+                                              "des")}
+    rec3 = {k: records.array((n, 3), 0.0) for k in ("force", "com", "com_ik")}
+    trunk = records.array((n, 2), 0.0) if ctl.hip is not None else None
+    feet_rec = records.array((n, 2, 2), 0.0)
+    tick_ms = records.array((n,))
     fell, fall_time, fall_reason, last = False, None, None, n
-    configs = np.zeros((n // QPOS_EVERY + 1, model.nq))
+    poses = Spool(spool)  # the configurations, in blocks of their own rows
+    configs = poses.array((n // QPOS_EVERY + 1, model.nq), 0.0)
     drift: list[float] = []
     soles = {LEFT: model.site("left_sole_site").id, RIGHT: model.site("right_sole_site").id}
-    health = HealthRecorder(model, n)
+    health = HealthRecorder(model, n, records)
     wall_start = time.perf_counter()
     try:
         for k in range(n):
             t = k * dt_c
+            records.advance(k)
             if fault_at is not None and t >= fault_at and ctl.client.process is not None:
                 ctl.client.process.kill()
                 fault_at = None
@@ -191,6 +203,7 @@ def run_mujoco(scenario: Scenario, progress: Callable[[float], None] | None = No
                 shadow_runs[i] = _shadow(ctl, model, data, t, 2.0 * ctl.timing.step_time, dt_c)
             steps_before = walker.steps_taken
             out = ctl.step(t, data, dt_c)
+            tick_ms[k] = ctl.tick_ms
             if walker.steps_taken > steps_before:  # true touch-down vs the planned foothold
                 side = ctl.timing.swing(walker.steps_taken - 1)
                 planned = walker.in_force.landing(walker.steps_taken - 1) or walker.feet[side]
@@ -214,6 +227,7 @@ def run_mujoco(scenario: Scenario, progress: Callable[[float], None] | None = No
             feet_rec[k] = [walker.feet[LEFT].xy, walker.feet[RIGHT].xy]
             health.record(k, t, dt_c, data, ctl, r, rec["xi_act"][k])
             if k % QPOS_EVERY == 0:
+                poses.advance(k // QPOS_EVERY)
                 configs[k // QPOS_EVERY] = data.qpos
             fall_reason = _fall(model, data)
             if fall_reason is not None:
@@ -230,7 +244,7 @@ def run_mujoco(scenario: Scenario, progress: Callable[[float], None] | None = No
                   feet_rec[sl], rec["delta"][sl], walker.replans, walker.plans, shadow_runs)
     extra = WholeBodyTrace(
         rec["p_meas"][sl], rec3["com"][sl], rec["tilt"][sl], rec["des"][sl], rec3["com_ik"][sl],
-        rec["est"][sl], np.array(ctl.tick_ms), np.array(ctl.landing_error), np.array(drift),
+        rec["est"][sl], tick_ms[sl], np.array(ctl.landing_error), np.array(drift),
         ctl.client.faults, ctl.client.restarts, 1e3 * np.array(ctl.client.latencies),
         (np.arange(0, last, QPOS_EVERY) * dt_c, configs[:(last + QPOS_EVERY - 1) // QPOS_EVERY]),
         planner_mode,

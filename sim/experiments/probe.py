@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -255,7 +256,7 @@ class RobotSnapshot:
         self.ctl.client.close()
 
 
-def _classify(rec: list, plans: list, shadow: tuple, push: Push, step_time: float) -> str:
+def _classify(rec: list, plans: Sequence, shadow: tuple, push: Push, step_time: float) -> str:
     """push_response on the probe's own records."""
     from types import SimpleNamespace
 

@@ -12,8 +12,10 @@ process, run.rrd written), each in its own process so that its peak memory is it
 Each run reports whether it fell; the peak RSS of its own process (writing the run
 folder included) and of its planner process; its RSS sampled every simulated second
 while it simulates, the first minute's largest against the last minute's, beside
-the run's own records (per-tick arrays, plans), which it keeps until its folder is
-written and which grow linearly with the simulated time;
+the size of the run's own records (per-tick arrays, plans and re-plans), which grow
+linearly with the simulated time: the arrays go to files in the run's folder as it
+runs (:mod:`pushsim.sim.spool`), the plans and re-plans stay in memory in columns
+(:mod:`pushsim.sim.runlog`);
 the control tick's p99 [ms] over the first and the last minute; and, on the spot, how
 far the planned footholds crept (the walker's feet, mid-point of the two, per step).
 
@@ -112,8 +114,8 @@ def child(scenario_json: str, out: str, minute: float) -> None:
         # each process's own peak: the run's (writing its folder included) and its
         # planner process's (its QP caches, bounded: pushsim.planner.planner.MATRIX_CACHE)
         "peak_rss_mb": {"run": round(own_peak, 1), "planner": round(helpers[0], 1)},
-        # what the run keeps of itself until its folder is written, and what of that
-        # accrues between the two minutes (the records grow linearly in time)
+        # the run's records (arrays on disk, plans in memory) and what of them accrues
+        # between the two minutes (they grow linearly in time)
         "records_mb": round(records, 1),
         "records_growth_mb": round(records * (float(sim_t[-1]) - minute) / sc.duration, 1),
         "foothold_creep_mm": {"x": round(1e3 * float(creep[0]), 2),

@@ -20,6 +20,7 @@ import numpy as np  # noqa: E402
 from pushsim.planner.support import Foot, Sole, corners  # noqa: E402
 from pushsim.sim.outputs import palette  # noqa: E402
 from pushsim.sim.outputs.palette import mpl  # noqa: E402
+from pushsim.sim.spool import release  # noqa: E402
 
 _AXES = ("x", "y")
 BUCKETS = 2000  # a line's buckets across the figure's 700 px wide axes (envelope)
@@ -55,16 +56,18 @@ def _panels(trace, k: slice, pushes, title: str, measured: np.ndarray | None = N
     t = trace.t[k]
     fig, ax = plt.subplots(7, 1, figsize=(10, 15), sharex=True)
 
-    def line(axis, y: np.ndarray, **style) -> None:
-        axis.plot(*envelope(t, y), **style)
+    def line(axis, y: np.ndarray, scale: float = 1.0, **style) -> None:
+        tt, yy = envelope(t, y)
+        axis.plot(tt, scale * yy if scale != 1.0 else yy, **style)
+        release(t, y)  # a long run's records go back to their files (pushsim.sim.spool)
 
     line(ax[0], trace.force[k, 0], label="x", color=mpl(palette.AXIS_X))
     line(ax[0], trace.force[k, 1], label="y", color=mpl(palette.AXIS_Y))
     ax[0].set_ylabel("push force [N]")
     for i, a in enumerate(_AXES):
         color = mpl(palette.AXIS_X if i == 0 else palette.AXIS_Y)
-        line(ax[1], 1e3 * trace.dx[k, i], label=f"Δ{a}", color=color)
-        line(ax[2], 1e3 * trace.virt[k, i], label=f"Δp_virt {a}", color=color)
+        line(ax[1], trace.dx[k, i], 1e3, label=f"Δ{a}", color=color)
+        line(ax[2], trace.virt[k, i], 1e3, label=f"Δp_virt {a}", color=color)
     ax[1].set_ylabel("inclination error\nΔx = x_des − x_act [mm]")
     ax[2].set_ylabel("virtual ZMP (37) [mm]")
     for i, a in enumerate(_AXES):
@@ -129,8 +132,9 @@ def write_figures(trace, scenario, out: Path, model: str,
 
 
 def _topview(trace, scenario, path: Path) -> Path:
-    pts = np.concatenate([trace.feet.reshape(-1, 2), trace.p_ref])
-    span = np.ptp(pts, axis=0) + 0.4
+    feet = trace.feet.reshape(-1, 2)
+    span = np.maximum(feet.max(axis=0), trace.p_ref.max(axis=0)) - \
+        np.minimum(feet.min(axis=0), trace.p_ref.min(axis=0)) + 0.4
     width = 10.0
     fig, ax = plt.subplots(figsize=(width, float(np.clip(width * span[1] / span[0], 2.5, 10)) + 1))
     sole = Sole()
@@ -138,11 +142,13 @@ def _topview(trace, scenario, path: Path) -> Path:
         for x, y in np.unique(np.round(trace.feet[:, side], 4), axis=0):  # each foothold once
             c = corners(Foot(float(x), float(y)), sole)
             ax.fill(c[:, 0], c[:, 1], facecolor=color, alpha=0.12, edgecolor=color)
+        release(trace.feet)
     every = max(1, -(-len(trace.t) // PATH_POINTS))  # a long run's paths, sampled
     for xy, style in ((trace.p_ref, {"label": "ZMP reference"}),
                       (trace.p_mod, {"alpha": 0.8, "label": "modified ZMP"}),
                       (trace.xi_act, {"label": "DCM (actual)"})):
         ax.plot(xy[::every, 0], xy[::every, 1], lw=1, **style)
+        release(xy)
     ax.set_aspect("equal")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")

@@ -12,12 +12,14 @@
 
 from __future__ import annotations
 
+import zipfile
+from collections.abc import Callable, Iterator
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
 from pushsim.planner.support import Foot
+from pushsim.sim.spool import release
 
 TRACE_FIELDS = ("t", "force", "p_ref", "p_mod", "virt", "dx", "xi_act", "xi_des", "feet", "delta")
 
@@ -33,31 +35,67 @@ def plan_footsteps(plan) -> tuple[list[Foot], list[Foot]]:
     return moved, nominal
 
 
-def _plan_arrays(plans: list) -> dict[str, np.ndarray]:
+CHUNK = 10000  # rows written at a time (trace.npz's memory on a long run)
+
+# an array to write: (shape, dtype, its rows a chunk at a time)
+Rows = tuple[tuple[int, ...], np.dtype, Callable[[], Iterator[np.ndarray]]]
+
+
+def _rows(a: np.ndarray, dtype=None) -> Rows:
+    """``a`` (as ``dtype``) in chunks of rows, each chunk's pages handed back after it."""
+    def chunks() -> Iterator[np.ndarray]:
+        for c in range(0, len(a), CHUNK):
+            yield np.asarray(a[c:c + CHUNK], dtype)
+            release(a)
+
+    return a.shape, np.dtype(dtype or a.dtype), chunks
+
+
+def _plan_rows(plans: list) -> dict[str, Rows]:
+    """plan_t, plan_steps and plan_nominal, built a chunk of plans at a time."""
     k = max((len(p.footsteps) for _, p in plans), default=0)
-    steps = np.full((len(plans), k, 3), np.nan)
-    nominal = np.full((len(plans), k, 3), np.nan)
-    for i, (_, plan) in enumerate(plans):
-        moved, base = plan_footsteps(plan)
-        for j, (a, b) in enumerate(zip(moved, base, strict=True)):
-            steps[i, j], nominal[i, j] = (a.x, a.y, a.yaw), (b.x, b.y, b.yaw)
-    return {"plan_t": np.array([t for t, _ in plans], float), "plan_steps": steps,
-            "plan_nominal": nominal}
+
+    def chunks(which: int) -> Callable[[], Iterator[np.ndarray]]:
+        def gen() -> Iterator[np.ndarray]:
+            for c in range(0, len(plans), CHUNK):
+                part = plans[c:c + CHUNK]
+                out = np.full((len(part), k, 3), np.nan)
+                for i, (_, plan) in enumerate(part):
+                    for j, foot in enumerate(plan_footsteps(plan)[which]):
+                        out[i, j] = foot.x, foot.y, foot.yaw
+                yield out
+        return gen
+
+    shape, f8 = (len(plans), k, 3), np.dtype(float)
+    return {"plan_t": _rows(np.array([t for t, _ in plans], float)),
+            "plan_steps": (shape, f8, chunks(0)), "plan_nominal": (shape, f8, chunks(1))}
+
+
+def _savez(path: Path, arrays: dict[str, Rows]) -> None:
+    """``np.savez_compressed``'s file, each array streamed a chunk of rows at a time."""
+    with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED, allowZip64=True) as zf:
+        for name, (shape, dtype, chunks) in arrays.items():
+            with zf.open(f"{name}.npy", "w", force_zip64=True) as f:
+                np.lib.format.write_array_header_1_0(f, {
+                    "descr": np.lib.format.dtype_to_descr(dtype), "fortran_order": False,
+                    "shape": tuple(int(d) for d in shape)})
+                for chunk in chunks():
+                    f.write(np.ascontiguousarray(chunk, dtype).tobytes())
 
 
 def save_trace(path: Path, trace, wholebody=None) -> Path:
     """Write ``trace.npz`` (module docstring); ``wholebody``: the robot's own records."""
-    # Any: numpy's stub reads ** of a dict as possibly its own allow_pickle flag
-    arrays: dict[str, Any] = {k: np.asarray(getattr(trace, k)) for k in TRACE_FIELDS}
-    arrays.update(_plan_arrays(trace.plans))
+    arrays = {k: _rows(np.asarray(getattr(trace, k))) for k in TRACE_FIELDS}
+    arrays.update(_plan_rows(trace.plans))
     if wholebody is not None:
-        arrays["p_meas"] = np.asarray(wholebody.p_meas)
-        arrays["com"] = np.asarray(wholebody.com)
-        arrays["qpos_t"] = np.asarray(wholebody.qpos[0], float)
-        arrays["qpos"] = np.asarray(wholebody.qpos[1], np.float32)
+        arrays["p_meas"] = _rows(np.asarray(wholebody.p_meas))
+        arrays["com"] = _rows(np.asarray(wholebody.com))
+        arrays["qpos_t"] = _rows(np.asarray(wholebody.qpos[0]), float)
+        arrays["qpos"] = _rows(np.asarray(wholebody.qpos[1]), np.float32)
     for i, (s_t, s_ref, *_) in (getattr(trace, "shadows", None) or {}).items():
-        arrays[f"shadow{i}_t"], arrays[f"shadow{i}_ref"] = np.asarray(s_t), np.asarray(s_ref)
-    np.savez_compressed(path, **arrays)
+        arrays[f"shadow{i}_t"], arrays[f"shadow{i}_ref"] = _rows(np.asarray(s_t)), \
+            _rows(np.asarray(s_ref))
+    _savez(path, arrays)
     return path
 
 

@@ -39,6 +39,7 @@ from pushsim.sim.conventions import wxyz_to_xyzw
 from pushsim.sim.outputs import palette
 from pushsim.sim.outputs.palette import PIN
 from pushsim.sim.outputs.records import plan_footsteps
+from pushsim.sim.spool import release
 
 STATUS_CODE = {"solved": 0, "full_sole": 0.5, "relaxed": 1, "failed": 2}  # 0.5: strict, full soles
 # The plots (the paper's Fig. 7 and more), in tabs of a few, so that each plot is tall
@@ -193,6 +194,7 @@ def _ranges(series: list[_Series], extra: tuple[str, ...] = ()
     names: dict[str, set[str]] = {}
     for s in series:
         v = s.values[np.isfinite(s.values)]  # a copy: only its range is kept
+        release(s.values)  # a long run's records go back to their files (pushsim.sim.spool)
         if v.size:
             panel = s.path.split("/")[0]
             values.setdefault(panel, []).append((float(v.min()), float(v.max())))
@@ -245,6 +247,7 @@ def _markers(rec: rr.RecordingStream, t_pose: np.ndarray, at: np.ndarray, trace,
             strips=stems, colors=[color] * n, radii=np.full(n, STEM_RADIUS)
         ).partition(ok.astype(int)))
         rec.flush()
+        release(arr)
 
 
 def _body_poses(model: mujoco.MjModel, qpos: np.ndarray
@@ -278,6 +281,7 @@ def write_rrd(path: Path, scenario, model: mujoco.MjModel, trace, extra,
     _geoms(rec, model)
     feet = trace.feet.reshape(-1, 2) if len(trace.feet) else np.zeros((1, 2))
     lo, hi = feet.min(axis=0) - FLOOR_MARGIN, feet.max(axis=0) + FLOOR_MARGIN
+    release(feet)
     rec.log("world/floor", rr.Boxes3D(half_sizes=[[*(hi - lo) / 2, 0.0005]],
                                       centers=[[*(hi + lo) / 2, -0.0005]],
                                       colors=[[200, 200, 200]]), static=True)
@@ -290,6 +294,7 @@ def write_rrd(path: Path, scenario, model: mujoco.MjModel, trace, extra,
                     "sim_time", duration=s.t[c:c + SERIES_CHUNK])],
                     columns=rr.Scalars.columns(scalars=s.values[c:c + SERIES_CHUNK]))
                 rec.flush()  # else the stream holds every series until the end
+                release(s.t, s.values)
     # robot body transforms, from the configurations' forward kinematics, a chunk at a time
     q_t, q = extra.qpos
     t_pose, q_pose = np.asarray(q_t)[::POSE_STRIDE], np.asarray(q)[::POSE_STRIDE]
@@ -304,6 +309,7 @@ def write_rrd(path: Path, scenario, model: mujoco.MjModel, trace, extra,
                                  translation=xpos[:, b], quaternion=xquat[:, b][:, [1, 2, 3, 0]]))
         origins[c:c + POSE_CHUNK] = xipos[:, bodies]
         rec.flush()
+        release(q)
     t = trace.t
     dt = float(t[1] - t[0]) if len(t) > 1 else 1.0
     at = np.minimum(np.round(t_pose / dt).astype(int), max(len(t) - 1, 0))
@@ -317,6 +323,7 @@ def write_rrd(path: Path, scenario, model: mujoco.MjModel, trace, extra,
         i = int(at[k])
         if k % POSE_CHUNK == POSE_CHUNK - 1:
             rec.flush()
+            release(trace.force, trace.feet)
         rec.set_time("sim_time", duration=float(tk))
         f = trace.force[i] * 1e-3  # the arrow ends at the body's CoM, where the force acts
         if np.linalg.norm(f) > 1e-9:

@@ -11,13 +11,27 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
+import numpy as np
+
 from pushsim.sim.outputs.fall import analyse
 from pushsim.sim.outputs.figures import write_figures
 from pushsim.sim.outputs.records import save_trace
 from pushsim.sim.outputs.summary import build_summary, write_summary
 from pushsim.sim.plant import RunResult
 from pushsim.sim.scenario import Model, Scenario
+from pushsim.sim.spool import release
 from pushsim.sim.strategy import Strategy
+
+
+def records_of(result: RunResult) -> list:
+    """Every per-tick record array of a run (what :func:`release` hands back)."""
+    out = [v for v in result.trace if isinstance(v, np.ndarray)]
+    wb = result.wholebody
+    if wb is not None:
+        out += [v for v in wb if isinstance(v, np.ndarray)]
+        out += [v for v in wb.health if isinstance(v, np.ndarray)]
+        out += [a for a in wb.qpos if isinstance(a, np.ndarray)]
+    return out
 
 
 def write_run(out: Path, scenario: Scenario, model: Model, strategy: Strategy, result: RunResult,
@@ -36,7 +50,9 @@ def write_run(out: Path, scenario: Scenario, model: Model, strategy: Strategy, r
     out.mkdir(parents=True, exist_ok=True)
     files: dict = {"rrd": None}
     wb = result.wholebody
+    records = records_of(result)  # on disk for a long run: each stage hands back its pages
     analysis = analyse(result, scenario)  # into run.rrd and summary.json
+    release(*records)
     if wb is not None and log:
         from pushsim.sim.outputs.rerun_log import write_rrd
         from pushsim.sim.realism import plant_model
@@ -45,10 +61,12 @@ def write_run(out: Path, scenario: Scenario, model: Model, strategy: Strategy, r
                                  analysis)
     wall = time.perf_counter() - wall0 if wb is not None else result.wall_time
     summary = build_summary(scenario, model, result, wall, strategy, analysis)
+    release(*records)
     files["summary"] = out / "summary.json"
     write_summary(summary, files["summary"])
     measured = None if wb is None else wb.p_meas
     files["figures"] = write_figures(result.trace, scenario, out / "figures", model, measured)
+    release(*records)
     files["trace"] = save_trace(out / "trace.npz", result.trace, wb)
     files["scenario"] = out / "scenario.json"
     files["scenario"].write_text(scenario.model_dump_json(indent=2) + "\n")

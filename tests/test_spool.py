@@ -1,0 +1,91 @@
+"""A long run's records on disk (pushsim.sim.spool): the same values as in memory, the
+pages handed back, the same run bit for bit."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from pushsim.sim import spool as spool_mod
+from pushsim.sim.resources import SCENARIO_DIR
+from pushsim.sim.scenario import Push, load_scenario
+from pushsim.sim.spool import Spool, release
+from pushsim.sim.wholebody import run_mujoco
+
+
+def _rss_mb() -> float:
+    with open("/proc/self/status") as f:
+        for line in f:
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1]) / 1024
+    raise AssertionError("no VmRSS")
+
+
+def test_in_memory_records_are_plain_arrays_filled_at_once():
+    s = Spool()
+    a, b = s.array((5, 2)), s.array((5,), 0, int)
+    assert type(a) is np.ndarray and np.all(np.isnan(a))
+    assert type(b) is np.ndarray and b.dtype == int and not b.any()
+    s.advance(0)  # nothing to do in memory
+    release(a)  # a no-op on an array that maps no file
+    assert np.all(np.isnan(a)) and not s.on_disk
+
+
+def test_records_on_disk_keep_every_value_across_blocks(tmp_path, monkeypatch):
+    monkeypatch.setattr(spool_mod, "BLOCK", 64)
+    s = Spool(tmp_path)
+    a, b = s.array((1000, 2)), s.array((1000,), 0, int)
+    ref_a, ref_b = np.full((1000, 2), np.nan), np.zeros(1000, int)
+    rng = np.random.default_rng(0)
+    for k in range(1000):
+        s.advance(k)
+        if k % 7:  # some ticks leave their initial value
+            a[k] = ref_a[k] = rng.normal(size=2)
+        b[k] = ref_b[k] = k
+        if k >= 40 and k % 50 == 0:  # written late, as the swing's demands are in batches
+            a[k - 40:k, 1] = ref_a[k - 40:k, 1] = rng.normal(size=40)
+    assert np.array_equal(a, ref_a, equal_nan=True) and np.array_equal(b, ref_b)
+    assert isinstance(a, np.memmap)
+    assert list(tmp_path.iterdir()) == []  # unnamed files: nothing left behind
+
+
+def test_release_hands_the_pages_back_and_keeps_the_values(tmp_path):
+    a = Spool(tmp_path).array((4_000_000, 2))  # 64 MB
+    a[:] = 1.5
+    before = _rss_mb()
+    release(a[:, 1])  # any view of the map will do
+    after = _rss_mb()
+    assert before - after > 50.0, (before, after)
+    assert float(a.sum()) == 1.2e7  # read back from the file
+
+
+@pytest.fixture(scope="module")
+def pushed_walk():
+    sc = load_scenario(SCENARIO_DIR / "walk_forward.toml")
+    return sc.model_copy(update={"duration": 2.4, "push": (
+        Push(t=1.2, impulse=15.0, direction=(0.6, 0.8, 0.0)),)})
+
+
+def test_a_run_with_its_records_on_disk_is_the_run_in_memory_bit_for_bit(
+        pushed_walk, tmp_path, monkeypatch):
+    monkeypatch.setattr(spool_mod, "BLOCK", 300)  # eight blocks, the push across one
+    disk = run_mujoco(pushed_walk, spool=tmp_path)
+    ram = run_mujoco(pushed_walk)
+    assert isinstance(disk.trace.p_ref.base, np.memmap)
+
+    def arrays(r) -> dict[str, np.ndarray]:
+        out = {f"trace.{k}": v for k, v in r.trace._asdict().items()
+               if isinstance(v, np.ndarray)}
+        out.update({f"wb.{k}": v for k, v in r.wholebody._asdict().items()
+                    if isinstance(v, np.ndarray) and k not in ("tick_ms", "latency_ms")})
+        out.update({f"health.{k}": v for k, v in r.wholebody.health._asdict().items()
+                    if isinstance(v, np.ndarray)})
+        out["qpos"] = r.wholebody.qpos[1]
+        return out
+
+    a, b = arrays(disk), arrays(ram)
+    assert a.keys() == b.keys() and len(a) > 25
+    differ = [k for k in a if not np.array_equal(a[k], b[k], equal_nan=True)]
+    assert not differ
+    assert disk.fell == ram.fell and disk.steps_taken == ram.steps_taken
+    assert len(disk.wholebody.tick_ms) == len(disk.trace.t)
