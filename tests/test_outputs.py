@@ -4,7 +4,9 @@ import numpy as np
 
 from pushsim.planner.planner import Footstep, Plan
 from pushsim.planner.support import Foot
-from pushsim.sim.outputs.figures import envelope
+from pushsim.sim.outputs import figures
+from pushsim.sim.outputs.figures import envelope, footholds
+from pushsim.sim.runlog import PlanLog, Replan, ReplanLog
 from pushsim.sim.walker import PlanRecord
 
 
@@ -28,6 +30,50 @@ def test_envelope_keeps_every_buckets_extremes_in_time_order():
             assert np.all(np.isnan(drawn)) and len(drawn) >= 1  # the line breaks
     short = np.arange(10.0)
     assert envelope(short, short, buckets)[1] is short
+
+
+def test_envelope_and_footholds_read_a_chunk_at_a_time_as_at_once(monkeypatch):
+    rng = np.random.default_rng(5)
+    for n, buckets in ((100_003, 500), (4001, 2000), (25_000, 7)):  # 4001: buckets past the end
+        t = np.arange(n) * 0.002
+        y = np.cumsum(rng.normal(size=n))
+        y[n // 3:n // 3 + 50] = np.nan
+        whole = envelope(t, y, buckets)
+        monkeypatch.setattr(figures, "ENVELOPE_SAMPLES", 997)  # many passes, odd boundaries
+        parts = envelope(t, y, buckets)
+        monkeypatch.undo()
+        assert all(np.array_equal(a, b, equal_nan=True) for a, b in zip(whole, parts, strict=True))
+    steps = np.repeat(rng.normal(size=(300, 2)), rng.integers(1, 400, size=300), axis=0)
+    steps[5000:5200] = steps[0]  # a foothold seen again later
+    monkeypatch.setattr(figures, "ENVELOPE_SAMPLES", 1001)
+    assert np.array_equal(footholds(steps), np.unique(np.round(steps, 4), axis=0))
+
+
+def test_the_run_logs_read_back_what_was_appended_to_the_bit():
+    rng = np.random.default_rng(11)
+    log, kept = ReplanLog(), []
+    for k in range(500):
+        r = Replan(float(rng.normal()), ("solved", "relaxed", "late")[k % 3],
+                   float(rng.random()), float(rng.random()), int(rng.integers(0, 9000)), k % 4)
+        log.append(r)
+        kept.append(r)
+    assert list(log) == kept and log[-1] == kept[-1] and log[3:7] == kept[3:7]
+    assert len(log) == 500 and bool(log) and not ReplanLog()
+    plans, want = PlanLog(), []
+    prev = None
+    for k in range(40):  # the footsteps change every 10 plans, the delta every 20
+        rec = PlanRecord.of(_plan(0.01 * k, 0.1 * (k // 10), (0.05 * (k // 20), 0.0)), prev)
+        rec = rec._replace(status="relaxed" if k == 25 else "solved")
+        plans.append((0.01 * k + 0.005, rec))
+        want.append((0.01 * k + 0.005, rec))
+        prev = rec
+    assert len(plans) == 40 and plans.last() == want[-1][1]
+    for (t, a), (u, b) in zip(plans, want, strict=True):
+        assert t == u and a.t0 == b.t0 and a.footsteps is b.footsteps and a.delta is b.delta
+        assert (a.status, a.changed_step, a.timing) == (b.status, b.changed_step, b.timing)
+    # a record but its t0 is kept once per change: the first, new footsteps at 10, 20 (a
+    # new delta with them) and 30, the relaxed plan at 25 and the solved one after it
+    assert len(plans._bodies) == 6
 
 
 def _plan(t0: float, x: float, delta=(0.0, 0.0)) -> Plan:

@@ -25,6 +25,7 @@ from pushsim.sim.spool import release  # noqa: E402
 _AXES = ("x", "y")
 BUCKETS = 2000  # a line's buckets across the figure's 700 px wide axes (envelope)
 PATH_POINTS = 20000  # the top view's paths: at most this many points each
+ENVELOPE_SAMPLES = 50000  # samples read at a time by envelope and footholds (100 s at 500 Hz)
 
 
 def envelope(t: np.ndarray, y: np.ndarray, buckets: int = BUCKETS
@@ -40,15 +41,40 @@ def envelope(t: np.ndarray, y: np.ndarray, buckets: int = BUCKETS
     if n <= 2 * buckets:
         return t, y
     size = -(-n // buckets)  # samples per bucket, the last one short
-    pad = size * buckets - n
-    bad = ~np.isfinite(y)
-    lo = np.r_[np.where(bad, np.inf, y), np.full(pad, np.inf)].reshape(buckets, size)
-    hi = np.r_[np.where(bad, -np.inf, y), np.full(pad, -np.inf)].reshape(buckets, size)
-    start = np.arange(buckets) * size
-    i_lo = np.minimum(start + lo.argmin(axis=1), n - 1)
-    i_hi = np.minimum(start + hi.argmax(axis=1), n - 1)
-    keep = np.unique(np.r_[i_lo, i_hi])  # sorted: time order
+    picked = [np.array([n - 1])] if (buckets - 1) * size >= n else []  # buckets past the end
+    per = max(1, ENVELOPE_SAMPLES // size)  # buckets a pass: a long run's temporaries bounded
+    for b0 in range(0, buckets, per):
+        s0, s1 = b0 * size, min((b0 + per) * size, n)
+        if s0 >= n:
+            break
+        seg = y[s0:s1]
+        nb = -(-(s1 - s0) // size)
+        pad = nb * size - (s1 - s0)  # only in the last bucket of the last pass
+        bad = ~np.isfinite(seg)
+        lo = np.r_[np.where(bad, np.inf, seg), np.full(pad, np.inf)].reshape(nb, size)
+        hi = np.r_[np.where(bad, -np.inf, seg), np.full(pad, -np.inf)].reshape(nb, size)
+        start = s0 + np.arange(nb) * size
+        picked += [np.minimum(start + lo.argmin(axis=1), n - 1),
+                   np.minimum(start + hi.argmax(axis=1), n - 1)]
+    keep = np.unique(np.concatenate(picked))  # sorted: time order
     return t[keep], y[keep]
+
+
+def footholds(feet: np.ndarray) -> np.ndarray:
+    """The distinct rows of ``feet`` (N, 2), rounded to 0.1 mm, read a chunk at a time.
+
+    A foothold stays for a whole stance: only the rows that differ from the one before
+    are sorted out, so a long run's temporaries stay small.
+    """
+    rows, prev = [], None
+    for c in range(0, len(feet), ENVELOPE_SAMPLES):
+        part = np.round(feet[c:c + ENVELOPE_SAMPLES], 4)
+        new = np.r_[prev is None or bool(np.any(part[0] != prev)),
+                    np.any(part[1:] != part[:-1], axis=1)]
+        rows.append(part[new])
+        prev = part[-1]
+        release(feet)
+    return np.unique(np.concatenate(rows), axis=0) if rows else np.zeros((0, 2))
 
 
 def _panels(trace, k: slice, pushes, title: str, measured: np.ndarray | None = None,
@@ -139,7 +165,7 @@ def _topview(trace, scenario, path: Path) -> Path:
     fig, ax = plt.subplots(figsize=(width, float(np.clip(width * span[1] / span[0], 2.5, 10)) + 1))
     sole = Sole()
     for side, color in ((0, mpl(palette.LEFT)), (1, mpl(palette.RIGHT))):
-        for x, y in np.unique(np.round(trace.feet[:, side], 4), axis=0):  # each foothold once
+        for x, y in footholds(trace.feet[:, side]):  # each foothold once
             c = corners(Foot(float(x), float(y)), sole)
             ax.fill(c[:, 0], c[:, 1], facecolor=color, alpha=0.12, edgecolor=color)
         release(trace.feet)
