@@ -14,13 +14,14 @@ own records in ``RunResult.wholebody``.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from typing import Any, NamedTuple, get_args
 
 import numpy as np
 
 from pushsim.planner.gait import LEFT, RIGHT, Command, Timing
 from pushsim.planner.planner import Options
+from pushsim.sim.runlog import PlanLog, ReplanLog
 from pushsim.sim.scenario import Model, Scenario
 from pushsim.sim.strategy import Strategy
 
@@ -59,8 +60,8 @@ class Trace(NamedTuple):
     xi_des: np.ndarray  # (N, 2)
     feet: np.ndarray  # (N, 2, 2) left/right ankle points
     delta: np.ndarray  # (N, 2) footstep change of the plan in force
-    replans: Sequence  # [Replan(t, status, solve_ms, cycle_ms, iterations)] (a ReplanLog)
-    plans: Sequence  # [(t, PlanRecord)]: every accepted plan, its footsteps (a PlanLog)
+    replans: ReplanLog  # every re-plan's Replan(t, status, solve_ms, cycle_ms, iterations)
+    plans: PlanLog  # (t, PlanRecord) of every accepted plan, its footsteps (for responses)
     shadows: dict  # push index -> (t, p_ref, plans) of the unperturbed continuation
 
 

@@ -98,6 +98,17 @@ class ReplanLog(Sequence[Replan]):
         self._iterations.append(r.iterations)
         self._candidates.append(r.candidates)
 
+    def column(self, field: str) -> np.ndarray:
+        """One field of every re-plan, in order, as an array (``status``: the names)."""
+        if field == "status":
+            codes = np.frombuffer(self._status, np.uint8) if len(self) else np.zeros(0, int)
+            return np.array(self._names + [""], dtype=object)[codes]
+        floats = {"t": self._t, "solve_ms": self._solve, "cycle_ms": self._cycle}
+        if field in floats:
+            return np.array(floats[field], float)
+        return np.array({"iterations": self._iterations, "candidates": self._candidates}[field],
+                        np.int64)
+
     def _get(self, i: int) -> Replan:
         return Replan(self._t[i], self._names[self._status[i]], self._solve[i], self._cycle[i],
                       self._iterations[i], self._candidates[i])

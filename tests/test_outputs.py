@@ -59,6 +59,9 @@ def test_the_run_logs_read_back_what_was_appended_to_the_bit():
         kept.append(r)
     assert list(log) == kept and log[-1] == kept[-1] and log[3:7] == kept[3:7]
     assert len(log) == 500 and bool(log) and not ReplanLog()
+    for i, name in enumerate(Replan._fields):  # the columns the summary and the log read
+        assert list(log.column(name)) == [r[i] for r in kept]
+    assert log.column("t").dtype == float and len(ReplanLog().column("status")) == 0
     plans, want = PlanLog(), []
     prev = None
     for k in range(40):  # the footsteps change every 10 plans, the delta every 20

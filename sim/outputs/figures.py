@@ -16,6 +16,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from matplotlib.collections import PolyCollection  # noqa: E402
 
 from pushsim.planner.support import Foot, Sole, corners  # noqa: E402
 from pushsim.sim.outputs import palette  # noqa: E402
@@ -165,9 +166,10 @@ def _topview(trace, scenario, path: Path) -> Path:
     fig, ax = plt.subplots(figsize=(width, float(np.clip(width * span[1] / span[0], 2.5, 10)) + 1))
     sole = Sole()
     for side, color in ((0, mpl(palette.LEFT)), (1, mpl(palette.RIGHT))):
-        for x, y in footholds(trace.feet[:, side]):  # each foothold once
-            c = corners(Foot(float(x), float(y)), sole)
-            ax.fill(c[:, 0], c[:, 1], facecolor=color, alpha=0.12, edgecolor=color)
+        soles = [corners(Foot(float(x), float(y)), sole)
+                 for x, y in footholds(trace.feet[:, side])]  # each foothold once
+        # one collection, not a patch per foothold (a long walk has thousands)
+        ax.add_collection(PolyCollection(soles, facecolors=color, edgecolors=color, alpha=0.12))
         release(trace.feet)
     every = max(1, -(-len(trace.t) // PATH_POINTS))  # a long run's paths, sampled
     for xy, style in ((trace.p_ref, {"label": "ZMP reference"}),

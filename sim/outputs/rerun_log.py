@@ -171,10 +171,10 @@ def _plot_series(trace, extra, trunk: np.ndarray) -> list[_Series]:
             _Series("foot_x/right", t, trace.feet[:, 1, 0], palette.RIGHT, "right")]
     rp = trace.replans
     if rp:
-        t_rp = np.array([r.t for r in rp])
-        out += [_Series("qp/solve_ms", t_rp, np.array([r.solve_ms for r in rp]),
+        t_rp, names = rp.column("t"), rp.column("status")
+        out += [_Series("qp/solve_ms", t_rp, rp.column("solve_ms"),
                         palette.AXIS_X, "solve [ms]"),
-                _Series("qp/status", t_rp, np.array([STATUS_CODE.get(r.status, 3) for r in rp],
+                _Series("qp/status", t_rp, np.array([STATUS_CODE.get(s, 3) for s in names],
                                                     float), palette.AXIS_Y,
                         "status (0 solved, 1 relaxed, 2 failed)")]
     if len(trunk):  # the hip strategy's trunk turn [rad]

@@ -124,7 +124,7 @@ def build_summary(scenario: Scenario, model: Model, result, wall_time: float,
     tr = result.trace
     sim_time = float(tr.t[-1]) + (tr.t[1] - tr.t[0] if len(tr.t) > 1 else 0.0)
     replans = tr.replans
-    status = [r[1] for r in replans]
+    status = list(replans.column("status"))
     pushes = []
     for i, p in enumerate(scenario.push):
         entry = {"t": p.t, "impulse": round(p.magnitude, 4), "direction": list(p.direction),
@@ -149,9 +149,9 @@ def build_summary(scenario: Scenario, model: Model, result, wall_time: float,
             "full_sole": sum(s == "full_sole" for s in status),
             "relaxed": sum(s == "relaxed" for s in status),
             "kept_previous": sum(s == "failed" for s in status),
-            "qp_solve_ms": _stats([r[2] for r in replans]),
-            "cycle_ms": _stats([r[3] for r in replans]),
-            "iterations": _stats([r[4] for r in replans]),
+            "qp_solve_ms": _stats(replans.column("solve_ms")),
+            "cycle_ms": _stats(replans.column("cycle_ms")),
+            "iterations": _stats(replans.column("iterations")),
         },
         "pushes": pushes,
         "fall_analysis": fall_analysis if fall_analysis is not None else
