@@ -106,6 +106,7 @@ def test_the_web_viewer_shows_the_run_in_chromium(shared_run):
     if CHROMIUM is None:
         pytest.fail("CI: no chromium (.ci/run installs Debian's chromium package)")
     from PIL import Image
+    from playwright.sync_api import TimeoutError as PlaywrightTimeout
     from playwright.sync_api import sync_playwright
 
     result = shared_run("walk_forward")
@@ -140,11 +141,16 @@ def test_the_web_viewer_shows_the_run_in_chromium(shared_run):
             deadline = time.monotonic() + LOAD_TIMEOUT
             while True:
                 page.wait_for_timeout(5000)
-                png = page.screenshot()
+                try:  # a page still decoding the log on a loaded machine can take > 30 s
+                    png = page.screenshot()
+                except PlaywrightTimeout:
+                    if time.monotonic() > deadline:
+                        raise
+                    continue
                 shot = np.asarray(Image.open(io.BytesIO(png)).convert("RGB"))
                 if _shown(shot) or time.monotonic() > deadline:
                     page.wait_for_timeout(3000)  # the 3-D view's last frames
-                    png = page.screenshot()
+                    png = page.screenshot(timeout=1e3 * LOAD_TIMEOUT)
                     break
             browser.close()
     finally:
