@@ -176,10 +176,11 @@ def run(scenario: ScenarioLike, model: Model | None = None, strategy: Strategy =
         raise SpawnGuardError(GUARD_MESSAGE)
     wall0 = time.perf_counter()
     folder = Path(out) if out is not None else Path("runs") / sc.name
-    # the robot's records go to unnamed files in its folder (pushsim.sim.spool): a long
-    # run's memory stays as a short one's
-    options: dict[str, Any] = {"planner_mode": planner, "spool": folder} \
-        if model == "mujoco" else {}
+    # the records go to unnamed files in the run's folder (pushsim.sim.spool): a long run's
+    # memory stays as a short one's
+    options: dict[str, Any] = {"spool": folder}
+    if model == "mujoco":
+        options["planner_mode"] = planner
     result = simulate(sc, model, strategy, progress=progress, **options)
     from pushsim.sim.outputs.write import write_run
 

@@ -19,6 +19,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
+from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
@@ -29,6 +30,7 @@ from pushsim.planner.support import distance_outside
 from pushsim.sim.model import MASS
 from pushsim.sim.plant import RunResult, Trace, options_of, timing_of
 from pushsim.sim.scenario import Scenario
+from pushsim.sim.spool import Spool
 from pushsim.sim.strategy import Strategy
 from pushsim.sim.strategy import apply as apply_strategy
 from pushsim.sim.walker import Walker, shadow
@@ -64,12 +66,14 @@ def lip_fall(act: LipState, poly: np.ndarray, opts: Options) -> str | None:
 def run_lip(scenario: Scenario, params: LipParams = LipParams(),
             options: dict | None = None, pushes=None,
             progress: Callable[[float], None] | None = None, shadows: bool = True,
-            strategy: Strategy = "full") -> RunResult:
+            strategy: Strategy = "full", spool: Path | None = None) -> RunResult:
     """Run a scenario on the two-LIP model; ``pushes`` overrides the scenario's.
 
     With ``shadows``, each push also gets an unperturbed continuation from its
     start (:func:`pushsim.sim.walker.shadow`) for its response classification.
     ``strategy``: the paper's ("full") or an ablation (:mod:`pushsim.sim.strategy`).
+    ``spool``: a folder for the per-tick records (:mod:`pushsim.sim.spool`); None keeps
+    them in memory.
     """
     wall0 = time.perf_counter()
     scenario, model_zmp = apply_strategy(scenario, strategy)
@@ -83,14 +87,16 @@ def run_lip(scenario: Scenario, params: LipParams = LipParams(),
     shadow_runs: dict[int, tuple] = {}
     act = LipState(walker.des.x.copy(), np.zeros(2))
     n = int(round(scenario.duration / DT))
-    rec = {k: np.zeros((n, 2)) for k in ("p_ref", "p_mod", "virt", "dx", "xi_act", "xi_des",
-                                         "delta")}
-    force_rec = np.zeros((n, 3))
-    feet_rec = np.zeros((n, 2, 2))
+    records = Spool(spool)
+    rec = {k: records.array((n, 2), 0.0) for k in ("p_ref", "p_mod", "virt", "dx", "xi_act",
+                                                   "xi_des", "delta")}
+    force_rec = records.array((n, 3), 0.0)
+    feet_rec = records.array((n, 2, 2), 0.0)
     fell, fall_time, fall_reason = False, None, None
     last = n
     for k in range(n):
         t = k * DT
+        records.advance(k)
         while pending and pushes[pending[0]].t <= t + 1e-9:  # fork before the push acts
             i = pending.pop(0)
             shadow_runs[i] = shadow(walker, t, 2.0 * timing.step_time, DT)

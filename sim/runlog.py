@@ -3,11 +3,11 @@
 :class:`Replan` is one re-plan, :class:`PlanRecord` one accepted plan.
 
 :class:`ReplanLog` and :class:`PlanLog` keep them in typed columns rather than as a
-list of tuples of Python objects (about 250 bytes a plan, 180 a re-plan: 40 MB for a
-10-minute walk); a plan's footsteps and the rest it shares with the plan before are
-kept once. Both read as the lists they replace: ``len``, indexing, slicing and
-iteration give :class:`Replan` and ``(t, PlanRecord)`` with the values appended, to
-the bit.
+list of tuples of Python objects: 42 B a re-plan and 20 B a plan against 181 B and
+226 B (tracemalloc), 100 of each a simulated second; a plan's footsteps and the rest
+it shares with the plan before are kept once. Both read as the lists they replace:
+``len``, indexing, slicing and iteration give :class:`Replan` and ``(t, PlanRecord)``
+with the values appended, to the bit.
 """
 
 from __future__ import annotations
