@@ -89,3 +89,15 @@ def test_a_run_with_its_records_on_disk_is_the_run_in_memory_bit_for_bit(
     assert not differ
     assert disk.fell == ram.fell and disk.steps_taken == ram.steps_taken
     assert len(disk.wholebody.tick_ms) == len(disk.trace.t)
+
+
+def test_pushsim_run_keeps_the_records_on_disk_and_leaves_only_its_outputs(tmp_path):
+    import pushsim
+
+    sc = load_scenario(SCENARIO_DIR / "lip_walk_push.toml")
+    result = pushsim.run(sc, model="lip", out=tmp_path / "run")
+    assert isinstance(result.trace.p_ref.base, np.memmap)
+    assert sorted(p.name for p in (tmp_path / "run").iterdir()) == [
+        "figures", "scenario.json", "summary.json", "trace.npz"]
+    with np.load(tmp_path / "run" / "trace.npz") as z:
+        assert np.array_equal(z["p_ref"], result.trace.p_ref)
