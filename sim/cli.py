@@ -163,8 +163,15 @@ def cmd_run(args: argparse.Namespace) -> int:
     if args.video and model != "mujoco":
         raise BadInput([f"--video: only the whole-body robot is drawn (this run's model is "
                         f"{model!r})"])
+    out = Path(args.out) if args.out is not None else Path("runs") / scenario.name
+    try:  # before the run: its records go there as it runs (pushsim.sim.spool)
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise BadInput([f"--out {out}: cannot make the run's folder ({e.strerror})"]) from None
+    if not os.access(out, os.W_OK | os.X_OK):
+        raise BadInput([f"--out {out}: the run's folder is not writable"])
     with _progress(scenario) as tick:
-        result = run(scenario, model, args.strategy, log=not args.no_log, out=args.out,
+        result = run(scenario, model, args.strategy, log=not args.no_log, out=out,
                      planner=args.planner, progress=tick)
     assert result.out is not None  # run() always writes its folder
     _report(result.summary, result.out, result.files["figures"])

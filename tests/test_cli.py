@@ -44,6 +44,14 @@ def test_run_bad_scenario_is_exit_2_and_writes_nothing(tmp_path, capsys):
     assert not out.exists()
 
 
+def test_run_into_a_folder_that_cannot_be_made_is_exit_2_before_the_run(tmp_path, capsys):
+    blocker = tmp_path / "a_file"
+    blocker.write_text("")
+    assert main(["run", "stand", "--model", "lip", "--out", str(blocker / "run")]) == 2
+    err = capsys.readouterr().err
+    assert "--out" in err and "cannot make the run's folder" in err
+
+
 def test_readme_test_command_is_what_ci_runs():
     """.ci/run runs exactly the README's test command."""
     readme = (REPO_ROOT / "README.md").read_text()
