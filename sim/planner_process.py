@@ -32,6 +32,7 @@ from the run's by solver tolerance, millimetres, and read as a response.
 from __future__ import annotations
 
 import contextlib
+import gc
 import multiprocessing as mp
 import os
 import signal
@@ -64,6 +65,9 @@ class _Reset(NamedTuple):
 # spawning one, which costs the child's imports (~1 s here) before the first plan.
 _POOL: dict[int, list[tuple[mp.process.BaseProcess, Connection]]] = {}
 POOL_SIZE = 1  # idle planner processes kept per process (runs in a process come one by one)
+GC_YOUNG = 700  # new container objects before the young generations are collected (Python's
+#                 own first threshold), checked after each plan is sent
+GC_FULL = 1000  # plans between full collections (10 s of re-plans at 100 Hz)
 
 
 class _Fork(NamedTuple):
@@ -118,11 +122,28 @@ def one_blas_thread() -> Iterator[None]:
                 os.environ[k] = v
 
 
+def _collect_after_send(served: int) -> None:
+    """The garbage collector's work, done once a plan has gone (GC_YOUNG, GC_FULL).
+
+    Python's automatic collections strike wherever an allocation tips a count, inside a
+    planner cycle too: a full one over the planner's caches took 44 ms, the youngest up
+    to 6 ms. With them off, the young generations are collected here, after the plan
+    was sent, while the controller works; the full collection every GC_FULL requests
+    (10 s of re-plans). Nothing the planner computes depends on when garbage goes.
+    """
+    if served % GC_FULL == 0:
+        gc.collect()
+    elif gc.get_count()[0] > GC_YOUNG:
+        gc.collect(1)
+
+
 def _serve(conn: Connection, timing: Timing, options: Options, batch: bool = False) -> None:
     """Child process: answer requests until the pipe closes (``batch``: see :func:`_batch`)."""
     signal.signal(signal.SIGCHLD, signal.SIG_IGN)  # forked copies are reaped by the kernel
     if batch:
         _batch()
+    gc.disable()  # collections after each plan is sent (_collect_after_send), not inside one
+    served = 0
     planner = Planner(timing, options)
     last: Plan | None = None
     forked = False
@@ -153,6 +174,8 @@ def _serve(conn: Connection, timing: Timing, options: Options, batch: bool = Fal
                 conn.send(last)
             except (BrokenPipeError, OSError):  # the controller went away
                 return
+            served += 1
+            _collect_after_send(served)
     finally:
         if forked:  # a fork must not run its parent's multiprocessing exit handlers
             os._exit(0)

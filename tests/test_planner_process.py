@@ -110,3 +110,38 @@ def test_the_planner_process_plans_on_one_blas_thread(requests_and_setup, monkey
     finally:
         client.close()
     assert os.environ["OPENBLAS_NUM_THREADS"] == "2" and "OMP_NUM_THREADS" not in os.environ
+
+
+def test_the_planner_process_collects_its_garbage_after_a_plan_is_sent():
+    """Automatic collection is off in the planner process (a full one inside a cycle
+    took tens of ms); what it would have freed is freed after each plan is sent."""
+    import gc
+    import weakref
+
+    from pushsim.sim import planner_process as pp
+
+    class Node:
+        pass
+
+    was = gc.isenabled()
+    gc.disable()
+    try:
+        gc.collect()
+        node = Node()
+        node.me = node  # a cycle: only the collector frees it
+        gone = weakref.ref(node)
+        del node
+        pp._collect_after_send(1)  # few new objects: nothing yet
+        assert gone() is not None
+        pp._collect_after_send(pp.GC_FULL)  # the full collection, every GC_FULL plans
+        assert gone() is None
+        node = Node()
+        node.me = node
+        gone = weakref.ref(node)
+        del node
+        kept = [[i] for i in range(2 * pp.GC_YOUNG)]  # new objects past the young threshold
+        pp._collect_after_send(2)
+        assert gone() is None and len(kept) == 2 * pp.GC_YOUNG
+    finally:
+        if was:
+            gc.enable()
