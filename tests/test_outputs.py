@@ -113,3 +113,23 @@ def test_the_fast_vector_norm_and_levelling_axis_are_numpys_to_the_bit():
             axis = np.cross([0.0, 0.0, 1.0], up)
             assert np.array_equal(np.array([-up[1], up[0], 0.0]), axis)
             assert math.sqrt(up[0] * up[0] + up[1] * up[1]) == np.linalg.norm(axis)
+
+
+def test_trace_npz_streamed_in_chunks_is_what_savez_compressed_writes(tmp_path, monkeypatch):
+    from pushsim.sim.outputs import records
+
+    monkeypatch.setattr(records, "CHUNK", 7)  # many chunks, the last one short
+    rng = np.random.default_rng(2)
+    arrays = {"a": rng.normal(size=(101, 2, 2)), "b": np.zeros((0, 3)),
+              "c": rng.normal(size=(30, 4)).astype(np.float32), "i": np.arange(50)}
+    records._savez(tmp_path / "x.npz", {k: records._rows(v) for k, v in arrays.items()})
+    np.savez_compressed(tmp_path / "y.npz", **arrays)
+    with np.load(tmp_path / "x.npz") as x, np.load(tmp_path / "y.npz") as y:
+        assert sorted(x.files) == sorted(y.files)
+        for k in arrays:
+            assert x[k].dtype == y[k].dtype and x[k].shape == y[k].shape
+            assert np.array_equal(x[k], y[k])
+    # as float32, the configurations a chunk at a time
+    records._savez(tmp_path / "q.npz", {"q": records._rows(arrays["a"], np.float32)})
+    with np.load(tmp_path / "q.npz") as q:
+        assert np.array_equal(q["q"], arrays["a"].astype(np.float32))
