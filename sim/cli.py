@@ -450,6 +450,11 @@ def cmd_map(args: argparse.Namespace) -> int:
     _out.print(table)
     if result.meta["failed_cells"]:
         _out.print(f"[red]failed cells[/red]: {result.meta['failed_cells']}")
+        reasons = dict.fromkeys(c.get("reason", "") for c in result.cells
+                                if c.get("status") == "failed")
+        for reason in reasons:  # each distinct error once, its last line first
+            last = reason.strip().splitlines()[-1] if reason.strip() else "no reason given"
+            _out.print(f"[red]why[/red]: {escape(last)}")
     if args.json:
         Path(args.json).write_text(json.dumps({**result.meta, "cells": result.cells},
                                               indent=1) + "\n")

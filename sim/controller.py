@@ -44,7 +44,12 @@ from pushsim.sim.sensors import SensorMap
 from pushsim.sim.walker import Walker
 from pushsim.stabilizer import FootCompliance, ForceDifference, Gains, distribute, stabilize
 from pushsim.stabilizer.hip import Hip, HipParams, to_heading, to_world
-from pushsim.stabilizer.laws import handover_pole, momentum_accel, momentum_dcm_offset
+from pushsim.stabilizer.laws import (
+    handover_pole,
+    momentum_accel,
+    momentum_dcm_offset,
+    momentum_velocity,
+)
 from pushsim.stabilizer.level import level_swing
 
 G = 9.81
@@ -135,6 +140,16 @@ class WholeBodyParams(NamedTuple):
             stores the angular momentum a push gives beyond the reference's; None: the
             trunk is held upright (``full`` and its ablations; ``hip``, ``timing`` and
             ``timing+crossover`` set it, :func:`pushsim.sim.strategy.upper_body`).
+        push_momentum: Gain on the push's angular momentum in the stabilizer's CoM
+            velocity (0: off; 1 is the physics). The measured centroidal angular momentum
+            beyond the IK reference's (and beyond what the hip strategy's trunk holds)
+            becomes CoM velocity as the ground takes it out, ``(L_y, -L_x) / (m z)``
+            (:func:`pushsim.stabilizer.laws.momentum_velocity`), within about 0.2 s of a
+            torso push; the stabilizer is given it at once (:meth:`Controller._push_velocity`).
+        push_deadband: The excess [N·m·s], per axis of the heading frame, left out of
+            ``push_momentum``: unpushed, walking at 0.3 m/s, the measured pitch momentum
+            runs up to 1.18 N·m·s past the reference's at each lift-off (the servos' lag),
+            and with 1.5 unpushed runs are bit for bit those without the term.
         level_time: Time constant [s] over which the estimator learns the IMU's tilt
             error from the loaded soles, which lie flat on the floor
             (:meth:`pushsim.sim.estimator.ComEstimator.level`; None: the IMU as it reads).
@@ -155,6 +170,8 @@ class WholeBodyParams(NamedTuple):
     fallback_margin: float | None = 0.005
     hip: HipParams | None = None
     level_time: float | None = 1.0
+    push_momentum: float = 1.0
+    push_deadband: float = 1.5
 
 
 class Controller:
@@ -217,7 +234,9 @@ class Controller:
         weights = self._weights(r)
         x_est, v_est = self.estimator.update(r.quat, r.q, holds, weights, dt)
         self.estimator.level(weights, dt)
-        dx, dv = walker.des.x - x_est, walker.des.v - v_est
+        measured = self._measured_momentum(r, dt)
+        v_eff = v_est + self._push_velocity(measured)
+        dx, dv = walker.des.x - x_est, walker.des.v - v_eff
         if self.params.alpha is None:  # the pole that hands a push over before the landing
             self.gains = Gains.from_poles(self.omega, handover_pole(
                 self.omega, self._time_to_landing(t), self.params.handover,
@@ -228,7 +247,7 @@ class Controller:
             virt, p_mod = out.virt, out.modified
         else:
             virt, p_mod = np.zeros(2), p_ref.copy()
-        trunk = self._trunk(r, dt)
+        trunk = self._trunk(measured, dt)
         walker.advance(virt, dt, self._momentum_accel(dt))
         targets = self._feet(t, r, p_mod, dt)
         yaw = yaw_between(targets["left"][1], targets["right"][1])  # follows the swing
@@ -239,7 +258,34 @@ class Controller:
         return {"p_ref": p_ref, "p_mod": p_mod, "virt": virt, "dx": dx, "x_est": x_est,
                 "readings": r, "trunk": trunk}
 
-    def _trunk(self, r, dt: float) -> tuple[float, float] | None:
+    def _measured_momentum(self, r, dt: float) -> np.ndarray | None:
+        """The measured centroidal angular momentum x, y [N·m·s], world; None when unused."""
+        if self.hip is None and self.params.push_momentum == 0.0:
+            return None
+        return self.estimator.angular_momentum(r.quat, r.q, r.gyro, dt)[:2]
+
+    def _push_velocity(self, measured: np.ndarray | None) -> np.ndarray | np.floating:
+        """What the push's angular momentum will add to the CoM's velocity [m/s], world.
+
+        The measured centroidal angular momentum beyond the IK reference's (and beyond
+        what the hip strategy's trunk holds), past ``params.push_deadband`` in each axis
+        of the heading frame, through :func:`pushsim.stabilizer.laws.momentum_velocity`,
+        times ``params.push_momentum``. The ground takes it out within a fraction of a
+        second, and the CoM then has that velocity as well: the stabilizer is given it
+        at once instead of when it shows in the CoM.
+        """
+        gain = self.params.push_momentum
+        if measured is None or gain == 0.0 or self._ang_hold > 0:
+            return np.float64(0.0)
+        excess = to_heading(measured - self.ik.angular_momentum[:2], self._yaw)
+        if self.hip is not None:
+            excess = excess - self.hip.stored
+        band = self.params.push_deadband
+        over = np.sign(excess) * np.maximum(np.abs(excess) - band, 0.0)
+        return gain * momentum_velocity(to_world(over, self._yaw), self.ik.mass,
+                                        self.ik.com_height)
+
+    def _trunk(self, measured: np.ndarray | None, dt: float) -> tuple[float, float] | None:
         """The hip strategy's trunk turn (roll, pitch) [rad], or None (upright).
 
         The measured centroidal angular momentum against the IK reference's of the last
@@ -250,10 +296,9 @@ class Controller:
         out to meet it: storing that too cost pushes toward the swing side in the middle
         and late in single support up to 8.3 N·s on the maps (stabilizer/README.md).
         """
-        if self.hip is None:
+        if self.hip is None or measured is None:
             return None
-        measured = self.estimator.angular_momentum(r.quat, r.q, r.gyro, dt)
-        excess = to_heading(measured[:2] - self.ik.angular_momentum[:2], self._yaw)
+        excess = to_heading(measured - self.ik.angular_momentum[:2], self._yaw)
         ph = self.walker.phase
         if ph.kind == "ss" and excess[0] * ph.stance > 0.0:  # a roll toward the swing side
             excess[0] = 0.0

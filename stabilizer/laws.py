@@ -142,6 +142,25 @@ def momentum_dcm_offset(ang: npt.ArrayLike, mass: float, height: float,
     return np.array([a[1], -a[0]]) / (mass * height * omega)
 
 
+def momentum_velocity(ang: npt.ArrayLike, mass: float, height: float) -> np.ndarray:
+    """The CoM velocity [m/s] an angular momentum about the CoM becomes, taken out by the ground.
+
+    From :func:`momentum_accel`, the ground taking ``L`` out (to zero) adds
+    ``(L_y, -L_x) / (m z)`` to the CoM's velocity, whatever the ZMP does meanwhile; at
+    once, it adds exactly that, and the DCM moves by it over omega. A push ``J`` at a
+    height ``h`` above the CoM gives ``L = h J`` besides ``J`` of linear momentum, so
+    the CoM ends up with ``(1 + h / z) J / m``: the 1.34 times of a torso push (README,
+    "Where the robot/LIP gap is").
+
+    Args:
+        ang: Angular momentum about the CoM, x and y [N·m·s], (2,).
+        mass: Total mass [kg].
+        height: CoM height [m].
+    """
+    a = np.asarray(ang, float)
+    return np.array([a[1], -a[0]]) / (mass * height)
+
+
 class LipState(NamedTuple):
     """CoM position and velocity of a LIP [m, m/s], (2,) each."""
 

@@ -28,7 +28,12 @@ virtual ZMP 22.59 -> 22.71 mm, its ZMP shift 14.18 -> 14.23 mm, nothing else by 
 0.05 mm; and for the robot when its estimator began to learn the IMU's tilt error from
 the flat loaded soles (what it learns here is the soles' own sub-milliradian tilt on
 the soft contact): the second push's virtual ZMP 22.71 -> 19.91 mm, its ZMP shift
-14.23 -> 12.72 mm, the largest landing error 5.2 -> 5.0 mm. If a later change is
+14.23 -> 12.72 mm, the largest landing error 5.2 -> 5.0 mm; and for the robot when its
+stabilizer began to take the push's measured angular momentum as the CoM velocity it will
+become (``WholeBodyParams.push_momentum``): both pushes are met as before (the second
+"zmp", survived), the second's virtual ZMP 19.91 -> 29.59 mm (it sees the push's
+rotation at once), its ZMP shift 12.72 -> 12.60 mm, the largest landing error 5.0 ->
+4.5 mm. If a later change is
 meant to change behaviour, rewrite them from a run of tests/data/regression.toml and say in
 the commit what moved and why.
 """

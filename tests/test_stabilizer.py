@@ -17,6 +17,7 @@ from pushsim.stabilizer.laws import (
     lip_step,
     momentum_accel,
     momentum_dcm_offset,
+    momentum_velocity,
     stabilize,
 )
 
@@ -125,3 +126,30 @@ def test_the_momentum_dcm_offset_turns_the_rate_into_a_cmp_offset_of_l():
     # the plain DCM sees the rate instead: larger by the swing's frequency over omega
     plain = np.gradient(xi, ts, axis=0, edge_order=2) - OMEGA * (xi - p)
     assert np.max(np.abs(plain)) > 1.5 * np.max(np.abs(cmp_offset))
+
+
+def test_angular_momentum_taken_out_by_the_ground_becomes_the_stated_com_velocity():
+    """``momentum_velocity(L0)`` is the CoM velocity ``momentum_accel`` adds while the ground
+    takes ``L`` from ``L0`` to zero, whatever the profile; on the LIP, taken out at once it
+    moves the DCM by that over omega, and slower (held, as the hip strategy's trunk does)
+    by less."""
+    mass, z = 85.0, 0.871
+    l0 = np.array([-2.0, 9.0])  # a push forward and to the left on the torso
+    assert momentum_velocity(l0, mass, z)[0] > 0.0 and momentum_velocity(l0, mass, z)[1] > 0.0
+
+    def shift(tau: float, lip: bool) -> np.ndarray:  # L = l0 exp(-t / tau); DCM change
+        def rhs(t, s):
+            rate = -l0 / tau * math.exp(-t / tau)
+            pull = OMEGA**2 * s[:2] if lip else 0.0 * s[:2]  # ZMP held at the start
+            return [*s[2:], *(pull + momentum_accel(rate, mass, z))]
+        end = 30.0 * tau if not lip else 3.0
+        sol = solve_ivp(rhs, (0.0, end), [0.0] * 4, rtol=1e-11, atol=1e-13, max_step=tau / 4)
+        x, v = sol.y[:2, -1], sol.y[2:, -1]
+        return v if not lip else (x + v / OMEGA) * math.exp(-OMEGA * end)
+
+    want = momentum_velocity(l0, mass, z)
+    for tau in (0.005, 0.05, 0.3):
+        np.testing.assert_allclose(shift(tau, lip=False), want, rtol=1e-6)
+    np.testing.assert_allclose(shift(0.002, lip=True), want / OMEGA, rtol=0.01)
+    slow = shift(0.3, lip=True)  # held 0.3 s: the DCM moves 1 / (1 + omega tau) as far
+    np.testing.assert_allclose(slow, want / OMEGA / (1.0 + OMEGA * 0.3), rtol=1e-4)

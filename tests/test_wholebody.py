@@ -406,3 +406,23 @@ def test_the_angular_momentum_term_is_the_robots_own_cop_dynamics():
     assert np.all(rms(acc[:, :2] - lip - term) < 0.15 * size)
     assert np.all(rms(acc[:, :2] - lip) > 0.8 * size)
     assert np.all(rms(acc[:, :2] - lip + term) > 1.5 * size)
+
+
+def test_the_push_momentum_term_acts_on_a_torso_push_only():
+    """``WholeBodyParams.push_momentum``: unpushed, walking at 0.3 m/s, the measured excess
+    angular momentum stays inside ``push_deadband`` (lift-offs and touch-downs included)
+    and the run is the one without the term, bit for bit; a 20 N·s torso push at the start
+    of single support gives the robot more than that, and the run differs."""
+    sc = load_scenario(SCENARIO_DIR / "walk_forward.toml")
+    sc = sc.replace(duration=4.5, gait=sc.gait.model_copy(update={"steps": 4}))
+    on, off = WholeBodyParams(), WholeBodyParams(push_momentum=0.0)
+    assert on.push_momentum == 1.0
+    a, b = (run_mujoco(sc, shadows=False, params=p) for p in (on, off))
+    assert a.steps_taken >= 4 and not a.fell
+    for x, y in ((a.trace.xi_act, b.trace.xi_act), (a.trace.p_ref, b.trace.p_ref),
+                 (a.wholebody.com, b.wholebody.com)):
+        assert np.array_equal(x, y)
+    pushed = sc.model_copy(update={"push": (Push(t=2.75, impulse=20.0),)})
+    a, b = (run_mujoco(pushed, shadows=False, params=p) for p in (on, off))
+    assert not a.fell and not b.fell
+    assert not np.array_equal(a.trace.p_ref, b.trace.p_ref)
