@@ -15,8 +15,10 @@ time it first showed:
   (:mod:`pushsim.planner.planner`), with no strict solution at all (the relaxed
   fallback), or with none at all (the plan in force kept);
 * ``landing_unreachable``: the planned landing of the foot in the air needs more
-  than the leg has in the swing time left (peak speed or acceleration above
-  :class:`pushsim.sim.swing.SwingLimits`), or lies beyond the step reach;
+  than the leg has in the swing time left (peak speed or acceleration more than
+  ``swing_margin`` above :class:`pushsim.sim.swing.SwingLimits`: a landing on the edge
+  of what the swing can reach is the planner using all of it, not past it), or lies
+  beyond the step reach;
 * ``ik_error``: the IK reference misses the desired CoM or a sole target by more
   than ``ik``;
 * ``foot_tipping`` / ``foot_slipping`` / ``foot_spinning`` / ``foot_contact_lost``: a
@@ -69,6 +71,10 @@ class FallThresholds(NamedTuple):
     torque_time: float = 0.01  # [s]
     capture: float = 0.002  # [m]
     reach_margin: float = 0.01  # [m] beyond the planner's max step reach
+    # share over the swing's limits: the planner plans to the edge of the box the swing
+    # can reach (planner/README.md), where the demand is the limit to the quintic's
+    # numerics (walking at 0.3 m/s, pushed late in single support: 87.4x against 87.4)
+    swing_margin: float = 0.02
     swing: SwingLimits = SwingLimits()
 
 
@@ -155,19 +161,19 @@ def events(result, scenario, t0: float, t1: float,
     timing = result.timing or timing_of(scenario)  # the clock as it ran
     # the swing
     sw = health.swing[sel]
-    lim = th.swing
+    lim, over = th.swing, 1.0 + th.swing_margin
     with np.errstate(invalid="ignore"):
-        bad = (sw[:, 0] > lim.max_speed) | (sw[:, 1] > lim.max_acc) | \
+        bad = (sw[:, 0] > over * lim.max_speed) | (sw[:, 1] > over * lim.max_acc) | \
             (sw[:, 2] > opts.max_reach + th.reach_margin)
     hit = _first(ht, bad)
     if hit is not None:
         i, dur = hit
         speed, acc, reach = sw[i]
         why = []
-        if speed > lim.max_speed:
+        if speed > over * lim.max_speed:
             why.append(f"peak foot speed along x or y {speed:.1f} m/s > {lim.max_speed:g}")
-        if acc > lim.max_acc:
-            why.append(f"peak foot acceleration along x or y {acc:.0f} m/s² > {lim.max_acc:g}")
+        if acc > over * lim.max_acc:
+            why.append(f"peak foot acceleration along x or y {acc:.1f} m/s² > {lim.max_acc:g}")
         if reach > opts.max_reach + th.reach_margin:
             why.append(f"{reach:.2f} m from the stance foot > reach {opts.max_reach:g} m")
         out.append(_event("landing_unreachable", ht[i], dur,
