@@ -150,6 +150,18 @@ class WholeBodyParams(NamedTuple):
             ``push_momentum``: unpushed, walking at 0.3 m/s, the measured pitch momentum
             runs up to 1.18 N·m·s past the reference's at each lift-off (the servos' lag),
             and with 1.5 unpushed runs are bit for bit those without the term.
+        yaw_momentum: Cost of the IK reference's centroidal yaw momentum
+            (:class:`pushsim.sim.ik.WholeBodyIK`; 0: none). A swing leg sent to a landing a
+            push moved swings its 16.5 kg at a lateral offset from the CoM: walking at
+            0.3 m/s, 40 N·s diagonally backward toward the swing side in the middle of
+            single support, the reference's yaw momentum went to +2.7 N·m·s within 0.16 s
+            while the robot's stayed near -1.6; the stance sole must supply that rate
+            (about 29 N·m) against the floor's torsional friction, and it spun. With the
+            cost the upper body turns against the swing and the robot survives it; on the
+            maps (against 0) walking 11 of 32 cells higher, that one 36.2 -> 51.3 N·s
+            (57 -> 80 %), on the spot 10, none lower by more than 1.1 N·s. A cost of 10
+            lost 6.5 N·s on the spot backward in the middle of single support (scanned:
+            54-60 N·s fell, where 52-56 survived without the row).
         level_time: Time constant [s] over which the estimator learns the IMU's tilt
             error from the loaded soles, which lie flat on the floor
             (:meth:`pushsim.sim.estimator.ComEstimator.level`; None: the IMU as it reads).
@@ -172,6 +184,7 @@ class WholeBodyParams(NamedTuple):
     level_time: float | None = 1.0
     push_momentum: float = 1.0
     push_deadband: float = 1.5
+    yaw_momentum: float = 3.0
 
 
 class Controller:
@@ -188,7 +201,8 @@ class Controller:
         factors = mass_factors(model, real.mass_error, scenario.seed)
         self.sensing = Sensing(model, real, scenario.seed, CONTROL_TICK)
         self.sensors = SensorMap(model)
-        self.ik = WholeBodyIK(knees_apart=scenario.planner.crossover, mass_factors=factors)
+        self.ik = WholeBodyIK(knees_apart=scenario.planner.crossover, mass_factors=factors,
+                              yaw_momentum=params.yaw_momentum)
         self.omega = math.sqrt(G / self.ik.com_height)
         timing = timing_of(scenario)
         fallback = None if params.fallback_margin is None else \

@@ -11,7 +11,12 @@ Tasks and what their weights trade (mink costs are per unit of task error):
   the foot controller put them, to the millimetre;
 * CoM 100 /m in x and y (the desired LIP), 20 /m in z (constant height);
 * pelvis and torso orientation 10 /rad: upright, yaw between the feet;
-* posture 0.1 /rad (arms, head, grippers and, weakly, everything else at home).
+* posture 0.1 /rad (arms, head, grippers and, weakly, everything else at home);
+* with ``yaw_momentum`` (the controller's ``WholeBodyParams.yaw_momentum``, 3), the
+  reference's centroidal yaw momentum toward zero (MuJoCo's ``mj_angmomMat`` of the base
+  body, its z row): the upper body turns against a fast swing instead of the stance sole
+  holding the swing's yaw reaction against the floor's torsional friction (a test: a
+  swing 0.25 m back and out in 0.2 s, peak |L_z| 2.39 -> 0.54 N·m·s at 3).
 
 Limits: the joint ranges and 8 rad/s per joint; with ``knees_apart`` (crossover steps
 on) also the legs' collision geoms (thighs, shanks, soles) kept ``LEG_GAP`` apart, left
@@ -84,7 +89,7 @@ class WholeBodyIK:
     """mink IK on the robot model (no floor), one solve per control tick."""
 
     def __init__(self, solver: str = "daqp", knees_apart: bool = False,
-                 mass_factors: dict[str, float] | None = None):
+                 mass_factors: dict[str, float] | None = None, yaw_momentum: float = 0.0):
         self.model = load_model(scene=False)
         if mass_factors is not None:  # the controller's model of the robot, not the true one
             scale_masses(self.model, mass_factors)
@@ -119,7 +124,11 @@ class WholeBodyIK:
         self._frames = [(task, self.cfg._resolve_frame_id(task.frame_name, task.frame_type),
                          _JAC[task.frame_type], *_POSE[task.frame_type])
                         for task in (*self.feet.values(), self.pelvis, self.torso)]
-        n_rows = 6 * len(self._frames) + 3 + m.nv
+        # the reference's centroidal yaw momentum, kept small at this cost [per N·m·s·s]
+        # (0: no such row; the objective is then mink's to the bit)
+        self.yaw_momentum = yaw_momentum
+        self._angmom = np.zeros((3, m.nv))
+        n_rows = 6 * len(self._frames) + 3 + m.nv + (1 if yaw_momentum > 0.0 else 0)
         self._w, self._e = np.zeros((n_rows, m.nv)), np.zeros(n_rows)
         self._jac = np.empty((6, m.nv))
         self._com_jac = np.empty((3, m.nv))
@@ -243,6 +252,10 @@ class WholeBodyIK:
         mujoco.mj_differentiatePos(m, err, 1.0, post.target_q, self.cfg.q)
         err[post._v_ids] = 0.0
         r, mu = _rows(post, err, self._posture_jac, r, w, e, mu)
+        if self.yaw_momentum > 0.0:  # L_z dt = A_z x of the step x: asked to be zero
+            mujoco.mj_angmomMat(m, d, self._angmom, 1)
+            w[r] = self.yaw_momentum * self._angmom[2]
+            e[r] = 0.0
         H = w.T @ w
         c = -(e @ w)
         H.flat[:: m.nv + 1] += IK_DAMPING + mu

@@ -137,7 +137,10 @@ def test_a_stance_foot_spinning_is_named(monkeypatch):
     that is named before the landing the swing can no longer make and before the sole
     slides. With the model's torsional friction the same push is survived (the map's cell
     went 22.4 -> 45+ N*s with it; README). Unpushed walking turns no stance sole by more
-    than 0.1 deg (measured; the threshold is 3)."""
+    than 0.1 deg (measured; the threshold is 3). Constructed without the IK's yaw row
+    (``WholeBodyParams.yaw_momentum`` 0): with it the upper body turns against the swing,
+    the sole is not asked for the swing's yaw reaction, and the point contacts survive
+    this push too."""
     sc, t = _on_the_spot_diagonal_push()
     assert not run_mujoco(sc, shadows=False).fell
 
@@ -148,7 +151,7 @@ def test_a_stance_foot_spinning_is_named(monkeypatch):
         return model
 
     monkeypatch.setattr(wholebody, "plant_model", point_contacts)
-    result = run_mujoco(sc, shadows=False)
+    result = run_mujoco(sc, shadows=False, params=WholeBodyParams(yaw_momentum=0.0))
     fa = analyse(result, sc)
     assert result.fell
     causes = [e["cause"] for e in fa["events"]]

@@ -33,7 +33,9 @@ stabilizer began to take the push's measured angular momentum as the CoM velocit
 become (``WholeBodyParams.push_momentum``): both pushes are met as before (the second
 "zmp", survived), the second's virtual ZMP 19.91 -> 29.59 mm (it sees the push's
 rotation at once), its ZMP shift 12.72 -> 12.60 mm, the largest landing error 5.0 ->
-4.5 mm. If a later change is
+4.5 mm; and for the robot when its IK began to keep the reference's yaw momentum small
+(``WholeBodyParams.yaw_momentum``): nothing moved by more than 0.2 mm (the second push's
+virtual ZMP 29.59 -> 29.66 mm, the largest landing error 4.5 -> 4.7 mm). If a later change is
 meant to change behaviour, rewrite them from a run of tests/data/regression.toml and say in
 the commit what moved and why.
 """

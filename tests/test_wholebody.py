@@ -426,3 +426,32 @@ def test_the_push_momentum_term_acts_on_a_torso_push_only():
     a, b = (run_mujoco(pushed, shadows=False, params=p) for p in (on, off))
     assert not a.fell and not b.fell
     assert not np.array_equal(a.trace.p_ref, b.trace.p_ref)
+
+
+def test_the_ik_keeps_the_references_yaw_momentum_small_when_asked():
+    """``WholeBodyIK(yaw_momentum=...)``: a swing foot sent 0.25 m back and out in 0.2 s (a
+    landing moved by a push) gives the reference a yaw momentum about its CoM the stance
+    foot would have to hold; with the row the upper body turns against it and the
+    reference's |L_z| stays a fraction of it, while the feet still reach their targets."""
+    def swing(cost: float) -> tuple[float, float]:
+        ik = WholeBodyIK(yaw_momentum=cost)
+        stance = (np.array([0.0, -0.09, 0.0]), 0.0, 0.0, 0.0)
+        start, end = np.array([0.0, 0.09, 0.05]), np.array([-0.15, 0.29, 0.05])
+        for _ in range(200):  # settle on one foot, the other lifted
+            ik.solve(np.array([0.0, -0.05]), {"left": (start, 0.0, 0.0, 0.0), "right": stance},
+                     0.0)
+        peak = 0.0
+        for k in range(100):  # 0.2 s, smoothstep
+            s = (k + 1) / 100
+            pos = start + (end - start) * (3 * s**2 - 2 * s**3)
+            ik.solve(np.array([0.0, -0.05]), {"left": (pos, 0.0, 0.0, 0.0), "right": stance},
+                     0.0)
+            peak = max(peak, abs(float(ik.angular_momentum[2])))
+        site = ik.cfg.data.site_xpos[ik.model.site("left_sole_site").id]
+        return peak, float(np.linalg.norm(site - end))
+
+    free, free_miss = swing(0.0)
+    held, held_miss = swing(WholeBodyParams().yaw_momentum)
+    assert free > 1.0  # N·m·s: what the leg's swing gives the reference
+    assert held < 0.3 * free  # measured: 2.39 -> 0.54 N·m·s at the controller's 3
+    assert free_miss < 5e-3 and held_miss < 5e-3
