@@ -43,7 +43,7 @@ from pushsim.sim.scenario import CONTROL_TICK, Scenario
 from pushsim.sim.sensors import SensorMap
 from pushsim.sim.walker import Walker
 from pushsim.stabilizer import FootCompliance, ForceDifference, Gains, distribute, stabilize
-from pushsim.stabilizer.hip import Hip, HipParams, to_heading, to_world
+from pushsim.stabilizer.hip import Hip, HipParams, deadzone, to_heading, to_world
 from pushsim.stabilizer.laws import (
     handover_pole,
     momentum_accel,
@@ -286,7 +286,9 @@ class Controller:
         of the heading frame, through :func:`pushsim.stabilizer.laws.momentum_velocity`,
         times ``params.push_momentum``. The ground takes it out within a fraction of a
         second, and the CoM then has that velocity as well: the stabilizer is given it
-        at once instead of when it shows in the CoM.
+        at once instead of when it shows in the CoM. Zero for ``REBASE_HOLD`` ticks after
+        a touch-down, when the reference's momentum jumps to the re-based foothold (as
+        for the hip strategy), and inside the deadband (unpushed, every tick).
         """
         gain = self.params.push_momentum
         if measured is None or gain == 0.0 or self._ang_hold > 0:
@@ -294,8 +296,9 @@ class Controller:
         excess = to_heading(measured - self.ik.angular_momentum[:2], self._yaw)
         if self.hip is not None:
             excess = excess - self.hip.stored
-        band = self.params.push_deadband
-        over = np.sign(excess) * np.maximum(np.abs(excess) - band, 0.0)
+        over = deadzone(excess, self.params.push_deadband)
+        if not over.any():
+            return np.float64(0.0)
         return gain * momentum_velocity(to_world(over, self._yaw), self.ik.mass,
                                         self.ik.com_height)
 

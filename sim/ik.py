@@ -90,6 +90,9 @@ class WholeBodyIK:
 
     def __init__(self, solver: str = "daqp", knees_apart: bool = False,
                  mass_factors: dict[str, float] | None = None, yaw_momentum: float = 0.0):
+        if yaw_momentum > 0.0 and (solver != "daqp" or _lie is None):  # mink has no such task
+            raise ValueError(f"yaw_momentum is a row of the lean DAQP path's objective; solver "
+                             f"{solver!r} goes through mink.solve_ik, without it")
         self.model = load_model(scene=False)
         if mass_factors is not None:  # the controller's model of the robot, not the true one
             scale_masses(self.model, mass_factors)

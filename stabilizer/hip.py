@@ -75,7 +75,7 @@ class Hip:
         """
         p = self.params
         e = np.where(self._axes, np.asarray(excess, float), 0.0)
-        over = np.sign(e) * np.maximum(np.abs(e) - p.deadband, 0.0)
+        over = deadzone(e, p.deadband)
         self.stored = self.stored + (over / p.follow - self.stored / p.release) * dt
         angle = self.angle + (self.stored / self._inertia - self.angle / p.release) * dt
         stop = np.abs(angle) > p.max_angle
@@ -89,6 +89,11 @@ class Hip:
     def active(self) -> bool:
         """Whether the trunk is off upright or holds momentum (else the IK is upright)."""
         return bool(np.any(self.angle != 0.0) or np.any(self.stored != 0.0))
+
+
+def deadzone(v: np.ndarray, band: float) -> np.ndarray:
+    """``v`` less ``band`` toward zero in each component, and zero inside it."""
+    return np.sign(v) * np.maximum(np.abs(v) - band, 0.0)
 
 
 def to_heading(v: Sequence[float] | np.ndarray, yaw: float) -> np.ndarray:

@@ -455,3 +455,5 @@ def test_the_ik_keeps_the_references_yaw_momentum_small_when_asked():
     assert free > 1.0  # N·m·s: what the leg's swing gives the reference
     assert held < 0.3 * free  # measured: 2.39 -> 0.54 N·m·s at the controller's 3
     assert free_miss < 5e-3 and held_miss < 5e-3
+    with pytest.raises(ValueError, match="yaw_momentum"):  # not silently dropped
+        WholeBodyIK(solver="osqp", yaw_momentum=1.0)
