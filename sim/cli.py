@@ -384,6 +384,7 @@ def cmd_ablate(args: argparse.Namespace) -> int:
 def cmd_map(args: argparse.Namespace) -> int:
     """A push-recovery map: capability over direction x phase, against the LIP bound."""
     from pushsim.sim.experiments.pushmap import PHASES, make_map, push_step, write_map
+    from pushsim.sim.experiments.pushmap import ratios as pushmap_ratios
     from pushsim.sim.model import robot_body_names
 
     scenario = _with_robot(_load(args.scenario or "walk_in_place"), args.robot)
@@ -398,7 +399,7 @@ def cmd_map(args: argparse.Namespace) -> int:
         problems.append(f"--jobs: must be >= 1 (got {args.jobs})")
     if args.address and args.backend != "ray":
         problems.append("--address: only with --backend ray")
-    if args.body not in robot_body_names():
+    if args.body is not None and args.body not in robot_body_names():
         problems.append(f"--body: no robot body {args.body!r}; e.g. torso, pelvis")
     try:
         push_step(scenario)
@@ -413,25 +414,31 @@ def cmd_map(args: argparse.Namespace) -> int:
             connect_ray(args.address, args.jobs or os.cpu_count() or 1)
         except BackendError as exc:
             raise BadInput([str(exc)]) from None
+    # the robot is pushed on the torso unless told; the two-LIP model at its point mass
+    body = args.body or ("torso" if args.model == "mujoco" else None)
     robot = "" if scenario.robot.preset == "ideal" else "_" + scenario.robot.preset
     out = Path(args.out) if args.out else Path("runs") / scenario.name / \
         f"map_{args.model}_{args.strategy}{robot}" \
-        f"{'' if args.body == 'torso' else '_' + args.body}"
+        f"{'' if body is None or (args.model, body) == ('mujoco', 'torso') else '_' + body}"
     _note_realism_on_lip(scenario, args.model)
     kw = dict(scenario=scenario, strategy=args.strategy, directions=args.directions,
               phases=phases, tol=args.tol, jobs=args.jobs, backend=args.backend,
-              address=args.address, regimes=args.regimes, body=args.body)
-    lip = None
-    if args.model == "mujoco" and not args.no_lip:  # the LIP map beside it: seconds
+              address=args.address, regimes=args.regimes)
+    lip = lip_at = None
+    if args.model == "mujoco" and not args.no_lip:  # the LIP maps beside it: seconds each
         with _cells_bar(f"{scenario.name} two-LIP map") as bar:
             lip = make_map(model="lip", out=out, progress=bar, **kw)
+        with _cells_bar(f"{scenario.name} two-LIP map, at the {body}'s height") as bar:
+            lip_at = make_map(model="lip", out=out, progress=bar, body=body, **kw)
     with _cells_bar(f"{scenario.name} {args.model} map") as bar:
-        result = make_map(model=args.model, out=out, progress=bar, **kw)
-    paths = write_map(result, out, lip)
+        result = make_map(model=args.model, out=out, progress=bar, body=body, **kw)
+    paths = write_map(result, out, lip, lip_at)
+    where = (f"on the {body}" if args.model == "mujoco" else
+             "at the point mass" if body is None else f"at the {body}'s height")
+    beside = f" (two-LIP model at its CoM; at the {body}'s height)" if lip is not None else ""
     table = Table(title=f"{scenario.name} ({args.model}, {args.strategy}), step "
-                  f"{result.meta['step']}: largest 50 ms push on the {args.body} survived"
-                  f"{' (two-LIP model)' if lip is not None else ''} / LIP bound [N·s]; "
-                  f"{result.meta['wall_time']:g} s")
+                  f"{result.meta['step']}: largest 50 ms push {where} survived{beside}"
+                  f" / LIP bound [N·s]; {result.meta['wall_time']:g} s")
     table.add_column("direction")
     for ph in phases:
         table.add_column(ph, justify="right")
@@ -443,11 +450,19 @@ def cmd_map(args: argparse.Namespace) -> int:
             if c is None or c.get("status") != "done":
                 row.append("[red]failed[/red]")
                 continue
-            ref = lip.cell(ph, angle) if lip is not None else None
-            extra = f" ({ref['survived']:.1f})" if ref and ref.get("survived") else ""
-            row.append(f"{c['survived']:.1f}{extra} / {c['lip_bound']['steps']:.1f}")
+            refs = [m.cell(ph, angle) for m in (lip, lip_at) if m is not None]
+            extra = "; ".join(f"{r['survived']:.1f}" for r in refs if r and r.get("survived"))
+            row.append(f"{c['survived']:.1f}{f' ({extra})' if extra else ''} / "
+                       f"{c['lip_bound']['steps']:.1f}")
         table.add_row(*row)
     _out.print(table)
+    for name, other in (("at its CoM", lip), (f"at the {body}'s height", lip_at)):
+        if other is not None:
+            r = pushmap_ratios(result, other)
+            if r["n"]:
+                _out.print(f"robot / two-LIP model pushed {name}: mean {100 * r['mean']:.0f} %, "
+                           f"{100 * r['min']:.0f}-{100 * r['max']:.0f} %; cells >= 80 %: "
+                           f"{r['at_least_80']} of {r['n']}, >= 90 %: {r['at_least_90']}")
     if result.meta["failed_cells"]:
         _out.print(f"[red]failed cells[/red]: {result.meta['failed_cells']}")
         reasons = dict.fromkeys(c.get("reason", "") for c in result.cells
@@ -810,9 +825,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--phases", default=None, metavar="P[,P...]",
                    help="any of ds, ss_start, ss_mid, ss_late (default all four)")
     p.add_argument("--tol", type=float, default=1.0, help="bisection bracket [N*s] (default 1)")
-    p.add_argument("--body", default="torso", metavar="BODY",
+    p.add_argument("--body", default=None, metavar="BODY",
                    help="the robot body pushed, at its CoM (default torso, 0.29 m above the "
-                   "robot's CoM; pelvis is at its height, as on the two-LIP model)")
+                   "robot's CoM; pelvis is at its height); on --model lip the body whose "
+                   "height the two-LIP model is pushed at (default: at its CoM)")
     p.add_argument("--regimes", action="store_true",
                    help="also bisect the none -> zmp and zmp -> footstep thresholds per cell")
     p.add_argument("--jobs", type=int, default=None, metavar="N",
@@ -823,7 +839,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", metavar="DIR",
                    help="output folder (default runs/<scenario>/map_<model>_<strategy>/)")
     p.add_argument("--no-lip", action="store_true",
-                   help="with --model mujoco, skip the two-LIP map drawn beside it")
+                   help="with --model mujoco, skip the two-LIP maps drawn beside it")
     p.add_argument("--json", metavar="PATH", help="also write the cells as JSON here")
     _robot_option(p)
     p.set_defaults(func=cmd_map)

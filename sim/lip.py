@@ -3,10 +3,23 @@
 Per 1 ms tick: the ZMP reference ``p_ref`` of the plan in force; the
 stabilizer (36) on ``Delta x = x_des - x_act``; the modified ZMP saturated to
 the support polygon drives the actual LIP (85 kg, pushes as force / mass on
-its CoM); ``p_ref + Delta p_virt`` (37) drives the desired LIP. The planner
+its CoM, or pushed at a body's height, below); ``p_ref + Delta p_virt`` (37) drives
+the desired LIP. The planner
 re-plans every 10 ms and at every phase change from the desired LIP's DCM,
 the plan's ZMP state and the virtual ZMP (38). A swing foot lands where the
 plan in force puts it.
+
+Pushed at a body's height (``LipParams.at_body``): the push acts ``arm`` above the CoM
+(``Push.body``'s CoM above the robot's, :func:`pushsim.sim.model.body_arm`) on a body
+that keeps its attitude, as the paper's controller keeps the robot's. The moment
+balance about the ZMP, ``m g (x - p) - m h xdd + F (h + arm) = 0``, gives
+``xdd = omega^2 (x - p) + F (h + arm) / (m h)``: the ground reacts the push's moment
+about the CoM, and the CoM takes ``(h + arm) / h`` of the force's acceleration (1.33 on
+the torso). A body that stores the moment as rotation for a while and gives it back
+later ends with the same angular momentum about its support, ``P (h + arm)``: a
+stopped robot has to cancel it either way, so this is what a push at that height asks
+of any controller that ends upright (one that lets go of the moment later does better
+by the DCM's discount, the hip strategy's gain).
 
 Fall criterion: the actual LIP's DCM is further than ``max_reach + sole
 front`` (0.4 + 0.14 m) from the support polygon: no step within the reach can
@@ -41,10 +54,34 @@ DT = 0.001  # [s] physics tick
 
 
 class LipParams(NamedTuple):
-    """The LIP's physical parameters (the robot's: 85 kg, CoM height 0.871 m)."""
+    """The LIP's physical parameters (the robot's: 85 kg, CoM height 0.871 m).
+
+    ``at_body``: pushes act at their body's height, not at the point mass (module
+    docstring).
+    """
 
     mass: float = MASS
     height: float = 0.871
+    at_body: bool = False
+
+    def push_gain(self, body: str) -> float:
+        """What a push on ``body`` gives the CoM per unit of its force.
+
+        1 at the point mass, ``(h + arm) / h`` at the body's height (module docstring).
+        """
+        if not self.at_body:
+            return 1.0
+        from pushsim.sim.model import body_arm
+
+        return (self.height + body_arm(body)) / self.height
+
+    def push_accel(self, pushes, t: float) -> np.ndarray:
+        """The CoM's horizontal acceleration [m/s^2] the ``pushes`` give at ``t``."""
+        if not pushes:
+            return np.zeros(2)
+        f = np.sum([np.asarray(p.force(t)) * self.push_gain(p.body) if self.at_body
+                    else p.force(t) for p in pushes], axis=0)
+        return f[:2] / self.mass
 
     @property
     def omega(self) -> float:
@@ -115,7 +152,7 @@ def run_lip(scenario: Scenario, params: LipParams = LipParams(),
         if fall_reason is not None:
             fell, fall_time, last = True, t, k + 1
             break
-        act = lip_step(act, out.modified, DT, omega, f[:2] / params.mass)
+        act = lip_step(act, out.modified, DT, omega, params.push_accel(pushes, t))
         walker.advance(out.virt, DT)
         if progress is not None and k % 100 == 0:
             progress(t)

@@ -59,6 +59,21 @@ def robot_body_names() -> frozenset[str]:
     return frozenset(model.body(i).name for i in range(1, model.nbody))
 
 
+@cache
+def body_arm(body: str) -> float:
+    """The height [m] of ``body``'s CoM above the robot's, in the ``home`` keyframe.
+
+    The torso's is 0.289 m, the pelvis's -0.021 m (the robot's CoM is at 0.871 m).
+
+    Raises:
+        KeyError: The robot has no body ``body``.
+    """
+    model = load_model(scene=False)
+    data = home_data(model)
+    root = model.body("pelvis").id
+    return float(data.xipos[model.body(body).id][2] - data.subtree_com[root][2])
+
+
 def home_data(model: mujoco.MjModel) -> mujoco.MjData:
     """``MjData`` reset to the ``home`` keyframe with kinematics and CoM computed."""
     data = mujoco.MjData(model)

@@ -11,7 +11,7 @@ import pytest
 from pushsim.planner.support import Foot, Sole, polygon
 from pushsim.sim.cli import main
 from pushsim.sim.experiments.capability import base_scenario
-from pushsim.sim.lip import run_lip, timing_of
+from pushsim.sim.lip import LipParams, run_lip, timing_of
 from pushsim.sim.outputs.summary import build_summary
 from pushsim.sim.resources import SCENARIO_DIR
 from pushsim.sim.scenario import Push, load_scenario
@@ -119,3 +119,47 @@ def test_lockstep_runs_are_identical():
         for k in ("qp_solve_ms", "cycle_ms"):
             s["planner"].pop(k)
     assert sa == sb
+
+
+def test_a_push_above_the_com_of_a_rigid_pendulum_gives_the_closed_form_gain():
+    """The closed form behind LipParams.at_body, integrated by MuJoCo: a point mass at
+    height h on a massless rod pinned to the floor, pushed for 5 ms at h + arm, leaves
+    with the CoM velocity (P / m) (h + arm) / h (the pin's friction adds the rest)."""
+    import mujoco
+
+    h, arm, m, impulse, dur = 0.871, 0.289, 85.0, 10.0, 0.005
+    model = mujoco.MjModel.from_xml_string(f"""
+<mujoco><option timestep="0.0001" gravity="0 0 -9.81"/>
+<worldbody><body name="rod"><joint type="hinge" axis="0 1 0"/>
+<inertial pos="0 0 {h}" mass="{m}" diaginertia="1e-6 1e-6 1e-6"/></body></worldbody>
+</mujoco>""")
+    data = mujoco.MjData(model)
+    rod = model.body("rod").id
+    for _ in range(int(round(dur / model.opt.timestep))):
+        mujoco.mj_forward(model, data)
+        force = np.array([impulse / dur, 0.0, 0.0])
+        mujoco.mj_applyFT(model, data, force, np.zeros(3), np.array([0.0, 0.0, h + arm]),
+                          rod, data.qfrc_applied)
+        mujoco.mj_step(model, data)
+        data.qfrc_applied[:] = 0.0
+    v = h * data.qvel[0]  # the CoM's horizontal speed, upright within 0.05 degrees
+    gain = LipParams(height=h, at_body=True).push_gain("torso")
+    assert gain == pytest.approx((h + arm) / h, abs=2e-3)  # the torso's arm is 0.289 m
+    assert v == pytest.approx(impulse / m * (h + arm) / h, rel=2e-3)
+    assert LipParams().push_gain("torso") == 1.0  # the paper's model: at the point mass
+
+
+def test_the_lip_pushed_at_a_bodys_height_is_the_point_mass_pushed_harder():
+    """A push P on the torso at its height is, to the bit's noise, a push gain * P on the
+    point mass: the same plans, ZMPs and DCMs."""
+    sc, t = base_scenario(impulse=20.0, after=1.2)
+    gain = LipParams(at_body=True).push_gain("torso")
+    push = sc.push[0]
+    harder = push.model_copy(update={"impulse": push.impulse * gain})
+    a = run_lip(sc, LipParams(at_body=True), shadows=False)
+    b = run_lip(sc, LipParams(), pushes=(harder,), shadows=False)
+    assert 1.3 < gain < 1.36 and a.fell == b.fell is False
+    for name in ("p_mod", "virt", "xi_act", "feet", "delta"):
+        np.testing.assert_allclose(getattr(a.trace, name), getattr(b.trace, name), atol=1e-9)
+    c = run_lip(sc, LipParams(), shadows=False)  # at the point mass the push asks less
+    assert np.abs(c.trace.virt).max() < 0.9 * np.abs(a.trace.virt).max()

@@ -188,3 +188,30 @@ def test_the_pushed_body_reaches_every_probe_and_the_cache_key(monkeypatch):
         cell_key(v, SCENARIO, "lip", "full", c, 1.0, body="torso")  # old caches stay valid
     assert cell_key(v, SCENARIO, "lip", "full", c, 1.0, body="pelvis") != \
         cell_key(v, SCENARIO, "lip", "full", c, 1.0)
+
+
+def test_the_lip_map_at_the_torsos_height_is_the_point_mass_map_over_the_gain(tmp_path):
+    """The two-LIP model pushed at the torso's height (the robot's maps' like for like)
+    survives 1 / gain of what it does pushed at its point mass, bounds too; the robot /
+    LIP ratios and their figure are written."""
+    from pushsim.sim.experiments.pushmap import ratios, write_map
+    from pushsim.sim.lip import LipParams
+
+    gain = LipParams(at_body=True).push_gain("torso")
+    point = make_map(SCENARIO, "lip", jobs=1, out=tmp_path, **SMALL)
+    at = make_map(SCENARIO, "lip", jobs=1, out=tmp_path, body="torso", **SMALL)
+    assert at.meta["push"]["at"] == "body height" and point.meta["push"]["at"] == "point mass"
+    for p, a in zip(point.cells, at.cells, strict=True):
+        # the true thresholds T and T / gain lie in each bracket: the brackets overlap
+        assert a["survived"] * gain <= p["failed"] + 1e-9 and p["survived"] <= \
+            a["failed"] * gain + 1e-9, (p, a)
+        assert a["survived"] < p["survived"]
+        assert a["lip_bound"]["steps"] * gain == pytest.approx(p["lip_bound"]["steps"],
+                                                               abs=0.01)
+    r = ratios(at, point)
+    assert r["n"] == 2 and 0.7 < r["min"] <= r["max"] < 0.8  # 1 / 1.33, to the brackets
+    write_map(at, tmp_path / "out", point, at)
+    doc = json.loads((tmp_path / "out" / "map.json").read_text())
+    assert set(doc["robot_over_lip"]) == {"point_mass", "at_body"}
+    assert doc["robot_over_lip"]["at_body"]["min"] == 1.0
+    assert (tmp_path / "out" / "map_lip_ratio.png").stat().st_size > 10_000

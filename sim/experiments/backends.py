@@ -65,8 +65,8 @@ def _worker(args: tuple, q) -> list[dict]:
 
 def run_tasks(tasks: list[Task], scenario: Scenario, model: Model, strategy: Strategy, tol: float,
               jobs: int, backend: str, address: str | None,
-              record: Callable[[dict], None], regimes: bool = False, body: str = PUSH_BODY
-              ) -> list[tuple[Task, str]]:
+              record: Callable[[dict], None], regimes: bool = False,
+              body: str | None = PUSH_BODY) -> list[tuple[Task, str]]:
     """Run every task, calling ``record`` with each finished cell; the tasks that failed."""
     if not tasks:
         return []

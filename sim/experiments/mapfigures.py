@@ -5,6 +5,8 @@
   dotted) in the same polar axes; 0 degrees is forward, 90 left. ``map_polar.png``:
   all phases side by side.
 * ``map_ratio.png``: direction x phase heat map of survived / ``steps`` bound.
+* ``map_lip_ratio.png``: the same of the robot / the two-LIP model, pushed at the
+  robot's pushed body's height (large) and at its point mass (small, in brackets).
 """
 
 from __future__ import annotations
@@ -22,7 +24,7 @@ def _closed(values: list[float], angles: list[float]) -> tuple[np.ndarray, np.nd
     return a, np.array([*values, values[0]], float)
 
 
-def _draw(ax, result, phase: str, lip=None, legend: bool = True) -> bool:
+def _draw(ax, result, phase: str, lip=None, legend: bool = True, lip_at=None) -> bool:
     """One phase's polar plot into ``ax``; False if the map has no cell there."""
     cells = [c for c in result.cells if c["phase"] == phase]
     if not cells:
@@ -40,6 +42,11 @@ def _draw(ax, result, phase: str, lip=None, legend: bool = True) -> bool:
         other = [lip.cell(phase, a) for a in angles]
         line([None if o is None else o.get("survived") for o in other], color="tab:blue",
              marker="o", ms=3, label="two-LIP model")
+    if lip_at is not None and lip_at is not result:
+        other = [lip_at.cell(phase, a) for a in angles]
+        line([None if o is None else o.get("survived") for o in other], color="tab:blue",
+             ls="--", marker="s", ms=3,
+             label=f"two-LIP model at the {lip_at.meta['push']['body']}'s height")
     line([c.get("survived") for c in cells], color="tab:red", marker="o", ms=4,
          label=f"{result.meta['model']} ({result.meta['strategy']})")
     ax.set_theta_zero_location("N")  # forward up, left to the left
@@ -51,7 +58,7 @@ def _draw(ax, result, phase: str, lip=None, legend: bool = True) -> bool:
     return True
 
 
-def polar(result, out: Path, lip=None) -> list[Path]:
+def polar(result, out: Path, lip=None, lip_at=None) -> list[Path]:
     """``map_<phase>.png`` per phase and ``map_polar.png`` with all of them; the paths."""
     import matplotlib
 
@@ -63,7 +70,7 @@ def polar(result, out: Path, lip=None) -> list[Path]:
     for phase in phases:
         fig = plt.figure(figsize=(5.2, 5.2))
         ax = fig.add_subplot(projection="polar")
-        if _draw(ax, result, phase, lip):
+        if _draw(ax, result, phase, lip, lip_at=lip_at):
             fig.suptitle(f"{result.meta['scenario']}: largest 50 ms push survived [N·s]",
                          fontsize=9)
             fig.tight_layout()
@@ -73,7 +80,7 @@ def polar(result, out: Path, lip=None) -> list[Path]:
     fig = plt.figure(figsize=(3.4 * len(phases), 4.3))
     for k, phase in enumerate(phases):
         ax = fig.add_subplot(1, len(phases), k + 1, projection="polar")
-        _draw(ax, result, phase, lip, legend=False)
+        _draw(ax, result, phase, lip, legend=False, lip_at=lip_at)
     handles, labels = fig.axes[0].get_legend_handles_labels()
     fig.legend(handles, labels, loc="lower center", ncol=len(labels), fontsize=8)
     fig.suptitle(f"{result.meta['scenario']} ({result.meta['model']}): largest 50 ms push "
@@ -108,6 +115,59 @@ def heatmap(result, path: Path) -> Path:
     ax.set_yticks(range(len(phases)), phases)
     ax.set_xlabel("push direction from the heading (0 forward, 90 left)")
     ax.set_title(f"{result.meta['scenario']} ({result.meta['model']}): survived / LIP bound",
+                 fontsize=9)
+    fig.colorbar(im, ax=ax, fraction=0.04)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
+
+
+def lip_ratio(result, path: Path, lip=None, lip_at=None) -> Path:
+    """Robot / two-LIP model per (direction, phase).
+
+    At the pushed body's height (``lip_at``), and in brackets at the point mass (``lip``);
+    whichever maps are given.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    phases = result.meta["phases"]
+    angles = sorted({c["angle"] for c in result.cells})
+
+    def grid(other):
+        g = np.full((len(phases), len(angles)), np.nan)
+        if other is None:
+            return g
+        for c in result.cells:
+            o = other.cell(c["phase"], c["angle"])
+            if c.get("status") == "done" and o and o.get("status") == "done" and \
+                    o["survived"] > 0:
+                g[phases.index(c["phase"]), angles.index(c["angle"])] = \
+                    c["survived"] / o["survived"]
+        return g
+
+    main, small = (grid(lip_at), grid(lip)) if lip_at is not None else (grid(lip), None)
+    fig, ax = plt.subplots(figsize=(1.2 + 0.85 * len(angles), 1.4 + 0.65 * len(phases)))
+    im = ax.imshow(main, vmin=0.5, vmax=1.1, cmap="RdYlGn", aspect="auto")
+    for i in range(len(phases)):
+        for j in range(len(angles)):
+            if np.isfinite(main[i, j]):
+                extra = f"\n({100 * small[i, j]:.0f}%)" if small is not None and \
+                    np.isfinite(small[i, j]) else ""
+                ax.text(j, i, f"{100 * main[i, j]:.0f}%{extra}", ha="center", va="center",
+                        fontsize=8)
+    ax.set_xticks(range(len(angles)), [f"{a:g}°" for a in angles])
+    ax.set_yticks(range(len(phases)), phases)
+    ax.set_xlabel("push direction from the heading (0 forward, 90 left)")
+    body = result.meta["push"].get("body") or "torso"
+    what = (f"the two-LIP model pushed at the {body}'s height (at its CoM)"
+            if lip_at is not None and lip is not None else
+            f"the two-LIP model pushed at the {body}'s height" if lip_at is not None else
+            "the two-LIP model")
+    ax.set_title(f"{result.meta['scenario']} ({result.meta['strategy']}): robot / {what}",
                  fontsize=9)
     fig.colorbar(im, ax=ax, fraction=0.04)
     fig.tight_layout()

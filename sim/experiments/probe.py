@@ -71,7 +71,8 @@ class _Settle:
 class LipSnapshot:
     """The two-LIP model walking the scenario, stopped at ``t_push`` (no pushes)."""
 
-    def __init__(self, scenario: Scenario, strategy: Strategy, t_push: float):
+    def __init__(self, scenario: Scenario, strategy: Strategy, t_push: float,
+                 at_body: bool = False):
         from pushsim.sim.lip import DT, LipParams
         from pushsim.sim.plant import options_of, timing_of
         from pushsim.sim.strategy import apply
@@ -79,7 +80,8 @@ class LipSnapshot:
         from pushsim.stabilizer.laws import Gains, LipState, lip_step, stabilize
 
         scenario, model_zmp = apply(scenario, strategy)
-        self.params = LipParams()
+        self.params = LipParams(at_body=at_body)  # pushed at the point mass or at the
+        # pushed body's height (pushsim.sim.lip)
         omega = self.params.omega
         self.timing = timing_of(scenario)
         self.opts = options_of(scenario, omega)
@@ -108,7 +110,7 @@ class LipSnapshot:
         from pushsim.stabilizer.laws import lip_step, stabilize
 
         w, act, dt = self.walker.fork(), self.act, self.dt
-        omega, mass = self.params.omega, self.params.mass
+        omega = self.params.omega
         check = push.t + push.duration
         settle = _Settle(push.t + push.duration + LIP_SETTLE_STEPS * self.timing.step_time, dt)
         for k in range(self.k0, self.k0 + int(round((AFTER + push.duration) / dt))):
@@ -129,8 +131,7 @@ class LipSnapshot:
             if settle.update(t, out.virt if solved else np.full(2, np.inf),
                              act.dcm(omega) - des.dcm(omega)):
                 return True
-            f = push.force(t)
-            act = lip_step(act, out.modified, dt, omega, np.array(f[:2]) / mass)
+            act = lip_step(act, out.modified, dt, omega, self.params.push_accel((push,), t))
             w.advance(out.virt, dt)
         return True
 
@@ -148,7 +149,7 @@ class LipSnapshot:
         if getattr(self, "_shadow", None) is None:
             self._shadow = shadow(self.walker.fork(), t0, window, self.dt)
         w, act, dt = self.walker.fork(), self.act, self.dt
-        omega, mass = self.params.omega, self.params.mass
+        omega = self.params.omega
         rec = []
         for k in range(self.k0, self.k0 + int(round(window / dt))):
             t = k * dt
@@ -158,7 +159,7 @@ class LipSnapshot:
             rec.append((t, p_ref, out.virt))
             if lip_fall(act, poly, self.opts) is not None:
                 break
-            act = lip_step(act, out.modified, dt, omega, np.array(push.force(t)[:2]) / mass)
+            act = lip_step(act, out.modified, dt, omega, self.params.push_accel((push,), t))
             w.advance(out.virt, dt)
         return _classify(rec, w.plans, self._shadow, push, self.timing.step_time)
 
@@ -269,10 +270,15 @@ def _classify(rec: list, plans: Sequence, shadow: tuple, push: Push, step_time: 
     return push_response(trace, 0, push, step_time)["response"]
 
 
-def snapshot(model: Model, scenario: Scenario, strategy: Strategy, t_push: float):
-    """A :class:`LipSnapshot` or a :class:`RobotSnapshot`."""
-    cls = LipSnapshot if model == "lip" else RobotSnapshot
-    return cls(scenario, strategy, t_push)
+def snapshot(model: Model, scenario: Scenario, strategy: Strategy, t_push: float,
+             lip_at_body: bool = False):
+    """A :class:`LipSnapshot` or a :class:`RobotSnapshot`.
+
+    ``lip_at_body``: the LIP is pushed at the pushed body's height, not at its point mass.
+    """
+    if model == "lip":
+        return LipSnapshot(scenario, strategy, t_push, lip_at_body)
+    return RobotSnapshot(scenario, strategy, t_push)
 
 
 def heading_direction(heading: float, angle_deg: float) -> tuple[float, float, float]:

@@ -12,6 +12,12 @@ snapshot is in, as the impulse of the same 50 ms push: ``no_step`` (the foothold
 planned), ``one_step`` (the next landing changed within the planner's region) and
 ``steps`` (every landing so).
 
+The two-LIP model is a point mass pushed at its CoM, the paper's model; given a
+``body``, it is pushed at that body's height instead (:mod:`pushsim.sim.lip`: the CoM
+takes ``(h + arm) / h`` of the push, 1.33 on the torso), what the robot pushed there
+has to cancel, and its cells' bounds are for that height. The robot's bounds are for a
+push at the CoM.
+
 Work is split into tasks of one phase and some directions, so that a phase's
 snapshot is made once per task; a task reports each cell as it finishes. Finished
 cells are cached in ``OUT/cells/`` under a key of what decides them (the digest of
@@ -162,11 +168,12 @@ def thresholds(respond: Callable[[float], str], survived: float, tol: float
 
 def run_task(scenario: Scenario, model: Model, strategy: Strategy, phase: str,
              angles: list[float], tol: float, report: Callable[[dict], None] | None = None,
-             regimes: bool = False, body: str = PUSH_BODY) -> list[dict]:
+             regimes: bool = False, body: str | None = PUSH_BODY) -> list[dict]:
     """One task: the phase's snapshot, then each direction's bisection (cell dicts).
 
     With ``regimes``, also the response thresholds below the capability (:func:`thresholds`).
-    ``body``: the robot body the pushes act on (the two-LIP model has none: a point mass).
+    ``body``: the robot body the pushes act on (None: the torso); on the two-LIP model the
+    body whose height it is pushed at (None: at the point mass; module docstring).
     """
     from pushsim.planner.limits import gait_bounds, half_sine_factor
     from pushsim.sim.lip import LipParams
@@ -176,11 +183,14 @@ def run_task(scenario: Scenario, model: Model, strategy: Strategy, phase: str,
     step = push_step(scenario)
     t_push = phase_time(scenario, step, phase)
     wall0 = time.perf_counter()
-    snap = snapshot(model, sc, strategy, t_push)
+    lip_at_body = model == "lip" and body is not None
+    pushed = body or PUSH_BODY
+    snap = snapshot(model, sc, strategy, t_push, lip_at_body)
     snap_s = time.perf_counter() - wall0
     xi0, feet, heading = snap.state()
-    omega = LipParams().omega  # the bounds are the two-LIP model's
-    factor = half_sine_factor(PUSH_DURATION, omega)
+    lip = LipParams(at_body=lip_at_body)  # the bounds are the two-LIP model's
+    omega = lip.omega
+    factor = half_sine_factor(PUSH_DURATION, omega) * lip.push_gain(pushed)
     ratio = GUESS[model]
     out: list[dict[str, Any]] = []
     try:
@@ -194,7 +204,7 @@ def run_task(scenario: Scenario, model: Model, strategy: Strategy, phase: str,
 
             def survives(j: float, direction=direction) -> bool:
                 return snap.probe(Push(t=t_push, impulse=j, duration=PUSH_DURATION,
-                                       direction=direction, body=body))
+                                       direction=direction, body=pushed))
 
             lo, up, probes = bisect(survives, hi=hi, tol=tol,
                                     guess=ratio * bound["steps"] if known else None)
@@ -215,7 +225,7 @@ def run_task(scenario: Scenario, model: Model, strategy: Strategy, phase: str,
             if regimes:
                 def respond(j: float, direction=direction) -> str:
                     return snap.respond(Push(t=t_push, impulse=j, duration=PUSH_DURATION,
-                                             direction=direction, body=body))
+                                             direction=direction, body=pushed))
 
                 cell["thresholds"], cell["threshold_probes"] = thresholds(respond, lo, tol)
                 cell["wall_time"] = round(time.perf_counter() - cell0 +
@@ -267,8 +277,12 @@ def make_map(scenario: Scenario, model: Model = "lip", strategy: Strategy = "ful
              directions: int = 8, phases: tuple[str, ...] = PHASES, tol: float = 1.0,
              jobs: int | None = None, backend: str = "local", address: str | None = None,
              out: Path | None = None, progress: Callable[[int, int], None] | None = None,
-             regimes: bool = False, body: str = PUSH_BODY) -> MapResult:
-    """Every cell of the map, from the cache where it has them (module docstring)."""
+             regimes: bool = False, body: str | None = None) -> MapResult:
+    """Every cell of the map, from the cache where it has them (module docstring).
+
+    ``body``: the body pushed (None: the torso); on the two-LIP model the body whose
+    height it is pushed at (None: at its point mass).
+    """
     from pushsim.sim.experiments.backends import run_tasks
 
     wall0 = time.perf_counter()
@@ -279,9 +293,11 @@ def make_map(scenario: Scenario, model: Model = "lip", strategy: Strategy = "ful
     if cache is not None:
         cache.mkdir(parents=True, exist_ok=True)
     done: dict[Cell, dict] = {}
-    # the two-LIP model is a point mass: the pushed body does not change its cells
-    keys = {c: cell_key(version, scenario, model, strategy, c, tol, regimes,
-                        PUSH_BODY if model == "lip" else body) for c in cells}
+    if model == "mujoco":
+        body = body or PUSH_BODY
+    key_body = body if model == "mujoco" else (PUSH_BODY if body is None else f"lip at {body}")
+    keys = {c: cell_key(version, scenario, model, strategy, c, tol, regimes, key_body)
+            for c in cells}
     for c in cells:
         path = None if cache is None else cache / f"{keys[c]}.json"
         if path is not None and path.is_file():
@@ -312,7 +328,7 @@ def make_map(scenario: Scenario, model: Model = "lip", strategy: Strategy = "ful
     ordered = [done[c] for c in cells]
     meta = {"scenario": scenario.name, "model": model, "strategy": strategy,
             "directions": directions, "phases": list(phases), "tol": tol, "regimes": regimes,
-            "push": {"profile": "half sine", "duration": PUSH_DURATION, "body": body},
+            "push": push_meta(model, body),
             "step": push_step(scenario), "code_version": version, "backend": backend,
             "jobs": jobs, "cells_from_cache": cached,
             "failed_cells": [[c["phase"], c["angle"]] for c in ordered
@@ -321,30 +337,76 @@ def make_map(scenario: Scenario, model: Model = "lip", strategy: Strategy = "ful
     return MapResult(meta, ordered)
 
 
-def write_map(result: MapResult, out: Path, lip: MapResult | None = None) -> list[Path]:
-    """map.json, map.csv and the figures into ``out``; returns the paths."""
+def push_meta(model: Model, body: str | None) -> dict:
+    """The map's push: profile, duration and where it acts."""
+    meta: dict[str, Any] = {"profile": "half sine", "duration": PUSH_DURATION, "body": body}
+    if model == "lip":
+        from pushsim.sim.lip import LipParams
+
+        meta["at"] = "point mass" if body is None else "body height"
+        if body is not None:
+            from pushsim.sim.model import body_arm
+
+            meta["arm"] = round(body_arm(body), 4)
+            meta["gain"] = round(LipParams(at_body=True).push_gain(body), 4)
+    return meta
+
+
+def ratios(result: MapResult, lip: MapResult) -> dict:
+    """Robot / LIP per cell (``"phase angle"``: ratio) and their summary."""
+    per: dict[str, float] = {}
+    for c in result.cells:
+        o = lip.cell(c["phase"], c["angle"])
+        if c.get("status") == "done" and o and o.get("status") == "done" and o["survived"] > 0:
+            per[f"{c['phase']} {c['angle']:g}"] = round(c["survived"] / o["survived"], 4)
+    v = list(per.values())
+    return {"cells": per, "mean": round(sum(v) / len(v), 4) if v else None,
+            "min": min(v, default=None), "max": max(v, default=None),
+            "at_least_80": sum(r >= 0.8 for r in v), "at_least_90": sum(r >= 0.9 for r in v),
+            "n": len(v)}
+
+
+def write_map(result: MapResult, out: Path, lip: MapResult | None = None,
+              lip_at: MapResult | None = None) -> list[Path]:
+    """map.json, map.csv and the figures into ``out``; returns the paths.
+
+    ``lip``: the two-LIP model's map pushed at its point mass; ``lip_at``: pushed at
+    the robot's pushed body's height. With either, ``robot_over_lip`` in map.json holds
+    the ratio per cell and ``map_lip_ratio.png`` draws it.
+    """
     out.mkdir(parents=True, exist_ok=True)
     doc: dict[str, Any] = {**result.meta, "cells": result.cells}
-    if lip is not None:
-        doc["lip_map"] = {"meta": lip.meta, "cells": [
-            {k: c.get(k) for k in ("phase", "angle", "survived", "failed", "status")}
-            for c in lip.cells]}
+    keep = ("phase", "angle", "survived", "failed", "status")
+    for key, other in (("lip_map", lip), ("lip_map_at_body", lip_at)):
+        if other is not None:
+            doc[key] = {"meta": other.meta,
+                        "cells": [{k: c.get(k) for k in keep} for c in other.cells]}
+    if lip is not None or lip_at is not None:
+        doc["robot_over_lip"] = {name: ratios(result, other) for name, other in
+                                 (("point_mass", lip), ("at_body", lip_at)) if other is not None}
     paths = [out / "map.json", out / "map.csv"]
     paths[0].write_text(json.dumps(doc, indent=1) + "\n")
     rows = ["phase,angle_deg,name,survived_Ns,failed_Ns,delta_v_mps,lip_no_step_Ns,"
-            "lip_one_step_Ns,lip_steps_Ns,robot_over_bound,lip_map_Ns,wall_time_s,status"]
+            "lip_one_step_Ns,lip_steps_Ns,robot_over_bound,lip_map_Ns,lip_map_at_body_Ns,"
+            "wall_time_s,status"]
+
+    def survived(m: MapResult | None, c: dict) -> Any:
+        o = None if m is None else m.cell(c["phase"], c["angle"])
+        return "" if o is None else o.get("survived", "")
+
     for c in result.cells:
         b = c.get("lip_bound") or {}
-        other = None if lip is None else lip.cell(c["phase"], c["angle"])
         rows.append(",".join(str(v) for v in (
             c["phase"], c["angle"], f'"{c["name"]}"', c.get("survived", ""),
             c.get("failed", ""), c.get("survived_delta_v", ""), b.get("no_step", ""),
             b.get("one_step", ""), b.get("steps", ""), c.get("robot_over_bound", ""),
-            "" if other is None else other.get("survived", ""), c.get("wall_time", ""),
+            survived(lip, c), survived(lip_at, c), c.get("wall_time", ""),
             c.get("status", ""))))
     paths[1].write_text("\n".join(rows) + "\n")
-    from pushsim.sim.experiments.mapfigures import heatmap, polar
+    from pushsim.sim.experiments.mapfigures import heatmap, lip_ratio, polar
 
-    paths += polar(result, out, lip)
+    paths += polar(result, out, lip, lip_at)
     paths.append(heatmap(result, out / "map_ratio.png"))
+    if lip is not None or lip_at is not None:
+        paths.append(lip_ratio(result, out / "map_lip_ratio.png", lip, lip_at))
     return paths
