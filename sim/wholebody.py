@@ -62,6 +62,8 @@ class WholeBodyTrace(NamedTuple):
     planner_wait: float = 0.0  # [s] the controller sent requests and waited for plans
     trunk: np.ndarray = np.zeros((0, 2))  # (N, 2) the hip strategy's trunk turn (roll, pitch)
     # [rad] (pushsim.stabilizer.hip); empty without it
+    behind_ms: np.ndarray = np.zeros(0)  # (N,) realtime mode: how far each tick started after
+    # its due time on the wall clock [ms] (0 when on time); empty in the other modes
 
 
 def copy_run(ctl: Controller, model: mujoco.MjModel, data: mujoco.MjData
@@ -182,6 +184,7 @@ def run_mujoco(scenario: Scenario, progress: Callable[[float], None] | None = No
     trunk = records.array((n, 2), 0.0) if ctl.hip is not None else None
     feet_rec = records.array((n, 2, 2), 0.0)
     tick_ms = records.array((n,))
+    behind_ms = np.zeros(n if planner_mode == "realtime" else 0)  # realtime: tick lateness
     fell, fall_time, fall_reason, last = False, None, None, n
     poses = Spool(spool)  # the configurations, in blocks of their own rows
     configs = poses.array((n // QPOS_EVERY + 1, model.nq), 0.0)
@@ -197,13 +200,19 @@ def run_mujoco(scenario: Scenario, progress: Callable[[float], None] | None = No
                 ctl.client.process.kill()
                 fault_at = None
             if planner_mode == "realtime":  # pace the simulation to the wall clock
-                time.sleep(max(0.0, t - (time.perf_counter() - wall_start)))
+                behind = time.perf_counter() - wall_start - t
+                if behind < 0.0:
+                    time.sleep(-behind)
+                else:  # started after its due time: how late (summary.json control_tick_ms)
+                    behind_ms[k] = 1e3 * behind
             while pending and pushes[pending[0]].t <= t + 1e-9:  # fork before the push acts
                 i = pending.pop(0)
                 shadow_runs[i] = _shadow(ctl, model, data, t, 2.0 * ctl.timing.step_time, dt_c)
             steps_before = walker.steps_taken
             out = ctl.step(t, data, dt_c)
             tick_ms[k] = ctl.tick_ms
+            if k == 0:  # the first tick started the planner process and waited for its first
+                wall_start = time.perf_counter() - dt_c  # plan: the wall clock starts now
             if walker.steps_taken > steps_before:  # true touch-down vs the planned foothold
                 side = ctl.timing.swing(walker.steps_taken - 1)
                 planned = walker.in_force.landing(walker.steps_taken - 1) or walker.feet[side]
@@ -249,7 +258,8 @@ def run_mujoco(scenario: Scenario, progress: Callable[[float], None] | None = No
         (np.arange(0, last, QPOS_EVERY) * dt_c, configs[:(last + QPOS_EVERY - 1) // QPOS_EVERY]),
         planner_mode,
         health.result(trace.t), ctl.client.wait,
-        np.zeros((0, 2)) if trunk is None else trunk[sl])
+        np.zeros((0, 2)) if trunk is None else trunk[sl], behind_ms[:last] if len(behind_ms)
+        else np.zeros(0))
     return RunResult(trace, fell, fall_time, fall_reason, walker.steps_taken,
                      time.perf_counter() - wall0, ctl.client.solver_name,
                      float(np.sum(model.body_mass)), extra, ctl.timing)

@@ -145,3 +145,38 @@ def test_the_planner_process_collects_its_garbage_after_a_plan_is_sent():
     finally:
         if was:
             gc.enable()
+
+
+def test_realtime_counts_the_ticks_that_start_late(monkeypatch):
+    """--planner realtime paces the loop to the wall clock and counts late ticks: a 40 ms
+    stall of one control tick makes the ticks after it late until the loop catches up
+    (the wall clock starts after the first tick, which waits for the planner process's
+    first plan); lockstep paces nothing and reports None."""
+    import time
+
+    from pushsim.sim.controller import Controller
+    from pushsim.sim.outputs.summary import late_ticks
+    from pushsim.sim.wholebody import run_mujoco
+
+    sc = load_scenario(SCENARIO_DIR / "stand.toml").replace(duration=1.0)
+    real = Controller.step
+    stalled = []
+
+    def step(self, t, data, dt):
+        if t >= 0.5 and not stalled:
+            stalled.append(t)
+            time.sleep(0.04)
+        return real(self, t, data, dt)
+
+    monkeypatch.setattr(Controller, "step", step)
+    run = run_mujoco(sc, planner_mode="realtime", shadows=False)
+    late = late_ticks(run.wholebody)
+    assert late is not None and late["ticks"] == len(run.trace.t) == 500
+    assert late["worst_ms"] >= 38.0  # the tick after the stall started 40 ms late
+    assert late["late_ticks"] >= 1 and 0.0 < late["late_share"] < 1.0
+    behind = run.wholebody.behind_ms
+    k = int(round(stalled[0] / 0.002))
+    assert behind[k + 1] >= 38.0 and behind[k + 1] >= behind[k] + 38.0  # the stalled one's
+    # successor (a loaded machine may make others late too)
+    assert run.wall_time >= 0.99  # paced: a second simulated took a second or more
+    assert late_ticks(run_mujoco(sc, shadows=False).wholebody) is None

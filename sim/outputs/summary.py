@@ -51,6 +51,25 @@ def _stats(values) -> dict:
             "max": round(float(v.max()), 4)}
 
 
+LATE_TOLERANCE_MS = 2.0  # a realtime tick is late when it starts a whole control period
+# (2 ms) after its due time on the wall clock: it has missed its slot
+
+
+def late_ticks(wb) -> dict | None:
+    """Realtime mode: the control ticks that started late, their share, the worst lateness.
+
+    Late: ``LATE_TOLERANCE_MS`` after the tick's due time on the wall clock. None in the
+    other modes (nothing is paced).
+    """
+    behind = np.asarray(getattr(wb, "behind_ms", np.zeros(0)), float)
+    if wb.planner_mode != "realtime" or behind.size == 0:
+        return None
+    late = behind > LATE_TOLERANCE_MS
+    return {"ticks": int(behind.size), "late_ticks": int(late.sum()),
+            "late_share": round(float(late.mean()), 6), "worst_ms": round(float(behind.max()), 3),
+            "tolerance_ms": LATE_TOLERANCE_MS}
+
+
 def _along(direction) -> np.ndarray | None:
     """Horizontal unit vector of a push direction (None for a vertical push)."""
     u = np.asarray(direction[:2], float)
@@ -184,7 +203,7 @@ def build_summary(scenario: Scenario, model: Model, result, wall_time: float,
                                    "note": f"not checked: strategy {strategy!r} (ablation)"}
     wb = result.wholebody
     if wb is not None:
-        summary["control_tick_ms"] = _stats(wb.tick_ms)
+        summary["control_tick_ms"] = {**_stats(wb.tick_ms), "late": late_ticks(wb)}
         summary["landing_error_m"] = _stats(wb.landing_error)
         summary["landing_drift_m"] = _stats(wb.landing_drift)
         summary["planner"].update(mode=wb.planner_mode, process_faults=wb.planner_faults,
