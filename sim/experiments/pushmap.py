@@ -359,12 +359,16 @@ def ratios(result: MapResult, lip: MapResult) -> dict:
     for c in result.cells:
         o = lip.cell(c["phase"], c["angle"])
         if c.get("status") == "done" and o and o.get("status") == "done" and o["survived"] > 0:
-            per[f"{c['phase']} {c['angle']:g}"] = round(c["survived"] / o["survived"], 4)
-    v = list(per.values())
-    return {"cells": per, "mean": round(sum(v) / len(v), 4) if v else None,
-            "min": min(v, default=None), "max": max(v, default=None),
-            "at_least_80": sum(r >= 0.8 for r in v), "at_least_90": sum(r >= 0.9 for r in v),
-            "n": len(v)}
+            per[f"{c['phase']} {c['angle']:g}"] = c["survived"] / o["survived"]
+    v = list(per.values())  # counted unrounded: 0.89996 is not 90 %
+
+    def r4(x: float | None) -> float | None:
+        return None if x is None else round(x, 4)
+
+    return {"cells": {k: round(x, 4) for k, x in per.items()},
+            "mean": r4(sum(v) / len(v)) if v else None, "min": r4(min(v, default=None)),
+            "max": r4(max(v, default=None)), "at_least_80": sum(r >= 0.8 for r in v),
+            "at_least_90": sum(r >= 0.9 for r in v), "n": len(v)}
 
 
 def write_map(result: MapResult, out: Path, lip: MapResult | None = None,
