@@ -353,7 +353,8 @@ class PlannerClient:
             self._check_started()
             self._fault()
             return None
-        if self.mode == "realtime" and self._sent is not None:
+        if self.mode == "realtime" and self._sent is not None and not self._fresh:
+            # (a fresh process's first plan, which the controller waits for, is its start-up)
             self.latencies.append(time.perf_counter() - self._sent)
         self._sent = None
         self._fresh = False
@@ -375,6 +376,32 @@ class PlannerClient:
                 "(its error is printed above). If a script started the run, the call must be "
                 "under `if __name__ == \"__main__\":`: the planner process is started with "
                 "`spawn`, which re-imports that script; or run with planner=\"inprocess\".")
+
+    @property
+    def in_flight(self) -> bool:
+        """Realtime: a request has been sent and its plan has not arrived yet."""
+        return self.mode == "realtime" and self._sent is not None
+
+    def arrived(self) -> Plan | None:
+        """Realtime: the plan of the request in flight if it has arrived (never waits).
+
+        The walker asks every control tick, so that a plan is applied the tick it
+        arrives, not at the next re-plan (10 ms later); None otherwise, or after a fault.
+        """
+        if self.mode != "realtime" or self._conn is None or self._sent is None or self._fresh:
+            return None
+        try:
+            if not self._conn.poll(0):
+                if time.perf_counter() - self._sent > self.timeout:  # stalled: restarted
+                    self._fault()
+                return None
+            out = self._conn.recv()
+        except (EOFError, OSError):
+            self._fault()
+            return None
+        self.latencies.append(time.perf_counter() - self._sent)
+        self._sent = None
+        return out
 
     def _latest(self, req: Request) -> Plan | None:
         assert self._conn is not None

@@ -64,6 +64,9 @@ class Walker:
         self._client = planner if isinstance(planner, PlannerClient) and \
             planner.mode != "realtime" else None  # the pipelined planner, if any
         self._pending: float | None = None
+        # realtime: the planner process's plans are applied the tick they arrive
+        self._realtime = planner if isinstance(planner, PlannerClient) and \
+            planner.mode == "realtime" else None
         self.pending_request: Request | None = None
         # the foot in the air (both plants): its horizontal quintic toward the plan's
         # landing, what bounds a late landing change (Request.swing_box)
@@ -88,7 +91,7 @@ class Walker:
         w = Walker.__new__(Walker)
         w.__dict__.update(self.__dict__)
         w.planner = Planner(self.timing, self.options)
-        w._client, w._pending = None, None
+        w._client, w._pending, w._realtime = None, None, None
         w.feet = dict(self.feet)
         w.swing = copy.copy(self.swing)
         w.replans, w.plans = ReplanLog(), PlanLog()
@@ -116,8 +119,14 @@ class Walker:
                 t >= self._pending + self.plan_delay - 1e-9:
             self._accept(client.collect(), self._pending)
             self._pending = None
+        if self._realtime is not None and self.plan is not None:
+            arrived = self._realtime.arrived()
+            if arrived is not None:
+                self._accept(arrived, t)
         plan = self.plan
         due = plan is None or t >= self._next_replan - 1e-9 or plan.t0 < self.phase.t0
+        if self._realtime is not None and self._realtime.in_flight:
+            due = False  # realtime: one request at a time; its plan is applied on arrival
         if due and self._pending is None and self.planner.due(t):
             if plan is not None and client is not None:
                 self.pending_request = self.request(t)

@@ -64,6 +64,8 @@ class WholeBodyTrace(NamedTuple):
     # [rad] (pushsim.stabilizer.hip); empty without it
     behind_ms: np.ndarray = np.zeros(0)  # (N,) realtime mode: how far each tick started after
     # its due time on the wall clock [ms] (0 when on time); empty in the other modes
+    paced: tuple[float, float] | None = None  # realtime: (simulated, wall) seconds of the
+    # paced loop, from the first tick's end (the planner process's first plan) to the last's
 
 
 def copy_run(ctl: Controller, model: mujoco.MjModel, data: mujoco.MjData
@@ -207,7 +209,11 @@ def run_mujoco(scenario: Scenario, progress: Callable[[float], None] | None = No
                     behind_ms[k] = 1e3 * behind
             while pending and pushes[pending[0]].t <= t + 1e-9:  # fork before the push acts
                 i = pending.pop(0)
+                shadow0 = time.perf_counter()
                 shadow_runs[i] = _shadow(ctl, model, data, t, 2.0 * ctl.timing.step_time, dt_c)
+                # a shadow is the response's bookkeeping, not control: realtime pacing
+                # stops its clock meanwhile
+                wall_start += time.perf_counter() - shadow0
             steps_before = walker.steps_taken
             out = ctl.step(t, data, dt_c)
             tick_ms[k] = ctl.tick_ms
@@ -247,6 +253,7 @@ def run_mujoco(scenario: Scenario, progress: Callable[[float], None] | None = No
                 progress(t)
     finally:
         ctl.client.close()
+    paced = ((last - 1) * dt_c, time.perf_counter() - wall_start) if len(behind_ms) else None
     sl = slice(0, last)
     trace = Trace(np.arange(last) * dt_c, rec3["force"][sl], rec["p_ref"][sl], rec["p_mod"][sl],
                   rec["virt"][sl], rec["dx"][sl], rec["xi_act"][sl], rec["xi_des"][sl],
@@ -259,7 +266,7 @@ def run_mujoco(scenario: Scenario, progress: Callable[[float], None] | None = No
         planner_mode,
         health.result(trace.t), ctl.client.wait,
         np.zeros((0, 2)) if trunk is None else trunk[sl], behind_ms[:last] if len(behind_ms)
-        else np.zeros(0))
+        else np.zeros(0), paced)
     return RunResult(trace, fell, fall_time, fall_reason, walker.steps_taken,
                      time.perf_counter() - wall0, ctl.client.solver_name,
                      float(np.sum(model.body_mass)), extra, ctl.timing)

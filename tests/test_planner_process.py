@@ -180,3 +180,23 @@ def test_realtime_counts_the_ticks_that_start_late(monkeypatch):
     # successor (a loaded machine may make others late too)
     assert run.wall_time >= 0.99  # paced: a second simulated took a second or more
     assert late_ticks(run_mujoco(sc, shadows=False).wholebody) is None
+
+
+def test_realtime_applies_a_plan_the_tick_it_arrives_and_survives_a_killed_planner():
+    """Realtime: plans are applied as they arrive (latency about one planner cycle, not a
+    10 ms re-plan period); a planner process killed mid-run is found, restarted and
+    counted, and the robot stands on."""
+    from pushsim.sim.wholebody import run_mujoco
+
+    sc = load_scenario(SCENARIO_DIR / "walk_in_place.toml")
+    sc = sc.replace(duration=3.0, gait=sc.gait.model_copy(update={"steps": 2}))
+    run = run_mujoco(sc, planner_mode="realtime", shadows=False)
+    lat = run.wholebody.latency_ms
+    cycles = np.array([r.cycle_ms for r in run.trace.replans])
+    assert len(lat) > 100 and np.median(lat) >= np.median(cycles)  # made, then sent
+    # applied before the next re-plan was due (10 ms after the request): on arrival
+    early = [t < rec.t0 + 0.010 - 1e-9 for t, rec in run.trace.plans]
+    assert np.mean(early) > 0.1
+    killed = run_mujoco(sc, planner_mode="realtime", shadows=False, fault_at=1.5)
+    assert killed.wholebody.planner_faults >= 1 and killed.wholebody.planner_restarts >= 1
+    assert not killed.fell

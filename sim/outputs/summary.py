@@ -65,9 +65,14 @@ def late_ticks(wb) -> dict | None:
     if wb.planner_mode != "realtime" or behind.size == 0:
         return None
     late = behind > LATE_TOLERANCE_MS
+    paced = getattr(wb, "paced", None)
     return {"ticks": int(behind.size), "late_ticks": int(late.sum()),
             "late_share": round(float(late.mean()), 6), "worst_ms": round(float(behind.max()), 3),
-            "tolerance_ms": LATE_TOLERANCE_MS}
+            "tolerance_ms": LATE_TOLERANCE_MS,
+            # the paced loop's own real-time factor (realtime_factor counts the set-up, the
+            # planner process's start and the outputs too)
+            "loop_realtime_factor": round(paced[0] / paced[1], 4) if paced and paced[1] > 0
+            else None}
 
 
 def _along(direction) -> np.ndarray | None:
@@ -95,12 +100,17 @@ def push_response(trace, index: int, push, step_time: float) -> dict:
     if shadow is not None:
         s_t, s_ref, s_plans = shadow
         by_time = {round(t, 6): p for t, p in s_plans}
+        s_times = np.array([t for t, _p in s_plans])
         for t, p in trace.plans:
             if not t0 - 1e-9 <= t <= t1:
                 continue
             ref = by_time.get(round(t, 6))
-            if ref is None:
-                continue
+            if ref is None:  # applied when the shadow applied none (realtime: as plans
+                # arrive): against the shadow's plan in force then
+                k = int(np.searchsorted(s_times, t + 1e-9)) - 1
+                if k < 0:
+                    continue
+                ref = s_plans[k][1]
             ref_steps = {f.step: f.foot for f in ref.footsteps}
             for f in p.footsteps:
                 if f.step in ref_steps:
