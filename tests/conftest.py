@@ -27,6 +27,8 @@ SECONDS = {
     "test_wholebody.py::test_mujoco_scenario_expectations_hold[push_mid_swing]": 28,
     "test_fuzz.py::test_a_valid_document_runs_to_a_clean_verdict_on_the_lip": 23,
     "test_wholebody.py::test_mujoco_scenario_expectations_hold[push_85_in_place]": 23,
+    "test_wholebody.py::test_mujoco_scenario_expectations_hold[push_85_torso_walking]": 28,
+    "test_wholebody.py::test_mujoco_scenario_expectations_hold[push_85_torso_in_place]": 23,
     "test_wholebody.py::test_mujoco_scenario_expectations_hold[push_lateral_stance]": 21,
     "test_wholebody.py::test_mujoco_scenario_expectations_hold[push_walking]": 21,
     "test_wholebody.py::test_mujoco_scenario_expectations_hold[push_timing]": 20,
