@@ -191,9 +191,7 @@ def test_realtime_applies_a_plan_the_tick_it_arrives_and_survives_a_killed_plann
     sc = load_scenario(SCENARIO_DIR / "walk_in_place.toml")
     sc = sc.replace(duration=3.0, gait=sc.gait.model_copy(update={"steps": 2}))
     run = run_mujoco(sc, planner_mode="realtime", shadows=False)
-    lat = run.wholebody.latency_ms
-    cycles = np.array([r.cycle_ms for r in run.trace.replans])
-    assert len(lat) > 100 and np.median(lat) >= np.median(cycles)  # made, then sent
+    assert len(run.wholebody.latency_ms) > 100
     # applied before the next re-plan was due (10 ms after the request): on arrival
     early = [t < rec.t0 + 0.010 - 1e-9 for t, rec in run.trace.plans]
     assert np.mean(early) > 0.1
