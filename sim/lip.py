@@ -79,6 +79,9 @@ class LipParams(NamedTuple):
         """The CoM's horizontal acceleration [m/s^2] the ``pushes`` give at ``t``."""
         if not pushes:
             return np.zeros(2)
+        if len(pushes) == 1:  # a map's probe: no list to sum (the same bits)
+            f = np.array(pushes[0].force(t)[:2])
+            return (f * self.push_gain(pushes[0].body) if self.at_body else f) / self.mass
         f = np.sum([np.asarray(p.force(t)) * self.push_gain(p.body) if self.at_body
                     else p.force(t) for p in pushes], axis=0)
         return f[:2] / self.mass

@@ -404,22 +404,21 @@ class PlannerClient:
         return out
 
     def _latest(self, req: Request) -> Plan | None:
+        """Realtime: the plan that has arrived, if any (:meth:`arrived`).
+
+        ``req`` is sent when no request is in flight.
+        """
+        faults = self.faults
+        out = self.arrived()
+        if self.faults != faults:  # stalled or dead: restarted, nothing to send to yet
+            return None
         assert self._conn is not None
-        out = None
-        try:
-            if self._sent is not None and self._conn.poll(0):
-                out = self._conn.recv()
-                self.latencies.append(time.perf_counter() - self._sent)
-                self._sent = None
-            elif self._sent is not None and time.perf_counter() - self._sent > self.timeout:
-                self._fault()
-                return None
-            if self._sent is None:
+        if self._sent is None:
+            try:
                 self._conn.send(req)
                 self._sent = time.perf_counter()
-        except (EOFError, OSError):
-            self._fault()
-            return None
+            except OSError:
+                self._fault()
         return out
 
     def close(self) -> None:

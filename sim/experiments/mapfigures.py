@@ -92,66 +92,19 @@ def polar(result, out: Path, lip=None, lip_at=None) -> list[Path]:
     return paths
 
 
-def heatmap(result, path: Path) -> Path:
-    """Survived / steps bound per (direction, phase)."""
+def _cell_grid(result, path: Path, main: np.ndarray, title: str, vmin: float, vmax: float,
+               small: np.ndarray | None = None, size: tuple[float, float] = (0.75, 0.6)
+               ) -> Path:
+    """A direction x phase heat map of ``main`` (as %; ``small`` in brackets below)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    phases = result.meta["phases"]
-    angles = sorted({c["angle"] for c in result.cells})
-    grid = np.full((len(phases), len(angles)), np.nan)
-    for c in result.cells:
-        if c.get("robot_over_bound") is not None:
-            grid[phases.index(c["phase"]), angles.index(c["angle"])] = c["robot_over_bound"]
-    fig, ax = plt.subplots(figsize=(1.2 + 0.75 * len(angles), 1.2 + 0.6 * len(phases)))
-    im = ax.imshow(grid, vmin=0.0, vmax=1.0, cmap="RdYlGn", aspect="auto")
-    for i in range(len(phases)):
-        for j in range(len(angles)):
-            if np.isfinite(grid[i, j]):
-                ax.text(j, i, f"{100 * grid[i, j]:.0f}%", ha="center", va="center", fontsize=8)
-    ax.set_xticks(range(len(angles)), [f"{a:g}°" for a in angles])
-    ax.set_yticks(range(len(phases)), phases)
-    ax.set_xlabel("push direction from the heading (0 forward, 90 left)")
-    ax.set_title(f"{result.meta['scenario']} ({result.meta['model']}): survived / LIP bound",
-                 fontsize=9)
-    fig.colorbar(im, ax=ax, fraction=0.04)
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-    return path
-
-
-def lip_ratio(result, path: Path, lip=None, lip_at=None) -> Path:
-    """Robot / two-LIP model per (direction, phase).
-
-    At the pushed body's height (``lip_at``), and in brackets at the point mass (``lip``);
-    whichever maps are given.
-    """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    phases = result.meta["phases"]
-    angles = sorted({c["angle"] for c in result.cells})
-
-    def grid(other):
-        g = np.full((len(phases), len(angles)), np.nan)
-        if other is None:
-            return g
-        for c in result.cells:
-            o = other.cell(c["phase"], c["angle"])
-            if c.get("status") == "done" and o and o.get("status") == "done" and \
-                    o["survived"] > 0:
-                g[phases.index(c["phase"]), angles.index(c["angle"])] = \
-                    c["survived"] / o["survived"]
-        return g
-
-    main, small = (grid(lip_at), grid(lip)) if lip_at is not None else (grid(lip), None)
-    fig, ax = plt.subplots(figsize=(1.2 + 0.85 * len(angles), 1.4 + 0.65 * len(phases)))
-    im = ax.imshow(main, vmin=0.5, vmax=1.1, cmap="RdYlGn", aspect="auto")
+    phases, angles = result.meta["phases"], _angles(result)
+    fig, ax = plt.subplots(figsize=(1.2 + size[0] * len(angles),
+                                    1.2 + size[1] * len(phases)))
+    im = ax.imshow(main, vmin=vmin, vmax=vmax, cmap="RdYlGn", aspect="auto")
     for i in range(len(phases)):
         for j in range(len(angles)):
             if np.isfinite(main[i, j]):
@@ -162,15 +115,54 @@ def lip_ratio(result, path: Path, lip=None, lip_at=None) -> Path:
     ax.set_xticks(range(len(angles)), [f"{a:g}°" for a in angles])
     ax.set_yticks(range(len(phases)), phases)
     ax.set_xlabel("push direction from the heading (0 forward, 90 left)")
-    body = result.meta["push"].get("body") or "torso"
-    what = (f"the two-LIP model pushed at the {body}'s height (at its CoM)"
-            if lip_at is not None and lip is not None else
-            f"the two-LIP model pushed at the {body}'s height" if lip_at is not None else
-            "the two-LIP model")
-    ax.set_title(f"{result.meta['scenario']} ({result.meta['strategy']}): robot / {what}",
-                 fontsize=9)
+    ax.set_title(title, fontsize=9)
     fig.colorbar(im, ax=ax, fraction=0.04)
     fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)
     return path
+
+
+def _angles(result) -> list[float]:
+    return sorted({c["angle"] for c in result.cells})
+
+
+def heatmap(result, path: Path) -> Path:
+    """Survived / steps bound per (direction, phase)."""
+    phases, angles = result.meta["phases"], _angles(result)
+    grid = np.full((len(phases), len(angles)), np.nan)
+    for c in result.cells:
+        if c.get("robot_over_bound") is not None:
+            grid[phases.index(c["phase"]), angles.index(c["angle"])] = c["robot_over_bound"]
+    return _cell_grid(result, path, grid, f"{result.meta['scenario']} "
+                      f"({result.meta['model']}): survived / LIP bound", 0.0, 1.0)
+
+
+def lip_ratio(result, path: Path, lip=None, lip_at=None) -> Path:
+    """Robot / two-LIP model per (direction, phase).
+
+    At the pushed body's height (``lip_at``), and in brackets at the point mass (``lip``);
+    whichever maps are given.
+    """
+    from pushsim.sim.experiments.pushmap import ratios
+
+    phases, angles = result.meta["phases"], _angles(result)
+
+    def grid(other) -> np.ndarray:
+        g = np.full((len(phases), len(angles)), np.nan)
+        per = {} if other is None else ratios(result, other)["cells"]
+        for c in result.cells:
+            r = per.get(f"{c['phase']} {c['angle']:g}")
+            if r is not None:
+                g[phases.index(c["phase"]), angles.index(c["angle"])] = r
+        return g
+
+    main, small = (grid(lip_at), grid(lip)) if lip_at is not None else (grid(lip), None)
+    body = result.meta["push"].get("body") or "torso"
+    what = (f"the two-LIP model pushed at the {body}'s height (at its CoM)"
+            if lip_at is not None and lip is not None else
+            f"the two-LIP model pushed at the {body}'s height" if lip_at is not None else
+            "the two-LIP model")
+    return _cell_grid(result, path, main, f"{result.meta['scenario']} "
+                      f"({result.meta['strategy']}): robot / {what}", 0.5, 1.1, small,
+                      size=(0.85, 0.65))

@@ -295,8 +295,9 @@ def make_map(scenario: Scenario, model: Model = "lip", strategy: Strategy = "ful
     done: dict[Cell, dict] = {}
     if model == "mujoco":
         body = body or PUSH_BODY
-    key_body = (body or PUSH_BODY) if model == "mujoco" else \
-        (PUSH_BODY if body is None else f"lip at {body}")
+        key_body = body
+    else:
+        key_body = PUSH_BODY if body is None else f"lip at {body}"
     keys = {c: cell_key(version, scenario, model, strategy, c, tol, regimes, key_body)
             for c in cells}
     for c in cells:

@@ -61,11 +61,11 @@ def late_ticks(wb) -> dict | None:
     Late: ``LATE_TOLERANCE_MS`` after the tick's due time on the wall clock. None in the
     other modes (nothing is paced).
     """
-    behind = np.asarray(getattr(wb, "behind_ms", np.zeros(0)), float)
+    behind = np.asarray(wb.behind_ms, float)
     if wb.planner_mode != "realtime" or behind.size == 0:
         return None
     late = behind > LATE_TOLERANCE_MS
-    paced = getattr(wb, "paced", None)
+    paced = wb.paced
     return {"ticks": int(behind.size), "late_ticks": int(late.sum()),
             "late_share": round(float(late.mean()), 6), "worst_ms": round(float(behind.max()), 3),
             "tolerance_ms": LATE_TOLERANCE_MS,
