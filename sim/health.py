@@ -29,7 +29,7 @@ from pushsim.planner.support import Sole
 from pushsim.sim.spool import Spool
 
 CAPTURE_EVERY = 50  # control ticks (0.1 s at 500 Hz) between capture-region checks
-DEMAND_BATCH = 500  # swing ticks whose demands are computed together
+DEMAND_BATCH = 50  # swing ticks whose demands are computed together (0.4 ms; 500: 3.6 ms)
 
 
 class Health(NamedTuple):
@@ -75,7 +75,7 @@ class HealthRecorder:
         self.share = spool.array((n,), 0.0)
         self.which = spool.array((n,), 0, int)
         self.swing = spool.array((n, 3))
-        self.capture: list[tuple[float, float]] = []
+        self._capture: list[tuple] = []  # (t, timing, feet, DCM, reach, lateral) per check
         self._pending: list[tuple] = []  # (k, swing p, v, a, target, time left) per tick
 
     def record(self, k: int, t: float, dt: float, data: mujoco.MjData, ctl, readings,
@@ -105,11 +105,10 @@ class HealthRecorder:
             self.swing[k, 2] = math.hypot(goal.x - stance.x, goal.y - stance.y)
             if len(self._pending) >= DEMAND_BATCH:
                 self._demands()
-        if k % CAPTURE_EVERY == 0:
+        if k % CAPTURE_EVERY == 0:  # measured in result(): 1.3 ms a check, off the tick
             opts = w.options
-            self.capture.append((t, capture_distance(ctl.omega, ctl.timing, t, w.feet, xi_true,
-                                                     Sole(), opts.max_reach,
-                                                     opts.min_lateral)))
+            self._capture.append((ctl.omega, ctl.timing, t, dict(w.feet), xi_true.copy(),
+                                  opts.max_reach, opts.min_lateral))
 
     def _demands(self) -> None:
         """The pending ticks' swing demands, a batch at a time.
@@ -129,6 +128,7 @@ class HealthRecorder:
         """The records of the ticks at times ``t`` (the run's first len(t) ticks)."""
         self._demands()
         n = len(t)
+        capture = [(c[2], capture_distance(*c[:5], Sole(), *c[5:])) for c in self._capture]
         return Health(t, self.sole[:n], self.tilt[:n], self.yaw[:n], self.fz[:n], self.ik[:n],
                       self.share[:n], self.which[:n], self.swing[:n],
-                      np.array(self.capture, float).reshape(-1, 2), self.names, self.weight)
+                      np.array(capture, float).reshape(-1, 2), self.names, self.weight)

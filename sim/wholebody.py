@@ -251,9 +251,10 @@ def run_mujoco(scenario: Scenario, progress: Callable[[float], None] | None = No
             physics(model, data, pushes, push_bodies)
             if progress is not None and k % 50 == 0:
                 progress(t)
+        wall_end = time.perf_counter()  # the paced loop's end (closing the planner: 0.1 s)
     finally:
         ctl.client.close()
-    paced = ((last - 1) * dt_c, time.perf_counter() - wall_start) if len(behind_ms) else None
+    paced = ((last - 1) * dt_c, wall_end - wall_start) if len(behind_ms) else None
     sl = slice(0, last)
     trace = Trace(np.arange(last) * dt_c, rec3["force"][sl], rec["p_ref"][sl], rec["p_mod"][sl],
                   rec["virt"][sl], rec["dx"][sl], rec["xi_act"][sl], rec["xi_des"][sl],
