@@ -128,7 +128,8 @@ class HealthRecorder:
         """The records of the ticks at times ``t`` (the run's first len(t) ticks)."""
         self._demands()
         n = len(t)
-        capture = [(c[2], capture_distance(*c[:5], Sole(), *c[5:])) for c in self._capture]
+        capture = [(t_c, capture_distance(omega, timing, t_c, feet, xi, Sole(), reach, lateral))
+                   for omega, timing, t_c, feet, xi, reach, lateral in self._capture]
         return Health(t, self.sole[:n], self.tilt[:n], self.yaw[:n], self.fz[:n], self.ik[:n],
                       self.share[:n], self.which[:n], self.swing[:n],
                       np.array(capture, float).reshape(-1, 2), self.names, self.weight)
