@@ -11,7 +11,12 @@ from __future__ import annotations
 
 import copy
 import math
+import os
+import pickle
+import signal
 import time
+import traceback
+import warnings
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import NamedTuple
@@ -117,6 +122,12 @@ def _shadow(ctl: Controller, model: mujoco.MjModel, data: mujoco.MjData, t0: flo
     is what the push changed, not what walking does anyway.
     """
     twin, shadow_data = copy_run(ctl, model, data)
+    return _continue(twin, model, shadow_data, t0, duration, dt)
+
+
+def _continue(twin: Controller, model: mujoco.MjModel, shadow_data: mujoco.MjData, t0: float,
+              duration: float, dt: float) -> tuple[np.ndarray, np.ndarray, Sequence]:
+    """Run a copy of the run (:func:`copy_run`) on from t0 without the pushes (_shadow)."""
     n = int(round(duration / dt))
     ts = t0 + dt * np.arange(n)
     refs = np.zeros((n, 2))
@@ -129,6 +140,84 @@ def _shadow(ctl: Controller, model: mujoco.MjModel, data: mujoco.MjData, t0: flo
     finally:
         twin.client.close()
     return ts, refs, twin.walker.plans
+
+
+def parallel_shadows(planner_mode: Mode) -> bool:
+    """Whether a run's shadows run beside it, each in a process of its own (ShadowJob).
+
+    In lockstep, where a copy of the run is exact (its planner process forked too), on a
+    machine with a core to spare and ``fork``. Realtime keeps them in its own process,
+    outside its clock: a shadow beside the paced loop would take the core it runs on.
+    """
+    return planner_mode == "lockstep" and hasattr(os, "fork") and \
+        len(os.sched_getaffinity(0)) >= 2
+
+
+class ShadowJob:
+    """A push's shadow (:func:`_shadow`) computed in a forked copy of this process.
+
+    The copy of the run (:func:`copy_run`, its planner process forked in lockstep) is
+    made here at the push's start, then this process forks: the child runs it on, the
+    same code on the same state, so its result is the sequential shadow's to the bit,
+    and sends it back pickled; this process goes on with the run meanwhile. The child
+    touches nothing but the copy (its own planner pipe, its own MuJoCo data) and leaves
+    with ``os._exit``, so no handler of the run's (its records' files) runs twice.
+    :meth:`result` waits for it. paper_fig7's nine shadows cost 8.7 s of a 29.4 s run
+    in turn (2026-12-22).
+    """
+
+    def __init__(self, ctl: Controller, model: mujoco.MjModel, data: mujoco.MjData, t0: float,
+                 duration: float, dt: float):
+        twin, twin_data = copy_run(ctl, model, data)
+        read, write = os.pipe()
+        with warnings.catch_warnings():  # Python >= 3.12 warns of forking with threads
+            warnings.simplefilter("ignore", DeprecationWarning)  # (the child uses none)
+            pid = os.fork()
+        if pid == 0:  # the child: never returns
+            code = 0
+            try:
+                os.close(read)
+                try:
+                    payload = pickle.dumps(("ok", _continue(twin, model, twin_data, t0,
+                                                            duration, dt)))
+                except BaseException:
+                    payload = pickle.dumps(("error", traceback.format_exc()))
+                with os.fdopen(write, "wb") as out:
+                    out.write(payload)
+            except BaseException:
+                code = 1
+            finally:
+                os._exit(code)
+        os.close(write)
+        conn = twin.client._conn  # the twin's planner pipe is the child's now (closed here
+        if conn is not None:  # without a word to its planner: the child still plans on it)
+            conn.close()
+        self.pid, self._read = pid, read
+
+    def result(self) -> tuple[np.ndarray, np.ndarray, Sequence]:
+        """The shadow's (t, p_ref, plans), once the child has sent them.
+
+        Raises:
+            RuntimeError: The shadow failed in the child (its traceback in the message).
+        """
+        with os.fdopen(self._read, "rb") as f:
+            payload = f.read()
+        _pid, status = os.waitpid(self.pid, 0)
+        if not payload:
+            raise RuntimeError(f"a push's shadow run ended with no result (status {status})")
+        kind, out = pickle.loads(payload)
+        if kind != "ok":
+            raise RuntimeError(f"a push's shadow run failed:\n{out}")
+        return out
+
+    def cancel(self) -> None:
+        """Stop the child (the run failed: its shadows are not needed)."""
+        try:
+            os.kill(self.pid, signal.SIGKILL)
+            os.waitpid(self.pid, 0)
+        except (ProcessLookupError, ChildProcessError):
+            pass
+        os.close(self._read)
 
 
 def _fall(model: mujoco.MjModel, data: mujoco.MjData) -> str | None:
@@ -178,6 +267,8 @@ def run_mujoco(scenario: Scenario, progress: Callable[[float], None] | None = No
     push_bodies = [model.body(p.body).id for p in pushes]
     pending = list(range(len(pushes))) if shadows else []
     shadow_runs: dict[int, tuple] = {}
+    jobs: dict[int, ShadowJob] = {}  # shadows beside the run (parallel_shadows)
+    beside = parallel_shadows(planner_mode)
     records = Spool(spool)
     rec = {k: records.array((n, 2)) for k in ("p_ref", "p_mod", "virt", "dx", "xi_act",
                                               "xi_des", "delta", "p_meas", "tilt", "est",
@@ -209,6 +300,9 @@ def run_mujoco(scenario: Scenario, progress: Callable[[float], None] | None = No
                     behind_ms[k] = 1e3 * behind
             while pending and pushes[pending[0]].t <= t + 1e-9:  # fork before the push acts
                 i = pending.pop(0)
+                if beside:
+                    jobs[i] = ShadowJob(ctl, model, data, t, 2.0 * ctl.timing.step_time, dt_c)
+                    continue
                 shadow0 = time.perf_counter()
                 shadow_runs[i] = _shadow(ctl, model, data, t, 2.0 * ctl.timing.step_time, dt_c)
                 # a shadow is the response's bookkeeping, not control: realtime pacing
@@ -252,8 +346,13 @@ def run_mujoco(scenario: Scenario, progress: Callable[[float], None] | None = No
             if progress is not None and k % 50 == 0:
                 progress(t)
         wall_end = time.perf_counter()  # the paced loop's end (closing the planner: 0.1 s)
+        while jobs:  # in push order, as the sequential shadows are
+            i = next(iter(jobs))
+            shadow_runs[i] = jobs.pop(i).result()
     finally:
         ctl.client.close()
+        for job in jobs.values():
+            job.cancel()
     paced = ((last - 1) * dt_c, wall_end - wall_start) if len(behind_ms) else None
     sl = slice(0, last)
     trace = Trace(np.arange(last) * dt_c, rec3["force"][sl], rec["p_ref"][sl], rec["p_mod"][sl],

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import pickle
 import subprocess
 import sys
 from pathlib import Path
@@ -240,6 +241,44 @@ def test_lockstep_runs_are_bit_identical():
             s["planner"].pop(key)
         s.pop("control_tick_ms")
     assert sa == sb and sa["landing_error_m"]["max"] is not None
+
+
+@pytest.mark.parametrize("beside", [True, False])
+def test_shadows_beside_the_run_are_the_ones_run_in_turn(monkeypatch, beside):
+    """A push's shadow run in a forked process (ShadowJob) is the one run in turn, bit for
+    bit, and so is the run; two shadows at once included (pushes 0.15 s apart)."""
+    import pushsim.sim.wholebody as wb
+
+    sc = load_scenario(SCENARIO_DIR / "walk_in_place.toml")
+    sc = sc.model_copy(update={"duration": 2.5, "push": (Push(t=1.25, impulse=10.0),
+                                                         Push(t=1.4, impulse=8.0))})
+    monkeypatch.setattr(wb, "parallel_shadows", lambda mode: beside)
+    a = run_mujoco(sc)
+    monkeypatch.setattr(wb, "parallel_shadows", lambda mode: not beside)
+    b = run_mujoco(sc)
+    assert list(a.trace.shadows) == list(b.trace.shadows) == [0, 1]
+    for i in (0, 1):
+        (ta, ra, pa), (tb, rb, pb) = a.trace.shadows[i], b.trace.shadows[i]
+        np.testing.assert_array_equal(ta, tb)
+        np.testing.assert_array_equal(ra, rb)
+        assert len(pa) == len(pb) > 50
+        assert pickle.dumps(list(pa)) == pickle.dumps(list(pb))  # every plan, to the bit
+    for name in ("p_ref", "p_mod", "xi_act"):
+        np.testing.assert_array_equal(getattr(a.trace, name), getattr(b.trace, name))
+
+
+def test_a_shadow_that_fails_beside_the_run_says_why(monkeypatch):
+    import pushsim.sim.wholebody as wb
+
+    def broken(*args):
+        raise ValueError("the shadow's own error")
+
+    monkeypatch.setattr(wb, "parallel_shadows", lambda mode: True)
+    monkeypatch.setattr(wb, "_continue", broken)  # the forked child runs this module's code
+    sc = load_scenario(SCENARIO_DIR / "walk_in_place.toml")
+    sc = sc.model_copy(update={"duration": 1.5, "push": (Push(t=1.0, impulse=5.0),)})
+    with pytest.raises(RuntimeError, match="(?s)shadow run failed.*the shadow's own error"):
+        run_mujoco(sc)
 
 
 def test_killing_the_planner_process_does_not_stop_the_run():
