@@ -57,30 +57,48 @@ IK_DAMPING = 1e-3  # Levenberg-Marquardt damping of the IK QP (all dofs)
 MAX_JOINT_SPEED = 8.0  # [rad/s] joint velocity limit of the reference (drives of this class)
 
 
-_AXES = np.eye(3)
 _JAC = {"site": mujoco.mj_jacSite, "body": mujoco.mj_jacBody}
 _POSE = {"site": ("site_xpos", "site_xmat"), "body": ("xpos", "xmat")}
 
 
-def _axis_quat(i: int, angle: float, out: np.ndarray) -> None:
-    """The quaternion of a rotation by ``angle`` about axis i, as mink's SO3.exp makes it."""
-    axis = angle * _AXES[i]
-    mujoco.mju_axisAngle2Quat(out, axis, mujoco.mju_normalize3(axis))
+def _axis_quat(i: int, angle: float) -> tuple[float, float, float, float]:
+    """The quaternion of a rotation by ``angle`` about axis i, as mink's SO3.exp makes it.
+
+    MuJoCo's ``mju_normalize3`` of ``angle`` times the axis, then ``mju_axisAngle2Quat``
+    by the norm, step by step in Python floats (the same operations, so the same bits).
+    """
+    axis = [angle * 0.0, angle * 0.0, angle * 0.0]  # (signed zeros, as numpy's product)
+    axis[i] = angle * 1.0
+    norm = math.sqrt(axis[0] * axis[0] + axis[1] * axis[1] + axis[2] * axis[2])
+    if norm < mujoco.mjMINVAL:
+        axis = [1.0, 0.0, 0.0]
+    else:
+        inv = 1.0 / norm
+        axis = [axis[0] * inv, axis[1] * inv, axis[2] * inv]
+    if norm == 0.0:
+        return 1.0, 0.0, 0.0, 0.0
+    s = math.sin(norm * 0.5)
+    return math.cos(norm * 0.5), axis[0] * s, axis[1] * s, axis[2] * s
+
+
+def _mul_quat(a: tuple[float, ...], b: tuple[float, ...]) -> tuple[float, float, float, float]:
+    """``mju_mulQuat`` in Python floats (the same products and sums in the same order)."""
+    return (a[0] * b[0] - a[1] * b[1] - a[2] * b[2] - a[3] * b[3],
+            a[0] * b[1] + a[1] * b[0] + a[2] * b[3] - a[3] * b[2],
+            a[0] * b[2] - a[1] * b[3] + a[2] * b[0] + a[3] * b[1],
+            a[0] * b[3] + a[1] * b[2] - a[2] * b[1] + a[3] * b[0])
 
 
 def _se3(pos: np.ndarray, yaw: float, roll: float = 0.0, pitch: float = 0.0) -> mink.SE3:
     """The pose Rz(yaw) Ry(pitch) Rx(roll) at ``pos``: mink's from_rpy_radians, to the bit.
 
-    The same MuJoCo calls (three axis-angle quaternions, two products) without mink's
-    SO3 objects in between: 29 instead of 69 us a pose here, three poses a tick.
+    Three axis-angle quaternions and two products, as mink's SO3 objects make them with
+    MuJoCo's calls, in Python floats (a test holds them to mink's over 2000 poses): 10
+    instead of 22 us a pose here (69 us through mink), three poses a tick.
     """
-    qz, qy, qx, zy = (np.empty(4) for _ in range(4))
-    _axis_quat(2, yaw, qz)
-    _axis_quat(1, pitch, qy)
-    _axis_quat(0, roll, qx)
-    mujoco.mju_mulQuat(zy, qz, qy)
     out = np.empty(7)
-    mujoco.mju_mulQuat(out[:4], zy, qx)
+    out[:4] = _mul_quat(_mul_quat(_axis_quat(2, yaw), _axis_quat(1, pitch)),
+                        _axis_quat(0, roll))
     out[4:] = pos
     return mink.SE3(wxyz_xyz=out)
 

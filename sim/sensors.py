@@ -78,11 +78,11 @@ class SensorMap:
         q = sd[self.joints].copy()
         quat = kinematics.kinematics(sd[self.quat:self.quat + 4].copy(), q)
         rot = quat_to_matrix(quat)
-        yaw = math.atan2(rot[1, 0], rot[0, 0])
-        c, s = math.cos(yaw), math.sin(yaw)
-        local = np.array([[c, s, 0], [-s, c, 0], [0, 0, 1]]) @ rot  # yaw removed
-        roll = math.atan2(local[2, 1], local[2, 2])
-        pitch = math.atan2(-local[2, 0], math.hypot(local[2, 1], local[2, 2]))
+        # roll and pitch of the attitude with its yaw removed, Rz(-yaw) rot: whose last row
+        # is rot's (0 x + 0 y + 1 z, exactly)
+        r20, r21, r22 = rot[2].tolist()
+        roll = math.atan2(r21, r22)
+        pitch = math.atan2(-r20, math.hypot(r21, r22))
         gyro_world = rot @ sd[self.gyro:self.gyro + 3]
         feet = [self._foot(sd, *self.feet[side], *kinematics.ankle(i, footholds[i]))
                 for i, side in enumerate(("left", "right"))]

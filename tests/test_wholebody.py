@@ -119,8 +119,8 @@ def test_the_swing_step_on_floats_is_the_array_formula_to_the_bit():
 
 
 def test_ik_poses_are_minks_to_the_bit():
-    """The IK's targets built with MuJoCo's quaternion calls directly are mink's
-    SO3.from_rpy_radians poses, bit for bit (zero and tiny angles included)."""
+    """The IK's targets, MuJoCo's quaternion operations in Python floats, are mink's
+    SO3.from_rpy_radians poses, bit for bit (zero and tiny angles, zeros' signs included)."""
     import mink
 
     from pushsim.sim.ik import _se3
@@ -133,7 +133,9 @@ def test_ik_poses_are_minks_to_the_bit():
         pos = rng.normal(size=3)
         want = mink.SE3.from_rotation_and_translation(
             mink.SO3.from_rpy_radians(roll, pitch, yaw), pos)
-        assert np.array_equal(_se3(pos, yaw, roll, pitch).wxyz_xyz, want.wxyz_xyz)
+        got = _se3(pos, yaw, roll, pitch).wxyz_xyz
+        assert np.array_equal(got, want.wxyz_xyz)
+        assert np.array_equal(np.signbit(got), np.signbit(want.wxyz_xyz))  # zeros too
 
 
 @pytest.mark.parametrize("knees_apart", [False, True])
