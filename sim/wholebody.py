@@ -233,6 +233,21 @@ def _fall(model: mujoco.MjModel, data: mujoco.MjData) -> str | None:
     return None
 
 
+def _wait_until(due: float) -> None:
+    """Realtime: wait for the wall clock's ``due`` [s, perf_counter] on the core, spinning.
+
+    A loop that sleeps between ticks runs each tick slower, by how much depending on the
+    hour: on this 2-core machine (a virtual one), in realtime runs of walk_forward that
+    slept, the control tick's median was 1.0-1.3 ms where a lockstep run's was 0.7 at
+    the same time, and 5-59 % of the ticks started late (6 runs); spinning, 0.70-0.74 ms
+    and 0.00-0.02 % (3 runs, records in memory; 2026-12-22). Sleeping all but the last
+    0.5 or 1 ms of each wait was in between. A real-time control loop keeps its core;
+    the planner process has the other.
+    """
+    while time.perf_counter() < due:
+        pass
+
+
 def run_mujoco(scenario: Scenario, progress: Callable[[float], None] | None = None,
                stabilizer_on: bool = True, shadows: bool = True, compliance_on: bool = True,
                params: WholeBodyParams = WholeBodyParams(), planner_mode: Mode = "lockstep",
@@ -295,7 +310,7 @@ def run_mujoco(scenario: Scenario, progress: Callable[[float], None] | None = No
             if planner_mode == "realtime":  # pace the simulation to the wall clock
                 behind = time.perf_counter() - wall_start - t
                 if behind < 0.0:
-                    time.sleep(-behind)
+                    _wait_until(wall_start + t)
                 else:  # started after its due time: how late (summary.json control_tick_ms)
                     behind_ms[k] = 1e3 * behind
             while pending and pushes[pending[0]].t <= t + 1e-9:  # fork before the push acts
