@@ -24,6 +24,7 @@ from pathlib import Path
 import numpy as np
 
 BLOCK = 5000  # control ticks resident at a time (10 s at 500 Hz)
+PREPARE_ROWS = 1000  # rows of one array a call of Spool.prepare sets
 
 
 class Spool:
@@ -37,6 +38,7 @@ class Spool:
     def __init__(self, folder: Path | None = None):
         self.folder = folder
         self._arrays: list[tuple[np.memmap, float]] = []  # (array, its initial value)
+        self._ahead = (-1, 0, 0)  # prepare(): (next block's start, array, rows done) set
 
     @property
     def on_disk(self) -> bool:
@@ -61,12 +63,45 @@ class Spool:
         return a
 
     def advance(self, k: int) -> None:
-        """Tick ``k`` is next: on entering a block, set it and hand back the pages before."""
+        """Tick ``k`` is next: on entering a block, set it and hand back the pages before.
+
+        What :meth:`prepare` has set of the block ahead of it is not set again.
+        """
         if k % BLOCK or not self._arrays:
             return
         self.release()
-        for a, fill in self._arrays:
-            a[k:k + BLOCK] = fill
+        start, done, rows = self._ahead
+        for j, (a, fill) in enumerate(self._arrays):
+            if start != k or j > done:
+                a[k:k + BLOCK] = fill
+            elif j == done:
+                a[k + rows:k + BLOCK] = fill
+        self._ahead = (-1, 0, 0)
+
+    def prepare(self, k: int) -> bool:
+        """Set a slice of the next block's initial values ahead of it (tick ``k`` is next).
+
+        For a loop with time to spare between its ticks (realtime): entering a block
+        otherwise sets every array's next 10 s at once, writing pages the file system
+        has to find room for (2.4 MB), which stalled realtime runs for 8-21 ms. Each
+        call sets ``PREPARE_ROWS`` rows of one array; False when the next block is set
+        (or there is none: in memory, or the last block).
+        """
+        if not self._arrays:
+            return False
+        start = (k // BLOCK + 1) * BLOCK
+        if self._ahead[0] != start:
+            self._ahead = (start, 0, 0)
+        _s, j, rows = self._ahead
+        while j < len(self._arrays):
+            a, fill = self._arrays[j]
+            if start + rows < min(len(a), start + BLOCK):
+                a[start + rows:start + min(rows + PREPARE_ROWS, BLOCK)] = fill
+                self._ahead = (start, j, rows + PREPARE_ROWS)
+                return True
+            j, rows = j + 1, 0
+            self._ahead = (start, j, 0)
+        return False
 
     def release(self) -> None:
         """Hand every record array's resident pages back to its file."""

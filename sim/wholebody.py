@@ -42,6 +42,7 @@ CONTROL_EVERY = 2  # physics steps per control tick (1 kHz / 500 Hz)
 QPOS_EVERY = 4  # control ticks between recorded configurations (125 Hz: the video's
 #                 0.25x slow motion at 30 fps needs 120 Hz; the Rerun log's body poses
 #                 are these configurations' forward kinematics)
+CHORE_ROOM = 0.0005  # [s] realtime: the least time left before a tick for a chore (_wait_until)
 FALL_HEIGHT = 0.5  # [m] pelvis height below which the robot has fallen
 FALL_TILT = math.radians(45.0)  # trunk tilt beyond which it has fallen
 
@@ -233,7 +234,7 @@ def _fall(model: mujoco.MjModel, data: mujoco.MjData) -> str | None:
     return None
 
 
-def _wait_until(due: float) -> None:
+def _wait_until(due: float, chore: Callable[[], bool] | None = None) -> None:
     """Realtime: wait for the wall clock's ``due`` [s, perf_counter] on the core, spinning.
 
     A loop that sleeps between ticks runs each tick slower, by how much depending on the
@@ -243,9 +244,13 @@ def _wait_until(due: float) -> None:
     and 0.00-0.02 % (3 runs, records in memory; 2026-12-22). Sleeping all but the last
     0.5 or 1 ms of each wait was in between. A real-time control loop keeps its core;
     the planner process has the other.
+
+    ``chore``: work that can be done ahead, a piece a call (False: none left), done
+    while at least ``CHORE_ROOM`` is left.
     """
-    while time.perf_counter() < due:
-        pass
+    while (now := time.perf_counter()) < due:
+        if chore is not None and due - now > CHORE_ROOM and not chore():
+            chore = None
 
 
 def run_mujoco(scenario: Scenario, progress: Callable[[float], None] | None = None,
@@ -309,8 +314,9 @@ def run_mujoco(scenario: Scenario, progress: Callable[[float], None] | None = No
                 fault_at = None
             if planner_mode == "realtime":  # pace the simulation to the wall clock
                 behind = time.perf_counter() - wall_start - t
-                if behind < 0.0:
-                    _wait_until(wall_start + t)
+                if behind < 0.0:  # the records' next block set meanwhile (Spool.prepare)
+                    _wait_until(wall_start + t, lambda: records.prepare(k) or
+                                poses.prepare(k // QPOS_EVERY))
                 else:  # started after its due time: how late (summary.json control_tick_ms)
                     behind_ms[k] = 1e3 * behind
             while pending and pushes[pending[0]].t <= t + 1e-9:  # fork before the push acts

@@ -49,6 +49,36 @@ def test_records_on_disk_keep_every_value_across_blocks(tmp_path, monkeypatch):
     assert list(tmp_path.iterdir()) == []  # unnamed files: nothing left behind
 
 
+def test_blocks_set_ahead_keep_every_value(tmp_path, monkeypatch):
+    """Spool.prepare (realtime's spare time) sets pieces of the next block ahead of it; the
+    records are the same as when each block is set on entering it, and in memory."""
+    monkeypatch.setattr(spool_mod, "BLOCK", 64)
+    monkeypatch.setattr(spool_mod, "PREPARE_ROWS", 10)
+    s = Spool(tmp_path)
+    arrays = [s.array((1000, 2)), s.array((1000,), 0, int), s.array((30, 3), 2.5)]
+    refs = [np.full((1000, 2), np.nan), np.zeros(1000, int), np.full((30, 3), 2.5)]
+    s.advance(0)
+    assert not np.isnan(arrays[0][64:128]).any()  # the sparse file's zeros, not yet set
+    while s.prepare(0):
+        pass
+    assert np.isnan(arrays[0][64:128]).all() and (arrays[2][:30] == 2.5).all()
+    rng = np.random.default_rng(1)
+    calls = done = 0
+    for k in range(1000):
+        s.advance(k)
+        for _ in range(int(rng.integers(0, 4))):  # some ticks have time for more, some none
+            calls += 1
+            done += not s.prepare(k)
+        if k % 3:
+            arrays[0][k] = refs[0][k] = rng.normal(size=2)
+        arrays[1][k] = refs[1][k] = -k
+        if k < 30 and k % 2:
+            arrays[2][k] = refs[2][k] = k
+    for a, ref in zip(arrays, refs, strict=True):
+        assert np.array_equal(a, ref, equal_nan=True)
+    assert calls > 1000 and 0 < done < calls  # blocks were set ahead, and finished
+
+
 def test_release_hands_the_pages_back_and_keeps_the_values(tmp_path):
     a = Spool(tmp_path).array((4_000_000, 2))  # 64 MB
     a[:] = 1.5
