@@ -5,6 +5,11 @@ Per control tick, :class:`pushsim.sim.controller.Controller` (sensors -> estimat
 steps with the pushes applied at their bodies' CoMs. The true state is read only
 for the records and the verdicts. Fall criterion (:func:`_fall`): pelvis below 0.5 m
 or trunk tilted more than 45 degrees.
+
+Each push gets an unpushed shadow (:func:`_shadow`), which its response is read against;
+in lockstep on a machine with a second core it runs beside the run, in a forked copy of
+the process (:class:`ShadowJob`), to the same bits. Realtime (:func:`_wait_until`) paces
+the loop to the wall clock, spinning between ticks.
 """
 
 from __future__ import annotations
@@ -14,6 +19,7 @@ import math
 import os
 import pickle
 import signal
+import sys
 import time
 import traceback
 import warnings
@@ -146,11 +152,12 @@ def _continue(twin: Controller, model: mujoco.MjModel, shadow_data: mujoco.MjDat
 def parallel_shadows(planner_mode: Mode) -> bool:
     """Whether a run's shadows run beside it, each in a process of its own (ShadowJob).
 
-    In lockstep, where a copy of the run is exact (its planner process forked too), on a
-    machine with a core to spare and ``fork``. Realtime keeps them in its own process,
-    outside its clock: a shadow beside the paced loop would take the core it runs on.
+    In lockstep, where a copy of the run is exact (its planner process forked too), on
+    Linux (``fork`` of a process with threads is unsafe on macOS) with a core to spare.
+    Realtime keeps them in its own process, outside its clock: a shadow beside the paced
+    loop would take the core it runs on.
     """
-    return planner_mode == "lockstep" and hasattr(os, "fork") and \
+    return planner_mode == "lockstep" and sys.platform.startswith("linux") and \
         len(os.sched_getaffinity(0)) >= 2
 
 
