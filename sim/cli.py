@@ -536,6 +536,11 @@ def cmd_bench(args: argparse.Namespace) -> int:
     for key, label in (("qp_solve_ms", "QP solve"), ("cycle_ms", "planner cycle")):
         s = result[key]
         table.add_row(label, f"{s['median']:.3f}", f"{s['p99']:.3f}", f"{s['max']:.3f}")
+    walking = result["walking"]
+    for key, label in (("qp_solve_ms", "QP solve"), ("cycle_ms", "planner cycle")):
+        s = walking[key]
+        table.add_row(f"{label}, walking", f"{s['median']:.3f}", f"{s['p99']:.3f}",
+                      f"{s['max']:.3f}")
     if result["searched"]:
         s = result["cycle_ms_searched"]
         table.add_row("cycle, with a timing search", f"{s['median']:.3f}", f"{s['p99']:.3f}",
@@ -546,6 +551,9 @@ def cmd_bench(args: argparse.Namespace) -> int:
         _out.print(f"re-timed clocks tried per re-plan: mean {c['mean']:.2f}, max {c['max']}; "
                    f"{result['searched']} re-plans searched, {result['retimed_steps']} steps "
                    f"re-timed")
+    _out.print(f"walking: {walking['replans']} of the re-plans, at {walking['speed']:g} m/s with "
+               f"pushes of {', '.join(f'{j:g}' for j in walking['impulses'])} N·s, "
+               f"{walking['failures']} not solved strictly")
     it = result["iterations"]
     _out.print(f"iterations median {it['median']}, p99 {it['p99']}, max {it['max']}; "
                f"failures {result['failures']} (relaxed {result['relaxed']}, kept previous "
@@ -556,10 +564,10 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
 
 def _bench_sim(args: argparse.Namespace) -> int:
-    from pushsim.sim.experiments.bench import SIM_STEPS, bench_sim
+    from pushsim.sim.experiments.bench import SIM_PUSH, SIM_STEPS, WALK_SPEED, bench_sim
 
-    _out.print(f"bench sim: bare physics, then {SIM_STEPS} steps on the spot with the "
-               "whole loop and run.rrd ...")
+    _out.print(f"bench sim: bare physics, then {SIM_STEPS} steps forward at {WALK_SPEED:g} m/s "
+               f"with a {SIM_PUSH[1]:g} N·s push, the whole loop and run.rrd ...")
     r = bench_sim()
     table = Table(title=f"loop benchmark: {r['sim_time_s']} s simulated, {r['cpu']}, "
                   f"{r['cores']} cores")

@@ -1,4 +1,5 @@
-"""`pushsim bench sim` runs and writes its JSON (a smoke test: no timing is asserted)."""
+"""`pushsim bench sim` and `pushsim bench planner` run and write their JSON (smoke tests: no
+timing is asserted)."""
 
 from __future__ import annotations
 
@@ -19,3 +20,23 @@ def test_bench_sim_writes_the_loop_against_bare_physics(tmp_path):
     assert 0.0 < r["tick_ms"]["median"] <= r["tick_ms"]["p99"] <= r["tick_ms"]["max"]
     assert r["planner_wait_ms"]["total"] > 0.0  # lockstep: the first plan is waited for
     assert r["loop_s"] + r["log_s"] == pytest.approx(r["wall_time_s"], abs=0.02)
+
+
+def test_bench_planner_writes_both_runs_and_the_walking_push(tmp_path):
+    """The planner benchmark's JSON (issue #16): the re-plans on the spot and walking, a
+    strong push while walking among them, no solve near DAQP's iteration cap, every
+    failure accounted for (timings reported, not asserted)."""
+    from pushsim.planner.solvers import DaqpBackend
+
+    out = tmp_path / "planner.json"
+    assert main(["bench", "planner", "--json", str(out)]) == 0
+    r = json.loads(out.read_text())
+    walking = r["walking"]
+    assert not r["fell"] and not walking["fell"] and r["solver"] == "daqp"
+    assert max(walking["impulses"]) >= 20.0 and walking["speed"] == pytest.approx(0.3)
+    assert r["replans"] > walking["replans"] > 1000
+    for part in (r, walking):
+        for key in ("qp_solve_ms", "cycle_ms"):
+            assert 0.0 < part[key]["median"] <= part[key]["p99"] <= part[key]["max"]
+        assert part["iterations"]["max"] < DaqpBackend.ITER_LIMIT
+    assert r["failures"] == r["relaxed"] + r["kept_previous"] >= walking["failures"]

@@ -1,12 +1,14 @@
 """``pushsim bench planner`` and ``pushsim bench sim``: the planner's and the loop's timing.
 
-``bench planner``: re-plan timing along a walking-in-place LIP run with pushes.
+``bench planner``: re-plan timing along two LIP runs with pushes.
 
 44 steps on the spot (36 s, a re-plan every 10 ms and at phase changes: about
 3600 re-plans) with nine forward pushes at the start of single support, 5 to
 45 N·s, so that the timing covers quiet re-plans, ZMP re-planning and footstep
-changes. Reports the QP solve time (inside the solver call) and the whole
-planner cycle (horizon build + assembly + update + solve + unpacking the plan).
+changes; then 20 steps forward at 0.3 m/s with forward pushes of 20 and 35 N·s at the
+start of single support (a strong push while walking), reported together and alone.
+Reports the QP solve time (inside the solver call) and the whole planner cycle (horizon
+build + assembly + update + solve + unpacking the plan).
 
 ``strategy="timing"`` runs it with step timing on (``[planner] timing``), 12 steps
 longer, with three more pushes (TIMING_IMPULSES) that fixed timing cannot survive, and also
@@ -25,9 +27,14 @@ import numpy as np
 
 from pushsim.sim.lip import run_lip
 from pushsim.sim.outputs.summary import _stats, cpu_model
-from pushsim.sim.scenario import Gait, PlannerOptions, Push, Scenario, Solver
+from pushsim.sim.scenario import Command, Gait, PlannerOptions, Push, Scenario, Solver
 
 BENCH_IMPULSES = (5.0, 10.0, 15.0, 20.0, 25.0, 30.0, 35.0, 40.0, 45.0)  # [N·s]
+# walking at WALK_SPEED: forward pushes at the start of single support of steps 8 and 14
+# (issue #16's case: 20 N·s at 0.3 m/s once took 7455 QP iterations), re-plans added
+WALK_IMPULSES = (20.0, 35.0)  # [N·s]
+WALK_SPEED = 0.3  # [m/s]
+WALK_STEPS = 20
 
 
 TIMING_IMPULSES = (55.0, 65.0, 75.0)  # [N·s] beyond fixed timing's 62.8: only re-timing saves
@@ -53,11 +60,28 @@ def bench_scenario(solver: Solver = "daqp", strategy: str = "full") -> Scenario:
                     push=pushes)
 
 
+def walk_scenario(solver: Solver = "daqp", strategy: str = "full") -> Scenario:
+    """WALK_STEPS steps forward at WALK_SPEED with the pushes of WALK_IMPULSES."""
+    gait = Gait(steps=WALK_STEPS, commands=(Command(t=0.0, vx=WALK_SPEED),))
+    pushes = tuple(Push(t=gait.step_start(k) + gait.double_support_time, impulse=j)
+                   for k, j in zip((8, 14), WALK_IMPULSES, strict=True))
+    return Scenario(name="bench_planner_walk", duration=gait.step_start(WALK_STEPS) + 1.0,
+                    gait=gait, planner=PlannerOptions(solver=solver,
+                                                      timing=strategy == "timing"),
+                    push=pushes)
+
+
 def bench_planner(solver: Solver = "daqp", progress=None, strategy: str = "full") -> dict:
-    """Run the benchmark; the dict has DESIGN.md's keys plus iterations and machine facts."""
-    scenario = bench_scenario(solver, strategy)
+    """Run the benchmark; the dict has DESIGN.md's keys plus iterations and machine facts.
+
+    Two LIP runs, their re-plans together: :func:`bench_scenario` (on the spot) and
+    :func:`walk_scenario` (strong pushes while walking, also reported alone, ``walking``).
+    """
+    scenario, walk = bench_scenario(solver, strategy), walk_scenario(solver, strategy)
     result = run_lip(scenario, progress=progress)
-    rp = result.trace.replans
+    walked = run_lip(walk)
+    wr = walked.trace.replans
+    rp = [*result.trace.replans, *wr]
     status = [r[1] for r in rp]
     tried = [r.candidates for r in rp]
     searched = [r for r in rp if r.candidates]
@@ -71,11 +95,16 @@ def bench_planner(solver: Solver = "daqp", progress=None, strategy: str = "full"
         "failures": int(sum(s != "solved" for s in status)),
         "relaxed": int(sum(s == "relaxed" for s in status)),
         "kept_previous": int(sum(s == "failed" for s in status)),
-        "fell": result.fell,
+        "fell": result.fell or walked.fell,
         "cpu": cpu_model(),
         "cores": _cores(),
         "impulses": [p.impulse for p in scenario.push],
-        "wall_time_s": round(result.wall_time, 2),
+        "walking": {"speed": WALK_SPEED, "impulses": [p.impulse for p in walk.push],
+                    "replans": len(wr), "qp_solve_ms": _stats([r[2] for r in wr]),
+                    "cycle_ms": _stats([r[3] for r in wr]),
+                    "iterations": _stats([r[4] for r in wr]), "fell": walked.fell,
+                    "failures": int(sum(r[1] != "solved" for r in wr))},
+        "wall_time_s": round(result.wall_time + walked.wall_time, 2),
         "first_solve_ms": round(float(np.asarray([r[2] for r in rp[:1]]).sum()), 3),
         "candidates": {**_stats(tried), "mean": round(float(np.mean(tried)), 4) if tried else 0.0},
         "searched": len(searched),  # re-plans that tried re-timed clocks
@@ -88,13 +117,17 @@ def _cores() -> int:
     return os.cpu_count() or 0
 
 
-SIM_STEPS = 8  # [steps] of walking on the spot in ``bench sim`` (7.75 s)
+SIM_STEPS = 10  # [steps] of walking forward in ``bench sim`` (8.5 s)
+SIM_PUSH = (6, 20.0)  # (step, N·s): a forward push at the start of its single support
 
 
 def sim_scenario() -> Scenario:
-    """``bench sim``'s run: walking on the spot, SIM_STEPS steps, unpushed."""
-    gait = Gait(steps=SIM_STEPS)
-    return Scenario(name="bench_sim", duration=gait.step_start(SIM_STEPS) + 0.75, gait=gait)
+    """``bench sim``'s run: SIM_STEPS steps forward at WALK_SPEED, pushed (SIM_PUSH)."""
+    gait = Gait(steps=SIM_STEPS, commands=(Command(t=0.0, vx=WALK_SPEED),))
+    step, impulse = SIM_PUSH
+    push = Push(t=gait.step_start(step) + gait.double_support_time, impulse=impulse)
+    return Scenario(name="bench_sim", duration=gait.step_start(SIM_STEPS) + 1.0, gait=gait,
+                    push=(push,))
 
 
 def bare_physics_time(duration: float) -> float:
@@ -119,6 +152,9 @@ def bare_physics_time(duration: float) -> float:
 
 def bench_sim() -> dict:
     """The whole-body loop against bare physics, in one process, one after the other.
+
+    The run walks forward at 0.3 m/s and takes a 20 N·s push (:func:`sim_scenario`): its
+    shadow included, as ``pushsim run`` makes it.
 
     ``rtf``: simulated / wall time of the whole run as ``pushsim run`` makes it (lockstep
     planner process, the run folder with run.rrd written); ``physics_rtf``: the same for
