@@ -20,9 +20,8 @@ clock or in another step region if need be); "full_sole" — with
 ``Options.fallback_sole`` (the robot's, which plans inside soles shrunk by a margin
 so that its stabilizer has room), no strict QP had a solution inside ``sole``, and
 the same QP on the fuller soles has one; "relaxed" — the QP was infeasible or
-unsolved (a DAQP solve stopped at ``DaqpBackend.ITER_LIMIT`` iterations included), so
-the cyclic criterion became a heavy penalty (rho = 1e6 per m² of DCM error at the horizon
-end): the best recovery the support regions and step limits
+unsolved, so the cyclic criterion became a heavy penalty (rho = 1e6 per m² of DCM
+error at the horizon end): the best recovery the support regions and step limits
 allow (on the fuller soles if it has none on ``sole``); "failed" — that too failed:
 the caller keeps the plan in force.
 """

@@ -138,13 +138,6 @@ class DaqpBackend:
     name = "daqp"
     primal_guess = False
     BIG = 1e20  # an infinite bound
-    # Iterations a solve may take (DAQP's own default: 10000). One iteration costs 6-12 us
-    # on this machine's QPs (60-100 variables), so a capped solve ends within ~2 ms and a
-    # cycle's worst chain (strict, fuller soles, relaxed, relaxed on fuller soles) within
-    # the 10 ms re-plan period. Push recovery took at most 25 (pushsim bench planner). A
-    # capped solve is one not found (exit flag -4): the plan falls back as for any
-    # unsolved QP (planner module docstring) and is counted with them in summary.json.
-    ITER_LIMIT = 150
 
     def __init__(self) -> None:
         self._models: dict[object, tuple[daqp.Model, np.ndarray]] = {}
@@ -161,7 +154,6 @@ class DaqpBackend:
         entry = self._models.get(key) if key is not None else None
         if entry is None or not np.array_equal(entry[1], equal):
             model = daqp.Model()
-            model.settings = {**model.settings, "iter_limit": self.ITER_LIMIT}
             flag = model.setup(mats.P + 1e-9 * np.eye(len(mats.q)), mats.q, mats.A, upper,
                                lower, np.where(equal, 5, 0).astype(np.intc))
             flag = flag[0] if isinstance(flag, tuple) else flag

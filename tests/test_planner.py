@@ -161,17 +161,3 @@ def test_a_plans_stored_piece_ends_give_the_zmp_of_its_durations_to_the_bit():
     for t in times:
         for order in range(3):
             np.testing.assert_array_equal(plan.zmp(float(t), order), bare.zmp(float(t), order))
-
-
-def test_a_solve_stopped_at_the_iteration_cap_falls_back_and_is_counted(walked, monkeypatch):
-    """With DAQP's cap at one iteration, a pushed re-plan's QP is not solved: the plan is
-    the relaxed one, or "failed" (the caller keeps the plan in force), never a "solved"
-    plan from a stopped solve; the same request uncapped solves."""
-    from pushsim.planner.solvers import DaqpBackend
-
-    req = walked[1.3]
-    req = req._replace(xi=req.xi + np.array([0.05, 0.02]))
-    assert Planner(Timing(steps=6), Options(OMEGA)).plan(req).status == "solved"
-    monkeypatch.setattr(DaqpBackend, "ITER_LIMIT", 1)
-    plan = Planner(Timing(steps=6), Options(OMEGA)).plan(req)
-    assert plan.status in ("relaxed", "failed") and plan.iterations <= 1

@@ -155,20 +155,3 @@ def test_daqp_reports_a_qp_it_cannot_set_up_instead_of_raising():
     good = bad._replace(P=np.eye(2), q=np.array([-0.5, 0.5]))
     sol = backend.solve(good, "k", None)
     assert sol.found and np.allclose(sol.z, [0.5, -0.5])
-
-
-def test_daqp_stops_at_its_iteration_cap_and_says_so(monkeypatch):
-    """A solve that would need more than DaqpBackend.ITER_LIMIT iterations is stopped there
-    and is one not found (exit flag -4): the planner's fallbacks take it (relaxed, then the
-    plan in force), counted as any unsolved QP. The default cap leaves a large push's
-    solve to finish (it needs far fewer)."""
-    from pushsim.planner.solvers import DaqpBackend
-
-    prob = in_place_problem(np.array([40.0 / MASS / OMEGA, 0.0]))
-    mats = reduce(assemble(prob), prob)
-    free = make_backend("daqp").solve(mats, "k", None)
-    assert free.found and 3 < free.iterations < DaqpBackend.ITER_LIMIT
-    monkeypatch.setattr(DaqpBackend, "ITER_LIMIT", free.iterations - 2)
-    with pytest.warns(UserWarning, match="exit flag -4"):
-        capped = make_backend("daqp").solve(mats, "k", None)
-    assert not capped.found and capped.z is None and capped.iterations == free.iterations - 2
