@@ -53,22 +53,30 @@ def bench_scenario(solver: Solver = "daqp", strategy: str = "full") -> Scenario:
     impulses = BENCH_IMPULSES + (TIMING_IMPULSES if strategy == "timing" else ())
     steps = 4 * len(impulses) + 8
     gait = Gait(steps=steps)
-    pushes = tuple(Push(t=gait.step_start(4 * (i + 1)) + gait.double_support_time, impulse=j)
-                   for i, j in enumerate(impulses))
+    pushes = _at_single_support(gait, [4 * (i + 1) for i in range(len(impulses))], impulses)
     return Scenario(name="bench_planner", duration=gait.step_start(steps) + 1.0, gait=gait,
                     planner=PlannerOptions(solver=solver, timing=strategy == "timing"),
                     push=pushes)
 
 
+def _at_single_support(gait: Gait, steps, impulses) -> tuple[Push, ...]:
+    """Forward pushes of ``impulses`` [N·s] at the start of single support of ``steps``."""
+    return tuple(Push(t=gait.step_start(k) + gait.double_support_time, impulse=j)
+                 for k, j in zip(steps, impulses, strict=True))
+
+
+def _forward(steps: int) -> Gait:
+    """``steps`` steps forward at WALK_SPEED."""
+    return Gait(steps=steps, commands=(Command(t=0.0, vx=WALK_SPEED),))
+
+
 def walk_scenario(solver: Solver = "daqp", strategy: str = "full") -> Scenario:
     """WALK_STEPS steps forward at WALK_SPEED with the pushes of WALK_IMPULSES."""
-    gait = Gait(steps=WALK_STEPS, commands=(Command(t=0.0, vx=WALK_SPEED),))
-    pushes = tuple(Push(t=gait.step_start(k) + gait.double_support_time, impulse=j)
-                   for k, j in zip((8, 14), WALK_IMPULSES, strict=True))
+    gait = _forward(WALK_STEPS)
     return Scenario(name="bench_planner_walk", duration=gait.step_start(WALK_STEPS) + 1.0,
                     gait=gait, planner=PlannerOptions(solver=solver,
                                                       timing=strategy == "timing"),
-                    push=pushes)
+                    push=_at_single_support(gait, (8, 14), WALK_IMPULSES))
 
 
 def bench_planner(solver: Solver = "daqp", progress=None, strategy: str = "full") -> dict:
@@ -123,11 +131,9 @@ SIM_PUSH = (6, 20.0)  # (step, N·s): a forward push at the start of its single 
 
 def sim_scenario() -> Scenario:
     """``bench sim``'s run: SIM_STEPS steps forward at WALK_SPEED, pushed (SIM_PUSH)."""
-    gait = Gait(steps=SIM_STEPS, commands=(Command(t=0.0, vx=WALK_SPEED),))
-    step, impulse = SIM_PUSH
-    push = Push(t=gait.step_start(step) + gait.double_support_time, impulse=impulse)
+    gait = _forward(SIM_STEPS)
     return Scenario(name="bench_sim", duration=gait.step_start(SIM_STEPS) + 1.0, gait=gait,
-                    push=(push,))
+                    push=_at_single_support(gait, SIM_PUSH[:1], SIM_PUSH[1:]))
 
 
 def bare_physics_time(duration: float) -> float:
