@@ -654,6 +654,8 @@ class Planner:
         if not mats.consistent:
             return Solution(False, None, "ZMP state outside its support region", 0, 0.0), mats
         x0 = self._guess(prob, pkey, mats) if backend.primal_guess else None
+        if x0 is not None and relax is not None:  # the relaxed QP's misses start at zero
+            x0 = np.concatenate([x0, np.zeros(len(mats.q) - len(x0))])
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # the status is returned and counted instead
             y0 = self._duals[1] if self._duals[0] == pkey else None  # same rows as 10 ms ago

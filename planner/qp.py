@@ -287,7 +287,13 @@ def assemble(problem: Problem, relax: float | None = None, static: dict | None =
         problem: The re-plan.
         relax: None for the paper's QP. A weight rho [1/m²] turns the cyclic criterion
             (31) into the penalty ``rho |xi(t_e+1) - xi_target|²`` (the fallback when the
-            QP is infeasible: the best recovery the support and step limits allow).
+            QP is infeasible: the best recovery the support and step limits allow). The
+            miss is two more variables s (x, y; metres of DCM at the horizon's end, after
+            w_f): the criterion stays an equality, ``a z - decay s = b``, and rho s² is
+            a diagonal cost. Put into P as ``rho |a z - b|² / decay²`` instead, the same
+            penalty made P's condition number 3.5e14 (decay ~ 6e-3 over a 1.5-s horizon),
+            and DAQP took 3109 iterations (141 ms) for one pushed re-plan that this form
+            solves in 78 (0.6 ms), with a lower cost (planner/README.md).
         static: A dict the caller keeps while regions, shifts and step limits stay the
             same (within a phase): the duration-independent rows are built once into it.
         chain: False leaves out the initial-state and continuity rows (21)-(23), for a
@@ -297,16 +303,16 @@ def assemble(problem: Problem, relax: float | None = None, static: dict | None =
     n1 = deg + 1
     n_p = len(problem.pieces)
     nc = n_p * n1
-    nz = 2 * nc + 4
+    n_slack = 0 if relax is None else 2
+    nz = 2 * nc + 4 + n_slack
     k = _constants(deg, problem.subdivisions)
     m_b = k.M
     durations = np.array([pc.duration for pc in problem.pieces])
     decay = math.exp(-problem.omega * float(durations.sum()))
     n_chain = 3 * n_p if chain else 0
-    n_eq_axis = n_chain + len(problem.pins) + (relax is None)
+    n_eq_axis = n_chain + len(problem.pins) + 1
     a_eq = np.zeros((2 * n_eq_axis, nz))
     b_eq = np.zeros(2 * n_eq_axis)
-    relaxed = []
     cyc = a_cyc(deg, durations, problem.omega).reshape(n_p, n1) @ m_b  # (16) in c
     for axis in range(2):
         r0 = axis * n_eq_axis
@@ -326,25 +332,26 @@ def assemble(problem: Problem, relax: float | None = None, static: dict | None =
             c0 = off + pin.piece * n1
             a_eq[row, c0:c0 + n1] = (k.ends[pin.tau, 0] if pin.tau in (0.0, 1.0)
                                      else time_row(deg, pin.tau) @ m_b)
-            a_eq[row, 2 * nc:] = -pin.shift * S[axis]
+            a_eq[row, 2 * nc:2 * nc + 4] = -pin.shift * S[axis]
             b_eq[row] = pin.point[axis]
             row += 1
-        cyc_row = np.zeros(nz)  # cyclic criterion (31) with (29) and (38)
-        cyc_row[off:off + nc] = cyc.ravel()
-        cyc_row[2 * nc:] = -decay * problem.tail_shift[axis] * S[axis]
-        cyc_rhs = -problem.xi0[axis] + decay * problem.xi_target[axis] - problem.xi_p_virt[axis]
-        if relax is None:
-            a_eq[row], b_eq[row] = cyc_row, cyc_rhs
-        else:
-            relaxed.append((cyc_row, cyc_rhs))
+        # cyclic criterion (31) with (29) and (38); relaxed, less decay times the miss
+        a_eq[row, off:off + nc] = cyc.ravel()
+        a_eq[row, 2 * nc:2 * nc + 4] = -decay * problem.tail_shift[axis] * S[axis]
+        if relax is not None:
+            a_eq[row, 2 * nc + 4 + axis] = -decay
+        b_eq[row] = -problem.xi0[axis] + decay * problem.xi_target[axis] \
+            - problem.xi_p_virt[axis]
 
     if static is None or "rows" not in static:
-        rows = _static_rows(problem, nz, nc)
+        rows = _static_rows(problem, 2 * nc + 4, nc)
         if static is not None:
             static["rows"] = rows
     else:
         rows = static["rows"]
     a_in, u_in, a_land, h_land, a_wf, wf_max = rows
+    if n_slack:  # the misses appear in no inequality
+        a_in, a_land, a_wf = (np.pad(m, ((0, 0), (0, n_slack))) for m in (a_in, a_land, a_wf))
     h_land = _box_bounds(problem, h_land)
 
     a = np.vstack([a_eq, a_in, a_land, a_wf])
@@ -356,13 +363,11 @@ def assemble(problem: Problem, relax: float | None = None, static: dict | None =
         for i, T in enumerate(durations):
             c0 = axis * nc + i * n1
             p[c0:c0 + n1, c0:c0 + n1] = k.H / T**3
-    p[2 * nc:, 2 * nc:] = problem.mu * np.eye(4)
+    p[2 * nc:2 * nc + 4, 2 * nc:2 * nc + 4] = problem.mu * np.eye(4)
     q = np.zeros(nz)
-    q[2 * nc:] = problem.epsilon
-    if relax is not None:  # rho |(a z - b) / decay|^2, in metres of DCM at the horizon end
-        for a_row, rhs in relaxed:
-            p += (2.0 * relax / decay**2) * np.outer(a_row, a_row)
-            q -= (2.0 * relax / decay**2) * rhs * a_row
+    q[2 * nc:2 * nc + 4] = problem.epsilon
+    if relax is not None:  # rho |s|², s in metres of DCM at the horizon's end
+        p[2 * nc + 4:, 2 * nc + 4:] = 2.0 * relax * np.eye(2)
     return Matrices(p, q, a, lower, upper, nc, n_eq_axis, n_chain=n_chain)
 
 
@@ -486,14 +491,15 @@ def reduce(mats: Matrices, problem: Problem) -> Matrices:
     else:
         e_ax, e0 = _chain_map_loop(problem, free_ax)
     nf = len(free_ax)
-    e_mat = np.zeros((2 * nc + 4, 2 * nf + 4))
+    n_tail = len(mats.q) - 2 * nc  # w_f, and the relaxed QP's misses
+    e_mat = np.zeros((2 * nc + n_tail, 2 * nf + n_tail))
     e_mat[:nc, :nf] = e_ax
     e_mat[nc:2 * nc, nf:2 * nf] = e_ax
-    e_mat[2 * nc:, 2 * nf:] = np.eye(4)
-    e_vec = np.concatenate([e0[:, 0], e0[:, 1], np.zeros(4)])
+    e_mat[2 * nc:, 2 * nf:] = np.eye(n_tail)
+    e_vec = np.concatenate([e0[:, 0], e0[:, 1], np.zeros(n_tail)])
     keep = _kept_rows(len(mats.l), mats.n_eq_axis, mats.n_chain)
     a_k = mats.A[keep] if mats.n_chain else mats.A
-    a_red = np.empty((len(a_k), 2 * nf + 4))
+    a_red = np.empty((len(a_k), 2 * nf + n_tail))
     np.matmul(a_k[:, :nc], e_ax, out=a_red[:, :nf])
     np.matmul(a_k[:, nc:2 * nc], e_ax, out=a_red[:, nf:2 * nf])
     a_red[:, 2 * nf:] = a_k[:, 2 * nc:]
@@ -509,13 +515,10 @@ def reduce(mats: Matrices, problem: Problem) -> Matrices:
     first = problem.pieces[0]
     consistent = _shift_pair(first.shift)[0] != 0.0 or \
         float(first.region.violation(problem.p0[0])[0]) <= P0_TOLERANCE
-    if np.any(mats.P[:nc, nc:]):  # the relaxed cyclic term couples everything
-        p_red = e_mat.T @ mats.P @ e_mat
-    else:
-        p_red = np.zeros((2 * nf + 4, 2 * nf + 4))
-        p_red[:nf, :nf] = e_ax.T @ mats.P[:nc, :nc] @ e_ax
-        p_red[nf:2 * nf, nf:2 * nf] = e_ax.T @ mats.P[nc:2 * nc, nc:2 * nc] @ e_ax
-        p_red[2 * nf:, 2 * nf:] = mats.P[2 * nc:, 2 * nc:]
+    p_red = np.zeros((2 * nf + n_tail, 2 * nf + n_tail))  # P is block diagonal
+    p_red[:nf, :nf] = e_ax.T @ mats.P[:nc, :nc] @ e_ax
+    p_red[nf:2 * nf, nf:2 * nf] = e_ax.T @ mats.P[nc:2 * nc, nc:2 * nc] @ e_ax
+    p_red[2 * nf:, 2 * nf:] = mats.P[2 * nc:, 2 * nc:]
     return Matrices(P=p_red, q=e_mat.T @ (mats.q + mats.P @ e_vec),
                     A=a_red, l=lower, u=upper, n_coef=mats.n_coef,
                     n_eq_axis=mats.n_eq_axis - mats.n_chain, expand=(e_mat, e_vec),
@@ -535,7 +538,7 @@ def unpack(z: npt.ArrayLike, problem: Problem, mats: Matrices | None = None
     n_p = len(problem.pieces)
     c = z[: 2 * n_p * n1].reshape(2, n_p, n1)
     w = c @ bernstein_to_monomial(problem.degree).T
-    w_f = z[2 * n_p * n1:].copy()
+    w_f = z[2 * n_p * n1:2 * n_p * n1 + 4].copy()  # (a relaxed QP's misses follow)
     w_f[w_f < W_F_ZERO] = 0.0  # bound w_f >= 0 active to solver precision: exactly zero
     return w, S @ w_f
 

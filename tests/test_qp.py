@@ -141,6 +141,42 @@ def test_relaxed_cyclic_criterion_when_infeasible():
     assert miss[0] > 0.05  # the DCM ends ahead of the cyclic target: it could not be met
 
 
+@pytest.mark.parametrize("impulse, angle, rho", [(40.0, 0.0, 1e2), (90.0, 135.0, 1e6)])
+def test_relaxed_miss_is_the_dcm_miss_and_the_penalty_optimum(impulse, angle, rho):
+    """The relaxed QP carries the DCM's miss at the horizon's end as two variables s with
+    the cost rho |s|². They are the miss of the plan it returns (integrated independently),
+    and the plan is the optimum of the same penalty put into P, as it was before 2026-12-22
+    (on problems small enough for that form's conditioning). At rho = 100 the miss (12 cm)
+    is traded against the ZMP's smoothness, so the plan depends on the weight; 90 N·s
+    backward and sideways cannot be caught (a miss of 174 m, 2 s ahead)."""
+    a = math.radians(angle)
+    prob = in_place_problem(impulse / MASS / OMEGA * np.array([math.cos(a), math.sin(a)]))
+    mats = reduce(assemble(prob, relax=rho), prob)
+    sol = make_backend("daqp").solve(mats, None, None)
+    assert sol.found, sol.status
+    w, delta = unpack(sol.z, prob, mats)
+    miss = sol.z[-2:]
+    assert np.linalg.norm(miss) > 0.05  # the strict QP has no solution in either case
+    target = prob.xi_target + prob.tail_shift * delta
+    np.testing.assert_allclose(xi_end_of(prob, w) - target, miss, atol=2e-4)
+    assert dense_check(prob, w, delta) <= 1e-7
+    # the penalty in P: the criterion's rows (a z - decay s = b) folded into the cost
+    decay = math.exp(-OMEGA * sum(pc.duration for pc in prob.pieces))
+    n = len(mats.q) - 2
+    rows = [axis * mats.n_eq_axis + len(prob.pins) for axis in range(2)]
+    assert np.allclose(mats.A[rows, n:], -decay * np.eye(2))
+    keep = np.setdiff1d(np.arange(len(mats.l)), rows)
+    pen_p, pen_q = mats.P[:n, :n].copy(), mats.q[:n].copy()
+    for r in rows:
+        a, b = mats.A[r, :n], mats.l[r]
+        pen_p += (2.0 * rho / decay**2) * np.outer(a, a)
+        pen_q -= (2.0 * rho / decay**2) * b * a
+    pen = mats._replace(P=pen_p, q=pen_q, A=mats.A[keep, :n], l=mats.l[keep], u=mats.u[keep])
+    ref = make_backend("daqp").solve(pen, None, None)
+    assert ref.found, ref.status
+    np.testing.assert_allclose(sol.z[:n], ref.z, atol=1e-5)
+
+
 def test_daqp_reports_a_qp_it_cannot_set_up_instead_of_raising():
     """A Hessian whose Cholesky fails (not convex): DAQP's setup returns -5 and its solve
     would raise; the backend says "no solution" (the planner then falls back, counted)
