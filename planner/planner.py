@@ -23,7 +23,10 @@ the same QP on the fuller soles has one; "relaxed" — the QP was infeasible or
 unsolved, so the cyclic criterion became a heavy penalty (rho = 1e6 per m² of DCM
 error at the horizon end): the best recovery the support regions and step limits
 allow (on the fuller soles if it has none on ``sole``); "failed" — that too failed:
-the caller keeps the plan in force.
+the caller keeps the plan in force. The solves of one re-plan share an iteration budget
+(``Options.iteration_budget``, DAQP): once it is spent nothing more is solved, and an
+unsolved re-plan fails with ``solver_status`` BUDGET_SPENT (the walker counts it as
+"over_budget").
 """
 
 from __future__ import annotations
@@ -65,6 +68,11 @@ RELAX_RHO = 1.0e6  # [1/m²] weight of the relaxed cyclic criterion (fallback 1)
 TAIL_TIME = 8.0  # [s] nominal tail summed for xi_target; e^(-omega * 8) < 1e-11
 MIN_REMAINING = 0.03  # [s] no re-plan closer than this to a phase change (piece too short)
 CROSS_DCM = 0.0  # [m] a crossover is tried only with the DCM this far past the stance ankle
+# [iterations] a re-plan's QP solves together, all candidates and fallbacks (DAQP): past it
+# the re-plan fails and the plan in force is kept; about 3 ms at 8 us an iteration, where
+# the most any scenario or benchmark has needed is 194 (planner/README.md, "Failures")
+ITER_BUDGET = 400
+BUDGET_SPENT = "iteration budget spent"  # Plan.solver_status of a re-plan stopped by it
 
 
 class Options(NamedTuple):
@@ -99,6 +107,9 @@ class Options(NamedTuple):
     # the soles a strict plan may use when none keeps the ZMP inside ``sole`` (None: no
     # such fallback; the robot plans inside soles shrunk by a margin, planner/README.md)
     fallback_sole: Sole | None = None
+    # per re-plan, spent once its solves' iterations reach it (DAQP stops a solve on its
+    # limit's iteration, solved or not); None: each solve DAQP's own limit
+    iteration_budget: int | None = ITER_BUDGET
 
     def keep_out(self) -> tuple[float, float]:
         """The keep-out box of a crossing foot's ankle: half-lengths [m] along and across.
@@ -178,7 +189,7 @@ class Plan(NamedTuple):
     status: str  # "solved" | "full_sole" | "relaxed" | "failed"
     solver_status: str
     solve_ms: float
-    iterations: int
+    iterations: int  # of all the re-plan's QP solves (candidates and fallbacks included)
     cycle_ms: float
     polished: bool = True  # False: OSQP's polish failed, constraints hold to its eps (1e-4)
     timing: Timing | None = None  # the re-timed clock this plan is made on (None: unchanged)
@@ -236,6 +247,7 @@ class Planner:
         self._patterns: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
         self._mats: OrderedDict[tuple, tuple] = OrderedDict()  # LRU of assembled QPs
         self._duals: tuple = (None, None)  # (structure, duals) of the last solve
+        self._spent = 0  # QP iterations of the re-plan under way (Options.iteration_budget)
         self._static: tuple[tuple | None, dict] = (None, {})
         self._built: dict[tuple, tuple[_Built, int]] = {}
         self._tails: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
@@ -448,6 +460,7 @@ class Planner:
         """Build, solve (with the fallbacks of the module docstring) and package a plan."""
         t_start = time.perf_counter()
         self._t = req.t
+        self._spent = 0  # QP iterations of this re-plan so far (the iteration budget)
         op = self.options
         in_force = self._region_in_force(req)
         self._region = in_force
@@ -498,7 +511,7 @@ class Planner:
             key = structure_key(prob)
             sol, mats = self._solve(prob, key, RELAX_RHO, built.static_key)
         solve_ms = sol.solve_ms
-        iters = sol.iterations
+        iters = self._spent
         if not sol.found:
             status = "failed"
             w = np.zeros((2, len(prob.pieces), prob.degree + 1))
@@ -631,6 +644,11 @@ class Planner:
 
     def _solve(self, prob: Problem, key: tuple, relax: float | None, static_key: tuple):
         backend = self._backend if relax is None else self._relaxed
+        limit = None
+        if self.options.iteration_budget is not None and backend.limits_iterations:
+            limit = self.options.iteration_budget - self._spent
+            if limit <= 0:  # spent: this re-plan solves nothing more (and fails, if unsolved)
+                return Solution(False, None, BUDGET_SPENT, 0, 0.0), None
         pkey = (key, relax)
         if pkey not in self._patterns:
             self._patterns[pkey] = structural_pattern(prob, relax)
@@ -660,7 +678,10 @@ class Planner:
             warnings.simplefilter("ignore")  # the status is returned and counted instead
             y0 = self._duals[1] if self._duals[0] == pkey else None  # same rows as 10 ms ago
             sol = backend.solve(mats, skey, self._patterns[pkey], x0,
-                                same_matrices=cached is not None, y0=y0)
+                                same_matrices=cached is not None, y0=y0, iter_limit=limit)
+        self._spent += sol.iterations
+        if limit is not None and not sol.found and sol.iterations >= limit:
+            sol = sol._replace(status=BUDGET_SPENT)
         if sol.found and sol.y is not None:
             self._duals = (pkey, sol.y)
         if sol.found and mats.expand is not None and relax is None:

@@ -42,13 +42,15 @@ class Backend(Protocol):
 
     name: str
     primal_guess: bool  # whether solve uses x0 (else the caller need not compute one)
+    limits_iterations: bool  # whether solve honours iter_limit
 
     def solve(self, mats: Matrices, key: object, pattern: tuple[np.ndarray, np.ndarray],
               x0: np.ndarray | None = None, same_matrices: bool = False,
-              y0: np.ndarray | None = None) -> Solution:
+              y0: np.ndarray | None = None, iter_limit: int | None = None) -> Solution:
         """Solve ``mats``; ``key`` names its structure, ``pattern`` its sparsity, x0 a guess.
 
         ``same_matrices``: P and A are those of the last solve under ``key``.
+        ``iter_limit``: stop after this many iterations, not found (None: the solver's own).
         """
         ...
 
@@ -75,6 +77,7 @@ class OsqpBackend:
 
     name = "osqp"
     primal_guess = True
+    limits_iterations = False  # its own max_iter per solve (ADMM iterations are cheap)
 
     def __init__(self, eps: float = 1e-3, max_iter: int = 4000, polish: bool = True,
                  refine_eps: float = 1e-4):
@@ -86,8 +89,9 @@ class OsqpBackend:
 
     def solve(self, mats: Matrices, key: object, pattern: tuple[np.ndarray, np.ndarray],
               x0: np.ndarray | None = None, same_matrices: bool = False,
-              y0: np.ndarray | None = None) -> Solution:
+              y0: np.ndarray | None = None, iter_limit: int | None = None) -> Solution:
         """See :class:`Backend`; ``y0``: duals to start from (rows as in ``mats``)."""
+        del iter_limit
         if key not in self._solvers:
             upper = np.triu(mats.P)  # one solver per structure, kept for its warm start
             solver = osqp.OSQP()
@@ -137,15 +141,20 @@ class DaqpBackend:
 
     name = "daqp"
     primal_guess = False
+    limits_iterations = True
     BIG = 1e20  # an infinite bound
+    ITER_LIMIT = 10000  # DAQP's own default, when the caller sets none
 
     def __init__(self) -> None:
         self._models: dict[object, tuple[daqp.Model, np.ndarray]] = {}
 
     def solve(self, mats: Matrices, key: object, pattern: tuple[np.ndarray, np.ndarray],
               x0: np.ndarray | None = None, same_matrices: bool = False,
-              y0: np.ndarray | None = None) -> Solution:
-        """See :class:`Backend` (pattern, x0 and y0 unused: the workspace keeps its active set)."""
+              y0: np.ndarray | None = None, iter_limit: int | None = None) -> Solution:
+        """See :class:`Backend` (pattern, x0 and y0 unused: the workspace keeps its active set).
+
+        A solve stopped by ``iter_limit`` is not found (DAQP's exit flag -4).
+        """
         del pattern, x0, y0
         lower = np.where(np.isfinite(mats.l), mats.l, -self.BIG)
         upper = np.where(np.isfinite(mats.u), mats.u, self.BIG)
@@ -173,6 +182,9 @@ class DaqpBackend:
             else:
                 model.update(H=mats.P + 1e-9 * np.eye(len(mats.q)), f=mats.q, A=mats.A,
                              bupper=upper, blower=lower)
+        limit = self.ITER_LIMIT if iter_limit is None else max(int(iter_limit), 1)
+        if model.settings["iter_limit"] != limit:
+            model.settings = {"iter_limit": limit}
         try:
             x, _, exitflag, info = model.solve()
         except RuntimeError as exc:  # a workspace whose update failed: drop it, no solution

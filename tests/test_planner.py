@@ -11,7 +11,7 @@ from qp_checks import dense_check, xi_end_of
 
 from pushsim.planner.basis import evaluate
 from pushsim.planner.gait import Command, Timing
-from pushsim.planner.planner import Options, Planner, Request
+from pushsim.planner.planner import BUDGET_SPENT, Options, Planner, Request
 from pushsim.planner.qp import assemble, reduce, unpack
 from pushsim.planner.solvers import make_backend
 from pushsim.planner.support import Foot, Sole, region
@@ -149,6 +149,50 @@ def test_a_plan_past_the_planning_margin_goes_to_the_full_soles():
     assert np.max(region(both, margin).violation(zmp)) > 0.01
 
 
+def _standing_walker(options: Options) -> Walker:
+    w = Walker(Timing(steps=6), options, OMEGA)
+    for k in range(300):
+        w.tick(k * 1e-3)
+        w.advance(np.zeros(2), 1e-3)
+    return w
+
+
+def test_a_re_plan_stops_at_its_iteration_budget_and_fails():
+    """The solves of one re-plan share ``Options.iteration_budget``. A DCM 8 cm ahead,
+    standing, footsteps off: the strict QPs are infeasible and the relaxed one solves. A
+    budget that it reaches (DAQP stops a solve on its limit's iteration, solved or not)
+    stops the chain with BUDGET_SPENT, after exactly the budget, and solves nothing more;
+    a budget above it changes nothing, to the bit."""
+    opts = Options(OMEGA, footstep_optimization=False, sole=Sole(margin=0.03),
+                   fallback_sole=Sole(margin=0.005))
+    req = _standing_walker(opts).request(0.3)
+    req = req._replace(xi=req.xi + np.array([0.12, 0.0]))
+    free = Planner(Timing(steps=6), opts._replace(iteration_budget=None)).plan(req)
+    assert free.status == "relaxed" and free.iterations > 10, free
+    for budget in (1, free.iterations // 2, free.iterations):
+        plan = Planner(Timing(steps=6), opts._replace(iteration_budget=budget)).plan(req)
+        assert plan.status == "failed" and plan.solver_status == BUDGET_SPENT
+        assert plan.iterations == budget
+    plan = Planner(Timing(steps=6), opts._replace(iteration_budget=free.iterations + 1)
+                   ).plan(req)
+    assert plan.status == "relaxed" and plan.iterations == free.iterations
+    assert np.array_equal(plan.w, free.w) and np.array_equal(plan.delta, free.delta)
+
+
+def test_the_walker_keeps_its_plan_when_a_re_plan_is_over_budget():
+    """Recorded as "over_budget" (summary.json counts it apart from "failed"), and the plan
+    in force stays, as for a failed one."""
+    w = _standing_walker(Options(OMEGA, footstep_optimization=False))
+    before = w.plan
+    assert isinstance(w.planner, Planner)
+    w.planner.options = w.planner.options._replace(iteration_budget=1)
+    ask = w.request
+    w.request = lambda t: (lambda r: r._replace(xi=r.xi + np.array([0.12, 0.0])))(ask(t))
+    w.tick(0.3)
+    assert w.replans[-1].status == "over_budget"
+    assert w.plan is before
+
+
 def test_a_plans_stored_piece_ends_give_the_zmp_of_its_durations_to_the_bit():
     """Plan.zmp through the ends the planner stores is the cumsum path's, at and between
     the piece boundaries and past the horizon, for the ZMP and its two derivatives."""
@@ -161,3 +205,20 @@ def test_a_plans_stored_piece_ends_give_the_zmp_of_its_durations_to_the_bit():
     for t in times:
         for order in range(3):
             np.testing.assert_array_equal(plan.zmp(float(t), order), bare.zmp(float(t), order))
+
+
+def test_summary_counts_re_plans_over_their_budget_among_those_kept():
+    """A tight budget on the two-LIP model, pushed: the re-plans it stops are counted as
+    planner.over_budget, inside kept_previous and failures."""
+    from pushsim.sim.lip import run_lip
+    from pushsim.sim.outputs.summary import build_summary
+    from pushsim.sim.scenario import Push, load_scenario
+
+    sc = load_scenario("stand")
+    sc = sc.replace(duration=2.0, push=(Push(t=1.0, impulse=30.0),))
+    r = run_lip(sc, options={"iteration_budget": 3}, shadows=False)
+    pl = build_summary(sc, "lip", r, 1.0)["planner"]
+    status = list(r.trace.replans.column("status"))
+    assert pl["over_budget"] == status.count("over_budget") > 0
+    assert pl["kept_previous"] == pl["over_budget"] + status.count("failed")
+    assert pl["failures"] >= pl["kept_previous"]
