@@ -187,7 +187,12 @@ def test_the_walker_keeps_its_plan_when_a_re_plan_is_over_budget():
     assert isinstance(w.planner, Planner)
     w.planner.options = w.planner.options._replace(iteration_budget=1)
     ask = w.request
-    w.request = lambda t: (lambda r: r._replace(xi=r.xi + np.array([0.12, 0.0])))(ask(t))
+
+    def pushed(t):  # the DCM 12 cm ahead
+        r = ask(t)
+        return r._replace(xi=r.xi + np.array([0.12, 0.0]))
+
+    w.request = pushed
     w.tick(0.3)
     assert w.replans[-1].status == "over_budget"
     assert w.plan is before
