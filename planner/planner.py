@@ -23,10 +23,9 @@ the same QP on the fuller soles has one; "relaxed" — the QP was infeasible or
 unsolved, so the cyclic criterion became a heavy penalty (rho = 1e6 per m² of DCM
 error at the horizon end): the best recovery the support regions and step limits
 allow (on the fuller soles if it has none on ``sole``); "failed" — that too failed:
-the caller keeps the plan in force. The solves of one re-plan share an iteration budget
-(``Options.iteration_budget``, DAQP): once it is spent nothing more is solved, and an
-unsolved re-plan fails with ``solver_status`` BUDGET_SPENT (the walker counts it as
-"over_budget").
+the caller keeps the plan in force. Each QP solve stops after
+``Options.solve_iterations`` (DAQP): a solve stopped there counts as unsolved, the
+fallbacks go on, and ``Plan.capped`` counts it.
 """
 
 from __future__ import annotations
@@ -68,11 +67,11 @@ RELAX_RHO = 1.0e6  # [1/m²] weight of the relaxed cyclic criterion (fallback 1)
 TAIL_TIME = 8.0  # [s] nominal tail summed for xi_target; e^(-omega * 8) < 1e-11
 MIN_REMAINING = 0.03  # [s] no re-plan closer than this to a phase change (piece too short)
 CROSS_DCM = 0.0  # [m] a crossover is tried only with the DCM this far past the stance ankle
-# [iterations] a re-plan's QP solves together, all candidates and fallbacks (DAQP): past it
-# the re-plan fails and the plan in force is kept; about 3 ms at 8 us an iteration, where
-# the most any scenario or benchmark has needed is 194 (planner/README.md, "Failures")
-ITER_BUDGET = 400
-BUDGET_SPENT = "iteration budget spent"  # Plan.solver_status of a re-plan stopped by it
+# [iterations] at most per QP solve (DAQP): a solve stopped there is unsolved and the
+# fallbacks go on; about 2.4 ms at 8 us an iteration, where the most one solve has needed
+# in any scenario, test or benchmark is 112 (planner/README.md, "The iteration limit")
+SOLVE_ITERATIONS = 300
+ITERATION_LIMIT = "iteration limit"  # Solution.status of a solve stopped by it
 
 
 class Options(NamedTuple):
@@ -107,9 +106,9 @@ class Options(NamedTuple):
     # the soles a strict plan may use when none keeps the ZMP inside ``sole`` (None: no
     # such fallback; the robot plans inside soles shrunk by a margin, planner/README.md)
     fallback_sole: Sole | None = None
-    # per re-plan, spent once its solves' iterations reach it (DAQP stops a solve on its
-    # limit's iteration, solved or not); None: each solve DAQP's own limit
-    iteration_budget: int | None = ITER_BUDGET
+    # per solve (DAQP stops a solve on its limit's iteration, solved or not); None: DAQP's
+    # own (10000)
+    solve_iterations: int | None = SOLVE_ITERATIONS
 
     def keep_out(self) -> tuple[float, float]:
         """The keep-out box of a crossing foot's ankle: half-lengths [m] along and across.
@@ -196,6 +195,7 @@ class Plan(NamedTuple):
     candidates: int = 0  # re-timed clocks and step regions tried for this plan
     crossover: int = 0  # step region of the changeable landing (Landing.region)
     ends: tuple[float, ...] = ()  # np.cumsum(durations) as floats (zmp; () from older code)
+    capped: int = 0  # the re-plan's solves stopped at Options.solve_iterations (unsolved)
 
     def zmp(self, t: float, order: int = 0) -> np.ndarray:
         """ZMP reference (or its derivative) at time t [m, m/s, m/s²]; held after the horizon."""
@@ -247,7 +247,8 @@ class Planner:
         self._patterns: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
         self._mats: OrderedDict[tuple, tuple] = OrderedDict()  # LRU of assembled QPs
         self._duals: tuple = (None, None)  # (structure, duals) of the last solve
-        self._spent = 0  # QP iterations of the re-plan under way (Options.iteration_budget)
+        self._spent = 0  # QP iterations of the re-plan under way, all its solves
+        self._capped = 0  # its solves stopped at Options.solve_iterations
         self._static: tuple[tuple | None, dict] = (None, {})
         self._built: dict[tuple, tuple[_Built, int]] = {}
         self._tails: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
@@ -460,7 +461,7 @@ class Planner:
         """Build, solve (with the fallbacks of the module docstring) and package a plan."""
         t_start = time.perf_counter()
         self._t = req.t
-        self._spent = 0  # QP iterations of this re-plan so far (the iteration budget)
+        self._spent = self._capped = 0
         op = self.options
         in_force = self._region_in_force(req)
         self._region = in_force
@@ -525,7 +526,8 @@ class Planner:
         cycle_ms = 1e3 * (time.perf_counter() - t_start)
         return Plan(req.t, durations, w, steps, delta, j, status, sol.status, solve_ms,
                     iters, cycle_ms, sol.polished, retimed, tried,
-                    region if j is not None else 0, tuple(np.cumsum(durations).tolist()))
+                    region if j is not None else 0, tuple(np.cumsum(durations).tolist()),
+                    self._capped)
 
     # --- step timing -------------------------------------------------------------------
 
@@ -644,11 +646,7 @@ class Planner:
 
     def _solve(self, prob: Problem, key: tuple, relax: float | None, static_key: tuple):
         backend = self._backend if relax is None else self._relaxed
-        limit = None
-        if self.options.iteration_budget is not None and backend.limits_iterations:
-            limit = self.options.iteration_budget - self._spent
-            if limit <= 0:  # spent: this re-plan solves nothing more (and fails, if unsolved)
-                return Solution(False, None, BUDGET_SPENT, 0, 0.0), None
+        limit = self.options.solve_iterations if backend.limits_iterations else None
         pkey = (key, relax)
         if pkey not in self._patterns:
             self._patterns[pkey] = structural_pattern(prob, relax)
@@ -681,7 +679,8 @@ class Planner:
                                 same_matrices=cached is not None, y0=y0, iter_limit=limit)
         self._spent += sol.iterations
         if limit is not None and not sol.found and sol.iterations >= limit:
-            sol = sol._replace(status=BUDGET_SPENT)
+            sol = sol._replace(status=ITERATION_LIMIT)
+            self._capped += 1
         if sol.found and sol.y is not None:
             self._duals = (pkey, sol.y)
         if sol.found and mats.expand is not None and relax is None:

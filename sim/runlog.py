@@ -27,7 +27,8 @@ class Replan(NamedTuple):
     """One re-plan's record: when, status, QP and cycle time [ms], iterations.
 
     ``candidates``: re-timed clocks and step regions the planner tried for it (step
-    timing, crossover steps; 0 without).
+    timing, crossover steps; 0 without). ``capped``: its QP solves stopped at their
+    iteration limit (``Plan.capped``).
     """
 
     t: float
@@ -36,6 +37,7 @@ class Replan(NamedTuple):
     cycle_ms: float
     iterations: int
     candidates: int = 0
+    capped: int = 0
 
 
 class PlanRecord(NamedTuple):
@@ -83,7 +85,7 @@ class ReplanLog(Sequence[Replan]):
 
     def __init__(self) -> None:
         self._t, self._solve, self._cycle = array("d"), array("d"), array("d")
-        self._iterations, self._candidates = array("q"), array("q")
+        self._iterations, self._candidates, self._capped = array("q"), array("q"), array("q")
         self._status = array("B")  # index into _names
         self._names: list[str] = []
 
@@ -97,6 +99,7 @@ class ReplanLog(Sequence[Replan]):
         self._cycle.append(r.cycle_ms)
         self._iterations.append(r.iterations)
         self._candidates.append(r.candidates)
+        self._capped.append(r.capped)
 
     def column(self, field: str) -> np.ndarray:
         """One field of every re-plan, in order, as an array (``status``: the names)."""
@@ -106,12 +109,13 @@ class ReplanLog(Sequence[Replan]):
         floats = {"t": self._t, "solve_ms": self._solve, "cycle_ms": self._cycle}
         if field in floats:
             return np.array(floats[field], float)
-        return np.array({"iterations": self._iterations, "candidates": self._candidates}[field],
-                        np.int64)
+        ints = {"iterations": self._iterations, "candidates": self._candidates,
+                "capped": self._capped}
+        return np.array(ints[field], np.int64)
 
     def _get(self, i: int) -> Replan:
         return Replan(self._t[i], self._names[self._status[i]], self._solve[i], self._cycle[i],
-                      self._iterations[i], self._candidates[i])
+                      self._iterations[i], self._candidates[i], self._capped[i])
 
     def __len__(self) -> int:
         return len(self._t)

@@ -19,7 +19,7 @@ import copy
 import numpy as np
 
 from pushsim.planner.gait import LEFT, RIGHT, Phase, Timing
-from pushsim.planner.planner import BUDGET_SPENT, Options, Plan, Planner, Request
+from pushsim.planner.planner import Options, Plan, Planner, Request
 from pushsim.planner.support import Foot, polygon
 from pushsim.sim.planner_process import PlannerClient
 from pushsim.sim.runlog import PlanLog, PlanRecord, Replan, ReplanLog
@@ -202,13 +202,10 @@ class Walker:
             # re-timed for a phase that has passed meanwhile: the plan in force stays,
             # and the re-plan is counted as "late" (summary.json, planner.timing)
             self.replans.append(Replan(new.t0, "late", new.solve_ms, new.cycle_ms,
-                                       new.iterations, new.candidates))
+                                       new.iterations, new.candidates, new.capped))
             return
-        # a failed re-plan that its iteration budget stopped is counted apart (summary.json,
-        # planner.over_budget); either way the plan in force stays
-        over = new.status == "failed" and new.solver_status == BUDGET_SPENT
-        self.replans.append(Replan(new.t0, "over_budget" if over else new.status,
-                                   new.solve_ms, new.cycle_ms, new.iterations, new.candidates))
+        self.replans.append(Replan(new.t0, new.status, new.solve_ms, new.cycle_ms,
+                                   new.iterations, new.candidates, new.capped))
         if new.status != "failed" or plan is None:
             self.plan = new
             self.plans.append((t, PlanRecord.of(new, self.plans.last())))

@@ -11,7 +11,7 @@ from qp_checks import dense_check, xi_end_of
 
 from pushsim.planner.basis import evaluate
 from pushsim.planner.gait import Command, Timing
-from pushsim.planner.planner import BUDGET_SPENT, Options, Planner, Request
+from pushsim.planner.planner import ITERATION_LIMIT, Options, Planner, Request
 from pushsim.planner.qp import assemble, reduce, unpack
 from pushsim.planner.solvers import make_backend
 from pushsim.planner.support import Foot, Sole, region
@@ -157,45 +157,58 @@ def _standing_walker(options: Options) -> Walker:
     return w
 
 
-def test_a_re_plan_stops_at_its_iteration_budget_and_fails():
-    """The solves of one re-plan share ``Options.iteration_budget``. A DCM 8 cm ahead,
-    standing, footsteps off: the strict QPs are infeasible and the relaxed one solves. A
-    budget that it reaches (DAQP stops a solve on its limit's iteration, solved or not)
-    stops the chain with BUDGET_SPENT, after exactly the budget, and solves nothing more;
-    a budget above it changes nothing, to the bit."""
+def test_a_solve_stopped_at_its_iteration_limit_is_unsolved_and_counted():
+    """Each QP solve stops at ``Options.solve_iterations``. A DCM 12 cm ahead, standing,
+    footsteps off: the strict QPs are infeasible and the relaxed one solves. With the limit
+    at the most a solve takes (DAQP stops on the limit's iteration, solved or not), that
+    solve is unsolved and ``capped`` counts it; at 2 every solve stops, the relaxed QP on
+    the fuller soles too (one solve more), and the re-plan fails. With the limit one
+    above, the plan is the same to the bit as without one."""
     opts = Options(OMEGA, footstep_optimization=False, sole=Sole(margin=0.03),
                    fallback_sole=Sole(margin=0.005))
     req = _standing_walker(opts).request(0.3)
     req = req._replace(xi=req.xi + np.array([0.12, 0.0]))
-    free = Planner(Timing(steps=6), opts._replace(iteration_budget=None)).plan(req)
-    assert free.status == "relaxed" and free.iterations > 10, free
-    for budget in (1, free.iterations // 2, free.iterations):
-        plan = Planner(Timing(steps=6), opts._replace(iteration_budget=budget)).plan(req)
-        assert plan.status == "failed" and plan.solver_status == BUDGET_SPENT
-        assert plan.iterations == budget
-    plan = Planner(Timing(steps=6), opts._replace(iteration_budget=free.iterations + 1)
-                   ).plan(req)
-    assert plan.status == "relaxed" and plan.iterations == free.iterations
+    seen = []
+    planner = Planner(Timing(steps=6), opts._replace(solve_iterations=None))
+    solve = planner._solve
+
+    def spy(*args):
+        sol, mats = solve(*args)
+        seen.append(sol.iterations)
+        return sol, mats
+
+    planner._solve = spy
+    free = planner.plan(req)
+    assert free.status == "relaxed" and free.capped == 0 and free.iterations == sum(seen)
+    need = max(seen)
+    assert need > 10, seen
+    plan = Planner(Timing(steps=6), opts._replace(solve_iterations=2)).plan(req)
+    assert plan.status == "failed" and plan.solver_status == ITERATION_LIMIT
+    assert plan.capped == len(seen) + 1 and plan.iterations == 2 * plan.capped  # all stopped
+    plan = Planner(Timing(steps=6), opts._replace(solve_iterations=need)).plan(req)
+    assert plan.capped >= 1 and plan.iterations <= need * (len(seen) + 1)
+    plan = Planner(Timing(steps=6), opts._replace(solve_iterations=need + 1)).plan(req)
+    assert plan.status == "relaxed" and plan.capped == 0 and plan.iterations == free.iterations
     assert np.array_equal(plan.w, free.w) and np.array_equal(plan.delta, free.delta)
 
 
-def test_the_walker_keeps_its_plan_when_a_re_plan_is_over_budget():
-    """Recorded as "over_budget" (summary.json counts it apart from "failed"), and the plan
-    in force stays, as for a failed one."""
-    w = _standing_walker(Options(OMEGA, footstep_optimization=False))
-    before = w.plan
-    assert isinstance(w.planner, Planner)
-    w.planner.options = w.planner.options._replace(iteration_budget=1)
-    ask = w.request
+def test_summary_counts_re_plans_with_a_solve_at_its_iteration_limit():
+    """A tight limit on the two-LIP model, pushed: the re-plans with a solve stopped there
+    are counted (planner.capped, capped_solves), and those that failed are among
+    kept_previous."""
+    from pushsim.sim.lip import run_lip
+    from pushsim.sim.outputs.summary import build_summary
+    from pushsim.sim.scenario import Push, load_scenario
 
-    def pushed(t):  # the DCM 12 cm ahead
-        r = ask(t)
-        return r._replace(xi=r.xi + np.array([0.12, 0.0]))
-
-    w.request = pushed
-    w.tick(0.3)
-    assert w.replans[-1].status == "over_budget"
-    assert w.plan is before
+    sc = load_scenario("stand")
+    sc = sc.replace(duration=2.0, push=(Push(t=1.0, impulse=30.0),))
+    r = run_lip(sc, options={"solve_iterations": 3}, shadows=False)
+    pl = build_summary(sc, "lip", r, 1.0)["planner"]
+    capped = r.trace.replans.column("capped")
+    assert pl["capped"] == np.count_nonzero(capped) > 0
+    assert pl["capped_solves"] == capped.sum() >= pl["capped"]
+    status = r.trace.replans.column("status")
+    assert pl["kept_previous"] == np.count_nonzero(status == "failed")
 
 
 def test_a_plans_stored_piece_ends_give_the_zmp_of_its_durations_to_the_bit():
@@ -210,20 +223,3 @@ def test_a_plans_stored_piece_ends_give_the_zmp_of_its_durations_to_the_bit():
     for t in times:
         for order in range(3):
             np.testing.assert_array_equal(plan.zmp(float(t), order), bare.zmp(float(t), order))
-
-
-def test_summary_counts_re_plans_over_their_budget_among_those_kept():
-    """A tight budget on the two-LIP model, pushed: the re-plans it stops are counted as
-    planner.over_budget, inside kept_previous and failures."""
-    from pushsim.sim.lip import run_lip
-    from pushsim.sim.outputs.summary import build_summary
-    from pushsim.sim.scenario import Push, load_scenario
-
-    sc = load_scenario("stand")
-    sc = sc.replace(duration=2.0, push=(Push(t=1.0, impulse=30.0),))
-    r = run_lip(sc, options={"iteration_budget": 3}, shadows=False)
-    pl = build_summary(sc, "lip", r, 1.0)["planner"]
-    status = list(r.trace.replans.column("status"))
-    assert pl["over_budget"] == status.count("over_budget") > 0
-    assert pl["kept_previous"] == pl["over_budget"] + status.count("failed")
-    assert pl["failures"] >= pl["kept_previous"]

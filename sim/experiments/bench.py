@@ -102,8 +102,8 @@ def bench_planner(solver: Solver = "daqp", progress=None, strategy: str = "full"
         "iterations": _stats([r[4] for r in rp]),
         "failures": int(sum(s != "solved" for s in status)),
         "relaxed": int(sum(s == "relaxed" for s in status)),
-        "kept_previous": int(sum(s in ("failed", "over_budget") for s in status)),
-        "over_budget": int(sum(s == "over_budget" for s in status)),
+        "kept_previous": int(sum(s == "failed" for s in status)),
+        "capped": int(sum(r.capped > 0 for r in rp)),  # re-plans with a solve at its limit
         "fell": result.fell or walked.fell,
         "cpu": cpu_model(),
         "cores": _cores(),

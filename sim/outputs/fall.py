@@ -14,8 +14,8 @@ time it first showed:
   solution inside the soles less the robot's planning margin but one on the full soles
   (:mod:`pushsim.planner.planner`), with no strict solution at all (the relaxed
   fallback), or with none at all (the plan in force kept);
-* ``qp_over_budget``: the first re-plan whose QP solves spent its iteration budget
-  (``planner.ITER_BUDGET``) before one was found (the plan in force kept);
+* ``qp_capped``: the first re-plan with a QP solve stopped at its iteration limit
+  (``planner.SOLVE_ITERATIONS``; unsolved, so the fallbacks went on);
 * ``landing_unreachable``: the planned landing of the foot in the air needs more
   than the leg has in the swing time left (peak speed or acceleration more than
   ``swing_margin`` above :class:`pushsim.sim.swing.SwingLimits`: a landing on the edge
@@ -83,7 +83,7 @@ class FallThresholds(NamedTuple):
 THRESHOLDS = FallThresholds()
 
 CAUSES = ("zmp_saturated", "dcm_error", "qp_full_sole", "qp_relaxed", "qp_failed",
-          "qp_over_budget", "landing_unreachable", "ik_error", "foot_tipping", "foot_slipping",
+          "qp_capped", "landing_unreachable", "ik_error", "foot_tipping", "foot_slipping",
           "foot_spinning", "foot_contact_lost", "foot_lifted_loaded", "torque_limit",
           "dcm_outside_capture_region")
 SIDES = ("left", "right")
@@ -139,19 +139,24 @@ def events(result, scenario, t0: float, t1: float,
                           f"true DCM {1e3 * err[i]:.0f} mm from the desired model's (> "
                           f"{1e3 * th.dcm_error:.0f} mm): the robot no longer follows its plan"))
     for status, cause in (("full_sole", "qp_full_sole"), ("relaxed", "qp_relaxed"),
-                          ("failed", "qp_failed"), ("over_budget", "qp_over_budget")):
+                          ("failed", "qp_failed")):
         rp = [r for r in tr.replans if t0 - 1e-9 <= r.t <= t1 + 1e-9 and r.status == status]
         if rp:
             n = sum(1 for r in tr.replans if t0 - 1e-9 <= r.t <= t1 + 1e-9)
             what = {"full_sole": "no strict plan inside the soles less the planning margin; "
                                  "one on the full soles",
                     "relaxed": "strict QP infeasible, cyclic criterion relaxed",
-                    "failed": "no solution at all, plan in force kept",
-                    "over_budget": "the QP iteration budget spent, plan in force kept"}[status]
+                    "failed": "no solution at all, plan in force kept"}[status]
             out.append(_event(cause, rp[0].t, None,
                               f"first {status.replace('_', '-')} re-plan ({what}); {len(rp)} "
                               f"of {n} re-plans "
                               "in the window"))
+    capped = [r for r in tr.replans if t0 - 1e-9 <= r.t <= t1 + 1e-9 and r.capped]
+    if capped:
+        out.append(_event("qp_capped", capped[0].t, None,
+                          f"first re-plan with a QP solve stopped at its iteration limit "
+                          f"(unsolved, the fallbacks went on; re-plan {capped[0].status}); "
+                          f"{len(capped)} such re-plans in the window"))
     wb = result.wholebody
     health = None if wb is None else wb.health
     if health is None or len(health.t) == 0:

@@ -41,8 +41,7 @@ from pushsim.sim.outputs.palette import PIN
 from pushsim.sim.outputs.records import plan_footsteps
 from pushsim.sim.spool import release
 
-# 0.5: strict, full soles; 2: no plan, the one in force kept (unsolved or over budget)
-STATUS_CODE = {"solved": 0, "full_sole": 0.5, "relaxed": 1, "failed": 2, "over_budget": 2}
+STATUS_CODE = {"solved": 0, "full_sole": 0.5, "relaxed": 1, "failed": 2}  # 0.5: strict, full soles
 # The plots (the paper's Fig. 7 and more), in tabs of a few, so that each plot is tall
 # enough to keep its legend clear of its data
 TABS = (("push", ("force", "inclination_error", "virtual_zmp")),

@@ -174,11 +174,13 @@ def build_summary(scenario: Scenario, model: Model, result, wall_time: float,
         "steps_taken": result.steps_taken,
         "planner": {
             "solver": result.solver, "replans": len(replans),
-            "failures": sum(s in ("relaxed", "failed", "over_budget") for s in status),
+            "failures": sum(s in ("relaxed", "failed") for s in status),
             "full_sole": sum(s == "full_sole" for s in status),
             "relaxed": sum(s == "relaxed" for s in status),
-            "kept_previous": sum(s in ("failed", "over_budget") for s in status),
-            "over_budget": sum(s == "over_budget" for s in status),  # of kept_previous
+            "kept_previous": sum(s == "failed" for s in status),
+            # re-plans with a QP solve stopped at its iteration limit, and those solves
+            "capped": int(np.count_nonzero(replans.column("capped"))),
+            "capped_solves": int(replans.column("capped").sum()),
             "qp_solve_ms": _stats(replans.column("solve_ms")),
             "cycle_ms": _stats(replans.column("cycle_ms")),
             "iterations": _stats(replans.column("iterations")),
