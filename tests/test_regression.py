@@ -35,7 +35,10 @@ become (``WholeBodyParams.push_momentum``): both pushes are met as before (the s
 rotation at once), its ZMP shift 12.72 -> 12.60 mm, the largest landing error 5.0 ->
 4.5 mm; and for the robot when its IK began to keep the reference's yaw momentum small
 (``WholeBodyParams.yaw_momentum``): nothing moved by more than 0.2 mm (the second push's
-virtual ZMP 29.59 -> 29.66 mm, the largest landing error 4.5 -> 4.7 mm). If a later change is
+virtual ZMP 29.59 -> 29.66 mm, the largest landing error 4.5 -> 4.7 mm); and for both when
+summary.json's planner gained ``capped`` and ``capped_solves`` (re-plans and QP solves
+stopped at the iteration limit; 0 in both runs, nothing else moved, the relaxed QP's new
+form included: neither run relaxes a plan). If a later change is
 meant to change behaviour, rewrite them from a run of tests/data/regression.toml and say in
 the commit what moved and why.
 """
