@@ -648,7 +648,7 @@ class Planner:
         backend = self._backend if relax is None else self._relaxed
         limit = self.options.solve_iterations if backend.limits_iterations else None
         pkey = (key, relax)
-        if pkey not in self._patterns:
+        if pkey not in self._patterns and backend.needs_pattern:  # 1.7-3.6 ms a structure
             self._patterns[pkey] = structural_pattern(prob, relax)
         if self._static[0] != static_key:
             self._static = (static_key, {})
@@ -675,7 +675,7 @@ class Planner:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # the status is returned and counted instead
             y0 = self._duals[1] if self._duals[0] == pkey else None  # same rows as 10 ms ago
-            sol = backend.solve(mats, skey, self._patterns[pkey], x0,
+            sol = backend.solve(mats, skey, self._patterns.get(pkey), x0,
                                 same_matrices=cached is not None, y0=y0, iter_limit=limit)
         self._spent += sol.iterations
         if limit is not None and not sol.found and sol.iterations >= limit:

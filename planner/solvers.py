@@ -43,8 +43,9 @@ class Backend(Protocol):
     name: str
     primal_guess: bool  # whether solve uses x0 (else the caller need not compute one)
     limits_iterations: bool  # whether solve honours iter_limit
+    needs_pattern: bool  # whether solve reads ``pattern`` (else the caller may pass None)
 
-    def solve(self, mats: Matrices, key: object, pattern: tuple[np.ndarray, np.ndarray],
+    def solve(self, mats: Matrices, key: object, pattern: tuple[np.ndarray, np.ndarray] | None,
               x0: np.ndarray | None = None, same_matrices: bool = False,
               y0: np.ndarray | None = None, iter_limit: int | None = None) -> Solution:
         """Solve ``mats``; ``key`` names its structure, ``pattern`` its sparsity, x0 a guess.
@@ -78,6 +79,7 @@ class OsqpBackend:
     name = "osqp"
     primal_guess = True
     limits_iterations = False  # its own max_iter per solve (ADMM iterations are cheap)
+    needs_pattern = True  # set up once per structure on its fixed sparsity
 
     def __init__(self, eps: float = 1e-3, max_iter: int = 4000, polish: bool = True,
                  refine_eps: float = 1e-4):
@@ -87,11 +89,12 @@ class OsqpBackend:
                               check_termination=5)  # warm-started solves converge in ~15
         self._solvers: dict[object, tuple[osqp.OSQP, tuple[_Index, _Index]]] = {}
 
-    def solve(self, mats: Matrices, key: object, pattern: tuple[np.ndarray, np.ndarray],
+    def solve(self, mats: Matrices, key: object, pattern: tuple[np.ndarray, np.ndarray] | None,
               x0: np.ndarray | None = None, same_matrices: bool = False,
               y0: np.ndarray | None = None, iter_limit: int | None = None) -> Solution:
         """See :class:`Backend`; ``y0``: duals to start from (rows as in ``mats``)."""
         del iter_limit
+        assert pattern is not None, "OSQP needs the structure's sparsity pattern"
         if key not in self._solvers:
             upper = np.triu(mats.P)  # one solver per structure, kept for its warm start
             solver = osqp.OSQP()
@@ -142,13 +145,14 @@ class DaqpBackend:
     name = "daqp"
     primal_guess = False
     limits_iterations = True
+    needs_pattern = False  # dense
     BIG = 1e20  # an infinite bound
     ITER_LIMIT = 10000  # DAQP's own default, when the caller sets none
 
     def __init__(self) -> None:
         self._models: dict[object, tuple[daqp.Model, np.ndarray]] = {}
 
-    def solve(self, mats: Matrices, key: object, pattern: tuple[np.ndarray, np.ndarray],
+    def solve(self, mats: Matrices, key: object, pattern: tuple[np.ndarray, np.ndarray] | None,
               x0: np.ndarray | None = None, same_matrices: bool = False,
               y0: np.ndarray | None = None, iter_limit: int | None = None) -> Solution:
         """See :class:`Backend` (pattern, x0 and y0 unused: the workspace keeps its active set).

@@ -223,3 +223,12 @@ def test_a_plans_stored_piece_ends_give_the_zmp_of_its_durations_to_the_bit():
     for t in times:
         for order in range(3):
             np.testing.assert_array_equal(plan.zmp(float(t), order), bare.zmp(float(t), order))
+
+
+def test_only_osqp_gets_the_structures_sparsity_pattern(walked):
+    """DAQP is dense and reads no pattern: the planner builds none for it (1.7-3.6 ms on
+    each structure's first re-plan); OSQP, set up on a fixed pattern, gets one a structure."""
+    req = walked[1.3]
+    daqp, osqp = (Planner(Timing(steps=6), Options(OMEGA, solver=s)) for s in ("daqp", "osqp"))
+    assert daqp.plan(req).status == osqp.plan(req).status == "solved"
+    assert not daqp._patterns and len(osqp._patterns) == 1
