@@ -68,7 +68,7 @@ TAIL_TIME = 8.0  # [s] nominal tail summed for xi_target; e^(-omega * 8) < 1e-11
 MIN_REMAINING = 0.03  # [s] no re-plan closer than this to a phase change (piece too short)
 CROSS_DCM = 0.0  # [m] a crossover is tried only with the DCM this far past the stance ankle
 # [iterations] at most per QP solve (DAQP): a solve stopped there is unsolved and the
-# fallbacks go on; about 2.4 ms at 8 us an iteration, where the most one solve has needed
+# fallbacks go on; 2.4-7.5 ms at 8-25 us an iteration, where the most one solve has needed
 # in any scenario, test or benchmark is 112 (planner/README.md, "The iteration limit")
 SOLVE_ITERATIONS = 300
 ITERATION_LIMIT = "iteration limit"  # Solution.status of a solve stopped by it
