@@ -242,8 +242,10 @@ def _report(summary: dict, out: Path, figures: list[Path]) -> None:
                f"{summary['steps_taken']} steps; sim {summary['sim_time']:g} s in "
                f"{summary['wall_time']:.1f} s")
     _out.print(f"planner {pl['solver']}: {pl['replans']} re-plans, {pl['failures']} not solved "
-               f"({pl['relaxed']} relaxed, {pl['kept_previous']} kept the previous plan); "
-               f"QP median {pl['qp_solve_ms']['median']} ms, cycle median "
+               f"({pl['relaxed']} relaxed, {pl['kept_previous']} kept the previous plan"
+               + (f"; {pl['capped']} with a solve stopped at its iteration limit"
+                  if pl.get('capped') else "")
+               + f"); QP median {pl['qp_solve_ms']['median']} ms, cycle median "
                f"{pl['cycle_ms']['median']} ms")
     if summary["pushes"]:
         table = Table(title="pushes (virtual ZMP and ZMP shift along the push)")
@@ -555,9 +557,10 @@ def cmd_bench(args: argparse.Namespace) -> int:
                f"pushes of {', '.join(f'{j:g}' for j in walking['impulses'])} N·s, "
                f"{walking['failures']} not solved strictly")
     it = result["iterations"]
-    _out.print(f"iterations median {it['median']}, p99 {it['p99']}, max {it['max']}; "
-               f"failures {result['failures']} (relaxed {result['relaxed']}, kept previous "
-               f"{result['kept_previous']})")
+    _out.print(f"iterations (all solves of a re-plan) median {it['median']}, p99 {it['p99']}, "
+               f"max {it['max']}; failures {result['failures']} (relaxed {result['relaxed']}, "
+               f"kept previous {result['kept_previous']}); re-plans with a solve at its "
+               f"iteration limit {result['capped']}")
     if args.json:
         Path(args.json).write_text(json.dumps(result, indent=2) + "\n")
     return EXIT_OK
