@@ -649,7 +649,7 @@ class Planner:
         limit = self.options.solve_iterations if backend.limits_iterations else None
         pkey = (key, relax)
         if pkey not in self._patterns and backend.needs_pattern:  # 1.7-3.6 ms a structure
-            self._patterns[pkey] = structural_pattern(prob, relax)
+            self._patterns[pkey] = structural_pattern(prob, relax, backend.relaxed_misses)
         if self._static[0] != static_key:
             self._static = (static_key, {})
         mkey = _matrix_key(prob) if relax is None and prob.degree >= 5 else None
@@ -658,7 +658,8 @@ class Planner:
             self._mats.move_to_end(mkey)
             mats = refresh(prob, cached[0], cached[1], self._static[1], cached[2])
         else:
-            full = assemble(prob, relax, self._static[1], chain=False)
+            full = assemble(prob, relax, self._static[1], chain=False,
+                            misses=backend.relaxed_misses)
             mats = reduce(full, prob)
             if mkey is not None:
                 self._mats[mkey] = (start_columns(full, prob), mats, ~np.any(mats.A, axis=1))
@@ -670,8 +671,6 @@ class Planner:
         if not mats.consistent:
             return Solution(False, None, "ZMP state outside its support region", 0, 0.0), mats
         x0 = self._guess(prob, pkey, mats) if backend.primal_guess else None
-        if x0 is not None and relax is not None:  # the relaxed QP's misses start at zero
-            x0 = np.concatenate([x0, np.zeros(len(mats.q) - len(x0))])
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # the status is returned and counted instead
             y0 = self._duals[1] if self._duals[0] == pkey else None  # same rows as 10 ms ago

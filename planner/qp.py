@@ -280,7 +280,7 @@ def _static_rows(problem: Problem, nz: int, nc: int) -> tuple:
 
 
 def assemble(problem: Problem, relax: float | None = None, static: dict | None = None,
-             chain: bool = True) -> Matrices:
+             chain: bool = True, misses: bool = True) -> Matrices:
     """Build the QP of (35) for one re-plan (dense; the pattern depends only on the structure).
 
     Args:
@@ -294,6 +294,9 @@ def assemble(problem: Problem, relax: float | None = None, static: dict | None =
             penalty made P's condition number 3.5e14 (decay ~ 6e-3 over a 1.5-s horizon),
             and DAQP took 3109 iterations (141 ms) for one pushed re-plan that this form
             solves in 78 (0.6 ms), with a lower cost (planner/README.md).
+        misses: False puts the relaxed penalty into P, as before: OSQP (ADMM) does not
+            converge on the form with the misses (4000 iterations, at any scaling of s
+            tried), and solves this one.
         static: A dict the caller keeps while regions, shifts and step limits stay the
             same (within a phase): the duration-independent rows are built once into it.
         chain: False leaves out the initial-state and continuity rows (21)-(23), for a
@@ -303,16 +306,18 @@ def assemble(problem: Problem, relax: float | None = None, static: dict | None =
     n1 = deg + 1
     n_p = len(problem.pieces)
     nc = n_p * n1
-    n_slack = 0 if relax is None else 2
+    folded = relax is not None and not misses  # the penalty in P, no miss variables
+    n_slack = 0 if relax is None or folded else 2
     nz = 2 * nc + 4 + n_slack
     k = _constants(deg, problem.subdivisions)
     m_b = k.M
     durations = np.array([pc.duration for pc in problem.pieces])
     decay = math.exp(-problem.omega * float(durations.sum()))
     n_chain = 3 * n_p if chain else 0
-    n_eq_axis = n_chain + len(problem.pins) + 1
+    n_eq_axis = n_chain + len(problem.pins) + (not folded)
     a_eq = np.zeros((2 * n_eq_axis, nz))
     b_eq = np.zeros(2 * n_eq_axis)
+    penalty = []  # the folded criterion's rows (a, b)
     cyc = a_cyc(deg, durations, problem.omega).reshape(n_p, n1) @ m_b  # (16) in c
     for axis in range(2):
         r0 = axis * n_eq_axis
@@ -336,12 +341,16 @@ def assemble(problem: Problem, relax: float | None = None, static: dict | None =
             b_eq[row] = pin.point[axis]
             row += 1
         # cyclic criterion (31) with (29) and (38); relaxed, less decay times the miss
-        a_eq[row, off:off + nc] = cyc.ravel()
-        a_eq[row, 2 * nc:2 * nc + 4] = -decay * problem.tail_shift[axis] * S[axis]
+        cyc_row = np.zeros(nz)
+        cyc_row[off:off + nc] = cyc.ravel()
+        cyc_row[2 * nc:2 * nc + 4] = -decay * problem.tail_shift[axis] * S[axis]
+        cyc_rhs = -problem.xi0[axis] + decay * problem.xi_target[axis] - problem.xi_p_virt[axis]
+        if folded:
+            penalty.append((cyc_row, cyc_rhs))
+            continue
         if relax is not None:
-            a_eq[row, 2 * nc + 4 + axis] = -decay
-        b_eq[row] = -problem.xi0[axis] + decay * problem.xi_target[axis] \
-            - problem.xi_p_virt[axis]
+            cyc_row[2 * nc + 4 + axis] = -decay
+        a_eq[row], b_eq[row] = cyc_row, cyc_rhs
 
     if static is None or "rows" not in static:
         rows = _static_rows(problem, 2 * nc + 4, nc)
@@ -366,8 +375,12 @@ def assemble(problem: Problem, relax: float | None = None, static: dict | None =
     p[2 * nc:2 * nc + 4, 2 * nc:2 * nc + 4] = problem.mu * np.eye(4)
     q = np.zeros(nz)
     q[2 * nc:2 * nc + 4] = problem.epsilon
-    if relax is not None:  # rho |s|², s in metres of DCM at the horizon's end
+    if relax is not None and not folded:  # rho |s|², s in metres of DCM at the horizon's end
         p[2 * nc + 4:, 2 * nc + 4:] = 2.0 * relax * np.eye(2)
+    weight = 2.0 * relax / decay**2 if relax is not None else 0.0
+    for a_row, rhs in penalty:  # rho |(a z - b) / decay|², the same in P
+        p += weight * np.outer(a_row, a_row)
+        q -= weight * rhs * a_row
     return Matrices(p, q, a, lower, upper, nc, n_eq_axis, n_chain=n_chain)
 
 
@@ -515,10 +528,13 @@ def reduce(mats: Matrices, problem: Problem) -> Matrices:
     first = problem.pieces[0]
     consistent = _shift_pair(first.shift)[0] != 0.0 or \
         float(first.region.violation(problem.p0[0])[0]) <= P0_TOLERANCE
-    p_red = np.zeros((2 * nf + n_tail, 2 * nf + n_tail))  # P is block diagonal
-    p_red[:nf, :nf] = e_ax.T @ mats.P[:nc, :nc] @ e_ax
-    p_red[nf:2 * nf, nf:2 * nf] = e_ax.T @ mats.P[nc:2 * nc, nc:2 * nc] @ e_ax
-    p_red[2 * nf:, 2 * nf:] = mats.P[2 * nc:, 2 * nc:]
+    if np.any(mats.P[:nc, nc:]):  # a penalty folded into P couples everything
+        p_red = e_mat.T @ mats.P @ e_mat
+    else:  # block diagonal
+        p_red = np.zeros((2 * nf + n_tail, 2 * nf + n_tail))
+        p_red[:nf, :nf] = e_ax.T @ mats.P[:nc, :nc] @ e_ax
+        p_red[nf:2 * nf, nf:2 * nf] = e_ax.T @ mats.P[nc:2 * nc, nc:2 * nc] @ e_ax
+        p_red[2 * nf:, 2 * nf:] = mats.P[2 * nc:, 2 * nc:]
     return Matrices(P=p_red, q=e_mat.T @ (mats.q + mats.P @ e_vec),
                     A=a_red, l=lower, u=upper, n_coef=mats.n_coef,
                     n_eq_axis=mats.n_eq_axis - mats.n_chain, expand=(e_mat, e_vec),
@@ -543,7 +559,7 @@ def unpack(z: npt.ArrayLike, problem: Problem, mats: Matrices | None = None
     return w, S @ w_f
 
 
-def structural_pattern(problem: Problem, relax: float | None = None
+def structural_pattern(problem: Problem, relax: float | None = None, misses: bool = True
                        ) -> tuple[np.ndarray, np.ndarray]:
     """Masks of every entry of P (upper triangle) and A that can be non-zero for this structure.
 
@@ -562,7 +578,7 @@ def structural_pattern(problem: Problem, relax: float | None = None
         tail_shift=np.ones(2),
         landing=Landing(np.array([0.0, 0.2]), np.zeros(2), 0.1, 1.0),
     )
-    mats = reduce(assemble(probe, relax), probe)
+    mats = reduce(assemble(probe, relax, misses=misses), probe)
     return np.triu(mats.P) != 0, mats.A != 0
 
 

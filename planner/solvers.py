@@ -44,6 +44,7 @@ class Backend(Protocol):
     primal_guess: bool  # whether solve uses x0 (else the caller need not compute one)
     limits_iterations: bool  # whether solve honours iter_limit
     needs_pattern: bool  # whether solve reads ``pattern`` (else the caller may pass None)
+    relaxed_misses: bool  # the relaxed QP with its miss variables (planner.qp.assemble)
 
     def solve(self, mats: Matrices, key: object, pattern: tuple[np.ndarray, np.ndarray] | None,
               x0: np.ndarray | None = None, same_matrices: bool = False,
@@ -80,6 +81,7 @@ class OsqpBackend:
     primal_guess = True
     limits_iterations = False  # its own max_iter per solve (ADMM iterations are cheap)
     needs_pattern = True  # set up once per structure on its fixed sparsity
+    relaxed_misses = False  # it does not converge on that form: the penalty in P
 
     def __init__(self, eps: float = 1e-3, max_iter: int = 4000, polish: bool = True,
                  refine_eps: float = 1e-4):
@@ -146,6 +148,7 @@ class DaqpBackend:
     primal_guess = False
     limits_iterations = True
     needs_pattern = False  # dense
+    relaxed_misses = True
     BIG = 1e20  # an infinite bound
     ITER_LIMIT = 10000  # DAQP's own default, when the caller sets none
 

@@ -252,3 +252,22 @@ def test_the_same_support_region_anywhere_on_the_floor_has_the_same_normals_to_t
         ring = polygon(feet, sole)
         assert np.abs(reg.violation(ring)).max() <= 1e-12
         assert len(hull_vertices(ring)) == len(reg.d)
+
+
+def test_both_solvers_relax_the_same_push_to_the_same_zmp():
+    """The relaxed QP, DAQP's form (the DCM's miss as variables) and OSQP's (the same
+    penalty in P, the form OSQP converges on): a DCM 12 cm ahead, standing, footsteps off,
+    gives the same ZMP along the push to OSQP's tolerance (2 mm), on the soles. Across it
+    the plans differ by up to 3.8 cm, as they did before the new form on 2026-12-22:
+    there only the smoothness cost, weak against the 1e6 penalty, decides, and OSQP stops
+    at its relative tolerance."""
+    opts = Options(OMEGA, footstep_optimization=False, sole=Sole(margin=0.03))
+    req = _standing_walker(opts).request(0.3)
+    req = req._replace(xi=req.xi + np.array([0.12, 0.0]))
+    plans = [Planner(Timing(steps=6), opts._replace(solver=s)).plan(req) for s in ("daqp", "osqp")]
+    assert [p.status for p in plans] == ["relaxed", "relaxed"]
+    ts = req.t + np.linspace(0.0, float(np.sum(plans[0].durations)), 300)
+    zmp = [np.array([p.zmp(t) for t in ts]) for p in plans]
+    assert np.abs(zmp[0][:, 0] - zmp[1][:, 0]).max() <= 2e-3
+    both = region((req.left, req.right), Sole(margin=0.03))
+    assert np.all(both.violation(zmp[0]) <= 1e-6) and np.all(both.violation(zmp[1]) <= 1e-4)
