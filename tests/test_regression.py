@@ -38,10 +38,7 @@ rotation at once), its ZMP shift 12.72 -> 12.60 mm, the largest landing error 5.
 virtual ZMP 29.59 -> 29.66 mm, the largest landing error 4.5 -> 4.7 mm); and for both when
 summary.json's planner gained ``capped`` and ``capped_solves`` (re-plans and QP solves
 stopped at the iteration limit; 0 in both runs, nothing else moved, the relaxed QP's new
-form included: neither run relaxes a plan); and for both when the support regions' normals
-were rounded to 12 decimals (the planner's matrix cache now hits walking): only the
-iterations' p99 moved, 7 -> 9 (two-LIP model) and 19.35 -> 20 (robot), the cached
-workspaces starting from older active sets. If a later change is
+form included: neither run relaxes a plan). If a later change is
 meant to change behaviour, rewrite them from a run of tests/data/regression.toml and say in
 the commit what moved and why.
 """
