@@ -62,24 +62,12 @@ def corners(foot: Foot, sole: Sole) -> np.ndarray:
     return local @ np.array([[c, s], [-s, c]]) + foot.xy
 
 
-NORMAL_DIGITS = 12  # decimals the half-planes' unit normals are rounded to
-
-
 def hull(points: npt.ArrayLike) -> HalfPlanes:
-    """Half-planes of the convex hull of 2-D points (monotone chain, no degenerate edges).
-
-    The unit normals are rounded to NORMAL_DIGITS decimals, and the offsets are those of the
-    rounded normals through the vertices. The same hull anywhere on the floor then has the
-    same normals to the bit: walking at 0.3 m/s, the edge vectors of the same feet one step
-    apart differ by 2e-16 to 1e-15 of rounding, and the planner's matrix cache (keyed on
-    the normals' bits, planner/README.md) missed on 1516 of 1590 re-plans. Rounding moves
-    an edge by at most 0.5e-12 rad, under 1e-12 m along a sole.
-    """
+    """Half-planes of the convex hull of 2-D points (monotone chain, no degenerate edges)."""
     ring = hull_vertices(points)
     edges = np.concatenate((ring[1:], ring[:1])) - ring
     normals = np.stack([edges[:, 1], -edges[:, 0]], axis=1)  # outward for CCW
     normals /= np.linalg.norm(normals, axis=1, keepdims=True)
-    normals = np.round(normals, NORMAL_DIGITS)
     return HalfPlanes(normals, np.einsum("ij,ij->i", normals, ring))
 
 

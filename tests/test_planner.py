@@ -234,26 +234,6 @@ def test_only_osqp_gets_the_structures_sparsity_pattern(walked):
     assert not daqp._patterns and len(osqp._patterns) == 1
 
 
-def test_the_same_support_region_anywhere_on_the_floor_has_the_same_normals_to_the_bit():
-    """Double support of the same two feet, one 0.3-m step after another along a walk: the
-    edge vectors differ in their last bits from step to step, the rounded unit normals do
-    not (the matrix cache's key), and each half-plane still holds its hull's vertices."""
-    from pushsim.planner.support import hull_vertices, polygon
-
-    sole = Sole(margin=0.03)
-    first = None
-    for k in range(1, 40):
-        x = 0.3 * k
-        feet = (Foot(x, 0.09, 0.0), Foot(x + 0.3, -0.09, 0.0))
-        reg = region(feet, sole)
-        if first is None:
-            first = reg.A.copy()
-        assert reg.A.tobytes() == first.tobytes(), k
-        ring = polygon(feet, sole)
-        assert np.abs(reg.violation(ring)).max() <= 1e-12
-        assert len(hull_vertices(ring)) == len(reg.d)
-
-
 def test_both_solvers_relax_the_same_push_to_the_same_zmp():
     """The relaxed QP, DAQP's form (the DCM's miss as variables) and OSQP's (the same
     penalty in P, the form OSQP converges on): a DCM 12 cm ahead, standing, footsteps off,
