@@ -59,7 +59,7 @@ from pushsim.planner.qp import (
     unpack,
 )
 from pushsim.planner.reach import SwingLimits, motion_end, reachable_box, warp
-from pushsim.planner.solvers import Backend, Solution, make_backend
+from pushsim.planner.solvers import ITERATION_LIMIT, Backend, Solution, make_backend
 from pushsim.planner.support import Foot, HalfPlanes, Sole, region
 
 MATRIX_CACHE = 512  # assembled QPs (and their OSQP solvers) kept, least recently used out
@@ -71,7 +71,6 @@ CROSS_DCM = 0.0  # [m] a crossover is tried only with the DCM this far past the 
 # fallbacks go on; 2.4-7.5 ms at 8-25 us an iteration, where the most one solve has needed
 # in any scenario, test or benchmark is 112 (planner/README.md, "The iteration limit")
 SOLVE_ITERATIONS = 300
-ITERATION_LIMIT = "iteration limit"  # Solution.status of a solve stopped by it
 
 
 class Options(NamedTuple):
@@ -646,7 +645,6 @@ class Planner:
 
     def _solve(self, prob: Problem, key: tuple, relax: float | None, static_key: tuple):
         backend = self._backend if relax is None else self._relaxed
-        limit = self.options.solve_iterations if backend.limits_iterations else None
         pkey = (key, relax)
         if pkey not in self._patterns and backend.needs_pattern:  # 1.7-3.6 ms a structure
             self._patterns[pkey] = structural_pattern(prob, relax, backend.relaxed_misses)
@@ -675,11 +673,10 @@ class Planner:
             warnings.simplefilter("ignore")  # the status is returned and counted instead
             y0 = self._duals[1] if self._duals[0] == pkey else None  # same rows as 10 ms ago
             sol = backend.solve(mats, skey, self._patterns.get(pkey), x0,
-                                same_matrices=cached is not None, y0=y0, iter_limit=limit)
+                                same_matrices=cached is not None, y0=y0,
+                                iter_limit=self.options.solve_iterations)
         self._spent += sol.iterations
-        if limit is not None and not sol.found and sol.iterations >= limit:
-            sol = sol._replace(status=ITERATION_LIMIT)
-            self._capped += 1
+        self._capped += sol.status == ITERATION_LIMIT
         if sol.found and sol.y is not None:
             self._duals = (pkey, sol.y)
         if sol.found and mats.expand is not None and relax is None:

@@ -23,6 +23,7 @@ from scipy import sparse
 from pushsim.planner.qp import Matrices
 
 MAX_SOLVERS = 600  # OSQP workspaces kept (about 0.2 MB each)
+ITERATION_LIMIT = "iteration limit"  # Solution.status of a solve stopped at its iter_limit
 
 
 class Solution(NamedTuple):
@@ -42,7 +43,6 @@ class Backend(Protocol):
 
     name: str
     primal_guess: bool  # whether solve uses x0 (else the caller need not compute one)
-    limits_iterations: bool  # whether solve honours iter_limit
     needs_pattern: bool  # whether solve reads ``pattern`` (else the caller may pass None)
     relaxed_misses: bool  # the relaxed QP with its miss variables (planner.qp.assemble)
 
@@ -52,7 +52,8 @@ class Backend(Protocol):
         """Solve ``mats``; ``key`` names its structure, ``pattern`` its sparsity, x0 a guess.
 
         ``same_matrices``: P and A are those of the last solve under ``key``.
-        ``iter_limit``: stop after this many iterations, not found (None: the solver's own).
+        ``iter_limit``: stop after this many iterations, not found, with the status
+        ITERATION_LIMIT (None: the solver's own; a backend may ignore it).
         """
         ...
 
@@ -79,7 +80,6 @@ class OsqpBackend:
 
     name = "osqp"
     primal_guess = True
-    limits_iterations = False  # its own max_iter per solve (ADMM iterations are cheap)
     needs_pattern = True  # set up once per structure on its fixed sparsity
     relaxed_misses = False  # it does not converge on that form: the penalty in P
 
@@ -94,7 +94,10 @@ class OsqpBackend:
     def solve(self, mats: Matrices, key: object, pattern: tuple[np.ndarray, np.ndarray] | None,
               x0: np.ndarray | None = None, same_matrices: bool = False,
               y0: np.ndarray | None = None, iter_limit: int | None = None) -> Solution:
-        """See :class:`Backend`; ``y0``: duals to start from (rows as in ``mats``)."""
+        """See :class:`Backend`; ``y0``: duals to start from (rows as in ``mats``).
+
+        ``iter_limit`` is ignored: OSQP keeps its own ``max_iter`` (ADMM iterations are cheap).
+        """
         del iter_limit
         assert pattern is not None, "OSQP needs the structure's sparsity pattern"
         if key not in self._solvers:
@@ -146,7 +149,6 @@ class DaqpBackend:
 
     name = "daqp"
     primal_guess = False
-    limits_iterations = True
     needs_pattern = False  # dense
     relaxed_misses = True
     BIG = 1e20  # an infinite bound
@@ -203,7 +205,8 @@ class DaqpBackend:
         found = exitflag >= 1
         if not found:
             warnings.warn(f"DAQP did not solve the QP: exit flag {exitflag}", stacklevel=2)
-        return Solution(found, np.array(x) if found else None, f"exitflag {exitflag}",
+        status = ITERATION_LIMIT if exitflag == -4 else f"exitflag {exitflag}"  # -4: limit
+        return Solution(found, np.array(x) if found else None, status,
                         int(info.get("iterations", 0)), ms)
 
 

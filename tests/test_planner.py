@@ -11,9 +11,9 @@ from qp_checks import dense_check, xi_end_of
 
 from pushsim.planner.basis import evaluate
 from pushsim.planner.gait import Command, Timing
-from pushsim.planner.planner import ITERATION_LIMIT, Options, Planner, Request
+from pushsim.planner.planner import Options, Planner, Request
 from pushsim.planner.qp import assemble, reduce, unpack
-from pushsim.planner.solvers import make_backend
+from pushsim.planner.solvers import ITERATION_LIMIT, make_backend
 from pushsim.planner.support import Foot, Sole, region
 from pushsim.sim.walker import Walker
 

@@ -154,6 +154,7 @@ def build_summary(scenario: Scenario, model: Model, result, wall_time: float,
     sim_time = float(tr.t[-1]) + (tr.t[1] - tr.t[0] if len(tr.t) > 1 else 0.0)
     replans = tr.replans
     status = list(replans.column("status"))
+    capped = replans.column("capped")
     pushes = []
     for i, p in enumerate(scenario.push):
         entry = {"t": p.t, "impulse": round(p.magnitude, 4), "direction": list(p.direction),
@@ -179,8 +180,8 @@ def build_summary(scenario: Scenario, model: Model, result, wall_time: float,
             "relaxed": sum(s == "relaxed" for s in status),
             "kept_previous": sum(s == "failed" for s in status),
             # re-plans with a QP solve stopped at its iteration limit, and those solves
-            "capped": int(np.count_nonzero(replans.column("capped"))),
-            "capped_solves": int(replans.column("capped").sum()),
+            "capped": int(np.count_nonzero(capped)),
+            "capped_solves": int(capped.sum()),
             "qp_solve_ms": _stats(replans.column("solve_ms")),
             "cycle_ms": _stats(replans.column("cycle_ms")),
             "iterations": _stats(replans.column("iterations")),
