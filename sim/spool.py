@@ -7,8 +7,8 @@ when the last view of it is), and keeps only a block of ``BLOCK`` ticks resident
 as the run enters a block, it writes the block's initial values (NaN, say) and hands
 the pages written before back to the file (``madvise(MADV_DONTNEED)``: a shared
 file map's pages leave the process's memory, their contents stay in the file).
-The arrays are ordinary numpy arrays to every reader, with the same bits as in
-memory; :func:`release` hands back what a reader touched, so that writing a long
+The arrays are ordinary numpy arrays (views of the maps) to every reader, with the
+same bits as in memory; :func:`release` hands back what a reader touched, so that writing a long
 run's folder a chunk at a time stays as small as the run (``pushsim.sim.outputs``).
 
 Without a folder the arrays are plain in-memory arrays, filled at once, and
@@ -60,6 +60,9 @@ class Spool:
                 np.zeros(shape, dtype)
         if isinstance(a, np.memmap):
             self._arrays.append((a, fill))
+            # a plain ndarray view: indexing a memmap makes a memmap of each element or
+            # row, 16 a tick in a whole-body run (0.06 ms, 8 % of a control tick)
+            return a.view(np.ndarray)
         return a
 
     def advance(self, k: int) -> None:

@@ -21,6 +21,13 @@ def _rss_mb() -> float:
     raise AssertionError("no VmRSS")
 
 
+
+def _mapped(a: np.ndarray) -> bool:
+    """Whether ``a`` is a view of a memory map (through any chain of views)."""
+    while a is not None and not isinstance(a, np.memmap):
+        a = a.base
+    return a is not None
+
 def test_in_memory_records_are_plain_arrays_filled_at_once():
     s = Spool()
     a, b = s.array((5, 2)), s.array((5,), 0, int)
@@ -45,7 +52,7 @@ def test_records_on_disk_keep_every_value_across_blocks(tmp_path, monkeypatch):
         if k >= 40 and k % 50 == 0:  # written late, as the swing's demands are in batches
             a[k - 40:k, 1] = ref_a[k - 40:k, 1] = rng.normal(size=40)
     assert np.array_equal(a, ref_a, equal_nan=True) and np.array_equal(b, ref_b)
-    assert isinstance(a, np.memmap)
+    assert type(a) is np.ndarray and _mapped(a)  # a plain view of the map
     assert list(tmp_path.iterdir()) == []  # unnamed files: nothing left behind
 
 
@@ -101,7 +108,7 @@ def test_a_run_with_its_records_on_disk_is_the_run_in_memory_bit_for_bit(
     monkeypatch.setattr(spool_mod, "BLOCK", 300)  # eight blocks, the push across one
     disk = run_mujoco(pushed_walk, spool=tmp_path)
     ram = run_mujoco(pushed_walk)
-    assert isinstance(disk.trace.p_ref.base, np.memmap)
+    assert _mapped(disk.trace.p_ref)
 
     def arrays(r) -> dict[str, np.ndarray]:
         out = {f"trace.{k}": v for k, v in r.trace._asdict().items()
@@ -126,7 +133,7 @@ def test_pushsim_run_keeps_the_records_on_disk_and_leaves_only_its_outputs(tmp_p
 
     sc = load_scenario(SCENARIO_DIR / "lip_walk_push.toml")
     result = pushsim.run(sc, model="lip", out=tmp_path / "run")
-    assert isinstance(result.trace.p_ref.base, np.memmap)
+    assert _mapped(result.trace.p_ref)
     assert sorted(p.name for p in (tmp_path / "run").iterdir()) == [
         "figures", "scenario.json", "summary.json", "trace.npz"]
     with np.load(tmp_path / "run" / "trace.npz") as z:
