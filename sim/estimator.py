@@ -77,6 +77,8 @@ class ComEstimator:
         self.x: np.ndarray | None = None
         self.v = np.zeros(2)
         self._q = np.zeros(self.model.nq)
+        self._qk = np.zeros(self.model.nq)  # kinematics()'s configuration
+        self._placed = [*self.soles, *self.ankles]
         self._v = np.zeros(self.model.nv)
         self._joints: np.ndarray | None = None  # the last tick's encoders (joint rates)
         self._com = np.zeros(3)
@@ -93,12 +95,13 @@ class ComEstimator:
         """
         if self.tilt_error[0] != 0.0 or self.tilt_error[1] != 0.0:
             quat_wxyz = turned(quat_wxyz, (-self.tilt_error[0], -self.tilt_error[1], 0.0))
-        q = np.zeros(self.model.nq)
-        q[3:7] = wxyz_to_xyzw(quat_wxyz)
+        q = self._qk  # the base at the origin: its first three stay zero
+        q[3:6], q[6] = quat_wxyz[1:4], quat_wxyz[0]  # wxyz -> xyzw
         q[7:] = joints
         pin.forwardKinematics(self.model, self.data, q)
-        pin.updateFramePlacements(self.model, self.data)
-        self._com = pin.centerOfMass(self.model, self.data, q)
+        for fid in self._placed:  # the frames read here: soles and ankles
+            pin.updateFramePlacement(self.model, self.data, fid)
+        self._com = pin.centerOfMass(self.model, self.data, True)  # of those kinematics
         self._seen = (quat_wxyz, joints)
         return quat_wxyz
 

@@ -57,6 +57,7 @@ IK_DAMPING = 1e-3  # Levenberg-Marquardt damping of the IK QP (all dofs)
 MAX_JOINT_SPEED = 8.0  # [rad/s] joint velocity limit of the reference (drives of this class)
 
 
+_ORIGIN = (0.0, 0.0, 0.0)
 _JAC = {"site": mujoco.mj_jacSite, "body": mujoco.mj_jacBody}
 _POSE = {"site": ("site_xpos", "site_xmat"), "body": ("xpos", "xmat")}
 
@@ -89,6 +90,13 @@ def _mul_quat(a: tuple[float, ...], b: tuple[float, ...]) -> tuple[float, float,
             a[0] * b[3] + a[1] * b[2] - a[2] * b[1] + a[3] * b[0])
 
 
+def _wxyz_xyz(pos, yaw: float, roll: float = 0.0, pitch: float = 0.0
+              ) -> tuple[float, ...]:
+    """The pose Rz(yaw) Ry(pitch) Rx(roll) at ``pos`` as mink's wxyz_xyz (:func:`_se3`)."""
+    return (*_mul_quat(_mul_quat(_axis_quat(2, yaw), _axis_quat(1, pitch)),
+                       _axis_quat(0, roll)), pos[0], pos[1], pos[2])
+
+
 def _se3(pos: np.ndarray, yaw: float, roll: float = 0.0, pitch: float = 0.0) -> mink.SE3:
     """The pose Rz(yaw) Ry(pitch) Rx(roll) at ``pos``: mink's from_rpy_radians, to the bit.
 
@@ -96,11 +104,17 @@ def _se3(pos: np.ndarray, yaw: float, roll: float = 0.0, pitch: float = 0.0) -> 
     MuJoCo's calls, in Python floats (a test holds them to mink's over 2000 poses): 10
     instead of 22 us a pose here (69 us through mink), three poses a tick.
     """
-    out = np.empty(7)
-    out[:4] = _mul_quat(_mul_quat(_axis_quat(2, yaw), _axis_quat(1, pitch)),
-                        _axis_quat(0, roll))
-    out[4:] = pos
-    return mink.SE3(wxyz_xyz=out)
+    return mink.SE3(wxyz_xyz=np.array(_wxyz_xyz(pos, yaw, roll, pitch)))
+
+
+def _retarget(task: mink.FrameTask, pose: tuple[float, ...]) -> None:
+    """``task.set_target`` of the pose ``pose`` (wxyz_xyz), written into the task's own
+    target once it has one (set_target copies a new SE3 each time)."""
+    target = task.transform_target_to_world
+    if target is None:
+        task.set_target(mink.SE3(wxyz_xyz=np.array(pose)))
+    else:
+        target.wxyz_xyz[:] = pose
 
 
 class WholeBodyIK:
@@ -151,7 +165,18 @@ class WholeBodyIK:
         self._angmom = np.zeros((3, m.nv))
         n_rows = 6 * len(self._frames) + 3 + m.nv + (1 if yaw_momentum > 0.0 else 0)
         self._w, self._e = np.zeros((n_rows, m.nv)), np.zeros(n_rows)
-        self._jac = np.empty((6, m.nv))
+        # the frames' Jacobians, adjoints, log Jacobians and errors, one slice per frame,
+        # so that the two products of each frame's rows are two stacked products of all
+        # (numpy's matmul calls the same product for each slice: the same bits); their
+        # costs, gains and damping are the tasks' (fixed at construction)
+        nf = len(self._frames)
+        self._jac = np.empty((nf, 6, m.nv))
+        self._adj, self._jlog = np.empty((nf, 6, 6)), np.empty((nf, 6, 6))
+        self._err = np.empty((nf, 6))
+        frame_tasks = [f[0] for f in self._frames]
+        self._cost = np.array([t.cost for t in frame_tasks])
+        self._gain = np.array([[t.gain] for t in frame_tasks])
+        self._lm = [t.lm_damping for t in frame_tasks]
         self._com_jac = np.empty((3, m.nv))
         self._posture_err = np.empty(m.nv)
         self._posture_jac = np.eye(m.nv)
@@ -193,15 +218,15 @@ class WholeBodyIK:
         and the torso roll, the torso pitches. None: both upright.
         """
         for side, (pos, f_yaw, roll, pitch) in feet.items():
-            self.feet[side].set_target(_se3(pos, f_yaw, roll, pitch))
+            _retarget(self.feet[side], _wxyz_xyz(pos, f_yaw, roll, pitch))
         self.com.set_target(np.array([com_xy[0], com_xy[1], self.com_height]))
         if trunk is None:
-            upright = _se3(np.zeros(3), yaw)
-            self.pelvis.set_target(upright)
-            self.torso.set_target(upright)
+            upright = _wxyz_xyz(_ORIGIN, yaw)
+            _retarget(self.pelvis, upright)
+            _retarget(self.torso, upright)
         else:
-            self.pelvis.set_target(_se3(np.zeros(3), yaw, trunk[0]))
-            self.torso.set_target(_se3(np.zeros(3), yaw, trunk[0], trunk[1]))
+            _retarget(self.pelvis, _wxyz_xyz(_ORIGIN, yaw, trunk[0]))
+            _retarget(self.torso, _wxyz_xyz(_ORIGIN, yaw, trunk[0], trunk[1]))
         vel = self._solve_ik(dt)
         self.cfg.integrate_inplace(vel, dt)
         data = self.cfg.data
@@ -252,23 +277,32 @@ class WholeBodyIK:
         native SE(3) operations, in mink's order.
         """
         m, d, w, e = self.model, self.cfg.data, self._w, self._e
-        mu = 0.0
-        r = 0
-        for task, fid, jac_fn, pos, mat in self._frames:
+        jac, adj, jlog, err6 = self._jac, self._adj, self._jlog, self._err
+        for i, (task, fid, jac_fn, pos, mat) in enumerate(self._frames):
             xmat = getattr(d, mat)[fid]
             frame = _lie.xmat_xpos_to_wxyz_xyz(xmat, getattr(d, pos)[fid])
             pose = task.transform_target_to_world
             assert pose is not None  # solve() sets every target first
             target = pose.wxyz_xyz
-            jac = self._jac
-            jac_fn(m, d, jac[:3], jac[3:], fid)
-            jac = _lie.se3_rotation_adjoint_from_xmat(xmat) @ jac
-            jac = -_lie.se3_jlog(_lie.se3_inverse_multiply(target, frame)) @ jac
-            r, mu = _rows(task, _lie.se3_rminus(target, frame), jac, r, w, e, mu)
-            if task is self.feet["right"]:  # the CoM task comes after the feet
-                mujoco.mj_jacSubtreeCom(m, d, self._com_jac, 1)
-                r, mu = _rows(self.com, d.subtree_com[1] - self.com.target_com,
-                              self._com_jac, r, w, e, mu)
+            jac_fn(m, d, jac[i, :3], jac[i, 3:], fid)
+            adj[i] = _lie.se3_rotation_adjoint_from_xmat(xmat)
+            jlog[i] = -_lie.se3_jlog(_lie.se3_inverse_multiply(target, frame))
+            err6[i] = _lie.se3_rminus(target, frame)
+        rows = self._cost[:, :, None] * (jlog @ (adj @ jac))  # Task._weighted_residual's
+        we = self._cost * (-self._gain * err6)
+        mu = 0.0
+        for i in range(2):  # the feet, then the CoM, then the pelvis and the torso
+            mu = mu + self._lm[i] * float(we[i] @ we[i])
+        nf = len(self._frames)
+        w[:12], e[:12] = rows[:2].reshape(12, m.nv), we[:2].reshape(12)
+        mujoco.mj_jacSubtreeCom(m, d, self._com_jac, 1)
+        r, mu = _rows(self.com, d.subtree_com[1] - self.com.target_com, self._com_jac, 12,
+                      w, e, mu)
+        for i in range(2, nf):
+            mu = mu + self._lm[i] * float(we[i] @ we[i])
+        w[r:r + 6 * (nf - 2)] = rows[2:].reshape(-1, m.nv)
+        e[r:r + 6 * (nf - 2)] = we[2:].reshape(-1)
+        r += 6 * (nf - 2)
         post, err = self.posture, self._posture_err
         mujoco.mj_differentiatePos(m, err, 1.0, post.target_q, self.cfg.q)
         err[post._v_ids] = 0.0
