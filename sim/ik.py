@@ -144,6 +144,7 @@ class WholeBodyIK:
         self._joint_limit = mink.ConfigurationLimit(self.model)
         self._speed_limit = mink.VelocityLimit(self.model, speeds)
         self.limits: list[mink.Limit] = [self._joint_limit, self._speed_limit]
+        self._limited = (_run(self._joint_limit.indices), _run(self._speed_limit.indices))
         if knees_apart:
             self.limits.append(self._legs_apart())
         data = self.cfg.data
@@ -327,15 +328,24 @@ class WholeBodyIK:
         mujoco.mj_differentiatePos(m, up, 1.0, q, pos.upper)
         mujoco.mj_differentiatePos(m, down, 1.0, pos.lower, q)
         hi, lo = np.full(m.nv, 1e30), np.full(m.nv, -1e30)
-        hi[pos.indices] = pos.gain * up[pos.indices]
-        lo[pos.indices] = -(pos.gain * down[pos.indices])
-        hi[vel.indices] = np.minimum(hi[vel.indices], dt * vel.limit)
-        lo[vel.indices] = np.maximum(lo[vel.indices], -(dt * vel.limit))
+        at, speed = self._limited  # the limits' dofs, as slices where they are a run
+        hi[at] = pos.gain * up[at]
+        lo[at] = -(pos.gain * down[at])
+        hi[speed] = np.minimum(hi[speed], dt * vel.limit)
+        lo[speed] = np.maximum(lo[speed], -(dt * vel.limit))
         return lo, hi
 
     def joint_targets(self) -> np.ndarray:
         """Hinge angles [rad] in actuator order (the model's joint order)."""
         return self.cfg.q[7:].copy()
+
+
+def _run(indices: np.ndarray) -> slice | np.ndarray:
+    """``indices`` as a slice when they are consecutive (the same elements, indexed faster)."""
+    idx = np.asarray(indices)
+    if idx.size and np.array_equal(idx, np.arange(idx[0], idx[0] + idx.size)):
+        return slice(int(idx[0]), int(idx[0]) + idx.size)
+    return idx
 
 
 def _rows(task: mink.Task, error: np.ndarray, jac: np.ndarray, r: int, w: np.ndarray,

@@ -75,7 +75,7 @@ class SensorMap:
             footholds: Where each sole (left, right) stands, xy [m] (the plan's feet,
                 re-based by leg odometry at each touch-down).
         """
-        q = sd[self.joints].copy()
+        q = sd[self.joints]  # (fancy indexing: a copy)
         quat = kinematics.kinematics(sd[self.quat:self.quat + 4].copy(), q)
         rot = quat_to_matrix(quat)
         # roll and pitch of the attitude with its yaw removed, Rz(-yaw) rot: whose last row
