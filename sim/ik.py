@@ -108,8 +108,11 @@ def _se3(pos: np.ndarray, yaw: float, roll: float = 0.0, pitch: float = 0.0) -> 
 
 
 def _retarget(task: mink.FrameTask, pose: tuple[float, ...]) -> None:
-    """``task.set_target`` of the pose ``pose`` (wxyz_xyz), written into the task's own
-    target once it has one (set_target copies a new SE3 each time)."""
+    """``task.set_target`` of the pose ``pose`` (wxyz_xyz).
+
+    Written into the task's own target once it has one (set_target copies a new SE3
+    each time).
+    """
     target = task.transform_target_to_world
     if target is None:
         task.set_target(mink.SE3(wxyz_xyz=np.array(pose)))
