@@ -185,6 +185,7 @@ class WholeBodyIK:
         self._posture_err = np.empty(m.nv)
         self._posture_jac = np.eye(m.nv)
         self._posture_jac[:, self.posture._v_ids] = 0.0
+        self._posture_rows = self.posture.cost[:, None] * self._posture_jac  # (_rows's)
         self._up, self._down = np.empty(m.nv), np.empty(m.nv)
         self._no_rows = np.zeros((0, m.nv))
         self._sense = np.zeros(m.nv, dtype=ctypes.c_int)  # all inequalities, none active
@@ -310,7 +311,11 @@ class WholeBodyIK:
         post, err = self.posture, self._posture_err
         mujoco.mj_differentiatePos(m, err, 1.0, post.target_q, self.cfg.q)
         err[post._v_ids] = 0.0
-        r, mu = _rows(post, err, self._posture_jac, r, w, e, mu)
+        we_post = post.cost * (-post.gain * err)  # its rows' Jacobian: constant (init)
+        w[r:r + m.nv] = self._posture_rows
+        e[r:r + m.nv] = we_post
+        mu = mu + post.lm_damping * float(we_post @ we_post)
+        r += m.nv
         if self.yaw_momentum > 0.0:  # L_z dt = A_z x of the step x: asked to be zero
             mujoco.mj_angmomMat(m, d, self._angmom, 1)
             w[r] = self.yaw_momentum * self._angmom[2]
