@@ -9,6 +9,7 @@ of its own choosing (a re-timed step) as well as the controller for the time it 
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 from typing import NamedTuple
 
 import numpy as np
@@ -105,11 +106,39 @@ def _quintic(p: np.ndarray, v: np.ndarray, a: np.ndarray, target: np.ndarray,
     return c0, c1, c2, c3, c4, c5
 
 
+def _grid(stop: float, samples: int) -> np.ndarray:
+    """``np.linspace(0.0, stop, samples + 1)``, to the bit, without its per-call cost.
+
+    numpy's own steps: ``arange(samples + 1) * (stop / samples) + 0.0``, the last set to
+    ``stop`` (for ``stop / samples`` not zero, as here: a swing with time left).
+    """
+    y = _arange(samples + 1) * (stop / samples)
+    y += 0.0
+    y[-1] = stop
+    return y
+
+
+@lru_cache(maxsize=8)
+def _arange(n: int) -> np.ndarray:
+    a = np.arange(n, dtype=float)
+    a.flags.writeable = False
+    return a
+
+
+_UNIT_TARGETS = np.array([[0.0, 0.0], [1.0, 1.0]])  # reachable_box's two probe targets
+
+
+def _limits(limits: SwingLimits) -> np.ndarray:
+    """The limits as reachable_box's (2, 1, 1) array: speed, then acceleration."""
+    return np.array([limits.max_speed, limits.max_acc])[:, None, None]
+
+
 def _rates(coefficients: tuple, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Velocity and acceleration of the quintic ``coefficients`` at times ``s``."""
     _, c1, c2, c3, c4, c5 = coefficients
-    vel = c1 + 2 * c2 * s + 3 * c3 * s**2 + 4 * c4 * s**3 + 5 * c5 * s**4
-    acc = 2 * c2 + 6 * c3 * s + 12 * c4 * s**2 + 20 * c5 * s**3
+    s2, s3 = s**2, s**3
+    vel = c1 + 2 * c2 * s + 3 * c3 * s2 + 4 * c4 * s3 + 5 * c5 * s**4
+    acc = 2 * c2 + 6 * c3 * s + 12 * c4 * s2 + 20 * c5 * s3
     return vel, acc
 
 
@@ -172,22 +201,23 @@ def reachable_box(p: np.ndarray, v: np.ndarray, a: np.ndarray, remaining: float,
     p, v, a = (np.asarray(x, float)[:2] for x in (p, v, a))
     if remaining <= 1e-9:
         return p.copy(), p.copy()
-    s = np.linspace(0.0, remaining, samples + 1)[1:, None]
-    lo, hi = np.full(2, -np.inf), np.full(2, np.inf)
-    at_zero = _rates(_quintic(p, v, a, np.zeros(2), remaining), s)
-    at_one = _rates(_quintic(p, v, a, np.ones(2), remaining), s)
-    for v0, k1, limit in zip(at_zero, at_one, (limits.max_speed, limits.max_acc), strict=True):
-        k = k1 - v0  # d(speed or acceleration)/d(target), per sample and axis
-        ok = np.abs(k) > 1e-9
-        with np.errstate(divide="ignore", invalid="ignore"):
-            b1 = np.where(ok, (limit - v0) / k, np.inf)
-            b2 = np.where(ok, (-limit - v0) / k, -np.inf)
-        upper = np.where(k > 0, b1, np.where(ok, b2, np.inf))
-        lower = np.where(k > 0, b2, np.where(ok, b1, -np.inf))
-        # a sample with k = 0 whose offset alone breaks the limit: nothing is reachable
-        bad = ~ok & (np.abs(v0) > limit)
-        upper = np.where(bad, -np.inf, upper)
-        lower = np.where(bad, np.inf, lower)
-        hi = np.minimum(hi, upper.min(axis=0))
-        lo = np.maximum(lo, lower.max(axis=0))
+    # targets 0 and 1 at once (rows), speed and acceleration at once (first axis): the
+    # same element-wise operations as one call per target and per limit, the same bits
+    s = _grid(remaining, samples)[1:, None, None]
+    rates = np.stack(_rates(_quintic(p, v, a, _UNIT_TARGETS, remaining), s))  # (2, n, 2, 2)
+    v0, k1 = rates[:, :, 0], rates[:, :, 1]
+    limit = _limits(limits)
+    k = k1 - v0  # d(speed or acceleration)/d(target), per limit, sample and axis
+    ok = np.abs(k) > 1e-9
+    with np.errstate(divide="ignore", invalid="ignore"):
+        b1 = np.where(ok, (limit - v0) / k, np.inf)
+        b2 = np.where(ok, (-limit - v0) / k, -np.inf)
+    upper = np.where(k > 0, b1, np.where(ok, b2, np.inf))
+    lower = np.where(k > 0, b2, np.where(ok, b1, -np.inf))
+    # a sample with k = 0 whose offset alone breaks the limit: nothing is reachable
+    bad = ~ok & (np.abs(v0) > limit)
+    upper = np.where(bad, -np.inf, upper)
+    lower = np.where(bad, np.inf, lower)
+    hi = np.minimum(np.inf, upper.min(axis=(0, 1)))
+    lo = np.maximum(-np.inf, lower.max(axis=(0, 1)))
     return lo, hi
