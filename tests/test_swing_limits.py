@@ -110,3 +110,47 @@ def test_the_batched_swing_demand_is_the_one_at_a_time_demand_to_the_bit():
     np.testing.assert_array_equal(speed, one[:, 0])
     np.testing.assert_array_equal(acc, one[:, 1])
     assert np.isinf(speed[7]) and np.isfinite(speed[14]) and np.isfinite(speed[1])
+
+
+def _box_one_at_a_time(p, v, a, remaining, limits):
+    """reachable_box as first written: one quintic per probe target, one pass per limit."""
+    from pushsim.planner.reach import _quintic, _rates
+
+    p, v, a = (np.asarray(x, float)[:2] for x in (p, v, a))
+    s = np.linspace(0.0, remaining, 25)[1:, None]
+    lo, hi = np.full(2, -np.inf), np.full(2, np.inf)
+    at_zero = _rates(_quintic(p, v, a, np.zeros(2), remaining), s)
+    at_one = _rates(_quintic(p, v, a, np.ones(2), remaining), s)
+    for v0, k1, limit in zip(at_zero, at_one, (limits.max_speed, limits.max_acc), strict=True):
+        k = k1 - v0
+        ok = np.abs(k) > 1e-9
+        with np.errstate(divide="ignore", invalid="ignore"):
+            b1 = np.where(ok, (limit - v0) / k, np.inf)
+            b2 = np.where(ok, (-limit - v0) / k, -np.inf)
+        upper = np.where(k > 0, b1, np.where(ok, b2, np.inf))
+        lower = np.where(k > 0, b2, np.where(ok, b1, -np.inf))
+        bad = ~ok & (np.abs(v0) > limit)
+        hi = np.minimum(hi, np.where(bad, -np.inf, upper).min(axis=0))
+        lo = np.maximum(lo, np.where(bad, np.inf, lower).max(axis=0))
+    return lo, hi
+
+
+def test_the_stacked_box_is_the_one_target_at_a_time_box_to_the_bit():
+    """reachable_box probes both targets and both limits in one stacked pass, on its own
+    sample grid (numpy's linspace steps): the boxes of one target and one limit at a time
+    on np.linspace, to the bit, including motions at rest and at the limits' edge."""
+    from pushsim.planner.reach import _grid
+
+    rng = np.random.default_rng(1)
+    for i in range(3000):
+        p, v, a = rng.normal(size=2) * 0.3, rng.normal(size=2) * 2.0, rng.normal(size=2) * 50
+        if i % 9 == 0:
+            v, a = np.zeros(2), np.zeros(2)  # at rest: k = 0 nowhere, the closed form
+        remaining = (1e-3, 0.05, 0.2, 0.5, float(rng.uniform(1e-6, 0.7)))[i % 5]
+        limits = SwingLimits() if i % 3 else SwingLimits(float(rng.uniform(0.1, 5.0)),
+                                                         float(rng.uniform(1.0, 80.0)))
+        lo, hi = reachable_box(p, v, a, remaining, limits)
+        want_lo, want_hi = _box_one_at_a_time(p, v, a, remaining, limits)
+        np.testing.assert_array_equal(lo, want_lo)
+        np.testing.assert_array_equal(hi, want_hi)
+        np.testing.assert_array_equal(_grid(remaining, 24), np.linspace(0.0, remaining, 25))
