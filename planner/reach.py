@@ -9,7 +9,6 @@ of its own choosing (a re-timed step) as well as the controller for the time it 
 from __future__ import annotations
 
 import math
-from functools import lru_cache
 from typing import NamedTuple
 
 import numpy as np
@@ -112,25 +111,13 @@ def _grid(stop: float, samples: int) -> np.ndarray:
     numpy's own steps: ``arange(samples + 1) * (stop / samples) + 0.0``, the last set to
     ``stop`` (for ``stop / samples`` not zero, as here: a swing with time left).
     """
-    y = _arange(samples + 1) * (stop / samples)
+    y = np.arange(samples + 1, dtype=float) * (stop / samples)
     y += 0.0
     y[-1] = stop
     return y
 
 
-@lru_cache(maxsize=8)
-def _arange(n: int) -> np.ndarray:
-    a = np.arange(n, dtype=float)
-    a.flags.writeable = False
-    return a
-
-
 _UNIT_TARGETS = np.array([[0.0, 0.0], [1.0, 1.0]])  # reachable_box's two probe targets
-
-
-def _limits(limits: SwingLimits) -> np.ndarray:
-    """The limits as reachable_box's (2, 1, 1) array: speed, then acceleration."""
-    return np.array([limits.max_speed, limits.max_acc])[:, None, None]
 
 
 def _rates(coefficients: tuple, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -206,7 +193,7 @@ def reachable_box(p: np.ndarray, v: np.ndarray, a: np.ndarray, remaining: float,
     s = _grid(remaining, samples)[1:, None, None]
     rates = np.stack(_rates(_quintic(p, v, a, _UNIT_TARGETS, remaining), s))  # (2, n, 2, 2)
     v0, k1 = rates[:, :, 0], rates[:, :, 1]
-    limit = _limits(limits)
+    limit = np.array([limits.max_speed, limits.max_acc])[:, None, None]
     k = k1 - v0  # d(speed or acceleration)/d(target), per limit, sample and axis
     ok = np.abs(k) > 1e-9
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -218,6 +205,5 @@ def reachable_box(p: np.ndarray, v: np.ndarray, a: np.ndarray, remaining: float,
     bad = ~ok & (np.abs(v0) > limit)
     upper = np.where(bad, -np.inf, upper)
     lower = np.where(bad, np.inf, lower)
-    hi = np.minimum(np.inf, upper.min(axis=(0, 1)))
-    lo = np.maximum(-np.inf, lower.max(axis=(0, 1)))
+    hi, lo = upper.min(axis=(0, 1)), lower.max(axis=(0, 1))
     return lo, hi

@@ -96,7 +96,7 @@ class ComEstimator:
         if self.tilt_error[0] != 0.0 or self.tilt_error[1] != 0.0:
             quat_wxyz = turned(quat_wxyz, (-self.tilt_error[0], -self.tilt_error[1], 0.0))
         q = self._qk  # the base at the origin: its first three stay zero
-        q[3:6], q[6] = quat_wxyz[1:4], quat_wxyz[0]  # wxyz -> xyzw
+        q[3:7] = wxyz_to_xyzw(quat_wxyz)
         q[7:] = joints
         pin.forwardKinematics(self.model, self.data, q)
         for fid in self._placed:  # the frames read here: soles and ankles

@@ -295,19 +295,20 @@ class WholeBodyIK:
             err6[i] = _lie.se3_rminus(target, frame)
         rows = self._cost[:, :, None] * (jlog @ (adj @ jac))  # Task._weighted_residual's
         we = self._cost * (-self._gain * err6)
+        nf, feet = len(self._frames), len(self.feet)  # the feet, the CoM, pelvis and torso
         mu = 0.0
-        for i in range(2):  # the feet, then the CoM, then the pelvis and the torso
+        for i in range(feet):
             mu = mu + self._lm[i] * float(we[i] @ we[i])
-        nf = len(self._frames)
-        w[:12], e[:12] = rows[:2].reshape(12, m.nv), we[:2].reshape(12)
+        r = 6 * feet
+        w[:r], e[:r] = rows[:feet].reshape(r, m.nv), we[:feet].reshape(r)
         mujoco.mj_jacSubtreeCom(m, d, self._com_jac, 1)
-        r, mu = _rows(self.com, d.subtree_com[1] - self.com.target_com, self._com_jac, 12,
+        r, mu = _rows(self.com, d.subtree_com[1] - self.com.target_com, self._com_jac, r,
                       w, e, mu)
-        for i in range(2, nf):
+        for i in range(feet, nf):
             mu = mu + self._lm[i] * float(we[i] @ we[i])
-        w[r:r + 6 * (nf - 2)] = rows[2:].reshape(-1, m.nv)
-        e[r:r + 6 * (nf - 2)] = we[2:].reshape(-1)
-        r += 6 * (nf - 2)
+        w[r:r + 6 * (nf - feet)] = rows[feet:].reshape(-1, m.nv)
+        e[r:r + 6 * (nf - feet)] = we[feet:].reshape(-1)
+        r += 6 * (nf - feet)
         post, err = self.posture, self._posture_err
         mujoco.mj_differentiatePos(m, err, 1.0, post.target_q, self.cfg.q)
         err[post._v_ids] = 0.0

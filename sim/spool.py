@@ -8,8 +8,9 @@ as the run enters a block, it writes the block's initial values (NaN, say) and h
 the pages written before back to the file (``madvise(MADV_DONTNEED)``: a shared
 file map's pages leave the process's memory, their contents stay in the file).
 The arrays are ordinary numpy arrays (views of the maps) to every reader, with the
-same bits as in memory; :func:`release` hands back what a reader touched, so that writing a long
-run's folder a chunk at a time stays as small as the run (``pushsim.sim.outputs``).
+same bits as in memory; :func:`release` hands back what a reader touched, so that
+writing a long run's folder a chunk at a time stays as small as the run
+(``pushsim.sim.outputs``).
 
 Without a folder the arrays are plain in-memory arrays, filled at once, and
 :meth:`Spool.advance` and :func:`release` do nothing.
@@ -61,7 +62,7 @@ class Spool:
         if isinstance(a, np.memmap):
             self._arrays.append((a, fill))
             # a plain ndarray view: indexing a memmap makes a memmap of each element or
-            # row, 16 a tick in a whole-body run (0.06 ms, 8 % of a control tick)
+            # row (292517 in walk_in_place's records, 16 a control tick)
             return a.view(np.ndarray)
         return a
 
