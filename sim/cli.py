@@ -530,7 +530,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
         return _bench_soak(args)
     from pushsim.sim.experiments.bench import bench_planner
 
-    result = bench_planner(args.solver, progress=None, strategy=args.strategy)
+    result = bench_planner(args.solver, strategy=args.strategy)
     table = Table(title=f"planner benchmark: {result['replans']} re-plans, {result['solver']}, "
                   f"strategy {result['strategy']}, {result['cpu']}")
     for col in ("", "median [ms]", "p99 [ms]", "max [ms]"):

@@ -38,3 +38,16 @@ def test_bench_planner_writes_both_runs_and_the_walking_push(tmp_path):
             assert 0.0 < part[key]["median"] <= part[key]["p99"] <= part[key]["max"]
         assert 1 <= part["iterations"]["max"]
     assert r["failures"] == r["relaxed"] + r["kept_previous"] >= walking["failures"]
+
+
+def test_the_planner_bench_runs_in_a_worker_on_one_blas_thread(monkeypatch):
+    """The LIP runs of ``bench planner`` go to a spawned worker whose BLAS pools have one
+    thread (as the planner process's), whatever the caller's; the caller's are kept."""
+    import os
+
+    from pushsim.sim.experiments.bench import on_one_blas_thread
+
+    monkeypatch.setenv("OPENBLAS_NUM_THREADS", "2")
+    assert on_one_blas_thread(os.getenv, "OPENBLAS_NUM_THREADS") == "1"
+    assert on_one_blas_thread(os.getenv, "OMP_NUM_THREADS") == "1"
+    assert os.environ["OPENBLAS_NUM_THREADS"] == "2"

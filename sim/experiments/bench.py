@@ -8,7 +8,12 @@
 changes; then 20 steps forward at 0.3 m/s with forward pushes of 20 and 35 N·s at the
 start of single support (a strong push while walking), reported together and alone.
 Reports the QP solve time (inside the solver call) and the whole planner cycle (horizon
-build + assembly + update + solve + unpacking the plan).
+build + assembly + update + solve + unpacking the plan). Both runs go to one spawned
+worker with single-threaded BLAS, as the planner process plans
+(:func:`pushsim.sim.planner_process.one_blas_thread`): in the calling process OpenBLAS's
+thread pool spins on the second core between the planner's mid-sized products (the QP's
+reduction), so the figures were of a planner the system does not run. Here, run after run:
+cycle median 1.107 -> 0.930 ms, walking 3.296 -> 2.602 ms, CPU time 59 -> 38 s.
 
 ``strategy="timing"`` runs it with step timing on (``[planner] timing``), 12 steps
 longer, with three more pushes (TIMING_IMPULSES) that fixed timing cannot survive, and also
@@ -21,13 +26,19 @@ from __future__ import annotations
 import os
 import tempfile
 import time
+from concurrent.futures import ProcessPoolExecutor
+from multiprocessing import get_context
 from pathlib import Path
+from typing import Any, Callable, NamedTuple, TypeVar
 
 import numpy as np
 
 from pushsim.sim.lip import run_lip
 from pushsim.sim.outputs.summary import _stats, cpu_model
+from pushsim.sim.planner_process import one_blas_thread
 from pushsim.sim.scenario import Command, Gait, PlannerOptions, Push, Scenario, Solver
+
+T = TypeVar("T")
 
 BENCH_IMPULSES = (5.0, 10.0, 15.0, 20.0, 25.0, 30.0, 35.0, 40.0, 45.0)  # [N·s]
 # walking at WALK_SPEED: forward pushes at the start of single support of steps 8 and 14
@@ -79,17 +90,43 @@ def walk_scenario(solver: Solver = "daqp", strategy: str = "full") -> Scenario:
                     push=_at_single_support(gait, (8, 14), WALK_IMPULSES))
 
 
-def bench_planner(solver: Solver = "daqp", progress=None, strategy: str = "full") -> dict:
+class _Runs(NamedTuple):
+    """What the benchmark reads of one LIP run (what its worker sends back)."""
+
+    replans: list
+    fell: bool
+    wall_time: float
+    retimed_steps: int
+    solver: str
+
+
+def on_one_blas_thread(fn: Callable[..., T], *args: Any) -> T:
+    """``fn(*args)`` in a spawned worker whose BLAS runs on one thread (module docstring)."""
+    with one_blas_thread(), ProcessPoolExecutor(1, mp_context=get_context("spawn")) as pool:
+        return pool.submit(fn, *args).result()
+
+
+def _lip_runs(scenarios: tuple[Scenario, ...]) -> list[_Runs]:
+    """The benchmark's LIP runs, in order (in the worker of :func:`bench_planner`)."""
+    out = []
+    for sc in scenarios:
+        r = run_lip(sc)
+        out.append(_Runs(list(r.trace.replans), r.fell, r.wall_time,
+                         len(r.timing.retimes) if r.timing is not None else 0, r.solver))
+    return out
+
+
+def bench_planner(solver: Solver = "daqp", strategy: str = "full") -> dict:
     """Run the benchmark; the dict has DESIGN.md's keys plus iterations and machine facts.
 
     Two LIP runs, their re-plans together: :func:`bench_scenario` (on the spot) and
-    :func:`walk_scenario` (strong pushes while walking, also reported alone, ``walking``).
+    :func:`walk_scenario` (strong pushes while walking, also reported alone, ``walking``),
+    in one worker on one BLAS thread (module docstring).
     """
     scenario, walk = bench_scenario(solver, strategy), walk_scenario(solver, strategy)
-    result = run_lip(scenario, progress=progress)
-    walked = run_lip(walk)
-    wr = walked.trace.replans
-    rp = [*result.trace.replans, *wr]
+    result, walked = on_one_blas_thread(_lip_runs, (scenario, walk))
+    wr = walked.replans
+    rp = [*result.replans, *wr]
     status = [r[1] for r in rp]
     tried = [r.candidates for r in rp]
     searched = [r for r in rp if r.candidates]
@@ -118,7 +155,7 @@ def bench_planner(solver: Solver = "daqp", progress=None, strategy: str = "full"
         "candidates": {**_stats(tried), "mean": round(float(np.mean(tried)), 4) if tried else 0.0},
         "searched": len(searched),  # re-plans that tried re-timed clocks
         "cycle_ms_searched": _stats([r.cycle_ms for r in searched]),
-        "retimed_steps": len(result.timing.retimes) if result.timing is not None else 0,
+        "retimed_steps": result.retimed_steps,
     }
 
 
