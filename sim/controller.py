@@ -74,7 +74,16 @@ class WholeBodyParams(NamedTuple):
         plan_margin: The planner plans the ZMP inside the soles shrunk by this [m], so
             that the stabilizer has room to move it: with the full sole the plan puts
             the ZMP 3 cm from the outer edge when walking in place and every model
-            error tips the robot over it.
+            error tips the robot over it. Per edge, measured on the on-the-spot map
+            (2026-12-23, robot, tol 1 N·s; stabilizer/README.md, "Open"): 1 cm on every
+            edge raised the pushes toward the stance side (in the middle of single
+            support by 1.6-2.6 N·s) and lowered those toward the swing side and late
+            diagonal ones (by up to 3.6, 135° late in single support 37.0 -> 33.4); 1 cm
+            on the outer edges only did the opposite (toward the swing side up to +2.4,
+            toward the stance side down to -3.4); 1 cm only while recovering (from a
+            re-plan that moved a landing over 2 cm, through the next step's single
+            support) left 13 of 15 cells measured as they were. The margin acts through
+            the unpushed gait, which it shapes, not through room during a recovery.
         stab_margin: The modified ZMP is saturated to the soles shrunk by this [m].
             5 mm (it was 1 cm until the desired model knew the legs' angular
             momentum): measured on both maps against 1 cm, 22 of 32 cells higher
