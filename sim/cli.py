@@ -421,11 +421,12 @@ def cmd_map(args: argparse.Namespace) -> int:
     robot = "" if scenario.robot.preset == "ideal" else "_" + scenario.robot.preset
     out = Path(args.out) if args.out else Path("runs") / scenario.name / \
         f"map_{args.model}_{args.strategy}{robot}" \
-        f"{'' if body is None or (args.model, body) == ('mujoco', 'torso') else '_' + body}"
+        f"{'' if body is None or (args.model, body) == ('mujoco', 'torso') else '_' + body}" \
+        f"{'_robot_soles' if args.lip_margins and args.model == 'lip' else ''}"
     _note_realism_on_lip(scenario, args.model)
     kw = dict(scenario=scenario, strategy=args.strategy, directions=args.directions,
               phases=phases, tol=args.tol, jobs=args.jobs, backend=args.backend,
-              address=args.address, regimes=args.regimes)
+              address=args.address, regimes=args.regimes, lip_margins=args.lip_margins)
     lip = lip_at = None
     if args.model == "mujoco" and not args.no_lip:  # the LIP maps beside it: seconds each
         with _cells_bar(f"{scenario.name} two-LIP map") as bar:
@@ -851,6 +852,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="output folder (default runs/<scenario>/map_<model>_<strategy>/)")
     p.add_argument("--no-lip", action="store_true",
                    help="with --model mujoco, skip the two-LIP maps drawn beside it")
+    p.add_argument("--lip-margins", action="store_true",
+                   help="the two-LIP model plans and saturates its ZMP in the robot's soles "
+                   "(3 cm and 5 mm inside) instead of the full ones")
     p.add_argument("--json", metavar="PATH", help="also write the cells as JSON here")
     _robot_option(p)
     p.set_defaults(func=cmd_map)

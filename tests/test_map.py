@@ -215,3 +215,37 @@ def test_the_lip_map_at_the_torsos_height_is_the_point_mass_map_over_the_gain(tm
     assert set(doc["robot_over_lip"]) == {"point_mass", "at_body"}
     assert doc["robot_over_lip"]["at_body"]["min"] == 1.0
     assert (tmp_path / "out" / "map_lip_ratio.png").stat().st_size > 10_000
+
+
+def test_the_lip_in_the_robots_soles_plans_there_and_the_margins_shape_its_map():
+    """``lip_margins``: the two-LIP model plans in soles shrunk by the robot's plan margin
+    (3 cm, 5 mm as the fallback) and saturates its modified ZMP 5 mm inside, as the
+    whole-body loop does. Pushed toward the stance side early in single support it survives
+    less (brackets apart; on the 8-direction map 15.0 -> 11.7 N·s; diagonally toward the
+    swing side late in single support the margins raise it, 41.5 -> 44.2, README). The
+    cells are cached apart."""
+    from pushsim.planner.support import Sole
+    from pushsim.sim.controller import WholeBodyParams
+    from pushsim.sim.experiments.probe import LipSnapshot
+    from pushsim.sim.experiments.pushmap import cell_key, code_version, run_task
+
+    wb = WholeBodyParams()
+    snap = LipSnapshot(SCENARIO, "full", 2.0, margins=True)
+    assert snap.opts.sole == Sole(margin=wb.plan_margin)
+    assert snap.opts.fallback_sole == Sole(margin=wb.fallback_margin)
+    assert snap.sole == Sole(margin=wb.stab_margin)
+    assert LipSnapshot(SCENARIO, "full", 2.0).sole == Sole()
+
+    short = SCENARIO.replace(gait={"steps": 12}, duration=11.0)  # pushed in step 6
+
+    def cell(phase, angle, margins):
+        c, = run_task(short, "lip", "full", phase, [angle], 1.0, body="torso",
+                      lip_margins=margins)
+        return c
+
+    full, robot = cell("ss_start", 270.0, False), cell("ss_start", 270.0, True)
+    assert robot["failed"] < full["survived"]
+    v, c = code_version(), Cell("ss_start", 0.0)
+    assert cell_key(v, SCENARIO, "lip", "full", c, 1.0, body="lip at torso") != \
+        cell_key(v, SCENARIO, "lip", "full", c, 1.0,
+                 body="lip at torso in the robot's soles")

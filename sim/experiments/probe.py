@@ -72,7 +72,7 @@ class LipSnapshot:
     """The two-LIP model walking the scenario, stopped at ``t_push`` (no pushes)."""
 
     def __init__(self, scenario: Scenario, strategy: Strategy, t_push: float,
-                 at_body: bool = False):
+                 at_body: bool = False, margins: bool = False):
         from pushsim.sim.lip import DT, LipParams
         from pushsim.sim.plant import options_of, timing_of
         from pushsim.sim.strategy import apply
@@ -84,7 +84,19 @@ class LipSnapshot:
         # pushed body's height (pushsim.sim.lip)
         omega = self.params.omega
         self.timing = timing_of(scenario)
+        # with ``margins``, the robot's soles (WholeBodyParams): planned 3 cm inside (5 mm
+        # as the fallback), the modified ZMP saturated 5 mm inside; else the full soles
         self.opts = options_of(scenario, omega)
+        self.sole = self.opts.sole
+        if margins:
+            from pushsim.planner.support import Sole
+            from pushsim.sim.controller import WholeBodyParams
+
+            wb = WholeBodyParams()
+            fallback = None if wb.fallback_margin is None else Sole(margin=wb.fallback_margin)
+            self.opts = options_of(scenario, omega, sole=Sole(margin=wb.plan_margin),
+                                   fallback_sole=fallback)
+            self.sole = Sole(margin=wb.stab_margin)
         self.gains = Gains.from_poles(omega)
         walker = Walker(self.timing, self.opts, self.gains.alpha, model_zmp=model_zmp)
         act = LipState(walker.des.x.copy(), np.zeros(2))
@@ -93,10 +105,16 @@ class LipSnapshot:
             t = k * DT
             p_ref = walker.tick(t)
             des = walker.des
-            out = stabilize(self.gains, des.x - act.x, des.v - act.v, p_ref, walker.polygon())
+            out = stabilize(self.gains, des.x - act.x, des.v - act.v, p_ref, self.polygon(walker))
             act = lip_step(act, out.modified, DT, omega)
             walker.advance(out.virt, DT)
         self.walker, self.act, self.dt = walker, act, DT
+
+    def polygon(self, walker) -> np.ndarray:
+        """The support polygon the stabilizer saturates the modified ZMP to, now."""
+        from pushsim.planner.support import polygon
+
+        return polygon(walker.support(), self.sole)
 
     def state(self) -> tuple[np.ndarray, dict, float]:
         """The desired model's DCM, the footholds and the heading [rad] at the push."""
@@ -116,7 +134,7 @@ class LipSnapshot:
         for k in range(self.k0, self.k0 + int(round((AFTER + push.duration) / dt))):
             t = k * dt
             p_ref = w.tick(t)
-            des, poly = w.des, w.polygon()
+            des, poly = w.des, self.polygon(w)
             out = stabilize(self.gains, des.x - act.x, des.v - act.v, p_ref, poly)
             if lip_fall(act, poly, self.opts) is not None:
                 return False
@@ -124,7 +142,7 @@ class LipSnapshot:
                 # on the fixed clock can capture it any more
                 check = t + CAPTURE_CHECK
                 if capture_distance(omega, self.timing, t, w.feet, act.dcm(omega),
-                                    self.opts.sole, self.opts.max_reach,
+                                    self.sole, self.opts.max_reach,
                                     self.opts.min_lateral) > CAPTURE_MARGIN:
                     return False
             solved = bool(w.replans) and w.replans[-1].status == "solved"
@@ -154,7 +172,7 @@ class LipSnapshot:
         for k in range(self.k0, self.k0 + int(round(window / dt))):
             t = k * dt
             p_ref = w.tick(t)
-            des, poly = w.des, w.polygon()
+            des, poly = w.des, self.polygon(w)
             out = stabilize(self.gains, des.x - act.x, des.v - act.v, p_ref, poly)
             rec.append((t, p_ref, out.virt))
             if lip_fall(act, poly, self.opts) is not None:
@@ -271,13 +289,14 @@ def _classify(rec: list, plans: Sequence, shadow: tuple, push: Push, step_time: 
 
 
 def snapshot(model: Model, scenario: Scenario, strategy: Strategy, t_push: float,
-             lip_at_body: bool = False):
+             lip_at_body: bool = False, lip_margins: bool = False):
     """A :class:`LipSnapshot` or a :class:`RobotSnapshot`.
 
     ``lip_at_body``: the LIP is pushed at the pushed body's height, not at its point mass.
+    ``lip_margins``: the LIP plans and stabilizes in the robot's soles (their margins).
     """
     if model == "lip":
-        return LipSnapshot(scenario, strategy, t_push, lip_at_body)
+        return LipSnapshot(scenario, strategy, t_push, lip_at_body, lip_margins)
     return RobotSnapshot(scenario, strategy, t_push)
 
 
