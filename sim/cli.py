@@ -403,6 +403,11 @@ def cmd_map(args: argparse.Namespace) -> int:
         problems.append("--address: only with --backend ray")
     if args.body is not None and args.body not in robot_body_names():
         problems.append(f"--body: no robot body {args.body!r}; e.g. torso, pelvis")
+    from pushsim.sim.experiments.probe import LIP_LIKE
+
+    lip_like = tuple(sorted({x for x in args.lip_like.split(",") if x}))
+    problems += [f"--lip-like: unknown setting {x!r}; any of {', '.join(LIP_LIKE)}"
+                 for x in lip_like if x not in LIP_LIKE]
     try:
         push_step(scenario)
     except ValueError as exc:
@@ -422,11 +427,11 @@ def cmd_map(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out else Path("runs") / scenario.name / \
         f"map_{args.model}_{args.strategy}{robot}" \
         f"{'' if body is None or (args.model, body) == ('mujoco', 'torso') else '_' + body}" \
-        f"{'_robot_soles' if args.lip_margins and args.model == 'lip' else ''}"
+        f"{''.join('_robot_' + x for x in lip_like) if args.model == 'lip' else ''}"
     _note_realism_on_lip(scenario, args.model)
     kw = dict(scenario=scenario, strategy=args.strategy, directions=args.directions,
               phases=phases, tol=args.tol, jobs=args.jobs, backend=args.backend,
-              address=args.address, regimes=args.regimes, lip_margins=args.lip_margins)
+              address=args.address, regimes=args.regimes, lip_like=lip_like)
     lip = lip_at = None
     if args.model == "mujoco" and not args.no_lip:  # the LIP maps beside it: seconds each
         with _cells_bar(f"{scenario.name} two-LIP map") as bar:
@@ -852,9 +857,11 @@ def build_parser() -> argparse.ArgumentParser:
                    help="output folder (default runs/<scenario>/map_<model>_<strategy>/)")
     p.add_argument("--no-lip", action="store_true",
                    help="with --model mujoco, skip the two-LIP maps drawn beside it")
-    p.add_argument("--lip-margins", action="store_true",
-                   help="the two-LIP model plans and saturates its ZMP in the robot's soles "
-                   "(3 cm and 5 mm inside) instead of the full ones")
+    p.add_argument("--lip-like", default="", metavar="S[,S...]",
+                   help="the robot's planner settings the two-LIP model takes: margins (it "
+                   "plans and saturates its ZMP in the robot's soles, 3 cm and 5 mm inside, "
+                   "not the full ones), delay (each plan applied 10 ms after it was asked "
+                   "for, as the robot's planner process's, not at once)")
     p.add_argument("--json", metavar="PATH", help="also write the cells as JSON here")
     _robot_option(p)
     p.set_defaults(func=cmd_map)

@@ -218,7 +218,7 @@ def test_the_lip_map_at_the_torsos_height_is_the_point_mass_map_over_the_gain(tm
 
 
 def test_the_lip_in_the_robots_soles_plans_there_and_the_margins_shape_its_map():
-    """``lip_margins``: the two-LIP model plans in soles shrunk by the robot's plan margin
+    """``lip_like`` "margins": the two-LIP model plans in soles shrunk by the robot's plan margin
     (3 cm, 5 mm as the fallback) and saturates its modified ZMP 5 mm inside, as the
     whole-body loop does. Pushed toward the stance side early in single support it survives
     less (brackets apart; on the 8-direction map 15.0 -> 11.7 N·s; diagonally toward the
@@ -230,7 +230,7 @@ def test_the_lip_in_the_robots_soles_plans_there_and_the_margins_shape_its_map()
     from pushsim.sim.experiments.pushmap import cell_key, code_version, run_task
 
     wb = WholeBodyParams()
-    snap = LipSnapshot(SCENARIO, "full", 2.0, margins=True)
+    snap = LipSnapshot(SCENARIO, "full", 2.0, like=("margins",))
     assert snap.opts.sole == Sole(margin=wb.plan_margin)
     assert snap.opts.fallback_sole == Sole(margin=wb.fallback_margin)
     assert snap.sole == Sole(margin=wb.stab_margin)
@@ -240,12 +240,33 @@ def test_the_lip_in_the_robots_soles_plans_there_and_the_margins_shape_its_map()
 
     def cell(phase, angle, margins):
         c, = run_task(short, "lip", "full", phase, [angle], 1.0, body="torso",
-                      lip_margins=margins)
+                      lip_like=("margins",) if margins else ())
         return c
 
     full, robot = cell("ss_start", 270.0, False), cell("ss_start", 270.0, True)
     assert robot["failed"] < full["survived"]
     v, c = code_version(), Cell("ss_start", 0.0)
     assert cell_key(v, SCENARIO, "lip", "full", c, 1.0, body="lip at torso") != \
-        cell_key(v, SCENARIO, "lip", "full", c, 1.0,
-                 body="lip at torso in the robot's soles")
+        cell_key(v, SCENARIO, "lip", "full", c, 1.0, body="lip at torso, the robot's margins")
+
+
+def test_the_lip_with_the_robots_plan_delay_applies_each_plan_a_period_late():
+    """``lip_like`` "delay": the two-LIP model's plans are pipelined as the robot's planner
+    process's (asked for at t, applied from t + 10 ms), in the snapshot and in each probe's
+    fork; without it each plan is applied when asked for. Late in single support the delay
+    costs the LIP pushes (brackets apart; on the 8-direction map, on the spot, 45° late in
+    single support 41.5 -> 37.8 N·s). An unknown setting is refused."""
+    from pushsim.sim.experiments.probe import LipSnapshot
+    from pushsim.sim.experiments.pushmap import run_task
+    from pushsim.sim.walker import REPLAN_PERIOD
+
+    snap = LipSnapshot(SCENARIO, "full", 2.0, like=("delay",))
+    fork = snap._fork()
+    assert fork._client is not None and fork.plan_delay == REPLAN_PERIOD
+    assert LipSnapshot(SCENARIO, "full", 2.0)._fork()._client is None
+    with pytest.raises(ValueError, match="lip_like"):
+        LipSnapshot(SCENARIO, "full", 2.0, like=("latency",))
+    short = SCENARIO.replace(gait={"steps": 12}, duration=11.0)  # pushed in step 6
+    at_once, late = (run_task(short, "lip", "full", "ss_late", [45.0], 1.0, body="torso",
+                              lip_like=like)[0] for like in ((), ("delay",)))
+    assert late["failed"] < at_once["survived"]

@@ -58,21 +58,21 @@ def _worker(args: tuple, q) -> list[dict]:
     from pushsim.sim.experiments.pushmap import run_task
 
     _inject_fault()
-    scenario, model, strategy, phase, angles, tol, regimes, body, margins = args
+    scenario, model, strategy, phase, angles, tol, regimes, body, lip_like = args
     return run_task(scenario, model, strategy, phase, angles, tol,
                     report=None if q is None else q.put, regimes=regimes, body=body,
-                    lip_margins=margins)
+                    lip_like=lip_like)
 
 
 def run_tasks(tasks: list[Task], scenario: Scenario, model: Model, strategy: Strategy, tol: float,
               jobs: int, backend: str, address: str | None,
               record: Callable[[dict], None], regimes: bool = False,
-              body: str | None = PUSH_BODY, lip_margins: bool = False
+              body: str | None = PUSH_BODY, lip_like: tuple[str, ...] = ()
               ) -> list[tuple[Task, str]]:
     """Run every task, calling ``record`` with each finished cell; the tasks that failed."""
     if not tasks:
         return []
-    extra = (tol, regimes, body, lip_margins)
+    extra = (tol, regimes, body, tuple(lip_like))
     if backend == "ray":
         return _ray(tasks, scenario, model, strategy, extra, jobs, address, record)
     return _local(tasks, scenario, model, strategy, extra, jobs, record)

@@ -68,11 +68,16 @@ class _Settle:
             all(self.window)
 
 
+# The robot's planner settings the two-LIP model can take instead of its own
+# (LipSnapshot's ``like``; ``pushsim map --lip-like``): the soles' margins, the plans' delay
+LIP_LIKE = ("margins", "delay")
+
+
 class LipSnapshot:
     """The two-LIP model walking the scenario, stopped at ``t_push`` (no pushes)."""
 
     def __init__(self, scenario: Scenario, strategy: Strategy, t_push: float,
-                 at_body: bool = False, margins: bool = False):
+                 at_body: bool = False, like: tuple[str, ...] = ()):
         from pushsim.sim.lip import DT, LipParams
         from pushsim.sim.plant import options_of, timing_of
         from pushsim.sim.strategy import apply
@@ -84,11 +89,17 @@ class LipSnapshot:
         # pushed body's height (pushsim.sim.lip)
         omega = self.params.omega
         self.timing = timing_of(scenario)
-        # with ``margins``, the robot's soles (WholeBodyParams): planned 3 cm inside (5 mm
-        # as the fallback), the modified ZMP saturated 5 mm inside; else the full soles
+        # ``like`` (LIP_LIKE): "margins", the robot's soles (WholeBodyParams): planned 3 cm
+        # inside (5 mm as the fallback), the modified ZMP saturated 5 mm inside, else the
+        # full soles; "delay", each plan applied one re-plan period after it was asked for,
+        # as the robot's planner process's (pushsim.sim.walker), else at once
         self.opts = options_of(scenario, omega)
         self.sole = self.opts.sole
-        if margins:
+        unknown = set(like) - set(LIP_LIKE)
+        if unknown:
+            raise ValueError(f"lip_like: {sorted(unknown)} not in {LIP_LIKE}")
+        self.delay = "delay" in like
+        if "margins" in like:
             from pushsim.planner.support import Sole
             from pushsim.sim.controller import WholeBodyParams
 
@@ -98,7 +109,8 @@ class LipSnapshot:
                                    fallback_sole=fallback)
             self.sole = Sole(margin=wb.stab_margin)
         self.gains = Gains.from_poles(omega)
-        walker = Walker(self.timing, self.opts, self.gains.alpha, model_zmp=model_zmp)
+        walker = Walker(self.timing, self.opts, self.gains.alpha, model_zmp=model_zmp,
+                        planner=self._client() if self.delay else None)
         act = LipState(walker.des.x.copy(), np.zeros(2))
         self.k0 = int(round(t_push / DT))
         for k in range(self.k0):
@@ -109,6 +121,19 @@ class LipSnapshot:
             act = lip_step(act, out.modified, DT, omega)
             walker.advance(out.virt, DT)
         self.walker, self.act, self.dt = walker, act, DT
+
+    def _client(self):
+        """An in-process pipelined planner (its plans applied a re-plan period late)."""
+        from pushsim.sim.planner_process import PlannerClient
+
+        return PlannerClient(self.timing, self.opts, "inprocess")
+
+    def _fork(self):
+        """The snapshot's walker, forked to run on (with the pipelined planner if delayed)."""
+        w = self.walker.fork()
+        if self.delay:
+            w.planner = w._client = self._client()
+        return w
 
     def polygon(self, walker) -> np.ndarray:
         """The support polygon the stabilizer saturates the modified ZMP to, now."""
@@ -127,7 +152,7 @@ class LipSnapshot:
         from pushsim.sim.lip import lip_fall
         from pushsim.stabilizer.laws import lip_step, stabilize
 
-        w, act, dt = self.walker.fork(), self.act, self.dt
+        w, act, dt = self._fork(), self.act, self.dt
         omega = self.params.omega
         check = push.t + push.duration
         settle = _Settle(push.t + push.duration + LIP_SETTLE_STEPS * self.timing.step_time, dt)
@@ -165,8 +190,8 @@ class LipSnapshot:
 
         t0, window = self.k0 * self.dt, 2.0 * self.timing.step_time
         if getattr(self, "_shadow", None) is None:
-            self._shadow = shadow(self.walker.fork(), t0, window, self.dt)
-        w, act, dt = self.walker.fork(), self.act, self.dt
+            self._shadow = shadow(self._fork(), t0, window, self.dt)
+        w, act, dt = self._fork(), self.act, self.dt
         omega = self.params.omega
         rec = []
         for k in range(self.k0, self.k0 + int(round(window / dt))):
@@ -289,14 +314,14 @@ def _classify(rec: list, plans: Sequence, shadow: tuple, push: Push, step_time: 
 
 
 def snapshot(model: Model, scenario: Scenario, strategy: Strategy, t_push: float,
-             lip_at_body: bool = False, lip_margins: bool = False):
+             lip_at_body: bool = False, lip_like: tuple[str, ...] = ()):
     """A :class:`LipSnapshot` or a :class:`RobotSnapshot`.
 
     ``lip_at_body``: the LIP is pushed at the pushed body's height, not at its point mass.
-    ``lip_margins``: the LIP plans and stabilizes in the robot's soles (their margins).
+    ``lip_like``: the robot's planner settings the LIP takes (:data:`LIP_LIKE`).
     """
     if model == "lip":
-        return LipSnapshot(scenario, strategy, t_push, lip_at_body, lip_margins)
+        return LipSnapshot(scenario, strategy, t_push, lip_at_body, lip_like)
     return RobotSnapshot(scenario, strategy, t_push)
 
 

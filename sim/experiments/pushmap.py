@@ -169,13 +169,13 @@ def thresholds(respond: Callable[[float], str], survived: float, tol: float
 def run_task(scenario: Scenario, model: Model, strategy: Strategy, phase: str,
              angles: list[float], tol: float, report: Callable[[dict], None] | None = None,
              regimes: bool = False, body: str | None = PUSH_BODY,
-             lip_margins: bool = False) -> list[dict]:
+             lip_like: tuple[str, ...] = ()) -> list[dict]:
     """One task: the phase's snapshot, then each direction's bisection (cell dicts).
 
     With ``regimes``, also the response thresholds below the capability (:func:`thresholds`).
     ``body``: the robot body the pushes act on (None: the torso); on the two-LIP model the
     body whose height it is pushed at (None: at the point mass; module docstring).
-    ``lip_margins``: the two-LIP model in the robot's soles (:class:`LipSnapshot`).
+    ``lip_like``: the robot's planner settings the two-LIP model takes (:data:`LIP_LIKE`).
     """
     from pushsim.planner.limits import gait_bounds, half_sine_factor
     from pushsim.sim.lip import LipParams
@@ -187,7 +187,7 @@ def run_task(scenario: Scenario, model: Model, strategy: Strategy, phase: str,
     wall0 = time.perf_counter()
     lip_at_body = model == "lip" and body is not None
     pushed = body or PUSH_BODY
-    snap = snapshot(model, sc, strategy, t_push, lip_at_body, lip_margins and model == "lip")
+    snap = snapshot(model, sc, strategy, t_push, lip_at_body, lip_like if model == "lip" else ())
     snap_s = time.perf_counter() - wall0
     xi0, feet, heading = snap.state()
     lip = LipParams(at_body=lip_at_body)  # the bounds are the two-LIP model's
@@ -280,13 +280,13 @@ def make_map(scenario: Scenario, model: Model = "lip", strategy: Strategy = "ful
              jobs: int | None = None, backend: str = "local", address: str | None = None,
              out: Path | None = None, progress: Callable[[int, int], None] | None = None,
              regimes: bool = False, body: str | None = None,
-             lip_margins: bool = False) -> MapResult:
+             lip_like: tuple[str, ...] = ()) -> MapResult:
     """Every cell of the map, from the cache where it has them (module docstring).
 
     ``body``: the body pushed (None: the torso); on the two-LIP model the body whose
-    height it is pushed at (None: at its point mass). ``lip_margins``: the two-LIP model
-    plans and saturates its ZMP in the robot's soles, shrunk by the whole-body loop's
-    margins (:class:`pushsim.sim.experiments.probe.LipSnapshot`), not in the full ones.
+    height it is pushed at (None: at its point mass). ``lip_like``: the robot's planner
+    settings the two-LIP model takes (:data:`pushsim.sim.experiments.probe.LIP_LIKE`):
+    "margins", its soles' margins; "delay", its pipelined plans' delay.
     """
     from pushsim.sim.experiments.backends import run_tasks
 
@@ -303,8 +303,8 @@ def make_map(scenario: Scenario, model: Model = "lip", strategy: Strategy = "ful
         key_body = body
     else:
         key_body = PUSH_BODY if body is None else f"lip at {body}"
-        if lip_margins:
-            key_body += " in the robot's soles"
+        for setting in sorted(set(lip_like)):
+            key_body += f", the robot's {setting}"
     keys = {c: cell_key(version, scenario, model, strategy, c, tol, regimes, key_body)
             for c in cells}
     for c in cells:
@@ -328,7 +328,7 @@ def make_map(scenario: Scenario, model: Model = "lip", strategy: Strategy = "ful
     missing = [c for c in cells if c not in done]
     tasks = tasks_for(missing, jobs, phases)
     failures = run_tasks(tasks, scenario, model, strategy, tol, jobs, backend, address,
-                         record, regimes, body, lip_margins and model == "lip")
+                         record, regimes, body, lip_like if model == "lip" else ())
     for (phase, angles), reason in failures:
         for a in angles:
             if Cell(phase, a) not in done:
@@ -337,7 +337,8 @@ def make_map(scenario: Scenario, model: Model = "lip", strategy: Strategy = "ful
     ordered = [done[c] for c in cells]
     meta = {"scenario": scenario.name, "model": model, "strategy": strategy,
             "directions": directions, "phases": list(phases), "tol": tol, "regimes": regimes,
-            "push": push_meta(model, body), "lip_margins": lip_margins and model == "lip",
+            "push": push_meta(model, body),
+            "lip_like": sorted(set(lip_like)) if model == "lip" else [],
             "step": push_step(scenario), "code_version": version, "backend": backend,
             "jobs": jobs, "cells_from_cache": cached,
             "failed_cells": [[c["phase"], c["angle"]] for c in ordered
