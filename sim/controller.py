@@ -195,6 +195,11 @@ class WholeBodyParams(NamedTuple):
     push_deadband: float = 1.5
     yaw_momentum: float = 3.0
 
+    def soles(self) -> tuple[Sole, Sole | None, Sole]:
+        """The soles the margins make: planned in, the planner's fallback, stabilized in."""
+        fallback = None if self.fallback_margin is None else Sole(margin=self.fallback_margin)
+        return Sole(margin=self.plan_margin), fallback, Sole(margin=self.stab_margin)
+
 
 class Controller:
     """The robot's controller for one control tick: sense, stabilize, place the feet, IK.
@@ -214,11 +219,8 @@ class Controller:
                               yaw_momentum=params.yaw_momentum)
         self.omega = math.sqrt(G / self.ik.com_height)
         timing = timing_of(scenario)
-        fallback = None if params.fallback_margin is None else \
-            Sole(margin=params.fallback_margin)
-        opts = options_of(scenario, self.omega, sole=Sole(margin=params.plan_margin),
-                          fallback_sole=fallback)
-        self.sole = Sole(margin=params.stab_margin)
+        plan_sole, fallback, self.sole = params.soles()
+        opts = options_of(scenario, self.omega, sole=plan_sole, fallback_sole=fallback)
         self.params = params
         self.gains = Gains.from_poles(self.omega, params.alpha)  # None: omega until scheduled
         self.client = PlannerClient(timing, opts, planner_mode)

@@ -100,17 +100,13 @@ class LipSnapshot:
             raise ValueError(f"lip_like: {sorted(unknown)} not in {LIP_LIKE}")
         self.delay = "delay" in like
         if "margins" in like:
-            from pushsim.planner.support import Sole
             from pushsim.sim.controller import WholeBodyParams
 
-            wb = WholeBodyParams()
-            fallback = None if wb.fallback_margin is None else Sole(margin=wb.fallback_margin)
-            self.opts = options_of(scenario, omega, sole=Sole(margin=wb.plan_margin),
-                                   fallback_sole=fallback)
-            self.sole = Sole(margin=wb.stab_margin)
+            plan_sole, fallback, self.sole = WholeBodyParams().soles()
+            self.opts = options_of(scenario, omega, sole=plan_sole, fallback_sole=fallback)
         self.gains = Gains.from_poles(omega)
         walker = Walker(self.timing, self.opts, self.gains.alpha, model_zmp=model_zmp,
-                        planner=self._client() if self.delay else None)
+                        planner=self._pipelined() if self.delay else None)
         act = LipState(walker.des.x.copy(), np.zeros(2))
         self.k0 = int(round(t_push / DT))
         for k in range(self.k0):
@@ -122,7 +118,7 @@ class LipSnapshot:
             walker.advance(out.virt, DT)
         self.walker, self.act, self.dt = walker, act, DT
 
-    def _client(self):
+    def _pipelined(self):
         """An in-process pipelined planner (its plans applied a re-plan period late)."""
         from pushsim.sim.planner_process import PlannerClient
 
@@ -132,7 +128,7 @@ class LipSnapshot:
         """The snapshot's walker, forked to run on (with the pipelined planner if delayed)."""
         w = self.walker.fork()
         if self.delay:
-            w.planner = w._client = self._client()
+            w.planner = w._client = self._pipelined()
         return w
 
     def polygon(self, walker) -> np.ndarray:
