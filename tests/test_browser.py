@@ -28,6 +28,7 @@ REPO_ROOT = Path(__file__).resolve().parents[1]
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 SIZE = (1600, 1000)  # the browser window [px]
 LOAD_TIMEOUT = 180.0  # [s] for the viewer to show the recording (software GL, loaded CI)
+MIN_DARK = 0.005  # share of the 3-D view that is the robot (1.5 % in docs/viewer.png)
 MIN_SERIES = 5e-4  # share of a plot in colour: its legend's dots alone are about 1e-3
 
 pytestmark = pytest.mark.skipif(
@@ -96,9 +97,18 @@ def _series_share(band: np.ndarray) -> float:
     return float(np.mean(rgb.max(axis=2) - rgb.min(axis=2) > 60))
 
 
+def _dark_share(view: np.ndarray) -> float:
+    """Share of the 3-D view darker than the floor and sky: the robot's geometry."""
+    return float(np.mean(view.astype(float).mean(axis=2) < 110))
+
+
 def _shown(shot: np.ndarray) -> bool:
+    """Every plot drawn and the robot in the 3-D view: on a loaded machine the viewer
+    still ingests the log for minutes, the plots first and the robot's parts one by one
+    (a screenshot then showed a leg apart from the pelvis, 0.48 % dark)."""
     view, bands = _regions(shot)
-    return all(_series_share(b) > MIN_SERIES for b in bands)
+    return all(_series_share(b) > MIN_SERIES for b in bands) and \
+        _dark_share(view) > MIN_DARK
 
 
 @pytest.mark.shared_run("walk_forward")
@@ -168,7 +178,7 @@ def test_the_web_viewer_shows_the_run_in_chromium(shared_run):
     grey = view.astype(float).mean(axis=2)
     assert problems == [], problems
     assert grey.var() > 300.0, f"3-D view blank: grey variance {grey.var():.0f}"
-    assert np.mean(grey < 110) > 0.005, "3-D view: no robot (no dark geometry)"
+    assert _dark_share(view) > MIN_DARK, "3-D view: no robot (no dark geometry)"
     shares = [_series_share(b) for b in bands]
     assert all(s > MIN_SERIES for s in shares), f"plots without series: {shares}"
     assert code == 0, "Ctrl-C did not stop `pushsim view --web` cleanly"
