@@ -125,7 +125,13 @@ class LipSnapshot:
         return PlannerClient(self.timing, self.opts, "inprocess")
 
     def _fork(self):
-        """The snapshot's walker, forked to run on (with the pipelined planner if delayed)."""
+        """The snapshot's walker, forked to run on (with the pipelined planner if delayed).
+
+        The fork's pipeline starts empty: the plan in flight at the fork (asked for before
+        the push) is not applied, so for up to one period the plan of 10 ms before stays
+        in force. The first plan to see the push is asked for and applied when it would
+        have been without the fork.
+        """
         w = self.walker.fork()
         if self.delay:
             w.planner = w._client = self._pipelined()
