@@ -233,6 +233,39 @@ class _progress:
         return self._bar.__exit__(*exc)
 
 
+LATE_SHARE_HELD = 0.001  # realtime held: at most this share of the control ticks late (#16)
+
+
+def realtime_lines(summary: dict) -> list[str]:
+    """What ``pushsim run --planner realtime`` says of its clock (none in the other modes).
+
+    How many control ticks started late, the worst lateness, the paced loop's own
+    real-time factor and the plan latency; when more than ``LATE_SHARE_HELD`` of the ticks
+    were late, a warning that this machine did not hold real time, with the control
+    tick's median against its period (a tick is late a whole period after its time,
+    ``late['tolerance_ms']``; rich markup).
+    """
+    tick = summary.get("control_tick_ms") or {}
+    late = tick.get("late")
+    if not late:
+        return []
+    latency = summary.get("planner", {}).get("latency_ms") or {}
+    loop = late.get("loop_realtime_factor")
+    lines = [f"realtime: {late['late_ticks']} of {late['ticks']} control ticks started late "
+             f"({100 * late['late_share']:.2f} %, more than {late['tolerance_ms']:g} ms after "
+             f"their time; worst {late['worst_ms']:.1f} ms)"
+             + (f"; the paced loop held {loop:.3f} of real time" if loop is not None else "")
+             + (f"; plan latency median {latency['median']} ms, p99 {latency['p99']} ms"
+                if "p99" in latency else "")]
+    if late["late_share"] > LATE_SHARE_HELD:
+        lines.append(f"[yellow]this machine did not hold real time[/yellow]: the control tick "
+                     f"alone takes {tick['median']} ms (median) of its {late['tolerance_ms']:g} ms "
+                     f"period, the physics and the planner's messages come on top; "
+                     f"`--planner lockstep` (the default) runs the same robot on any machine, "
+                     f"bit for bit")
+    return lines
+
+
 def _report(summary: dict, out: Path, figures: list[Path]) -> None:
     verdict = (f"[bold red]FELL[/bold red] at t = {summary['fall_time']:.3f} s: "
                f"{summary['fall_reason']}" if summary["fell"]
@@ -263,6 +296,8 @@ def _report(summary: dict, out: Path, figures: list[Path]) -> None:
         _out.print(table)
     for line in why_lines(summary.get("fall_analysis")):
         _out.print(line, highlight=False, markup=False)
+    for line in realtime_lines(summary):
+        _out.print(line, highlight=False)
     exp = summary["expectations"]
     if exp["held"]:
         _out.print("expectations: held")

@@ -116,3 +116,25 @@ def test_view_web_refuses_a_taken_port_and_a_missing_log(tmp_path, capsys):
     assert "--bind no.such.host.invalid: not an address" in capsys.readouterr().err
     with pytest.raises(SystemExit):
         main(["view", str(tmp_path), "--web", "--port", "70000"])
+
+
+def test_a_realtime_run_says_whether_the_machine_held_real_time():
+    """``pushsim run --planner realtime`` prints its late ticks, and warns when more than
+    0.1 % were late (this 2-core machine on 2026-12-24: 8499 of 8500, the tick's median
+    1.42 ms of its 2 ms period); lockstep and in-process runs print nothing of it."""
+    from pushsim.sim.cli import realtime_lines
+
+    late = {"ticks": 8500, "late_ticks": 8499, "late_share": 0.999882, "worst_ms": 2446.202,
+            "tolerance_ms": 2.0, "loop_realtime_factor": 0.8779}
+    summary = {"control_tick_ms": {"median": 1.4167, "late": late},
+               "planner": {"latency_ms": {"median": 5.48, "p99": 10.9}}}
+    lines = realtime_lines(summary)
+    assert "8499 of 8500 control ticks started late (99.99 %" in lines[0]
+    assert "worst 2446.2 ms" in lines[0] and "held 0.878 of real time" in lines[0]
+    assert "p99 10.9 ms" in lines[0]
+    assert len(lines) == 2 and "did not hold real time" in lines[1] and "1.4167 ms" in lines[1]
+    held = {**late, "late_ticks": 1, "late_share": 0.000118, "worst_ms": 12.0}
+    assert len(realtime_lines({**summary, "control_tick_ms": {"median": 0.7, "late": held}})) == 1
+    assert realtime_lines({"control_tick_ms": {"median": 0.7, "late": None},
+                           "planner": {}}) == []
+    assert realtime_lines({"planner": {}}) == []  # the two-LIP model: no control tick
