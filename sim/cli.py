@@ -896,7 +896,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="the robot's planner settings the two-LIP model takes: margins (it "
                    "plans and saturates its ZMP in the robot's soles, 3 cm and 5 mm inside, "
                    "not the full ones), delay (each plan applied 10 ms after it was asked "
-                   "for, as the robot's planner process's, not at once)")
+                   "for, as the robot's planner process's, not at once), legs (its legs carry the "
+                   "robot's angular momentum, measured on the IK, as its swing foot and CoM move)")
     p.add_argument("--json", metavar="PATH", help="also write the cells as JSON here")
     _robot_option(p)
     p.set_defaults(func=cmd_map)

@@ -29,6 +29,7 @@ tick; the run stops there with ``fell``.
 
 from __future__ import annotations
 
+import copy
 import math
 import time
 from collections.abc import Callable
@@ -47,7 +48,14 @@ from pushsim.sim.spool import Spool
 from pushsim.sim.strategy import Strategy
 from pushsim.sim.strategy import apply as apply_strategy
 from pushsim.sim.walker import Walker, shadow
-from pushsim.stabilizer.laws import Gains, LipState, lip_step, stabilize
+from pushsim.stabilizer.laws import (
+    Gains,
+    LipState,
+    lip_step,
+    momentum_accel,
+    momentum_dcm_offset,
+    stabilize,
+)
 
 G = 9.81
 DT = 0.001  # [s] physics tick
@@ -92,11 +100,97 @@ class LipParams(NamedTuple):
         return math.sqrt(G / self.height)
 
 
-def lip_fall(act: LipState, poly: np.ndarray, opts: Options) -> str | None:
-    """The fall criterion (module docstring) on the actual LIP: why it fell, or None."""
+# The legs' centroidal angular momentum, measured on the whole-body IK in the middle of a
+# single support walking at 0.3 m/s (walk_forward at 8.98 s, 2026-12-24), in the stance
+# foot's heading frame, along it (L_y) and across it (L_x) [N·m·s per m/s]: per m/s of the
+# swing foot's velocity, the stance foot, the CoM and the trunk held (a foot swinging forward
+# below the CoM turns the body nose-down, L_y < 0), and per m/s of the CoM's, both feet and
+# the trunk held (the legs then turn the other way about the CoM). Walking at 0.3 m/s the
+# two cancel on average: the swing foot moves at 0.6 m/s on average, -5.03 * 0.6 + 10.1 *
+# 0.3 = 0.0.
+LEG_MOMENTUM_SWING = (-5.03, 4.47)
+LEG_MOMENTUM_COM = (10.1, -9.36)
+
+
+class LegMomentum:
+    """The legs' angular momentum, paid by the two-LIP model (``--lip-like legs``).
+
+    The two-LIP model's legs have no mass: a landing moved against the swing foot's
+    motion costs it nothing, nor does the CoM's motion over the feet. With this, the
+    model carries the robot's leg momentum, in the stance foot's heading frame
+    ``L = k_swing v_swing + k_com v_com`` per axis (:data:`LEG_MOMENTUM_SWING`,
+    :data:`LEG_MOMENTUM_COM`; ``v_swing`` the walker's :class:`pushsim.sim.swing.Swing`,
+    the quintic the robot's swing foot follows, zero with no foot in the air). Its rate
+    drives both LIPs as the robot's does: :func:`pushsim.stabilizer.laws.momentum_accel`
+    on the actual LIP (the ground pays it) and on the desired one (which knows it, as
+    the robot's desired model knows the IK reference's), and
+    :func:`pushsim.stabilizer.laws.momentum_dcm_offset` of the desired model's on the DCM
+    the planner is given. The CoM's part of the rate is each LIP's acceleration of the
+    tick before (explicit: ``k_com / (m z)`` is 0.14, so it converges), the swing's
+    the swing foot's acceleration held over the tick.
+    """
+
+    def __init__(self, params: LipParams, swing: tuple[float, float] = LEG_MOMENTUM_SWING,
+                 com: tuple[float, float] = LEG_MOMENTUM_COM):
+        self.mass, self.height, self.omega = params.mass, params.height, params.omega
+        self.k_swing, self.k_com = swing, com
+        self.a_act = np.zeros(2)  # each LIP's CoM acceleration over the last tick, world
+        self.a_des = np.zeros(2)
+
+    def copy(self) -> LegMomentum:
+        """A copy with its own accelerations (a probe's, from a snapshot's)."""
+        out = copy.copy(self)
+        out.a_act, out.a_des = self.a_act.copy(), self.a_des.copy()
+        return out
+
+    def _momentum(self, walker: Walker, swing: np.ndarray, com: np.ndarray) -> np.ndarray:
+        """``L`` (or its rate) of a swing foot and CoM velocity (or acceleration), world x, y."""
+        stance = walker.phase.stance
+        yaw = walker.feet[stance].yaw if stance else 0.5 * (walker.feet[LEFT].yaw +
+                                                             walker.feet[RIGHT].yaw)
+        c, s = math.cos(yaw), math.sin(yaw)
+        along = self.k_swing[0] * (c * swing[0] + s * swing[1]) + \
+            self.k_com[0] * (c * com[0] + s * com[1])
+        across = self.k_swing[1] * (-s * swing[0] + c * swing[1]) + \
+            self.k_com[1] * (-s * com[0] + c * com[1])
+        lx, ly = across, along  # L_x from motion across the heading, L_y along it
+        return np.array([c * lx - s * ly, s * lx + c * ly])
+
+    def _swing(self, walker: Walker, what: str) -> np.ndarray:
+        if walker.phase.kind != "ss" or walker.swing is None:
+            return np.zeros(2)
+        return getattr(walker.swing, what)[:2]
+
+    def momentum(self, walker: Walker, v_com: np.ndarray) -> np.ndarray:
+        """The legs' angular momentum about the CoM, x and y [N·m·s], world."""
+        return self._momentum(walker, self._swing(walker, "v"), v_com)
+
+    def dcm_shift(self, walker: Walker, v_com: np.ndarray) -> np.ndarray:
+        """What that momentum adds to a DCM [m] (:func:`momentum_dcm_offset`)."""
+        return momentum_dcm_offset(self.momentum(walker, v_com), self.mass, self.height,
+                                   self.omega)
+
+    def before_tick(self, walker: Walker) -> None:
+        """Give the planner's request the DCM shifted by the desired model's leg momentum."""
+        walker.dcm_offset = self.dcm_shift(walker, walker.des.v)
+
+    def accels(self, walker: Walker) -> tuple[np.ndarray, np.ndarray]:
+        """The CoM accelerations [m/s²] the momentum's rate gives the actual and desired LIPs."""
+        swing = self._swing(walker, "a")
+        act, des = (momentum_accel(self._momentum(walker, swing, a), self.mass, self.height)
+                    for a in (self.a_act, self.a_des))
+        return act, des
+
+
+def lip_fall(act: LipState, poly: np.ndarray, opts: Options,
+             shift: np.ndarray | float = 0.0) -> str | None:
+    """The fall criterion (module docstring) on the actual LIP: why it fell, or None.
+
+    ``shift`` [m]: added to its DCM (the legs' momentum's, :meth:`LegMomentum.dcm_shift`).
+    """
     if not np.all(np.isfinite(act.x)):
         return "state not finite"
-    outside = distance_outside(act.dcm(opts.omega), poly)
+    outside = distance_outside(act.dcm(opts.omega) + shift, poly)
     if outside > opts.max_reach + opts.sole.front:
         return (f"DCM {outside:.2f} m outside the support polygon (> max step "
                 f"{opts.max_reach:g} m + sole front {opts.sole.front:g} m): not capturable")

@@ -101,7 +101,7 @@ def test_an_interrupted_map_resumes_with_the_same_cells(small_local, tmp_path):
                             stderr=subprocess.DEVNULL)
     deadline = time.time() + 240
     while time.time() < deadline and not list((out / "cells").glob("*.json")):
-        time.sleep(0.2)
+        time.sleep(0.01)  # a two-LIP cell takes 0.3 s on a fast machine
     os.killpg(proc.pid, signal.SIGKILL)  # the map and its workers, halfway
     proc.wait()
     assert len(list((out / "cells").glob("*.json"))) == 1 and not (out / "map.json").exists()
@@ -270,3 +270,58 @@ def test_the_lip_with_the_robots_plan_delay_applies_each_plan_a_period_late():
     at_once, late = (run_task(short, "lip", "full", "ss_late", [45.0], 1.0, body="torso",
                               lip_like=like)[0] for like in ((), ("delay",)))
     assert late["failed"] < at_once["survived"]
+
+
+def test_the_legs_momentum_is_the_iks_and_slows_the_lips_fall_sideways():
+    """``lip_like`` "legs" (pushsim.sim.lip.LegMomentum): the constants are what the
+    whole-body IK gives, per m/s of the swing foot's velocity (stance foot, CoM and trunk
+    held) and of the CoM's (feet and trunk held), for a swing foot from 0.15 m behind to
+    0.15 m ahead of the stance foot, to 10 %. With them, the two-LIP model's legs carry
+    that momentum: pushed toward the stance side at the start of single support, the
+    legs turning against the CoM's motion slow its fall, and 16.5 N·s that the massless
+    model does not survive, it does (on the 8-direction map on the spot 15.0 -> 17.0
+    N·s, README)."""
+    import copy
+
+    import numpy as np
+
+    from pushsim.sim.experiments.probe import LipSnapshot
+    from pushsim.sim.experiments.pushmap import heading_direction, phase_time, probe_scenario
+    from pushsim.sim.ik import DT_IK, WholeBodyIK
+    from pushsim.sim.lip import LEG_MOMENTUM_COM, LEG_MOMENTUM_SWING
+    from pushsim.sim.scenario import Push
+
+    measured = []  # (swing vx -> L_y, swing vy -> L_x, CoM vx -> L_y, CoM vy -> L_x)
+    for x in (-0.15, 0.0, 0.15):
+        ik = WholeBodyIK()
+        feet = {"left": (np.array([x, 0.09, 0.03]), 0.0, 0.0, 0.0),
+                "right": (np.zeros(3) + [0.0, -0.09, 0.0], 0.0, 0.0, 0.0)}
+        com = np.array([0.0, -0.04])
+        for _ in range(300):
+            ik.solve(com, feet, 0.0, DT_IK)
+        row = []
+        for k, (foot, com_v) in enumerate((((1, 0), (0, 0)), ((0, 1), (0, 0)),
+                                            ((0, 0), (1, 0)), ((0, 0), (0, 1)))):
+            moved = copy.deepcopy(ik)
+            moved.solve(com, feet, 0.0, DT_IK)
+            before = moved.angular_momentum[:2].copy()
+            f = dict(feet, left=(feet["left"][0] + np.r_[foot, 0.0] * DT_IK, 0.0, 0.0, 0.0))
+            moved.solve(com + np.array(com_v) * DT_IK, f, 0.0, DT_IK)
+            row.append((moved.angular_momentum[:2] - before)[1 - k % 2])
+        measured.append(row)
+    lo, hi = np.min(measured, axis=0), np.max(measured, axis=0)
+    for k, c in enumerate((*LEG_MOMENTUM_SWING, *LEG_MOMENTUM_COM)):
+        assert np.sign(c) == np.sign(lo[k]) == np.sign(hi[k]), (k, c, lo[k], hi[k])
+        small, large = sorted((abs(lo[k]), abs(hi[k])))
+        assert small / 1.1 <= abs(c) <= large * 1.1, (k, c, lo[k], hi[k])
+
+    short = SCENARIO.replace(gait={"steps": 12}, duration=11.0)  # pushed in step 6
+    t = phase_time(short, 6, "ss_start")
+    survived = []
+    for like in ((), ("legs",)):
+        snap = LipSnapshot(probe_scenario(short), "full", t, True, like)
+        assert (snap.legs is not None) == bool(like)
+        direction = heading_direction(snap.state()[2], 270.0)
+        survived.append(snap.probe(Push(t=t, impulse=16.5, duration=0.05, direction=direction,
+                                        body="torso")))
+    assert survived == [False, True]

@@ -19,7 +19,7 @@ from __future__ import annotations
 import os
 import queue as queue_mod
 from collections.abc import Callable
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 from multiprocessing import get_context
 from pathlib import Path
@@ -92,12 +92,17 @@ def _local(tasks, scenario, model, strategy, extra, jobs, record) -> list[tuple[
     with ctx.Manager() as manager:
         q = manager.Queue()
 
-        def drain() -> None:
+        def drain(timeout: float = 0.0) -> None:
+            """Record every cell the workers have sent, waiting up to ``timeout`` for one.
+
+            A cell is recorded (and cached) the moment it is done, not when its task ends.
+            """
             while True:
                 try:
-                    cell = q.get_nowait()
+                    cell = q.get(timeout=timeout) if timeout else q.get_nowait()
                 except queue_mod.Empty:
                     return
+                timeout = 0.0
                 if (cell["phase"], cell["angle"]) not in seen:
                     seen.add((cell["phase"], cell["angle"]))
                     record(cell)
@@ -110,8 +115,9 @@ def _local(tasks, scenario, model, strategy, extra, jobs, record) -> list[tuple[
                            for i, t in todo.items()}
                 pending = set(futures)
                 while pending:
-                    finished, pending = wait(pending, timeout=0.5, return_when=FIRST_COMPLETED)
-                    drain()
+                    drain(timeout=0.5)
+                    finished = {f for f in pending if f.done()}
+                    pending -= finished
                     for f in finished:
                         i = futures[f]
                         try:

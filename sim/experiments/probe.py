@@ -68,9 +68,10 @@ class _Settle:
             all(self.window)
 
 
-# The robot's planner settings the two-LIP model can take instead of its own
-# (LipSnapshot's ``like``; ``pushsim map --lip-like``): the soles' margins, the plans' delay
-LIP_LIKE = ("margins", "delay")
+# The robot's settings the two-LIP model can take instead of its own (LipSnapshot's
+# ``like``; ``pushsim map --lip-like``): the soles' margins, the plans' delay, and the legs'
+# angular momentum (pushsim.sim.lip.LegMomentum)
+LIP_LIKE = ("margins", "delay", "legs")
 
 
 class LipSnapshot:
@@ -78,11 +79,11 @@ class LipSnapshot:
 
     def __init__(self, scenario: Scenario, strategy: Strategy, t_push: float,
                  at_body: bool = False, like: tuple[str, ...] = ()):
-        from pushsim.sim.lip import DT, LipParams
+        from pushsim.sim.lip import DT, LegMomentum, LipParams
         from pushsim.sim.plant import options_of, timing_of
         from pushsim.sim.strategy import apply
         from pushsim.sim.walker import Walker
-        from pushsim.stabilizer.laws import Gains, LipState, lip_step, stabilize
+        from pushsim.stabilizer.laws import Gains, LipState, stabilize
 
         scenario, model_zmp = apply(scenario, strategy)
         self.params = LipParams(at_body=at_body)  # pushed at the point mass or at the
@@ -92,7 +93,8 @@ class LipSnapshot:
         # ``like`` (LIP_LIKE): "margins", the robot's soles (WholeBodyParams): planned 3 cm
         # inside (5 mm as the fallback), the modified ZMP saturated 5 mm inside, else the
         # full soles; "delay", each plan applied one re-plan period after it was asked for,
-        # as the robot's planner process's (pushsim.sim.walker), else at once
+        # as the robot's planner process's (pushsim.sim.walker), else at once; "legs", the
+        # model carries the robot's leg momentum (pushsim.sim.lip.LegMomentum)
         self.opts = options_of(scenario, omega)
         self.sole = self.opts.sole
         unknown = set(like) - set(LIP_LIKE)
@@ -104,19 +106,51 @@ class LipSnapshot:
 
             plan_sole, fallback, self.sole = WholeBodyParams().soles()
             self.opts = options_of(scenario, omega, sole=plan_sole, fallback_sole=fallback)
+        self.legs = LegMomentum(self.params) if "legs" in like else None
         self.gains = Gains.from_poles(omega)
         walker = Walker(self.timing, self.opts, self.gains.alpha, model_zmp=model_zmp,
                         planner=self._pipelined() if self.delay else None)
         act = LipState(walker.des.x.copy(), np.zeros(2))
         self.k0 = int(round(t_push / DT))
+        self.dt = DT
         for k in range(self.k0):
             t = k * DT
-            p_ref = walker.tick(t)
+            p_ref = self._tick(walker, t, self.legs)
             des = walker.des
             out = stabilize(self.gains, des.x - act.x, des.v - act.v, p_ref, self.polygon(walker))
-            act = lip_step(act, out.modified, DT, omega)
-            walker.advance(out.virt, DT)
-        self.walker, self.act, self.dt = walker, act, DT
+            act = self._step(walker, act, out, np.zeros(2), self.legs)
+        self.walker, self.act = walker, act
+
+    def _tick(self, walker, t: float, legs) -> np.ndarray:
+        """The walker's tick (:meth:`pushsim.sim.walker.Walker.tick`): the ZMP reference."""
+        if legs is not None:
+            legs.before_tick(walker)
+        return walker.tick(t)
+
+    def _shift(self, walker, act, legs) -> np.ndarray | float:
+        """What the legs' momentum adds to the actual LIP's DCM for its fall checks.
+
+        With ``legs``, the DCM shifted by the momentum
+        (:meth:`pushsim.sim.lip.LegMomentum.dcm_shift`): the point whose motion is the
+        LIP's about a CMP offset by the momentum, which the legs give back as they stop.
+        """
+        return 0.0 if legs is None else legs.dcm_shift(walker, act.v)
+
+    def _step(self, walker, act, out, push_accel: np.ndarray, legs):
+        """Both LIPs over one tick, the actual one pushed by ``push_accel`` [m/s²]."""
+        from pushsim.stabilizer.laws import lip_step
+
+        if legs is None:
+            act = lip_step(act, out.modified, self.dt, self.params.omega, push_accel)
+            walker.advance(out.virt, self.dt)
+            return act
+        on_act, on_des = legs.accels(walker)
+        before, v_des = act, walker.des.v.copy()
+        act = lip_step(act, out.modified, self.dt, self.params.omega, push_accel + on_act)
+        walker.advance(out.virt, self.dt, on_des)
+        legs.a_act = (act.v - before.v) / self.dt
+        legs.a_des = (walker.des.v - v_des) / self.dt
+        return act
 
     def _pipelined(self):
         """An in-process pipelined planner (its plans applied a re-plan period late)."""
@@ -152,23 +186,25 @@ class LipSnapshot:
         """Whether the LIP survives ``push`` from this snapshot."""
         from pushsim.planner.limits import capture_distance
         from pushsim.sim.lip import lip_fall
-        from pushsim.stabilizer.laws import lip_step, stabilize
+        from pushsim.stabilizer.laws import stabilize
 
         w, act, dt = self._fork(), self.act, self.dt
+        legs = None if self.legs is None else self.legs.copy()
         omega = self.params.omega
         check = push.t + push.duration
         settle = _Settle(push.t + push.duration + LIP_SETTLE_STEPS * self.timing.step_time, dt)
         for k in range(self.k0, self.k0 + int(round((AFTER + push.duration) / dt))):
             t = k * dt
-            p_ref = w.tick(t)
+            p_ref = self._tick(w, t, legs)
             des, poly = w.des, self.polygon(w)
             out = stabilize(self.gains, des.x - act.x, des.v - act.v, p_ref, poly)
-            if lip_fall(act, poly, self.opts) is not None:
+            if lip_fall(act, poly, self.opts, self._shift(w, act, legs)) is not None:
                 return False
             if t >= check and not self.opts.timing:  # decided early: no ZMP and no landing
                 # on the fixed clock can capture it any more
                 check = t + CAPTURE_CHECK
-                if capture_distance(omega, self.timing, t, w.feet, act.dcm(omega),
+                if capture_distance(omega, self.timing, t, w.feet,
+                                    act.dcm(omega) + self._shift(w, act, legs),
                                     self.sole, self.opts.max_reach,
                                     self.opts.min_lateral) > CAPTURE_MARGIN:
                     return False
@@ -176,8 +212,7 @@ class LipSnapshot:
             if settle.update(t, out.virt if solved else np.full(2, np.inf),
                              act.dcm(omega) - des.dcm(omega)):
                 return True
-            act = lip_step(act, out.modified, dt, omega, self.params.push_accel((push,), t))
-            w.advance(out.virt, dt)
+            act = self._step(w, act, out, self.params.push_accel((push,), t), legs)
         return True
 
     def respond(self, push: Push) -> str:
@@ -188,24 +223,23 @@ class LipSnapshot:
         """
         from pushsim.sim.lip import lip_fall
         from pushsim.sim.walker import shadow
-        from pushsim.stabilizer.laws import lip_step, stabilize
+        from pushsim.stabilizer.laws import stabilize
 
         t0, window = self.k0 * self.dt, 2.0 * self.timing.step_time
         if getattr(self, "_shadow", None) is None:
             self._shadow = shadow(self._fork(), t0, window, self.dt)
         w, act, dt = self._fork(), self.act, self.dt
-        omega = self.params.omega
+        legs = None if self.legs is None else self.legs.copy()
         rec = []
         for k in range(self.k0, self.k0 + int(round(window / dt))):
             t = k * dt
-            p_ref = w.tick(t)
+            p_ref = self._tick(w, t, legs)
             des, poly = w.des, self.polygon(w)
             out = stabilize(self.gains, des.x - act.x, des.v - act.v, p_ref, poly)
             rec.append((t, p_ref, out.virt))
-            if lip_fall(act, poly, self.opts) is not None:
+            if lip_fall(act, poly, self.opts, self._shift(w, act, legs)) is not None:
                 break
-            act = lip_step(act, out.modified, dt, omega, self.params.push_accel((push,), t))
-            w.advance(out.virt, dt)
+            act = self._step(w, act, out, self.params.push_accel((push,), t), legs)
         return _classify(rec, w.plans, self._shadow, push, self.timing.step_time)
 
     def close(self) -> None:

@@ -286,7 +286,8 @@ def make_map(scenario: Scenario, model: Model = "lip", strategy: Strategy = "ful
     ``body``: the body pushed (None: the torso); on the two-LIP model the body whose
     height it is pushed at (None: at its point mass). ``lip_like``: the robot's planner
     settings the two-LIP model takes (:data:`pushsim.sim.experiments.probe.LIP_LIKE`):
-    "margins", its soles' margins; "delay", its pipelined plans' delay.
+    "margins", its soles' margins; "delay", its pipelined plans' delay; "legs", its
+    legs' angular momentum (:class:`pushsim.sim.lip.LegMomentum`).
     """
     from pushsim.sim.experiments.backends import run_tasks
 
