@@ -17,6 +17,8 @@ from functools import cache, lru_cache
 import numpy as np
 import numpy.typing as npt
 
+from pushsim.planner import libm
+
 
 def time_row(degree: int, tau: float, order: int = 0, duration: float = 1.0) -> np.ndarray:
     """Row r with ``d^order p / dt^order (tau) = r . w`` for one piece, tau = t' in [0, 1].
@@ -35,8 +37,8 @@ def time_row(degree: int, tau: float, order: int = 0, duration: float = 1.0) -> 
     """
     perms = _row_factors(degree, order)
     row = np.zeros(degree + 1)
-    # perm(j, order) * tau**(j - order); the powers by libm's pow as Python's ** does,
-    # not np.power, whose SIMD loops (AVX-512 machines) can differ in the last bit
+    # perm(j, order) * tau**(j - order); the powers by libm's pow as Python's ** does
+    # (pushsim.planner.libm)
     row[order:] = perms * np.array([tau ** k for k in range(degree + 1 - order)])
     return row / duration**order
 
@@ -121,12 +123,14 @@ def subdivision(degree: int, start: float, stop: float) -> np.ndarray:
         s = start
         up = i >= k
         comb = cb[(n - k).repeat(n + 1, 1), np.where(up, i - k, 0)]
-        return np.where(up, comb * s ** np.where(up, i - k, 0) * (1.0 - s) ** (n - i), 0.0)
+        return np.where(up, comb * libm.power(s, np.where(up, i - k, 0))
+                        * libm.power(1.0 - s, n - i), 0.0)
     low = i <= k  # left part of a split at ``stop``: c'_k = sum_i C(k,i) b^i (1-b)^(k-i) c_i
-    left = np.where(low, cb * stop ** np.where(low, i, 0) * (1.0 - stop) ** np.where(low, k - i, 0),
-                    0.0)
+    left = np.where(low, cb * libm.power(stop, np.where(low, i, 0))
+                    * libm.power(1.0 - stop, np.where(low, k - i, 0)), 0.0)
     s = start / stop if stop > 0 else 0.0
     up = i >= k  # right part of a split at s: c''_k = sum_i C(n-k, i-k) s^(i-k) (1-s)^(n-i) c'_i
     comb = cb[(n - k).repeat(n + 1, 1), np.where(up, i - k, 0)]
-    right = np.where(up, comb * s ** np.where(up, i - k, 0) * (1.0 - s) ** (n - i), 0.0)
+    right = np.where(up, comb * libm.power(s, np.where(up, i - k, 0))
+                     * libm.power(1.0 - s, n - i), 0.0)
     return right @ left

@@ -27,6 +27,8 @@ import numpy as np
 import numpy.typing as npt
 from scipy.special import gammainc
 
+from pushsim.planner import libm
+
 MAX_DEGREE = 9  # the Z-transform table below goes to degree 9 (the paper's choice)
 _FACT = np.array([math.factorial(k) for k in range(MAX_DEGREE + 1)], dtype=float)
 
@@ -90,7 +92,7 @@ def xi_mon_relative(degree: int, duration: float, omega: float) -> np.ndarray:
     j = np.arange(degree + 1)
     # -omega T^-j * int_0^T e^{-omega s} s^j ds = -a * int_0^1 e^{-a u} u^j du
     #                                          = -gamma(j+1) P(j+1, a) / a^j
-    out = -_FACT[: degree + 1] * gammainc(j + 1, a) / a**j
+    out = -_FACT[: degree + 1] * gammainc(j + 1, a) / libm.power(a, j)
     out.setflags(write=False)  # cached: shared between calls
     return out
 
@@ -211,4 +213,4 @@ def xi_discrete_sum(p: npt.ArrayLike, period: float, omega: float) -> float:
     """Input-dependent DCM of ZOH samples ``p[0..k-1]`` by direct summation, eq. (10)."""
     p = np.asarray(p, dtype=float)
     i = np.arange(len(p))
-    return float((math.exp(-omega * period) - 1.0) * np.sum(np.exp(-i * omega * period) * p))
+    return float((math.exp(-omega * period) - 1.0) * np.sum(libm.exp(-i * omega * period) * p))

@@ -23,6 +23,7 @@ from typing import NamedTuple
 import numpy as np
 import numpy.typing as npt
 
+from pushsim.planner import libm
 from pushsim.planner.gait import LEFT, RIGHT, Phase, Timing
 from pushsim.planner.support import Foot, Sole, distance_outside, hull_vertices, polygon
 
@@ -115,7 +116,7 @@ def minkowski(*polygons: npt.ArrayLike) -> np.ndarray:
         p = np.atleast_2d(np.asarray(given, float))
         for attempt in range(2):
             e = np.concatenate((p[1:], p[:1])) - p
-            angle = np.arctan2(e[:, 1], e[:, 0])  # to [0, 2 pi); within 1e-9 below 0 is 0
+            angle = libm.arctan2(e[:, 1], e[:, 0])  # to [0, 2 pi); within 1e-9 below 0 is 0
             angle = np.where(angle < -1e-9, angle + 2.0 * math.pi, angle)
             first = int(np.argmin(angle))  # the walk starts at the tail of this edge
             ring, e, angle = (np.concatenate((x[first:], x[:first])) for x in (p, e, angle))

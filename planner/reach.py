@@ -13,6 +13,8 @@ from typing import NamedTuple
 
 import numpy as np
 
+from pushsim.planner import libm
+
 
 class Warp(NamedTuple):
     """A swing's phase after a re-time at ``t_r``: a cubic from (s_r, slope m0) to (1, m1) at t1.
@@ -96,12 +98,15 @@ def _quintic(p: np.ndarray, v: np.ndarray, a: np.ndarray, target: np.ndarray,
     """
     # p(s) = c0 + c1 s + c2 s^2 + c3 s^3 + c4 s^4 + c5 s^5 with end conditions at T
     c0, c1, c2 = p, v, a / 2.0
-    d = target - (c0 + c1 * T + c2 * T**2)
+    # the powers by libm's pow on floats (Python's **) and on arrays alike (planner.libm)
+    T2, T3, T4, T5 = ((T**k for k in (2, 3, 4, 5)) if isinstance(T, float)
+                      else (libm.power(T, k) for k in (2, 3, 4, 5)))
+    d = target - (c0 + c1 * T + c2 * T2)
     dv = -(c1 + 2 * c2 * T)
     da = -(2 * c2)
-    c3 = (10 * d - 4 * dv * T + 0.5 * da * T**2) / T**3
-    c4 = (-15 * d + 7 * dv * T - da * T**2) / T**4
-    c5 = (6 * d - 3 * dv * T + 0.5 * da * T**2) / T**5
+    c3 = (10 * d - 4 * dv * T + 0.5 * da * T2) / T3
+    c4 = (-15 * d + 7 * dv * T - da * T2) / T4
+    c5 = (6 * d - 3 * dv * T + 0.5 * da * T2) / T5
     return c0, c1, c2, c3, c4, c5
 
 
@@ -123,8 +128,8 @@ _UNIT_TARGETS = np.array([[0.0, 0.0], [1.0, 1.0]])  # reachable_box's two probe 
 def _rates(coefficients: tuple, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Velocity and acceleration of the quintic ``coefficients`` at times ``s``."""
     _, c1, c2, c3, c4, c5 = coefficients
-    s2, s3 = s**2, s**3
-    vel = c1 + 2 * c2 * s + 3 * c3 * s2 + 4 * c4 * s3 + 5 * c5 * s**4
+    s2, s3, s4 = s**2, libm.power(s, 3), libm.power(s, 4)  # libm: the same bits on any machine
+    vel = c1 + 2 * c2 * s + 3 * c3 * s2 + 4 * c4 * s3 + 5 * c5 * s4
     acc = 2 * c2 + 6 * c3 * s + 12 * c4 * s2 + 20 * c5 * s3
     return vel, acc
 
