@@ -113,7 +113,11 @@ class WholeBodyParams(NamedTuple):
             off). Without it, walking on the spot the measured ZMP lagged the modified one
             by 40-60 ms through each weight transfer, the CoM overshot 3-5 mm sideways
             into single support, and the lateral modified ZMP saturated 30 % of the time
-            (virtual ZMP up to 46 mm); with 1e4 the lateral virtual ZMP is 0 there.
+            (virtual ZMP up to 46 mm); with 1e4 the lateral virtual ZMP is 0 there. 5e3
+            (2026-12-24, the feet twice as quick to a load error): both robot maps higher
+            in sum at each of three push timings (walking +4.7 to +7.2 N·s, on the spot
+            +3.9 to +9.5), walking backward in the middle of single support 67.4 -> 70.4
+            N·s (stabilizer/README.md, "How sensitive the maps are").
         swing_level: The swing foot's target turned against the measured lean
             (:mod:`pushsim.stabilizer.level`), so it lands flat where planned. Without
             it, pushes in the middle and late in single support made the foot strike toe
@@ -183,7 +187,7 @@ class WholeBodyParams(NamedTuple):
     handover: float = 1.0
     damping: float = 150.0
     velocity_filter: float = 0.02
-    force_damping: float | None = 1.0e4
+    force_damping: float | None = 5.0e3
     swing_level: bool = True
     momentum: float = 1.0
     momentum_filter: float = 0.01

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 import os
+import sys
 import tomllib
 from collections.abc import Iterable, Mapping
 from contextvars import ContextVar
@@ -236,6 +237,11 @@ class Push(_Frozen):
         n = math.sqrt(sum(c * c for c in v))
         if not n > 1e-9 or not math.isfinite(n):
             raise ValueError(f"must be a non-zero, finite vector (got {list(v)})")
+        if abs(n - 1.0) <= 4.0 * sys.float_info.epsilon:
+            # unit already, to rounding: kept as it is, so that a scenario validated again
+            # (check_scenario, replace, pushsim.run of a Scenario) keeps its bits; dividing
+            # by 0.9999999999999999 moved them in the last place
+            return v
         return (v[0] / n, v[1] / n, v[2] / n)
 
     @field_validator("body")

@@ -38,7 +38,10 @@ rotation at once), its ZMP shift 12.72 -> 12.60 mm, the largest landing error 5.
 virtual ZMP 29.59 -> 29.66 mm, the largest landing error 4.5 -> 4.7 mm); and for both when
 summary.json's planner gained ``capped`` and ``capped_solves`` (re-plans and QP solves
 stopped at the iteration limit; 0 in both runs, nothing else moved, the relaxed QP's new
-form included: neither run relaxes a plan). If a later change is
+form included: neither run relaxes a plan); and for the robot when its foot force
+difference control's damping went from 1e4 to 5e3 N*s/m: both pushes met as before, the
+second's virtual ZMP 29.66 -> 29.55 mm, its ZMP shift 12.67 -> 12.59 mm, the largest
+landing error 4.8 -> 4.7 mm, the QP iteration p99 19.35 -> 19.45. If a later change is
 meant to change behaviour, rewrite them from a run of tests/data/regression.toml and say in
 the commit what moved and why.
 

@@ -212,3 +212,18 @@ def test_the_bounds_hold_for_scenarios_built_in_code():
         s.replace(duration=math.inf)
     with pytest.raises(ScenarioError, match=r"at most 100 pushes"):
         s.replace(push=[{"t": 2.0 + 0.01 * i, "impulse": 1.0} for i in range(101)])
+
+
+def test_a_scenario_validated_again_keeps_its_push_directions_bit_for_bit():
+    """pushsim.run of a Scenario re-validates it (check_scenario): a push direction that the
+    loader normalised is unit to rounding and must come through unchanged, or the same
+    scenario would run differently from a path and from a Scenario."""
+    from pathlib import Path
+
+    from pushsim.sim.scenario import check_scenario
+
+    sc = load_scenario(Path(__file__).parent / "data" / "regression.toml")
+    again = check_scenario(check_scenario(sc))
+    assert [p.direction for p in again.push] == [p.direction for p in sc.push]
+    assert sc.push[1].direction != (1.0, 0.3, 0.0)  # it was normalised, once
+    assert sc.replace(duration=6.5).push[1].direction == sc.push[1].direction
