@@ -295,7 +295,7 @@ def test_the_legs_momentum_is_the_iks_and_slows_the_lips_fall_sideways():
     for x in (-0.15, 0.0, 0.15):
         ik = WholeBodyIK()
         feet = {"left": (np.array([x, 0.09, 0.03]), 0.0, 0.0, 0.0),
-                "right": (np.zeros(3) + [0.0, -0.09, 0.0], 0.0, 0.0, 0.0)}
+                "right": (np.array([0.0, -0.09, 0.0]), 0.0, 0.0, 0.0)}
         com = np.array([0.0, -0.04])
         for _ in range(300):
             ik.solve(com, feet, 0.0, DT_IK)

@@ -45,7 +45,7 @@ landing error 4.8 -> 4.7 mm, the QP iteration p99 19.35 -> 19.45. If a later cha
 meant to change behaviour, rewrite them from a run of tests/data/regression.toml and say in
 the commit what moved and why.
 
-The references hold on any x86 machine: on machines with AVX-512 numpy's own SIMD loops
+The references hold with and without AVX-512: on machines with it numpy's own SIMD loops
 for ``power``, ``exp`` and ``arctan2`` differ from the C library's in the last bit, and the
 planner's powers went through them (the robot's QP iteration p99 read 19.45 instead of
 19.35); they now go through libm on every machine (``pushsim.planner.libm``), which the

@@ -83,8 +83,9 @@ class LipSnapshot:
         from pushsim.sim.plant import options_of, timing_of
         from pushsim.sim.strategy import apply
         from pushsim.sim.walker import Walker
-        from pushsim.stabilizer.laws import Gains, LipState, stabilize
+        from pushsim.stabilizer.laws import Gains, LipState, lip_step, stabilize
 
+        self._lip_step = lip_step  # imported here as the rest, called every tick by _step
         scenario, model_zmp = apply(scenario, strategy)
         self.params = LipParams(at_body=at_body)  # pushed at the point mass or at the
         # pushed body's height (pushsim.sim.lip)
@@ -138,8 +139,7 @@ class LipSnapshot:
 
     def _step(self, walker, act, out, push_accel: np.ndarray, legs):
         """Both LIPs over one tick, the actual one pushed by ``push_accel`` [m/s²]."""
-        from pushsim.stabilizer.laws import lip_step
-
+        lip_step = self._lip_step
         if legs is None:
             act = lip_step(act, out.modified, self.dt, self.params.omega, push_accel)
             walker.advance(out.virt, self.dt)
