@@ -34,8 +34,9 @@ import numpy as np
 
 from pushsim.planner.gait import LEFT, RIGHT, Timing
 from pushsim.planner.support import Foot, Sole, polygon
+from pushsim.sim.conventions import yaw_between
 from pushsim.sim.estimator import ComEstimator
-from pushsim.sim.ik import WholeBodyIK, yaw_between
+from pushsim.sim.ik import WholeBodyIK
 from pushsim.sim.planner_process import Mode, PlannerClient
 from pushsim.sim.plant import options_of, timing_of
 from pushsim.sim.realism import Sensing, mass_factors, realism_of

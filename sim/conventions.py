@@ -91,3 +91,8 @@ def turned(wxyz: npt.ArrayLike, rotvec: npt.ArrayLike) -> np.ndarray:
     mujoco.mju_axisAngle2Quat(dq, v / angle, angle)
     mujoco.mju_mulQuat(out, dq, q)
     return out / norm(out)
+
+
+def yaw_between(yaw_a: float, yaw_b: float) -> float:
+    """Mean of two yaw angles [rad] (on the circle)."""
+    return math.atan2(math.sin(yaw_a) + math.sin(yaw_b), math.cos(yaw_a) + math.cos(yaw_b))

@@ -368,9 +368,3 @@ def _rows(task: mink.Task, error: np.ndarray, jac: np.ndarray, r: int, w: np.nda
     w[r:r + k] = task.cost[:, None] * jac
     e[r:r + k] = we
     return r + k, mu + task.lm_damping * float(we @ we)
-
-
-def yaw_between(yaw_a: float, yaw_b: float) -> float:
-    """Mean of two yaw angles [rad] (on the circle)."""
-    return math.atan2(math.sin(yaw_a) + math.sin(yaw_b), math.cos(yaw_a) + math.cos(yaw_b))
-

@@ -41,6 +41,7 @@ import numpy as np
 from pushsim.planner.gait import LEFT, RIGHT
 from pushsim.planner.planner import Options
 from pushsim.planner.support import distance_outside
+from pushsim.sim.conventions import yaw_between
 from pushsim.sim.model import MASS
 from pushsim.sim.plant import RunResult, Trace, options_of, timing_of
 from pushsim.sim.scenario import Scenario
@@ -146,8 +147,8 @@ class LegMomentum:
     def _momentum(self, walker: Walker, swing: np.ndarray, com: np.ndarray) -> np.ndarray:
         """``L`` (or its rate) of a swing foot and CoM velocity (or acceleration), world x, y."""
         stance = walker.phase.stance
-        yaw = walker.feet[stance].yaw if stance else 0.5 * (walker.feet[LEFT].yaw +
-                                                             walker.feet[RIGHT].yaw)
+        yaw = walker.feet[stance].yaw if stance else yaw_between(walker.feet[LEFT].yaw,
+                                                                 walker.feet[RIGHT].yaw)
         c, s = math.cos(yaw), math.sin(yaw)
         along = self.k_swing[0] * (c * swing[0] + s * swing[1]) + \
             self.k_com[0] * (c * com[0] + s * com[1])
