@@ -28,13 +28,13 @@ __all__ = ["Push", "Result", "Scenario", "ScenarioError", "builtin_scenarios", "
 _LAZY = {
     "run": "pushsim.sim.api", "Result": "pushsim.sim.api",
     "load_scenario": "pushsim.sim.api", "builtin_scenarios": "pushsim.sim.api",
-    "Scenario": "pushsim.sim.scenario", "Push": "pushsim.sim.scenario",
-    "ScenarioError": "pushsim.sim.scenario",
+    "Scenario": "pushsim.sim.config.scenario", "Push": "pushsim.sim.config.scenario",
+    "ScenarioError": "pushsim.sim.config.scenario",
 }
 
 if TYPE_CHECKING:
     from pushsim.sim.api import Result, builtin_scenarios, load_scenario, run
-    from pushsim.sim.scenario import Push, Scenario, ScenarioError
+    from pushsim.sim.config.scenario import Push, Scenario, ScenarioError
 
 
 def __getattr__(name: str) -> Any:

@@ -134,7 +134,7 @@ class Request(NamedTuple):
         swing_landing: Landing in force for the foot swinging now (used once frozen).
         virt: Virtual ZMP now [m], (2,), and ``virt_rate`` its predicted decay [1/s] (38).
         swing_box: (lo, hi) [m], where the foot swinging now can still land within its
-            speed and acceleration limits (:meth:`pushsim.sim.swing.Swing.reachable`); it
+            speed and acceleration limits (:meth:`pushsim.sim.robot.swing.Swing.reachable`); it
             bounds that landing's change. None: no foot in the air.
         timing: The gait clock in force when the controller's has been re-timed
             (:meth:`pushsim.planner.gait.Timing.retimed`); the planner adopts it. None:
@@ -637,7 +637,7 @@ class Planner:
             return req.swing_box
         p, v, a, t0, move_start, move_end, started, phase, rate = req.swing_state
         # the swing re-timed to land at the candidate's touch-down, as the walker's swing
-        # would be (pushsim.sim.swing.Swing.retime); a motion under way goes on
+        # would be (pushsim.sim.robot.swing.Swing.retime); a motion under way goes on
         t1 = tm.phase_at(req.t).t1
         m0 = started if started is not None else t0 + move_start * (t1 - t0)
         m1 = motion_end(t0, t1, move_end, warp(req.t, phase, rate, t1))

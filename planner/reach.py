@@ -1,6 +1,6 @@
 """How far a swing foot can still go: the horizontal quintic's reach within the leg's limits.
 
-The swing's horizontal motion (``pushsim.sim.swing``) is, every tick, the quintic from its
+The swing's horizontal motion (``pushsim.sim.robot.swing``) is, every tick, the quintic from its
 state (p, v, a) to the landing target at rest after the time left. These are its pure
 functions, in planner types, so that the planner can bound a landing for a swing time
 of its own choosing (a re-timed step) as well as the controller for the time it has.
@@ -19,7 +19,7 @@ from pushsim.planner import libm
 class Warp(NamedTuple):
     """A swing's phase after a re-time at ``t_r``: a cubic from (s_r, slope m0) to (1, m1) at t1.
 
-    ``s`` in [0, 1] drives the swing's height (``pushsim.sim.swing.Swing.retime``). Made by
+    ``s`` in [0, 1] drives the swing's height (``pushsim.sim.robot.swing.Swing.retime``). Made by
     :func:`warp`, the cubic is monotone (Fritsch-Carlson), so the phase never goes back.
     """
 

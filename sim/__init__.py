@@ -1,13 +1,15 @@
-"""The wiring: scenarios, the two plants, the robot's controller, the planner process, outputs.
+"""The wiring around the planner and the stabilizer, in rooms by kind.
 
-* :mod:`.scenario` (TOML -> validated config), :mod:`.resources` (the packaged model and
-  scenarios), :mod:`.api` (``pushsim.run``), :mod:`.cli` (``pushsim``);
-* :mod:`.plant`: what both plants share and :func:`~pushsim.sim.plant.simulate`;
-  :mod:`.lip` (the paper's two-LIP error model) and :mod:`.wholebody` (the robot in
-  MuJoCo);
-* the robot's controller, :mod:`.controller`: :mod:`.sensors` -> :mod:`.estimator` ->
-  :mod:`pushsim.stabilizer` -> :mod:`.swing` + :mod:`.ik`, with :mod:`.walker` (gait
-  clock, plans, desired model) and :mod:`.planner_process`;
-* :mod:`.outputs` (summary, figures, trace, Rerun log, video) and :mod:`.experiments`
-  (capability, ablations, benchmarks).
+The dependency rule is ``planner`` <- ``stabilizer`` <- ``sim``; inside ``sim``, each room
+uses only the rooms above it in this list (one exception: a scenario's push body is
+checked against the robot model's bodies, a lazy import):
+
+* :mod:`.config`: scenario files, their bounds, the strategies, the planner's inputs;
+* :mod:`.planning`: the planner in its own process, and its records;
+* :mod:`.robot`: the robot's model, sensing and controller (wiring of the laws);
+* :mod:`.plants`: the two plants a scenario runs on (the two-LIP model, the robot in
+  MuJoCo) behind :func:`~pushsim.sim.plants.plant.simulate`;
+* :mod:`.outputs`: what a run leaves (summary, figures, trace, Rerun log, video);
+* :mod:`.experiments`: many runs (capability, maps, ablations, benchmarks);
+* :mod:`.api` (``pushsim.run``) and :mod:`.cli` (``pushsim``).
 """

@@ -6,7 +6,7 @@ A run from code is what ``pushsim run`` does, returned instead of printed::
 
     result = pushsim.run("paper_fig7", log=False)   # built-in name, TOML path or Scenario
     result.fell, result["pushes"][8]["response"]       # the summary, read like a dict
-    result.trace.p_ref                                 # (N, 2) arrays, pushsim.sim.plant.Trace
+    result.trace.p_ref                              # (N, 2) arrays, pushsim.sim.plants.plant.Trace
     result.out                                         # runs/paper_fig7/, what was written
 
     sc = pushsim.load_scenario("walk_in_place").with_push(t=12.0, impulse=20.0)
@@ -31,11 +31,11 @@ from collections.abc import Callable, Iterator, Mapping
 from pathlib import Path
 from typing import Any, TypeAlias
 
-from pushsim.sim.plant import MODELS, RunResult, Trace, simulate
-from pushsim.sim.resources import builtin_scenarios as _builtin_paths
-from pushsim.sim.scenario import Model, Scenario, check_scenario
-from pushsim.sim.scenario import load_scenario as _load
-from pushsim.sim.strategy import STRATEGIES, Strategy
+from pushsim.sim.config.resources import builtin_scenarios as _builtin_paths
+from pushsim.sim.config.scenario import Model, Scenario, check_scenario
+from pushsim.sim.config.scenario import load_scenario as _load
+from pushsim.sim.config.strategy import STRATEGIES, Strategy
+from pushsim.sim.plants.plant import MODELS, RunResult, Trace, simulate
 
 PLANNER_MODES = ("lockstep", "realtime", "inprocess")
 ScenarioLike: TypeAlias = Scenario | str | os.PathLike
@@ -75,8 +75,8 @@ class Result(Mapping):
         model: "mujoco" or "lip".
         strategy: "full", "zmp" or "stabilizer".
         summary: summary.json's content (dict).
-        trace: Per-tick arrays and plans (:class:`pushsim.sim.plant.Trace`).
-        wholebody: The robot's own records (:class:`pushsim.sim.wholebody.WholeBodyTrace`),
+        trace: Per-tick arrays and plans (:class:`pushsim.sim.plants.plant.Trace`).
+        wholebody: The robot's own records (:class:`pushsim.sim.plants.wholebody.WholeBodyTrace`),
             None on the two-LIP model.
         out: The run's folder, or None if nothing was written.
         files: What was written, by kind ("summary", "figures", "trace", "rrd", "video").
@@ -151,7 +151,7 @@ def run(scenario: ScenarioLike, model: Model | None = None, strategy: Strategy =
         video: Also write ``run.mp4`` (whole-body runs; :mod:`pushsim.sim.outputs.video`),
             after everything else is written.
         planner: Planner process mode, "lockstep" (deterministic), "realtime" or
-            "inprocess" (:mod:`pushsim.sim.planner_process`).
+            "inprocess" (:mod:`pushsim.sim.planning.planner_process`).
         progress: Called with the simulated time [s] as the run goes.
 
     Returns:
@@ -176,7 +176,7 @@ def run(scenario: ScenarioLike, model: Model | None = None, strategy: Strategy =
         raise SpawnGuardError(GUARD_MESSAGE)
     wall0 = time.perf_counter()
     folder = Path(out) if out is not None else Path("runs") / sc.name
-    # the records go to unnamed files in the run's folder (pushsim.sim.spool): a long run's
+    # the records go to unnamed files in the run's folder (pushsim.sim.plants.spool): a long run's
     # memory stays as a short one's
     options: dict[str, Any] = {"spool": folder}
     if model == "mujoco":

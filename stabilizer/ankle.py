@@ -12,7 +12,7 @@ the CoP forward; a negative roll, the left edge down, moves it left).
 
 * ``D`` [N·m·s/rad], the damping: a CoP error of 1 cm under the full 85 kg
   (8.3 N·m of ankle torque) tilts the foot at 8.3 / D rad/s, 3.2 deg/s with the
-  whole-body default D = 150 (``pushsim.sim.controller.WholeBodyParams``).
+  whole-body default D = 150 (``pushsim.sim.robot.controller.WholeBodyParams``).
   Halving D doubles that rate for the same error.
 * ``T`` [s], the recovery: an unloaded or released foot returns toward flat with
   this time constant; with 0.3 s, a tilt left at lift-off is down to 19 % after a

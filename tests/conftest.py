@@ -6,7 +6,7 @@ from __future__ import annotations
 import mujoco
 import pytest
 
-from pushsim.sim.model import home_data, load_model
+from pushsim.sim.robot.model import home_data, load_model
 
 # Modules whose tests share an expensive module fixture (a rendered run, a LIP map, a
 # wheel, a long LIP run) run on one xdist worker, so that the fixture is built once, not

@@ -9,12 +9,12 @@ import numpy as np
 import pytest
 
 from pushsim.sim.cli import main
+from pushsim.sim.config.resources import SCENARIO_DIR
+from pushsim.sim.config.scenario import load_scenario
+from pushsim.sim.config.strategy import apply
 from pushsim.sim.experiments.ablate import AFTER, Outcome, check, one_push
 from pushsim.sim.experiments.capability import base_scenario
-from pushsim.sim.lip import run_lip
-from pushsim.sim.resources import SCENARIO_DIR
-from pushsim.sim.scenario import load_scenario
-from pushsim.sim.strategy import apply
+from pushsim.sim.plants.lip import run_lip
 
 ABLATION = SCENARIO_DIR / "ablation_forward.toml"
 

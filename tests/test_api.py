@@ -12,8 +12,8 @@ import pytest
 
 import pushsim
 from pushsim.sim.cli import main
-from pushsim.sim.resources import builtin_scenarios
-from pushsim.sim.scenario import Push, Scenario, ScenarioError
+from pushsim.sim.config.resources import builtin_scenarios
+from pushsim.sim.config.scenario import Push, Scenario, ScenarioError
 
 
 def test_importing_pushsim_imports_no_simulator():

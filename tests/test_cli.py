@@ -86,7 +86,7 @@ def test_report_redraws_a_runs_figures(tmp_path, capsys):
 
 
 def test_capability_direction_names_and_bad_direction(capsys):
-    from pushsim.sim.cli import _direction
+    from pushsim.sim.cli.common import parse_direction as _direction
 
     assert _direction("backward") == (-1.0, 0.0, 0.0) and _direction("0,3,4") == (0.0, 0.6, 0.8)
     assert main(["capability", "--direction", "up-ish"]) == 2
@@ -122,7 +122,7 @@ def test_a_realtime_run_says_whether_the_machine_held_real_time():
     """``pushsim run --planner realtime`` prints its late ticks, and warns when more than
     0.1 % were late (this 2-core machine on 2026-12-24: 8499 of 8500, the tick's median
     1.42 ms of its 2 ms period); lockstep and in-process runs print nothing of it."""
-    from pushsim.sim.cli import realtime_lines
+    from pushsim.sim.cli.run import realtime_lines
 
     late = {"ticks": 8500, "late_ticks": 8499, "late_share": 0.999882, "worst_ms": 2446.202,
             "tolerance_ms": 2.0, "loop_realtime_factor": 0.8779}

@@ -11,10 +11,10 @@ import pytest
 
 from pushsim.planner.qp import Landing, _landing_rows
 from pushsim.planner.support import Sole
+from pushsim.sim.config.scenario import PlannerOptions
 from pushsim.sim.experiments.capability import base_scenario, make_push
-from pushsim.sim.lip import LipParams, run_lip
-from pushsim.sim.scenario import PlannerOptions
-from pushsim.sim.swing import Around, Swing
+from pushsim.sim.plants.lip import LipParams, run_lip
+from pushsim.sim.robot.swing import Around, Swing
 
 RIGHT = (0.0, -1.0, 0.0)  # toward the stance side: step 4 swings the left foot
 DT = 0.002
@@ -126,7 +126,7 @@ def test_only_crossover_survives_crossover_lateral(tmp_path):
     import json
 
     from pushsim.sim.cli import main
-    from pushsim.sim.resources import builtin_scenarios
+    from pushsim.sim.config.resources import builtin_scenarios
 
     path = builtin_scenarios()["crossover_lateral"]
     assert main(["ablate", str(path), "--out", str(tmp_path), "--jobs", "2"]) == 0
@@ -140,7 +140,7 @@ def test_the_robot_crossing_and_retiming_is_deterministic_in_lockstep():
     """The whole-body robot re-timing and crossing its steps (16 N*s toward the stance side
     at the start of single support, timing+crossover): two lockstep runs are the same, bit
     for bit, the re-timed clock, the crossing plans and the legs' motion included."""
-    from pushsim.sim.wholebody import run_mujoco
+    from pushsim.sim.plants.wholebody import run_mujoco
 
     base, t_push = base_scenario(RIGHT, after=0.8)
     sc = base.model_copy(update={"planner": PlannerOptions(timing=True, crossover=True),

@@ -10,16 +10,16 @@ import numpy as np
 import pytest
 
 import pushsim
-from pushsim.sim import wholebody
-from pushsim.sim.controller import WholeBodyParams
+from pushsim.sim.config.scenario import Command, load_scenario
 from pushsim.sim.experiments import pushmap
 from pushsim.sim.experiments.probe import PUSH_DURATION
-from pushsim.sim.model import home_data, load_model
 from pushsim.sim.outputs.fall import CAUSES, analyse, events, why_lines
-from pushsim.sim.realism import plant_model
-from pushsim.sim.scenario import Command, load_scenario
-from pushsim.sim.swing import SwingLimits, quintic_demand
-from pushsim.sim.wholebody import run_mujoco
+from pushsim.sim.plants import wholebody
+from pushsim.sim.plants.wholebody import run_mujoco
+from pushsim.sim.robot.controller import WholeBodyParams
+from pushsim.sim.robot.model import home_data, load_model
+from pushsim.sim.robot.realism import plant_model
+from pushsim.sim.robot.swing import SwingLimits, quintic_demand
 
 
 def _short(name: str, duration: float, steps: int, **gait):
@@ -65,7 +65,7 @@ def test_an_impossible_step_is_named_first():
     controller starts this 1.6 m/s gait with the ZMP at the heels' edge in the first
     double support (the legs' momentum as the pelvis speeds up over them asks for it),
     which is then, rightly, the first cause named."""
-    # a gait the scenario bounds refuse (steps under 0.3 s, landings 0.42 m away: sim/bounds.py),
+    # a gait the scenario bounds refuse (steps under 0.3 s, landings 0.42 m away: config/bounds.py),
     # which is what this case needs: built past the validation, on purpose
     sc = _short("walk_forward", 4.0, 4)
     sc = sc.model_copy(update={"gait": sc.gait.model_copy(update={
@@ -164,7 +164,7 @@ def test_a_stance_foot_spinning_is_named(monkeypatch):
 def test_swing_limits_come_from_the_model():
     """SwingLimits' numbers are the model's: joint speed limit and hip-pitch torque over the
     leg's inertia, times the hip-to-sole lever."""
-    from pushsim.sim.ik import MAX_JOINT_SPEED
+    from pushsim.sim.robot.ik import MAX_JOINT_SPEED
 
     model = load_model()
     data = home_data(model)

@@ -21,7 +21,7 @@ from hypothesis import strategies as st
 
 import pushsim
 from pushsim.sim.cli import main
-from pushsim.sim.scenario import ScenarioError, load_scenario
+from pushsim.sim.config.scenario import ScenarioError, load_scenario
 
 BARE = re.compile(r"^[A-Za-z0-9_-]+$")
 

@@ -1,5 +1,5 @@
 """A landed foot that carries nothing in its double support seeks the ground
-(pushsim.sim.controller.Controller._seek_ground)."""
+(pushsim.sim.robot.controller.Controller._seek_ground)."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ from types import SimpleNamespace
 import pytest
 
 from pushsim.planner.gait import LEFT, RIGHT, Phase
-from pushsim.sim.controller import SEEK_LOAD, SEEK_MAX, Controller, G, WholeBodyParams
+from pushsim.sim.robot.controller import SEEK_LOAD, SEEK_MAX, Controller, G, WholeBodyParams
 
 DT = 0.002
 MASS = 85.0

@@ -6,9 +6,9 @@ import mujoco
 import numpy as np
 import pytest
 
-from pushsim.sim.estimator import ComEstimator
-from pushsim.sim.ik import WholeBodyIK
-from pushsim.sim.model import home_data, load_model
+from pushsim.sim.robot.estimator import ComEstimator
+from pushsim.sim.robot.ik import WholeBodyIK
+from pushsim.sim.robot.model import home_data, load_model
 from pushsim.stabilizer.hip import Hip, HipParams, to_heading, to_world
 
 DT = 0.002
@@ -101,7 +101,7 @@ def test_only_the_hip_strategy_survives_hip_lateral_stance(tmp_path):
     import json
 
     from pushsim.sim.cli import main
-    from pushsim.sim.resources import builtin_scenarios
+    from pushsim.sim.config.resources import builtin_scenarios
 
     path = builtin_scenarios()["hip_lateral_stance"]
     assert main(["ablate", str(path), "--out", str(tmp_path), "--jobs", "2",
@@ -113,9 +113,9 @@ def test_only_the_hip_strategy_survives_hip_lateral_stance(tmp_path):
 def test_unpushed_the_hip_strategy_is_full_bit_for_bit():
     """Walking at 0.3 m/s unpushed, the measured excess stays inside the deadband (touch-downs
     included): the trunk never turns and the run is the paper's strategy's, bit for bit."""
-    from pushsim.sim.resources import builtin_scenarios
-    from pushsim.sim.scenario import load_scenario
-    from pushsim.sim.wholebody import run_mujoco
+    from pushsim.sim.config.resources import builtin_scenarios
+    from pushsim.sim.config.scenario import load_scenario
+    from pushsim.sim.plants.wholebody import run_mujoco
 
     sc = load_scenario(builtin_scenarios()["walk_forward"])
     sc = sc.replace(duration=4.5, gait=sc.gait.model_copy(update={"steps": 4}))

@@ -10,11 +10,12 @@ import pytest
 
 from pushsim.planner.support import Foot, Sole, polygon
 from pushsim.sim.cli import main
+from pushsim.sim.config.gait import timing_of
+from pushsim.sim.config.resources import SCENARIO_DIR
+from pushsim.sim.config.scenario import Push, load_scenario
 from pushsim.sim.experiments.capability import base_scenario
-from pushsim.sim.lip import LipParams, run_lip, timing_of
 from pushsim.sim.outputs.summary import build_summary
-from pushsim.sim.resources import SCENARIO_DIR
-from pushsim.sim.scenario import Push, load_scenario
+from pushsim.sim.plants.lip import LipParams, run_lip
 
 SCENARIOS = sorted((SCENARIO_DIR).glob("*.toml"))
 LIP_SCENARIOS = [p for p in SCENARIOS if tomllib.loads(p.read_text()).get("model") == "lip"]

@@ -13,9 +13,9 @@ import time
 import pytest
 
 from pushsim.sim.cli import main
+from pushsim.sim.config.scenario import load_scenario
 from pushsim.sim.experiments.capability import capability
 from pushsim.sim.experiments.pushmap import Cell, make_map, swing_side_name, tasks_for
-from pushsim.sim.scenario import load_scenario
 
 SCENARIO = load_scenario("walk_in_place")
 SMALL = dict(directions=2, phases=("ss_start",), tol=2.0)
@@ -55,9 +55,9 @@ def test_a_cell_runs_again_as_recorded(lip_map):
     """map.json holds the exact impulses, time and direction: probed again from a fresh
     snapshot, the survived one survives and the failed one falls (near the robot's limit
     1e-5 N*s can flip a verdict, so nothing is rounded)."""
+    from pushsim.sim.config.scenario import Push
     from pushsim.sim.experiments.probe import PUSH_DURATION, LipSnapshot
     from pushsim.sim.experiments.pushmap import probe_scenario
-    from pushsim.sim.scenario import Push
 
     c = lip_map.cell("ss_start", 90.0)
     snap = LipSnapshot(probe_scenario(SCENARIO), "full", c["t"])
@@ -195,7 +195,7 @@ def test_the_lip_map_at_the_torsos_height_is_the_point_mass_map_over_the_gain(tm
     survives 1 / gain of what it does pushed at its point mass, bounds too; the robot /
     LIP ratios and their figure are written."""
     from pushsim.sim.experiments.pushmap import ratios, write_map
-    from pushsim.sim.lip import LipParams
+    from pushsim.sim.plants.lip import LipParams
 
     gain = LipParams(at_body=True).push_gain("torso")
     point = make_map(SCENARIO, "lip", jobs=1, out=tmp_path, **SMALL)
@@ -225,9 +225,9 @@ def test_the_lip_in_the_robots_soles_plans_there_and_the_margins_shape_its_map()
     swing side late in single support the margins raise it, 41.5 -> 44.2, README). The
     cells are cached apart."""
     from pushsim.planner.support import Sole
-    from pushsim.sim.controller import WholeBodyParams
     from pushsim.sim.experiments.probe import LipSnapshot
     from pushsim.sim.experiments.pushmap import cell_key, code_version, run_task
+    from pushsim.sim.robot.controller import WholeBodyParams
 
     wb = WholeBodyParams()
     snap = LipSnapshot(SCENARIO, "full", 2.0, like=("margins",))
@@ -258,7 +258,7 @@ def test_the_lip_with_the_robots_plan_delay_applies_each_plan_a_period_late():
     single support 41.5 -> 37.8 N·s). An unknown setting is refused."""
     from pushsim.sim.experiments.probe import LipSnapshot
     from pushsim.sim.experiments.pushmap import run_task
-    from pushsim.sim.walker import REPLAN_PERIOD
+    from pushsim.sim.robot.walker import REPLAN_PERIOD
 
     snap = LipSnapshot(SCENARIO, "full", 2.0, like=("delay",))
     fork = snap._fork()
@@ -273,7 +273,7 @@ def test_the_lip_with_the_robots_plan_delay_applies_each_plan_a_period_late():
 
 
 def test_the_legs_momentum_is_the_iks_and_slows_the_lips_fall_sideways():
-    """``lip_like`` "legs" (pushsim.sim.lip.LegMomentum): the constants are what the
+    """``lip_like`` "legs" (pushsim.sim.plants.lip.LegMomentum): the constants are what the
     whole-body IK gives, per m/s of the swing foot's velocity (stance foot, CoM and trunk
     held) and of the CoM's (feet and trunk held), for a swing foot from 0.15 m behind to
     0.15 m ahead of the stance foot, to 10 %. With them, the two-LIP model's legs carry
@@ -285,11 +285,11 @@ def test_the_legs_momentum_is_the_iks_and_slows_the_lips_fall_sideways():
 
     import numpy as np
 
+    from pushsim.sim.config.scenario import Push
     from pushsim.sim.experiments.probe import LipSnapshot
     from pushsim.sim.experiments.pushmap import heading_direction, phase_time, probe_scenario
-    from pushsim.sim.ik import DT_IK, WholeBodyIK
-    from pushsim.sim.lip import LEG_MOMENTUM_COM, LEG_MOMENTUM_SWING
-    from pushsim.sim.scenario import Push
+    from pushsim.sim.plants.lip import LEG_MOMENTUM_COM, LEG_MOMENTUM_SWING
+    from pushsim.sim.robot.ik import DT_IK, WholeBodyIK
 
     measured = []  # (swing vx -> L_y, swing vy -> L_x, CoM vx -> L_y, CoM vy -> L_x)
     for x in (-0.15, 0.0, 0.15):

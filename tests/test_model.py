@@ -10,7 +10,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from pushsim.sim.model import (
+from pushsim.sim.robot.model import (
     MODEL_DIR,
     ROBOT_XML,
     SIDES,

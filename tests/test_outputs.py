@@ -6,8 +6,8 @@ from pushsim.planner.planner import Footstep, Plan
 from pushsim.planner.support import Foot
 from pushsim.sim.outputs import figures
 from pushsim.sim.outputs.figures import envelope, footholds
-from pushsim.sim.runlog import PlanLog, Replan, ReplanLog
-from pushsim.sim.walker import PlanRecord
+from pushsim.sim.planning.runlog import PlanLog, Replan, ReplanLog
+from pushsim.sim.robot.walker import PlanRecord
 
 
 def test_envelope_keeps_every_buckets_extremes_in_time_order():
@@ -103,7 +103,7 @@ def test_the_fast_vector_norm_and_levelling_axis_are_numpys_to_the_bit():
     the levelling's tilt axis and its length (stabilizer.level.lean)."""
     import math
 
-    from pushsim.sim.conventions import norm
+    from pushsim.sim.robot.conventions import norm
 
     rng = np.random.default_rng(7)
     for scale in (1e-9, 1e-3, 1.0, 1e3):

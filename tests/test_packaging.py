@@ -29,7 +29,7 @@ def test_the_wheel_holds_one_namespace_and_its_data(wheel):
     names = zipfile.ZipFile(wheel).namelist()
     tops = {n.split("/")[0] for n in names if not n.split("/")[0].endswith(".dist-info")}
     assert tops == {"pushsim"}
-    for must in ("pushsim/__init__.py", "pushsim/sim/cli.py", "pushsim/planner/qp.py",
+    for must in ("pushsim/__init__.py", "pushsim/sim/cli/__init__.py", "pushsim/planner/qp.py",
                  "pushsim/stabilizer/ankle.py", "pushsim/models/e2dr/e2dr.xml",
                  "pushsim/models/e2dr/scene.xml", "pushsim/models/e2dr/LICENSE",
                  "pushsim/scenarios/paper_fig7.toml", "pushsim/py.typed"):

@@ -7,14 +7,14 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from pushsim.sim.conventions import (
+from pushsim.sim.robot.conventions import (
     mj_to_pin_q,
     mj_to_pin_v,
     pin_to_mj_q,
     pin_to_mj_v,
     quat_to_matrix,
 )
-from pushsim.sim.model import ROBOT_XML, SIDES, actuated_joints
+from pushsim.sim.robot.model import ROBOT_XML, SIDES, actuated_joints
 
 FRAMES = [f"{s}_{k}" for s in SIDES for k in ("ankle", "sole_site")] + ["imu"]
 

@@ -15,7 +15,7 @@ from pushsim.planner.planner import Options, Planner, Request
 from pushsim.planner.qp import assemble, reduce, unpack
 from pushsim.planner.solvers import ITERATION_LIMIT, make_backend
 from pushsim.planner.support import Foot, Sole, region
-from pushsim.sim.walker import Walker
+from pushsim.sim.robot.walker import Walker
 
 OMEGA = math.sqrt(9.81 / 0.871)
 LEFT, RIGHT = Foot(0.0, 0.09), Foot(0.0, -0.09)
@@ -196,9 +196,9 @@ def test_summary_counts_re_plans_with_a_solve_at_its_iteration_limit():
     """A tight limit on the two-LIP model, pushed: the re-plans with a solve stopped there
     are counted (planner.capped, capped_solves), and those that failed are among
     kept_previous."""
-    from pushsim.sim.lip import run_lip
+    from pushsim.sim.config.scenario import Push, load_scenario
     from pushsim.sim.outputs.summary import build_summary
-    from pushsim.sim.scenario import Push, load_scenario
+    from pushsim.sim.plants.lip import run_lip
 
     sc = load_scenario("stand")
     sc = sc.replace(duration=2.0, push=(Push(t=1.0, impulse=30.0),))

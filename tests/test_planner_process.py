@@ -7,11 +7,11 @@ import os
 import numpy as np
 import pytest
 
-from pushsim.sim.lip import options_of, timing_of
-from pushsim.sim.planner_process import PlannerClient
-from pushsim.sim.resources import SCENARIO_DIR
-from pushsim.sim.scenario import load_scenario
-from pushsim.sim.walker import Walker
+from pushsim.sim.config.gait import options_of, timing_of
+from pushsim.sim.config.resources import SCENARIO_DIR
+from pushsim.sim.config.scenario import load_scenario
+from pushsim.sim.planning.planner_process import PlannerClient
+from pushsim.sim.robot.walker import Walker
 
 
 @pytest.fixture(scope="module")
@@ -118,7 +118,7 @@ def test_the_planner_process_collects_its_garbage_after_a_plan_is_sent():
     import gc
     import weakref
 
-    from pushsim.sim import planner_process as pp
+    from pushsim.sim.planning import planner_process as pp
 
     class Node:
         pass
@@ -154,9 +154,9 @@ def test_realtime_counts_the_ticks_that_start_late(monkeypatch):
     first plan); lockstep paces nothing and reports None."""
     import time
 
-    from pushsim.sim.controller import Controller
     from pushsim.sim.outputs.summary import late_ticks
-    from pushsim.sim.wholebody import run_mujoco
+    from pushsim.sim.plants.wholebody import run_mujoco
+    from pushsim.sim.robot.controller import Controller
 
     sc = load_scenario(SCENARIO_DIR / "stand.toml").replace(duration=1.0)
     real = Controller.step
@@ -186,7 +186,7 @@ def test_realtime_applies_a_plan_the_tick_it_arrives_and_survives_a_killed_plann
     """Realtime: plans are applied as they arrive (latency about one planner cycle, not a
     10 ms re-plan period); a planner process killed mid-run is found, restarted and
     counted, and the robot stands on."""
-    from pushsim.sim.wholebody import run_mujoco
+    from pushsim.sim.plants.wholebody import run_mujoco
 
     sc = load_scenario(SCENARIO_DIR / "walk_in_place.toml")
     sc = sc.replace(duration=3.0, gait=sc.gait.model_copy(update={"steps": 2}))

@@ -10,10 +10,13 @@ import numpy as np
 import pytest
 
 from pushsim.sim.cli import main
-from pushsim.sim.controller import Controller, WholeBodyParams
-from pushsim.sim.conventions import turned
-from pushsim.sim.model import MASS, home_data, load_model
-from pushsim.sim.realism import (
+from pushsim.sim.config.resources import SCENARIO_DIR
+from pushsim.sim.config.scenario import ScenarioError, load_scenario
+from pushsim.sim.plants.wholebody import CONTROL_EVERY, copy_run, physics
+from pushsim.sim.robot.controller import Controller, WholeBodyParams
+from pushsim.sim.robot.conventions import turned
+from pushsim.sim.robot.model import MASS, home_data, load_model
+from pushsim.sim.robot.realism import (
     ATTITUDE_CORRELATION,
     PRESETS,
     Realism,
@@ -22,9 +25,6 @@ from pushsim.sim.realism import (
     plant_model,
     realism_of,
 )
-from pushsim.sim.resources import SCENARIO_DIR
-from pushsim.sim.scenario import ScenarioError, load_scenario
-from pushsim.sim.wholebody import CONTROL_EVERY, copy_run, physics
 
 DT = 0.002
 BASE = """name = "r"
@@ -272,8 +272,8 @@ def test_a_realistic_run_is_reproducible_and_records_its_settings(tmp_path):
 def test_the_estimator_learns_the_imus_tilt_error_from_the_flat_soles():
     """Standing, an IMU biased by (4, -3) mrad: the estimator finds the bias from the soles
     and its CoM comes back to the true one; a sole on its edge (50 mrad) is not learnt."""
-    from pushsim.sim.estimator import ComEstimator
-    from pushsim.sim.sensors import SensorMap
+    from pushsim.sim.robot.estimator import ComEstimator
+    from pushsim.sim.robot.sensors import SensorMap
 
     model = load_model()
     data = home_data(model)

@@ -88,7 +88,7 @@ def test_summary_is_the_reference(model, tmp_path):
 
 # The run's trace, hashed: every float array of the two-LIP model's regression run
 _TRACE_DIGEST = """
-import hashlib, numpy as np, pushsim.sim.plant as plant, pushsim.sim.scenario as sc
+import hashlib, numpy as np, pushsim.sim.plants.plant as plant, pushsim.sim.config.scenario as sc
 r = plant.simulate(sc.load_scenario(%r), "lip")
 h = hashlib.sha256()
 for name, a in sorted(r.trace._asdict().items()):

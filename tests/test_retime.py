@@ -1,4 +1,4 @@
-"""A walker re-timed mid-step (sim/walker.py, Walker.retime; issue #13): the clock, the
+"""A walker re-timed mid-step (sim/robot/walker.py, Walker.retime; issue #13): the clock, the
 swing, the planner and the touch-down follow the new time, and nothing jumps."""
 
 from __future__ import annotations
@@ -10,7 +10,7 @@ import pytest
 
 from pushsim.planner.gait import Timing
 from pushsim.planner.planner import Options
-from pushsim.sim.walker import Walker
+from pushsim.sim.robot.walker import Walker
 
 OMEGA = math.sqrt(9.81 / 0.871)
 DT = 1e-3

@@ -11,9 +11,9 @@ import pytest
 
 from pushsim.planner.gait import LEFT, RIGHT
 from pushsim.sim.cli import main
-from pushsim.sim.lip import timing_of
-from pushsim.sim.resources import SCENARIO_DIR
-from pushsim.sim.scenario import ScenarioError, load_scenario
+from pushsim.sim.config.gait import timing_of
+from pushsim.sim.config.resources import SCENARIO_DIR
+from pushsim.sim.config.scenario import ScenarioError, load_scenario
 
 SCENARIOS = sorted((SCENARIO_DIR).glob("*.toml"))
 HEAD = 'name = "bad"\nduration = 36.0\n'
@@ -45,7 +45,7 @@ BAD = [
      "gait.step_time", "must be >= 0.3"),
     ("too_many_pushes", HEAD + "[[push]]\nt = 1.0\nimpulse = 1.0\n" * 3000, "push",
      "at most 100 pushes"),
-    # and the other bounds (sim/bounds.py)
+    # and the other bounds (sim/config/bounds.py)
     ("long_steps", HEAD + "[gait]\nstep_time = 2.5\n", "gait.step_time", "must be <= 2"),
     ("step_off_tick", HEAD + "[gait]\nstep_time = 0.7513\n", "gait.step_time",
      "whole number of control ticks"),
@@ -200,8 +200,8 @@ def test_gait_clock():
 
 
 def test_the_bounds_hold_for_scenarios_built_in_code():
-    """The same bounds refuse a scenario built in code (sim/bounds.py), naming the field."""
-    from pushsim.sim.scenario import Gait, Push
+    """The same bounds refuse a scenario built in code (sim/config/bounds.py), naming the field."""
+    from pushsim.sim.config.scenario import Gait, Push
 
     with pytest.raises(ScenarioError, match=r"impulse: must be <= 600"):
         Push(t=1.0, impulse=1e4)
@@ -220,7 +220,7 @@ def test_a_scenario_validated_again_keeps_its_push_directions_bit_for_bit():
     scenario would run differently from a path and from a Scenario."""
     from pathlib import Path
 
-    from pushsim.sim.scenario import check_scenario
+    from pushsim.sim.config.scenario import check_scenario
 
     sc = load_scenario(Path(__file__).parent / "data" / "regression.toml")
     again = check_scenario(check_scenario(sc))

@@ -22,7 +22,7 @@ def test_a_minute_of_soak_holds_memory_and_footholds():
     assert not any(x["fell"] for x in r.values()), {k: x["fall_time"] for k, x in r.items()}
     # memory: the 30 s run's peak within 10 % of the 15 s baseline's, for the run and for
     # its planner process (1.02 and 1.01 measured); within each run, RSS grows by a tenth
-    # of the records accrued at most, as they go to disk (pushsim.sim.spool), plus 5 MB
+    # of the records accrued at most, as they go to disk (pushsim.sim.plants.spool), plus 5 MB
     assert max(r["in_place"]["peak_rss_vs_baseline"].values()) < 1.10
     for x in r.values():  # the system's figure for the two is the larger of theirs
         assert x["peak_rss_mb"]["any"] >= 0.98 * max(x["peak_rss_mb"]["run"],

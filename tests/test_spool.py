@@ -1,4 +1,4 @@
-"""A long run's records on disk (pushsim.sim.spool): the same values as in memory, the
+"""A long run's records on disk (pushsim.sim.plants.spool): the same values as in memory, the
 pages handed back, the same run bit for bit."""
 
 from __future__ import annotations
@@ -6,11 +6,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pushsim.sim import spool as spool_mod
-from pushsim.sim.resources import SCENARIO_DIR
-from pushsim.sim.scenario import Push, load_scenario
-from pushsim.sim.spool import Spool, release
-from pushsim.sim.wholebody import run_mujoco
+from pushsim.sim.config.resources import SCENARIO_DIR
+from pushsim.sim.config.scenario import Push, load_scenario
+from pushsim.sim.plants import spool as spool_mod
+from pushsim.sim.plants.spool import Spool, release
+from pushsim.sim.plants.wholebody import run_mujoco
 
 
 def _rss_mb() -> float:

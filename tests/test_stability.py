@@ -5,7 +5,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from pushsim.sim.model import home_data
+from pushsim.sim.robot.model import home_data
 
 
 def test_noisy_controls_no_warnings(model):

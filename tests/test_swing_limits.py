@@ -14,9 +14,9 @@ from pushsim.planner.planner import Options, Planner, Request
 from pushsim.planner.qp import assemble, reduce
 from pushsim.planner.reach import quintic_demands
 from pushsim.planner.support import Foot
-from pushsim.sim.lip import run_lip
-from pushsim.sim.scenario import load_scenario
-from pushsim.sim.swing import SwingLimits, quintic_demand, reachable_box
+from pushsim.sim.config.scenario import load_scenario
+from pushsim.sim.plants.lip import run_lip
+from pushsim.sim.robot.swing import SwingLimits, quintic_demand, reachable_box
 
 OMEGA = math.sqrt(9.81 / 0.871)
 LEFT, RIGHT = Foot(0.0, 0.09), Foot(0.0, -0.09)

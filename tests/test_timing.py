@@ -6,9 +6,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from pushsim.sim.config.scenario import PlannerOptions, load_scenario
 from pushsim.sim.experiments.capability import base_scenario, make_push
-from pushsim.sim.lip import LipParams, run_lip
-from pushsim.sim.scenario import PlannerOptions, load_scenario
+from pushsim.sim.plants.lip import LipParams, run_lip
 
 
 def _forward(impulse: float, timing: bool):
@@ -96,7 +96,7 @@ def test_only_step_timing_survives_timing_forward(tmp_path):
     import json
 
     from pushsim.sim.cli import main
-    from pushsim.sim.resources import builtin_scenarios
+    from pushsim.sim.config.resources import builtin_scenarios
 
     path = builtin_scenarios()["timing_forward"]
     # the stabilizer and ZMP re-planning, weaker than full (test_ablate), are left out (CI time)
@@ -112,9 +112,9 @@ def test_a_map_probe_with_timing_agrees_with_the_full_run():
     capture region; with step timing a re-timed step captures beyond it, so that check is
     off: on the spot, 75 N*s forward at the start of single support of the map's step is
     survived in the probe as in the full run (it was called fallen: the map said 64.6)."""
+    from pushsim.sim.config.scenario import Push
     from pushsim.sim.experiments import pushmap
     from pushsim.sim.experiments.probe import PUSH_DURATION, LipSnapshot
-    from pushsim.sim.scenario import Push
 
     sc = pushmap.probe_scenario(load_scenario("walk_in_place"))
     t = pushmap.phase_time(sc, pushmap.push_step(sc), "ss_start")

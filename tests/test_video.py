@@ -14,8 +14,8 @@ import numpy as np
 import pytest
 
 from pushsim.sim.cli import main
+from pushsim.sim.config.scenario import Push
 from pushsim.sim.outputs.video import FPS, SLOW, frame_times, slow_windows
-from pushsim.sim.scenario import Push
 
 RERUN = str(Path(sys.executable).parent / "rerun")
 

@@ -14,16 +14,16 @@ import numpy as np
 import pytest
 
 from pushsim.sim.cli import main
-from pushsim.sim.controller import WholeBodyParams
-from pushsim.sim.estimator import ComEstimator
-from pushsim.sim.ik import WholeBodyIK
-from pushsim.sim.model import home_data, load_model
+from pushsim.sim.config.resources import SCENARIO_DIR
+from pushsim.sim.config.scenario import Push, load_scenario
 from pushsim.sim.outputs.summary import build_summary
-from pushsim.sim.resources import SCENARIO_DIR
-from pushsim.sim.scenario import Push, load_scenario
-from pushsim.sim.sensors import SensorMap
-from pushsim.sim.swing import Swing, quintic_step
-from pushsim.sim.wholebody import run_mujoco
+from pushsim.sim.plants.wholebody import run_mujoco
+from pushsim.sim.robot.controller import WholeBodyParams
+from pushsim.sim.robot.estimator import ComEstimator
+from pushsim.sim.robot.ik import WholeBodyIK
+from pushsim.sim.robot.model import home_data, load_model
+from pushsim.sim.robot.sensors import SensorMap
+from pushsim.sim.robot.swing import Swing, quintic_step
 
 
 def _settled():
@@ -123,7 +123,7 @@ def test_ik_poses_are_minks_to_the_bit():
     SO3.from_rpy_radians poses, bit for bit (zero and tiny angles, zeros' signs included)."""
     import mink
 
-    from pushsim.sim.ik import _se3
+    from pushsim.sim.robot.ik import _se3
 
     rng = np.random.default_rng(2)
     for k in range(2000):
@@ -144,7 +144,7 @@ def test_the_lean_ik_qp_is_minks(knees_apart):
     within 1e-9, joint and speed limits active, over random reachable configurations."""
     import mink
 
-    from pushsim.sim.ik import IK_DAMPING, _se3
+    from pushsim.sim.robot.ik import IK_DAMPING, _se3
 
     ik = WholeBodyIK(knees_apart=knees_apart)
     rng = np.random.default_rng(3)
@@ -249,7 +249,7 @@ def test_lockstep_runs_are_bit_identical():
 def test_shadows_beside_the_run_are_the_ones_run_in_turn(monkeypatch, beside):
     """A push's shadow run in a forked process (ShadowJob) is the one run in turn, bit for
     bit, and so is the run; two shadows at once included (pushes 0.15 s apart)."""
-    import pushsim.sim.wholebody as wb
+    import pushsim.sim.plants.wholebody as wb
 
     sc = load_scenario(SCENARIO_DIR / "walk_in_place.toml")
     sc = sc.model_copy(update={"duration": 2.5, "push": (Push(t=1.25, impulse=10.0),
@@ -270,7 +270,7 @@ def test_shadows_beside_the_run_are_the_ones_run_in_turn(monkeypatch, beside):
 
 
 def test_a_shadow_that_fails_beside_the_run_says_why(monkeypatch):
-    import pushsim.sim.wholebody as wb
+    import pushsim.sim.plants.wholebody as wb
 
     def broken(*args):
         raise ValueError("the shadow's own error")
@@ -320,7 +320,7 @@ def test_weight_transfers_follow_the_modified_zmp_sideways():
     also shifted both CoPs sideways by the stabilizer's lateral correction on top of the
     split, asking more than the modified ZMP, which hid part of the lag (1.5 against
     20.6 mm then)."""
-    from pushsim.sim.plant import timing_of
+    from pushsim.sim.config.gait import timing_of
 
     sc = load_scenario(SCENARIO_DIR / "walk_in_place.toml")
     sc = sc.model_copy(update={"duration": 6.0})
@@ -343,8 +343,8 @@ def test_the_stabilizer_pole_hands_a_push_over_before_the_landing():
     """The scheduled second pole (WholeBodyParams.alpha None): omega while the next
     touch-down is more than 1/omega away, rising to alpha_max as it nears, and the
     planner's virtual-ZMP prediction (38) uses the same rate."""
-    from pushsim.sim.controller import Controller
-    from pushsim.sim.wholebody import CONTROL_EVERY, physics
+    from pushsim.sim.plants.wholebody import CONTROL_EVERY, physics
+    from pushsim.sim.robot.controller import Controller
 
     model = load_model()
     data = home_data(model)
@@ -385,7 +385,7 @@ def test_walking_forward_keeps_the_modified_zmp_off_its_limit_in_single_support(
     pole as well the modified ZMP reached the limit."""
     from pushsim.planner.gait import LEFT
     from pushsim.planner.support import Foot, Sole, region
-    from pushsim.sim.plant import timing_of
+    from pushsim.sim.config.gait import timing_of
 
     result = shared_run("walk_forward")  # no push: the same run as run_mujoco(..., shadows=False)
     sc, run = result.scenario, result.run_result

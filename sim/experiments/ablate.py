@@ -1,4 +1,4 @@
-"""Ablations: every push of a scenario, alone, under each strategy (:mod:`pushsim.sim.strategy`).
+"""Ablations: each push alone, under each strategy (:mod:`pushsim.sim.config.strategy`).
 
 Each (push, strategy) pair is its own run: the scenario with only that push, cut
 ``AFTER`` seconds after it (long enough for an uncaptured push to end in a fall).
@@ -15,9 +15,9 @@ from dataclasses import dataclass
 from multiprocessing import get_context
 from pathlib import Path
 
-from pushsim.sim.planner_process import one_blas_thread
-from pushsim.sim.scenario import Model, Scenario
-from pushsim.sim.strategy import STRATEGIES, Strategy
+from pushsim.sim.config.scenario import Model, Scenario
+from pushsim.sim.config.strategy import STRATEGIES, Strategy
+from pushsim.sim.planning.planner_process import one_blas_thread
 
 AFTER = 4.0  # [s] of run after each push
 
@@ -45,7 +45,7 @@ def one_push(scenario: Scenario, index: int) -> Scenario:
 
 def _run(scenario: Scenario, model: Model, strategy: Strategy, index: int) -> Outcome:
     from pushsim.sim.outputs.summary import push_response
-    from pushsim.sim.plant import simulate
+    from pushsim.sim.plants.plant import simulate
 
     sc = one_push(scenario, index)
     result = simulate(sc, model, strategy)

@@ -24,10 +24,10 @@ from concurrent.futures.process import BrokenProcessPool
 from multiprocessing import get_context
 from pathlib import Path
 
+from pushsim.sim.config.scenario import Model, Scenario
+from pushsim.sim.config.strategy import Strategy
 from pushsim.sim.experiments.probe import PUSH_BODY
-from pushsim.sim.planner_process import one_blas_thread
-from pushsim.sim.scenario import Model, Scenario
-from pushsim.sim.strategy import Strategy
+from pushsim.sim.planning.planner_process import one_blas_thread
 
 Task = tuple[str, list[float]]
 RETRIES = 1

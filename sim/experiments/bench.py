@@ -10,7 +10,7 @@ start of single support (a strong push while walking), reported together and alo
 Reports the QP solve time (inside the solver call) and the whole planner cycle (horizon
 build + assembly + update + solve + unpacking the plan). Both runs go to one spawned
 worker with single-threaded BLAS, as the planner process plans
-(:func:`pushsim.sim.planner_process.one_blas_thread`): in the calling process OpenBLAS's
+(:func:`pushsim.sim.planning.planner_process.one_blas_thread`): in the calling process OpenBLAS's
 thread pool spins on the second core between the planner's mid-sized products (the QP's
 reduction), so the figures were of a planner the system does not run. Here, run after run:
 cycle median 1.107 -> 0.930 ms, walking 3.296 -> 2.602 ms, CPU time 59 -> 38 s.
@@ -33,10 +33,10 @@ from typing import Any, Callable, NamedTuple, TypeVar
 
 import numpy as np
 
-from pushsim.sim.lip import run_lip
+from pushsim.sim.config.scenario import Command, Gait, PlannerOptions, Push, Scenario, Solver
 from pushsim.sim.outputs.summary import _stats, cpu_model
-from pushsim.sim.planner_process import one_blas_thread
-from pushsim.sim.scenario import Command, Gait, PlannerOptions, Push, Scenario, Solver
+from pushsim.sim.planning.planner_process import one_blas_thread
+from pushsim.sim.plants.lip import run_lip
 
 T = TypeVar("T")
 
@@ -182,7 +182,7 @@ def bare_physics_time(duration: float) -> float:
     """
     import mujoco
 
-    from pushsim.sim.model import home_data, load_model
+    from pushsim.sim.robot.model import home_data, load_model
 
     model = load_model()
     data = home_data(model)
@@ -208,7 +208,7 @@ def bench_sim() -> dict:
     requests and waiting for plans, in all and per control tick.
     """
     from pushsim.sim.outputs.write import write_run
-    from pushsim.sim.wholebody import run_mujoco
+    from pushsim.sim.plants.wholebody import run_mujoco
 
     sc = sim_scenario()
     physics = bare_physics_time(sc.duration)

@@ -13,9 +13,17 @@ from collections.abc import Callable
 from typing import NamedTuple
 
 from pushsim.planner.limits import Limits
-from pushsim.sim.model import MASS
-from pushsim.sim.scenario import Gait, Model, PlannerOptions, Preset, Push, RobotSettings, Scenario
-from pushsim.sim.strategy import Strategy
+from pushsim.sim.config.scenario import (
+    Gait,
+    Model,
+    PlannerOptions,
+    Preset,
+    Push,
+    RobotSettings,
+    Scenario,
+)
+from pushsim.sim.config.strategy import Strategy
+from pushsim.sim.robot.model import MASS
 
 
 class Capability(NamedTuple):
@@ -44,7 +52,7 @@ def base_scenario(direction=(1.0, 0.0, 0.0), footsteps: bool = True, step: int =
                   ) -> tuple[Scenario, float]:
     """Walking in place with one push at the start of single support of ``step``.
 
-    ``robot``: the robot preset ([robot] preset; :mod:`pushsim.sim.realism`).
+    ``robot``: the robot preset ([robot] preset; :mod:`pushsim.sim.robot.realism`).
     """
     gait = Gait()
     t_push = gait.step_start(step) + gait.double_support_time
@@ -102,15 +110,15 @@ def _runner(model: Model, shadows: bool, strategy: Strategy = "full"):
     """A function (scenario, pushes) -> RunResult for the model, and the model's mass.
 
     The whole-body runs use the lockstep planner process: its shadows (``shadows``,
-    for responses) are exact copies of the run (:mod:`pushsim.sim.planner_process`).
+    for responses) are exact copies of the run (:mod:`pushsim.sim.planning.planner_process`).
     """
     if model == "lip":
-        from pushsim.sim.lip import LipParams, run_lip
+        from pushsim.sim.plants.lip import LipParams, run_lip
 
         return (lambda sc, pushes: run_lip(sc, LipParams(), pushes=pushes, shadows=shadows,
                                            strategy=strategy)), LipParams().mass
 
-    from pushsim.sim.wholebody import run_mujoco
+    from pushsim.sim.plants.wholebody import run_mujoco
 
     def run(sc, pushes):
         return run_mujoco(sc.model_copy(update={"push": pushes}), shadows=shadows,
@@ -124,8 +132,8 @@ def capability(model: Model = "lip", direction=(1.0, 0.0, 0.0), strategy: Strate
                robot: Preset = "ideal") -> Capability:
     """Bisection on the two-LIP model ("lip") or the whole-body robot ("mujoco").
 
-    ``strategy``: the paper's ("full") or an ablation (:mod:`pushsim.sim.strategy`);
-    ``robot``: the robot preset (:mod:`pushsim.sim.realism`; the two-LIP model is ideal).
+    ``strategy``: the paper's ("full") or an ablation (:mod:`pushsim.sim.config.strategy`);
+    ``robot``: the robot preset (:mod:`pushsim.sim.robot.realism`; the two-LIP model is ideal).
     """
     run, mass = _runner(model, shadows=False, strategy=strategy)
     base, t_push = base_scenario(direction, robot=robot)
@@ -148,7 +156,7 @@ def direction_limits(scenario: Scenario, t_push: float, direction) -> Limits:
     """
     from pushsim.planner.limits import gait_bounds
     from pushsim.sim.experiments.probe import LipSnapshot
-    from pushsim.sim.lip import LipParams
+    from pushsim.sim.plants.lip import LipParams
 
     snap = LipSnapshot(scenario.replace(push=[]), "full", t_push)
     xi0, feet, _ = snap.state()

@@ -3,7 +3,7 @@
 A snapshot is the run (no pushes) stopped just before a cell's push time: on the
 two-LIP model the walker and the actual LIP, on the whole-body robot the controller,
 the simulation and the lockstep planner process. Each probe starts from a copy of it
-(:meth:`pushsim.sim.walker.Walker.fork`, :func:`pushsim.sim.wholebody.copy_run`), so a
+(:meth:`pushsim.sim.robot.walker.Walker.fork`, :func:`pushsim.sim.plants.wholebody.copy_run`), so a
 phase's snapshot is made once and serves every probe of that phase; copies are exact
 and deterministic, so a probe's verdict does not depend on what ran before it.
 
@@ -28,8 +28,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from pushsim.sim.scenario import Model, Push, Scenario
-from pushsim.sim.strategy import Strategy
+from pushsim.sim.config.scenario import Model, Push, Scenario
+from pushsim.sim.config.strategy import Strategy
 
 PUSH_DURATION = 0.05  # [s] the maps' half-sine pushes
 PUSH_BODY = "torso"  # the maps' pushes act at its CoM, 0.29 m above the robot's (on the back)
@@ -70,7 +70,7 @@ class _Settle:
 
 # The robot's settings the two-LIP model can take instead of its own (LipSnapshot's
 # ``like``; ``pushsim map --lip-like``): the soles' margins, the plans' delay, and the legs'
-# angular momentum (pushsim.sim.lip.LegMomentum)
+# angular momentum (pushsim.sim.plants.lip.LegMomentum)
 LIP_LIKE = ("margins", "delay", "legs")
 
 
@@ -79,23 +79,23 @@ class LipSnapshot:
 
     def __init__(self, scenario: Scenario, strategy: Strategy, t_push: float,
                  at_body: bool = False, like: tuple[str, ...] = ()):
-        from pushsim.sim.lip import DT, LegMomentum, LipParams
-        from pushsim.sim.plant import options_of, timing_of
-        from pushsim.sim.strategy import apply
-        from pushsim.sim.walker import Walker
+        from pushsim.sim.config.gait import options_of, timing_of
+        from pushsim.sim.config.strategy import apply
+        from pushsim.sim.plants.lip import DT, LegMomentum, LipParams
+        from pushsim.sim.robot.walker import Walker
         from pushsim.stabilizer.laws import Gains, LipState, lip_step, stabilize
 
         self._lip_step = lip_step  # imported here as the rest, called every tick by _step
         scenario, model_zmp = apply(scenario, strategy)
         self.params = LipParams(at_body=at_body)  # pushed at the point mass or at the
-        # pushed body's height (pushsim.sim.lip)
+        # pushed body's height (pushsim.sim.plants.lip)
         omega = self.params.omega
         self.timing = timing_of(scenario)
         # ``like`` (LIP_LIKE): "margins", the robot's soles (WholeBodyParams): planned 3 cm
         # inside (5 mm as the fallback), the modified ZMP saturated 5 mm inside, else the
         # full soles; "delay", each plan applied one re-plan period after it was asked for,
-        # as the robot's planner process's (pushsim.sim.walker), else at once; "legs", the
-        # model carries the robot's leg momentum (pushsim.sim.lip.LegMomentum)
+        # as the robot's planner process's (pushsim.sim.robot.walker), else at once; "legs", the
+        # model carries the robot's leg momentum (pushsim.sim.plants.lip.LegMomentum)
         self.opts = options_of(scenario, omega)
         self.sole = self.opts.sole
         unknown = set(like) - set(LIP_LIKE)
@@ -103,7 +103,7 @@ class LipSnapshot:
             raise ValueError(f"lip_like: {sorted(unknown)} not in {LIP_LIKE}")
         self.delay = "delay" in like
         if "margins" in like:
-            from pushsim.sim.controller import WholeBodyParams
+            from pushsim.sim.robot.controller import WholeBodyParams
 
             plan_sole, fallback, self.sole = WholeBodyParams().soles()
             self.opts = options_of(scenario, omega, sole=plan_sole, fallback_sole=fallback)
@@ -123,7 +123,7 @@ class LipSnapshot:
         self.walker, self.act = walker, act
 
     def _tick(self, walker, t: float, legs) -> np.ndarray:
-        """The walker's tick (:meth:`pushsim.sim.walker.Walker.tick`): the ZMP reference."""
+        """The walker's tick (:meth:`pushsim.sim.robot.walker.Walker.tick`): the ZMP reference."""
         if legs is not None:
             legs.before_tick(walker)
         return walker.tick(t)
@@ -132,7 +132,7 @@ class LipSnapshot:
         """What the legs' momentum adds to the actual LIP's DCM for its fall checks.
 
         With ``legs``, the DCM shifted by the momentum
-        (:meth:`pushsim.sim.lip.LegMomentum.dcm_shift`): the point whose motion is the
+        (:meth:`pushsim.sim.plants.lip.LegMomentum.dcm_shift`): the point whose motion is the
         LIP's about a CMP offset by the momentum, which the legs give back as they stop.
         """
         return 0.0 if legs is None else legs.dcm_shift(walker, act.v)
@@ -154,7 +154,7 @@ class LipSnapshot:
 
     def _pipelined(self):
         """An in-process pipelined planner (its plans applied a re-plan period late)."""
-        from pushsim.sim.planner_process import PlannerClient
+        from pushsim.sim.planning.planner_process import PlannerClient
 
         return PlannerClient(self.timing, self.opts, "inprocess")
 
@@ -185,7 +185,7 @@ class LipSnapshot:
     def probe(self, push: Push) -> bool:
         """Whether the LIP survives ``push`` from this snapshot."""
         from pushsim.planner.limits import capture_distance
-        from pushsim.sim.lip import lip_fall
+        from pushsim.sim.plants.lip import lip_fall
         from pushsim.stabilizer.laws import stabilize
 
         w, act, dt = self._fork(), self.act, self.dt
@@ -221,8 +221,8 @@ class LipSnapshot:
         Measured against the snapshot's unpushed shadow, the two-LIP model's as in
         ``run_lip`` (the controller driven with no virtual ZMP).
         """
-        from pushsim.sim.lip import lip_fall
-        from pushsim.sim.walker import shadow
+        from pushsim.sim.plants.lip import lip_fall
+        from pushsim.sim.robot.walker import shadow
         from pushsim.stabilizer.laws import stabilize
 
         t0, window = self.k0 * self.dt, 2.0 * self.timing.step_time
@@ -252,11 +252,11 @@ class RobotSnapshot:
     def __init__(self, scenario: Scenario, strategy: Strategy, t_push: float):
         import mujoco
 
-        from pushsim.sim.controller import Controller, WholeBodyParams
-        from pushsim.sim.model import home_data
-        from pushsim.sim.realism import plant_model
-        from pushsim.sim.strategy import apply, upper_body
-        from pushsim.sim.wholebody import CONTROL_EVERY, physics
+        from pushsim.sim.config.strategy import apply, upper_body
+        from pushsim.sim.plants.wholebody import CONTROL_EVERY, physics
+        from pushsim.sim.robot.controller import Controller, WholeBodyParams
+        from pushsim.sim.robot.model import home_data
+        from pushsim.sim.robot.realism import plant_model
         from pushsim.stabilizer.hip import HipParams
 
         scenario, model_zmp = apply(scenario, strategy)
@@ -282,7 +282,7 @@ class RobotSnapshot:
         """Whether the robot survives ``push`` from this snapshot."""
         import mujoco
 
-        from pushsim.sim.wholebody import _fall, copy_run, physics
+        from pushsim.sim.plants.wholebody import _fall, copy_run, physics
 
         model = self.model
         ctl, data = copy_run(self.ctl, model, self.data)
@@ -310,7 +310,7 @@ class RobotSnapshot:
         Measured against the snapshot's unpushed shadow: the whole run continued without
         the push, as the robot's runs measure responses.
         """
-        from pushsim.sim.wholebody import _fall, _shadow, copy_run, physics
+        from pushsim.sim.plants.wholebody import _fall, _shadow, copy_run, physics
 
         model, dt = self.model, self.dt
         t0, window = self.k0 * dt, 2.0 * self.timing.step_time

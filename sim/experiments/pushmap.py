@@ -13,7 +13,7 @@ planned), ``one_step`` (the next landing changed within the planner's region) an
 ``steps`` (every landing so).
 
 The two-LIP model is a point mass pushed at its CoM, the paper's model; given a
-``body``, it is pushed at that body's height instead (:mod:`pushsim.sim.lip`: the CoM
+``body``, it is pushed at that body's height instead (:mod:`pushsim.sim.plants.lip`: the CoM
 takes ``(h + arm) / h`` of the push, 1.33 on the torso), what the robot pushed there
 has to cancel, and its cells' bounds are for that height. The robot's bounds are for a
 push at the CoM.
@@ -38,10 +38,10 @@ from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Any, NamedTuple
 
+from pushsim.sim.config.scenario import Model, Push, Scenario
+from pushsim.sim.config.strategy import Strategy
 from pushsim.sim.experiments.capability import bisect
 from pushsim.sim.experiments.probe import PUSH_BODY, PUSH_DURATION, heading_direction, snapshot
-from pushsim.sim.scenario import Model, Push, Scenario
-from pushsim.sim.strategy import Strategy
 
 PHASES = ("ds", "ss_start", "ss_mid", "ss_late")
 FIRST_HI = 60.0  # [N·s] first bracket top where no bound is known
@@ -104,23 +104,21 @@ def swing_side_name(scenario: Scenario, angle: float) -> str:
 
 # What a cell's result depends on: the planner, the stabilizer, the model, the plants and
 # the controller, and the map's probes and bisection; not the CLI, the API or the outputs.
-DECIDING = ("planner/*.py", "stabilizer/*.py", "models/e2dr/*.xml", "sim/*.py",
+DECIDING = ("planner/*.py", "stabilizer/*.py", "models/e2dr/*.xml", "sim/config/*.py",
+            "sim/robot/*.py", "sim/plants/*.py", "sim/planning/*.py",
             "sim/experiments/probe.py", "sim/experiments/pushmap.py",
             "sim/experiments/capability.py")
-NOT_DECIDING = ("sim/cli.py", "sim/api.py")
 
 
 def code_version() -> str:
     """A digest of the code and model that decide a cell (``DECIDING``)."""
-    from pushsim.sim.resources import PACKAGE_ROOT
+    from pushsim.sim.config.resources import PACKAGE_ROOT
 
     h = hashlib.sha256()
     files = {p for pattern in DECIDING for p in PACKAGE_ROOT.glob(pattern)}
     for p in sorted(files):
-        rel = p.relative_to(PACKAGE_ROOT).as_posix()
-        if rel not in NOT_DECIDING:
-            h.update(rel.encode())
-            h.update(p.read_bytes())
+        h.update(p.relative_to(PACKAGE_ROOT).as_posix().encode())
+        h.update(p.read_bytes())
     return h.hexdigest()[:16]
 
 
@@ -178,8 +176,8 @@ def run_task(scenario: Scenario, model: Model, strategy: Strategy, phase: str,
     ``lip_like``: the robot's planner settings the two-LIP model takes (:data:`LIP_LIKE`).
     """
     from pushsim.planner.limits import gait_bounds, half_sine_factor
-    from pushsim.sim.lip import LipParams
-    from pushsim.sim.model import MASS
+    from pushsim.sim.plants.lip import LipParams
+    from pushsim.sim.robot.model import MASS
 
     sc = probe_scenario(scenario)
     step = push_step(scenario)
@@ -287,7 +285,7 @@ def make_map(scenario: Scenario, model: Model = "lip", strategy: Strategy = "ful
     height it is pushed at (None: at its point mass). ``lip_like``: the robot's planner
     settings the two-LIP model takes (:data:`pushsim.sim.experiments.probe.LIP_LIKE`):
     "margins", its soles' margins; "delay", its pipelined plans' delay; "legs", its
-    legs' angular momentum (:class:`pushsim.sim.lip.LegMomentum`).
+    legs' angular momentum (:class:`pushsim.sim.plants.lip.LegMomentum`).
     """
     from pushsim.sim.experiments.backends import run_tasks
 
@@ -352,11 +350,11 @@ def push_meta(model: Model, body: str | None) -> dict:
     """The map's push: profile, duration and where it acts."""
     meta: dict[str, Any] = {"profile": "half sine", "duration": PUSH_DURATION, "body": body}
     if model == "lip":
-        from pushsim.sim.lip import LipParams
+        from pushsim.sim.plants.lip import LipParams
 
         meta["at"] = "point mass" if body is None else "body height"
         if body is not None:
-            from pushsim.sim.model import body_arm
+            from pushsim.sim.robot.model import body_arm
 
             meta["arm"] = round(body_arm(body), 4)
             meta["gain"] = round(LipParams(at_body=True).push_gain(body), 4)

@@ -14,8 +14,8 @@ folder included) and of its planner process; its RSS sampled every simulated sec
 while it simulates, the first minute's largest against the last minute's, beside
 the size of the run's own records (per-tick arrays, plans and re-plans), which grow
 linearly with the simulated time: the arrays go to files in the run's folder as it
-runs (:mod:`pushsim.sim.spool`), the plans and re-plans stay in memory in columns
-(:mod:`pushsim.sim.runlog`);
+runs (:mod:`pushsim.sim.plants.spool`), the plans and re-plans stay in memory in columns
+(:mod:`pushsim.sim.planning.runlog`);
 the control tick's p99 [ms] over the first and the last minute; and, on the spot, how
 far the planned footholds crept (the walker's feet, mid-point of the two, per step).
 
@@ -37,7 +37,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pushsim.sim.scenario import Command, Gait, Push, Scenario
+from pushsim.sim.config.scenario import Command, Gait, Push, Scenario
 
 MIXED_SEGMENT = 20.0  # [s] of each command in the mixed run
 PUSH_EVERY, PUSH_IMPULSE = 10.0, 10.0  # [s], [N·s]

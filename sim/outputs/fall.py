@@ -18,7 +18,7 @@ time it first showed:
   (``planner.SOLVE_ITERATIONS``; unsolved, so the fallbacks went on);
 * ``landing_unreachable``: the planned landing of the foot in the air needs more
   than the leg has in the swing time left (peak speed or acceleration more than
-  ``swing_margin`` above :class:`pushsim.sim.swing.SwingLimits`: a landing on the edge
+  ``swing_margin`` above :class:`pushsim.sim.robot.swing.SwingLimits`: a landing on the edge
   of what the swing can reach is the planner using all of it, not past it), or lies
   beyond the step reach;
 * ``ik_error``: the IK reference misses the desired CoM or a sole target by more
@@ -36,7 +36,7 @@ time it first showed:
 * ``torque_limit``: an actuator at ``torque`` of its force limit or more, for
   ``torque_time`` or longer;
 * ``dcm_outside_capture_region``: the true DCM left the capture region of the gait
-  (:mod:`pushsim.sim.health`) by more than ``capture``: from there no ZMP in the
+  (:mod:`pushsim.sim.plants.health`) by more than ``capture``: from there no ZMP in the
   soles and no step in the planner's region can bring it back.
 
 Each cause comes with the length of its first stretch and a sentence. Causes are
@@ -53,7 +53,7 @@ from typing import NamedTuple
 import numpy as np
 import numpy.typing as npt
 
-from pushsim.sim.swing import SwingLimits
+from pushsim.sim.robot.swing import SwingLimits
 
 
 class FallThresholds(NamedTuple):
@@ -111,7 +111,7 @@ def events(result, scenario, t0: float, t1: float,
            thresholds: FallThresholds = THRESHOLDS) -> list[dict]:
     """Every cause of the module docstring that shows in [t0, t1], by its first time."""
     from pushsim.planner.gait import LEFT, RIGHT
-    from pushsim.sim.plant import options_of, timing_of
+    from pushsim.sim.config.gait import options_of, timing_of
 
     th = thresholds
     tr = result.trace

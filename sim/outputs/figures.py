@@ -21,7 +21,7 @@ from matplotlib.collections import PolyCollection  # noqa: E402
 from pushsim.planner.support import Foot, Sole, corners  # noqa: E402
 from pushsim.sim.outputs import palette  # noqa: E402
 from pushsim.sim.outputs.palette import mpl  # noqa: E402
-from pushsim.sim.spool import release  # noqa: E402
+from pushsim.sim.plants.spool import release  # noqa: E402
 
 _AXES = ("x", "y")
 BUCKETS = 2000  # a line's buckets across the figure's 700 px wide axes (envelope)
@@ -86,7 +86,7 @@ def _panels(trace, k: slice, pushes, title: str, measured: np.ndarray | None = N
     def line(axis, y: np.ndarray, scale: float = 1.0, **style) -> None:
         tt, yy = envelope(t, y)
         axis.plot(tt, scale * yy if scale != 1.0 else yy, **style)
-        release(t, y)  # a long run's records go back to their files (pushsim.sim.spool)
+        release(t, y)  # a long run's records go back to their files (pushsim.sim.plants.spool)
 
     line(ax[0], trace.force[k, 0], label="x", color=mpl(palette.AXIS_X))
     line(ax[0], trace.force[k, 1], label="y", color=mpl(palette.AXIS_Y))

@@ -1,6 +1,6 @@
 """trace.npz: what a finished run keeps for ``pushsim report`` and ``pushsim render``.
 
-* the per-tick arrays of :class:`pushsim.sim.plant.Trace` (``TRACE_FIELDS``) and,
+* the per-tick arrays of :class:`pushsim.sim.plants.plant.Trace` (``TRACE_FIELDS``) and,
   for each push, its unpushed shadow's ZMP reference (``shadow<i>_t``, ``_ref``);
 * whole-body runs: the measured ZMP ``p_meas``, the true CoM ``com``, and the
   configuration at 125 Hz (``qpos_t``, ``qpos``: MuJoCo's qpos, float32), enough to
@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from pushsim.planner.support import Foot
-from pushsim.sim.spool import release
+from pushsim.sim.plants.spool import release
 
 TRACE_FIELDS = ("t", "force", "p_ref", "p_mod", "virt", "dx", "xi_act", "xi_des", "feet", "delta")
 

@@ -35,11 +35,11 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from pushsim.planner.support import Foot, Sole, corners, polygon
-from pushsim.sim.conventions import wxyz_to_xyzw
 from pushsim.sim.outputs import palette
 from pushsim.sim.outputs.palette import PIN
 from pushsim.sim.outputs.records import plan_footsteps
-from pushsim.sim.spool import release
+from pushsim.sim.plants.spool import release
+from pushsim.sim.robot.conventions import wxyz_to_xyzw
 
 STATUS_CODE = {"solved": 0, "full_sole": 0.5, "relaxed": 1, "failed": 2}  # 0.5: strict, full soles
 # The plots (the paper's Fig. 7 and more), in tabs of a few, so that each plot is tall
@@ -194,7 +194,7 @@ def _ranges(series: list[_Series], extra: tuple[str, ...] = ()
     names: dict[str, set[str]] = {}
     for s in series:
         v = s.values[np.isfinite(s.values)]  # a copy: only its range is kept
-        release(s.values)  # a long run's records go back to their files (pushsim.sim.spool)
+        release(s.values)  # a long run's records go back to their files (pushsim.sim.plants.spool)
         if v.size:
             panel = s.path.split("/")[0]
             values.setdefault(panel, []).append((float(v.min()), float(v.max())))

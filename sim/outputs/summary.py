@@ -6,8 +6,8 @@ more than :data:`THRESHOLDS` ``.footstep`` from the unperturbed plan made at the
 same time; else "zmp" if the ZMP reference moved more than ``.zmp`` from the
 unperturbed one; else "none". "Unperturbed" is a shadow run forked at the push's
 start: what the plan would have been had the push not come (the two-LIP model:
-the controller driven with no virtual ZMP, pushsim.sim.walker.shadow; the whole-body
-robot: the whole run copied, planner process included, pushsim.sim.wholebody).
+the controller driven with no virtual ZMP, pushsim.sim.robot.walker.shadow; the whole-body
+robot: the whole run copied, planner process included, pushsim.sim.plants.wholebody).
 
 Moves are measured along the push's horizontal direction, as the paper reads its
 sagittal pushes in the sagittal plane (its Fig. 7 (c)-(e)): the response to a push
@@ -28,9 +28,9 @@ from typing import NamedTuple
 
 import numpy as np
 
+from pushsim.sim.config.scenario import Model, Scenario
+from pushsim.sim.config.strategy import Strategy
 from pushsim.sim.outputs.fall import analyse
-from pushsim.sim.scenario import Model, Scenario
-from pushsim.sim.strategy import Strategy
 
 
 class Thresholds(NamedTuple):
@@ -143,10 +143,10 @@ def push_response(trace, index: int, push, step_time: float) -> dict:
 
 def build_summary(scenario: Scenario, model: Model, result, wall_time: float,
                   strategy: Strategy = "full", fall_analysis: dict | None = None) -> dict:
-    """The summary dict of a finished run (``result``: a :class:`pushsim.sim.plant.RunResult`).
+    """The summary dict of a finished run (a :class:`pushsim.sim.plants.plant.RunResult`).
 
     ``wall_time`` [s]: what the run cost, logging included; ``strategy``: the run's
-    (:mod:`pushsim.sim.strategy`; an ablation's ``[expect]`` is not checked);
+    (:mod:`pushsim.sim.config.strategy`; an ablation's ``[expect]`` is not checked);
     ``fall_analysis``: :func:`pushsim.sim.outputs.fall.analyse` of the run, if the caller
     has it already.
     """
@@ -191,7 +191,7 @@ def build_summary(scenario: Scenario, model: Model, result, wall_time: float,
         analyse(result, scenario),
         "machine": {"cpu": cpu_model(), "python": platform.python_version()},
     }
-    from pushsim.sim.strategy import apply
+    from pushsim.sim.config.strategy import apply
 
     ran = apply(scenario, strategy)[0].planner  # the [planner] the run had (its strategy's)
     if ran.timing:  # step timing on (issue #13): what it re-timed
@@ -223,7 +223,7 @@ def build_summary(scenario: Scenario, model: Model, result, wall_time: float,
         summary["planner"].update(mode=wb.planner_mode, process_faults=wb.planner_faults,
                                   restarts=wb.planner_restarts, latency_ms=_stats(wb.latency_ms))
         # the robot the controller faced (issue #14): presets, noise, delay, model error
-        from pushsim.sim.realism import realism_of
+        from pushsim.sim.robot.realism import realism_of
 
         summary["robot"] = realism_of(scenario).as_dict()
         trunk = getattr(wb, "trunk", np.zeros((0, 2)))

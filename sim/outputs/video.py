@@ -192,9 +192,9 @@ def _render(run_dir: Path, out: Path, at: float | None = None) -> int:
     try:
         import mujoco
 
-        from pushsim.sim.model import load_model
+        from pushsim.sim.config.scenario import Scenario
         from pushsim.sim.outputs.records import SavedTrace
-        from pushsim.sim.scenario import Scenario
+        from pushsim.sim.robot.model import load_model
 
         model = load_model()
         renderer = mujoco.Renderer(model, VIEW_H, VIEW_W)
@@ -365,8 +365,8 @@ def add_to_rrd(rrd: Path, mp4: Path, run_dir: Path) -> Path:
     """
     import rerun as rr
 
+    from pushsim.sim.config.scenario import Scenario
     from pushsim.sim.outputs.rerun_log import recording
-    from pushsim.sim.scenario import Scenario
 
     scenario = Scenario.model_validate_json((run_dir / "scenario.json").read_text())
     with np.load(run_dir / "trace.npz") as z:

@@ -13,14 +13,14 @@ from pathlib import Path
 
 import numpy as np
 
+from pushsim.sim.config.scenario import Model, Scenario
+from pushsim.sim.config.strategy import Strategy
 from pushsim.sim.outputs.fall import analyse
 from pushsim.sim.outputs.figures import write_figures
 from pushsim.sim.outputs.records import save_trace
 from pushsim.sim.outputs.summary import build_summary, write_summary
-from pushsim.sim.plant import RunResult
-from pushsim.sim.scenario import Model, Scenario
-from pushsim.sim.spool import release
-from pushsim.sim.strategy import Strategy
+from pushsim.sim.plants.plant import RunResult
+from pushsim.sim.plants.spool import release
 
 
 def records_of(result: RunResult) -> list:
@@ -55,7 +55,7 @@ def write_run(out: Path, scenario: Scenario, model: Model, strategy: Strategy, r
     release(*records)
     if wb is not None and log:
         from pushsim.sim.outputs.rerun_log import write_rrd
-        from pushsim.sim.realism import plant_model
+        from pushsim.sim.robot.realism import plant_model
 
         files["rrd"] = write_rrd(out / "run.rrd", scenario, plant_model(scenario), result.trace, wb,
                                  analysis)

@@ -4,7 +4,7 @@ The contract (field names and units) is DESIGN.md's "Scenario TOML". Every
 field except ``name`` and ``duration`` has a default. Bad input raises
 :class:`ScenarioError`, whose lines each name the file, the field and the
 problem, e.g. ``bad.toml: push[0].impulse: must be > 0 (got -3.0)``. Every number is
-finite and inside the physical range :mod:`pushsim.sim.bounds` gives, with its reason.
+finite and inside the physical range :mod:`pushsim.sim.config.bounds` gives, with its reason.
 
 Gait clock: step ``k`` occupies ``[start + k*step_time, start + (k+1)*step_time)``,
 double support first, then single support while the other foot swings; step 0
@@ -32,9 +32,9 @@ from pydantic import (
     model_validator,
 )
 
-from pushsim.sim import bounds
-from pushsim.sim.bounds import CONTROL_TICK
-from pushsim.sim.resources import builtin_scenarios
+from pushsim.sim.config import bounds
+from pushsim.sim.config.bounds import CONTROL_TICK
+from pushsim.sim.config.resources import builtin_scenarios
 
 Response = Literal["none", "zmp", "footstep"]
 # Set while a scenario validates: nested tables then raise pydantic's own error, which the
@@ -44,9 +44,9 @@ _VALIDATING: ContextVar[bool] = ContextVar("pushsim_validating", default=False)
 # rather than pydantic's validation context, which does not reach nested tables' __init__.
 _BODIES: ContextVar[frozenset[str] | None] = ContextVar("pushsim_bodies", default=None)
 Side = Literal["left", "right"]
-Model = Literal["mujoco", "lip"]  # the plant (pushsim.sim.plant)
+Model = Literal["mujoco", "lip"]  # the plant (pushsim.sim.plants.plant)
 Solver = Literal["osqp", "daqp"]  # the planner's QP solver
-Preset = Literal["ideal", "realistic"]  # the robot's realism preset (pushsim.sim.realism)
+Preset = Literal["ideal", "realistic"]  # the robot's realism preset (pushsim.sim.robot.realism)
 
 
 def _list_to_tuple(value: Any) -> Any:
@@ -135,11 +135,11 @@ class Gait(_Frozen):
                 raise ValueError(
                     f"@commands[{i}]: vx = {c.vx:g}, vy = {c.vy:g} m/s put each landing "
                     f"{step:.3f} m from its stance foot in {T:g} s steps; the step region "
-                    f"allows {bounds.MAX_STEP:.3f} m (sim/bounds.py)")
+                    f"allows {bounds.MAX_STEP:.3f} m (sim/config/bounds.py)")
             if abs(c.yaw_rate) * T > bounds.MAX_TURN_PER_STEP + 1e-12:
                 raise ValueError(
                     f"@commands[{i}].yaw_rate: turns each step by {abs(c.yaw_rate) * T:.2f} rad;"
-                    f" at most {bounds.MAX_TURN_PER_STEP:g} rad (sim/bounds.py; got "
+                    f" at most {bounds.MAX_TURN_PER_STEP:g} rad (sim/config/bounds.py; got "
                     f"{c.yaw_rate:g} rad/s)")
         times = [c.t for c in self.commands]
         for i in range(1, len(times)):
@@ -275,7 +275,7 @@ class Push(_Frozen):
         if self.peak > bounds.MAX_PEAK_FORCE:
             raise ValueError(f"@duration: {self.magnitude:g} N*s in {self.duration:g} s peaks at "
                              f"{self.peak:.0f} N; at most {bounds.MAX_PEAK_FORCE:g} N "
-                             "(sim/bounds.py)")
+                             "(sim/config/bounds.py)")
         return self
 
     @property
@@ -312,13 +312,13 @@ class Payload(_Frozen):
 
 
 class RobotSettings(_Frozen):
-    """``[robot]``: the robot the controller faces (issue #14; ``pushsim.sim.realism``).
+    """``[robot]``: the robot the controller faces (issue #14; ``pushsim.sim.robot.realism``).
 
     Fields left out take the preset's values.
 
     Attributes:
         preset: "ideal" (ideal sensors, no delay, the controller's model the simulator's)
-            or "realistic" (values of typical humanoid hardware, ``pushsim.sim.realism``).
+            or "realistic" (values of typical humanoid hardware, ``pushsim.sim.robot.realism``).
         latency: Sensing to actuation [s], whole control ticks (0.002 s), at most 0.05.
         payload: A load on the torso the controller does not know of.
         mass_error: Relative error of the controller's link masses, drawn per link
@@ -376,7 +376,7 @@ class Ablation(_Frozen):
     """Per push, run alone: whether each strategy survives it (``pushsim ablate``).
 
     Attributes:
-        stabilizer: The stabilizer alone, no re-planning (pushsim.sim.strategy).
+        stabilizer: The stabilizer alone, no re-planning (pushsim.sim.config.strategy).
         zmp: ZMP re-planning, footstep optimization off.
         full: The paper's simultaneous ZMP/footstep optimization.
         timing: ``hip`` plus step timing (beyond the paper).
@@ -436,7 +436,7 @@ class Scenario(_Frozen):
     def _check(self) -> Self:
         if len(self.push) > bounds.MAX_PUSHES:
             raise ValueError(f"@push: at most {bounds.MAX_PUSHES} pushes, each forks a shadow "
-                             f"of the run (sim/bounds.py; got {len(self.push)})")
+                             f"of the run (sim/config/bounds.py; got {len(self.push)})")
         for i, p in enumerate(self.push):
             if p.t + p.duration > self.duration:
                 raise ValueError(
@@ -579,7 +579,7 @@ def scenario_path(source: str | os.PathLike) -> Path:
     """The file a scenario argument names: a path, or a built-in scenario's name.
 
     An existing file wins; otherwise a bare name (no ``.toml``, no folder) is looked up
-    among the built-in scenarios (:func:`pushsim.sim.resources.builtin_scenarios`).
+    among the built-in scenarios (:func:`pushsim.sim.config.resources.builtin_scenarios`).
 
     Raises:
         ScenarioError: Neither an existing file nor a built-in name.
@@ -623,7 +623,7 @@ def load_scenario(source: str | os.PathLike, bodies: Iterable[str] | None = None
 
 
 def _robot_bodies() -> frozenset[str]:
-    from pushsim.sim.model import robot_body_names  # imports mujoco; only when needed
+    from pushsim.sim.robot.model import robot_body_names  # imports mujoco; only when needed
 
     return robot_body_names()
 

@@ -1,6 +1,6 @@
 """The physical bounds of every scenario input, in one place, with the reason for each.
 
-``pushsim.sim.scenario`` validates against these, for TOML files and for scenarios built
+``pushsim.sim.config.scenario`` validates against these, for TOML files and for scenarios built
 in code alike (issue #15). A value outside them is refused before anything runs: a
 scenario that passes ``pushsim check`` runs to a verdict.
 

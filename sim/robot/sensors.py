@@ -7,13 +7,13 @@
   negative, the foot's 1.6 kg weight neglected) and its centre of pressure on the
   sole, 0.09 m below the sensor: ``p = (-tau_y - f_x d, tau_x - f_y d) / f_z``.
   The wrench goes to the world through the robot's own kinematics
-  (:meth:`pushsim.sim.estimator.ComEstimator.ankle`): the IMU's attitude, the
+  (:meth:`pushsim.sim.robot.estimator.ComEstimator.ankle`): the IMU's attitude, the
   encoders, and the foot's sole where the controller believes it stands (its
   foothold, leg odometry), never the simulator's poses.
 * The measured ZMP of both feet: the CoPs weighted by vertical force.
 
 The readings are a sensor-data vector (``data.sensordata``, or what
-:class:`pushsim.sim.realism.Sensing` made of it: noisy and late), nothing else of
+:class:`pushsim.sim.robot.realism.Sensing` made of it: noisy and late), nothing else of
 ``MjData``.
 """
 
@@ -25,8 +25,8 @@ from typing import NamedTuple
 import mujoco
 import numpy as np
 
-from pushsim.sim.conventions import quat_to_matrix
-from pushsim.sim.estimator import ComEstimator
+from pushsim.sim.robot.conventions import quat_to_matrix
+from pushsim.sim.robot.estimator import ComEstimator
 from pushsim.stabilizer.ankle import FootWrench
 
 ANKLE_HEIGHT = 0.09  # [m] F/T sensor above the sole

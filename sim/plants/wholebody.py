@@ -1,6 +1,6 @@
 """The whole-body plant: MuJoCo at 1 kHz, the controller at 500 Hz, re-plans every 10 ms.
 
-Per control tick, :class:`pushsim.sim.controller.Controller` (sensors -> estimator
+Per control tick, :class:`pushsim.sim.robot.controller.Controller` (sensors -> estimator
 -> stabilizer -> swing + IK) sets the joint targets, then MuJoCo takes two physics
 steps with the pushes applied at their bodies' CoMs. The true state is read only
 for the records and the verdicts. Fall criterion (:func:`_fall`): pelvis below 0.5 m
@@ -31,17 +31,17 @@ import mujoco
 import numpy as np
 
 from pushsim.planner.gait import LEFT, RIGHT
-from pushsim.sim.controller import Controller, WholeBodyParams
-from pushsim.sim.health import Health, HealthRecorder, empty
-from pushsim.sim.model import home_data
-from pushsim.sim.planner_process import Mode, PlannerClient
-from pushsim.sim.plant import RunResult, Trace
-from pushsim.sim.realism import plant_model
-from pushsim.sim.runlog import PlanLog, ReplanLog
-from pushsim.sim.scenario import Scenario
-from pushsim.sim.spool import Spool
-from pushsim.sim.strategy import Strategy, upper_body
-from pushsim.sim.strategy import apply as apply_strategy
+from pushsim.sim.config.scenario import Scenario
+from pushsim.sim.config.strategy import Strategy, upper_body
+from pushsim.sim.config.strategy import apply as apply_strategy
+from pushsim.sim.planning.planner_process import Mode, PlannerClient
+from pushsim.sim.planning.runlog import PlanLog, ReplanLog
+from pushsim.sim.plants.health import Health, HealthRecorder, empty
+from pushsim.sim.plants.plant import RunResult, Trace
+from pushsim.sim.plants.spool import Spool
+from pushsim.sim.robot.controller import Controller, WholeBodyParams
+from pushsim.sim.robot.model import home_data
+from pushsim.sim.robot.realism import plant_model
 from pushsim.stabilizer.hip import HipParams
 
 CONTROL_EVERY = 2  # physics steps per control tick (1 kHz / 500 Hz)
@@ -70,7 +70,7 @@ class WholeBodyTrace(NamedTuple):
     latency_ms: np.ndarray = np.zeros(0)  # realtime mode: request -> plan applied [ms]
     qpos: tuple = (np.zeros(0), np.zeros((0, 0)))  # (t, qpos) at 125 Hz: the video, run.rrd
     planner_mode: str = "lockstep"
-    health: Health = empty()  # what the fall analysis reads (pushsim.sim.health)
+    health: Health = empty()  # what the fall analysis reads (pushsim.sim.plants.health)
     planner_wait: float = 0.0  # [s] the controller sent requests and waited for plans
     trunk: np.ndarray = np.zeros((0, 2))  # (N, 2) the hip strategy's trunk turn (roll, pitch)
     # [rad] (pushsim.stabilizer.hip); empty without it
@@ -123,7 +123,7 @@ def _shadow(ctl: Controller, model: mujoco.MjModel, data: mujoco.MjData, t0: flo
 
     The simulation and the controller are copied as they are at the push's start
     and run on without the push; in lockstep the planner process is forked too
-    (:meth:`pushsim.sim.planner_process.PlannerClient.fork`), so until the push acts the
+    (:meth:`pushsim.sim.planning.planner_process.PlannerClient.fork`), so until the push acts the
     copy is the run, bit for bit. Unlike the two-LIP model's shadow, the robot's own everyday model
     errors (its small virtual ZMP) go on in it as in the run, so a push's response
     is what the push changed, not what walking does anyway.
@@ -267,12 +267,12 @@ def run_mujoco(scenario: Scenario, progress: Callable[[float], None] | None = No
                spool: Path | None = None) -> RunResult:
     """Run a scenario on the whole-body robot.
 
-    ``strategy``: the paper's ("full") or an ablation (:mod:`pushsim.sim.strategy`).
+    ``strategy``: the paper's ("full") or an ablation (:mod:`pushsim.sim.config.strategy`).
     ``stabilizer_on`` / ``compliance_on`` False switch off (36)-(37) or the ankle
     damping control, for diagnosis. ``planner_mode``: see
-    :mod:`pushsim.sim.planner_process`; ``fault_at`` kills the planner process at that
+    :mod:`pushsim.sim.planning.planner_process`; ``fault_at`` kills the planner process at that
     simulated time (fault injection: the run must go on). ``spool``: a folder for the
-    per-tick records (:mod:`pushsim.sim.spool`: memory that does not grow with the
+    per-tick records (:mod:`pushsim.sim.plants.spool`: memory that does not grow with the
     run's length); None keeps them in memory.
 
     Returns:

@@ -10,7 +10,7 @@ the plan's ZMP state and the virtual ZMP (38). A swing foot lands where the
 plan in force puts it.
 
 Pushed at a body's height (``LipParams.at_body``): the push acts ``arm`` above the CoM
-(``Push.body``'s CoM above the robot's, :func:`pushsim.sim.model.body_arm`) on a body
+(``Push.body``'s CoM above the robot's, :func:`pushsim.sim.robot.model.body_arm`) on a body
 that keeps its attitude, as the paper's controller keeps the robot's. The moment
 balance about the ZMP, ``m g (x - p) - m h xdd + F (h + arm) = 0``, gives
 ``xdd = omega^2 (x - p) + F (h + arm) / (m h)``: the ground reacts the push's moment
@@ -41,14 +41,15 @@ import numpy as np
 from pushsim.planner.gait import LEFT, RIGHT
 from pushsim.planner.planner import Options
 from pushsim.planner.support import distance_outside
-from pushsim.sim.conventions import yaw_between
-from pushsim.sim.model import MASS
-from pushsim.sim.plant import RunResult, Trace, options_of, timing_of
-from pushsim.sim.scenario import Scenario
-from pushsim.sim.spool import Spool
-from pushsim.sim.strategy import Strategy
-from pushsim.sim.strategy import apply as apply_strategy
-from pushsim.sim.walker import Walker, shadow
+from pushsim.sim.config.gait import options_of, timing_of
+from pushsim.sim.config.scenario import Scenario
+from pushsim.sim.config.strategy import Strategy
+from pushsim.sim.config.strategy import apply as apply_strategy
+from pushsim.sim.plants.plant import RunResult, Trace
+from pushsim.sim.plants.spool import Spool
+from pushsim.sim.robot.conventions import yaw_between
+from pushsim.sim.robot.model import MASS
+from pushsim.sim.robot.walker import Walker, shadow
 from pushsim.stabilizer.laws import (
     Gains,
     LipState,
@@ -80,7 +81,7 @@ class LipParams(NamedTuple):
         """
         if not self.at_body:
             return 1.0
-        from pushsim.sim.model import body_arm
+        from pushsim.sim.robot.model import body_arm
 
         return (self.height + body_arm(body)) / self.height
 
@@ -120,7 +121,7 @@ class LegMomentum:
     motion costs it nothing, nor does the CoM's motion over the feet. With this, the
     model carries the robot's leg momentum, in the stance foot's heading frame
     ``L = k_swing v_swing + k_com v_com`` per axis (:data:`LEG_MOMENTUM_SWING`,
-    :data:`LEG_MOMENTUM_COM`; ``v_swing`` the walker's :class:`pushsim.sim.swing.Swing`,
+    :data:`LEG_MOMENTUM_COM`; ``v_swing`` the walker's :class:`pushsim.sim.robot.swing.Swing`,
     the quintic the robot's swing foot follows, zero with no foot in the air). Its rate
     drives both LIPs as the robot's does: :func:`pushsim.stabilizer.laws.momentum_accel`
     on the actual LIP (the ground pays it) and on the desired one (which knows it, as
@@ -205,9 +206,9 @@ def run_lip(scenario: Scenario, params: LipParams = LipParams(),
     """Run a scenario on the two-LIP model; ``pushes`` overrides the scenario's.
 
     With ``shadows``, each push also gets an unperturbed continuation from its
-    start (:func:`pushsim.sim.walker.shadow`) for its response classification.
-    ``strategy``: the paper's ("full") or an ablation (:mod:`pushsim.sim.strategy`).
-    ``spool``: a folder for the per-tick records (:mod:`pushsim.sim.spool`); None keeps
+    start (:func:`pushsim.sim.robot.walker.shadow`) for its response classification.
+    ``strategy``: the paper's ("full") or an ablation (:mod:`pushsim.sim.config.strategy`).
+    ``spool``: a folder for the per-tick records (:mod:`pushsim.sim.plants.spool`); None keeps
     them in memory.
     """
     wall0 = time.perf_counter()

@@ -9,7 +9,7 @@ leaves the plan in force, and is counted.
 
 :meth:`Walker.fork` copies it with a fresh planner: the two-LIP model's
 "unperturbed" shadow a push's response is measured against (sim.outputs.summary). The
-whole-body robot's shadow copies the whole run instead (pushsim.sim.wholebody).
+whole-body robot's shadow copies the whole run instead (pushsim.sim.plants.wholebody).
 """
 
 from __future__ import annotations
@@ -21,9 +21,9 @@ import numpy as np
 from pushsim.planner.gait import LEFT, RIGHT, Phase, Timing
 from pushsim.planner.planner import Options, Plan, Planner, Request
 from pushsim.planner.support import Foot, polygon
-from pushsim.sim.planner_process import PlannerClient
-from pushsim.sim.runlog import PlanLog, PlanRecord, Replan, ReplanLog
-from pushsim.sim.swing import Around, Swing
+from pushsim.sim.planning.planner_process import PlannerClient
+from pushsim.sim.planning.runlog import PlanLog, PlanRecord, Replan, ReplanLog
+from pushsim.sim.robot.swing import Around, Swing
 from pushsim.stabilizer.laws import LipState, lip_step
 
 REPLAN_PERIOD = 0.01  # [s]
@@ -246,7 +246,7 @@ class Walker:
 
         Without the model ZMP control (``model_zmp`` False) virt is taken as 0. ``accel``
         [m/s²] is a horizontal CoM acceleration the LIP does not have (the whole-body
-        loop's centroidal angular momentum, pushsim.sim.controller). The foot in the air
+        loop's centroidal angular momentum, pushsim.sim.robot.controller). The foot in the air
         follows its quintic toward the plan's landing (``swing_out``).
         """
         self.virt = np.asarray(virt, float) if self.model_zmp else np.zeros(2)

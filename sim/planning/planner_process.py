@@ -25,7 +25,7 @@ returns nothing — the controller walks on the plan in force. A run never hangs
 :meth:`PlannerClient.fork` (lockstep) forks the planner process itself
 (``os.fork``): the copy holds the same warm starts, duals, cached solvers and
 adaptive rho, so it answers the same requests with bit-identical plans. A push's
-unperturbed "shadow" (pushsim.sim.wholebody) plans with it; a fresh planner would differ
+unperturbed "shadow" (pushsim.sim.plants.wholebody) plans with it; a fresh planner would differ
 from the run's by solver tolerance, millimetres, and read as a response.
 """
 

@@ -46,9 +46,9 @@ from typing import NamedTuple
 import mujoco
 import numpy as np
 
-from pushsim.sim.conventions import turned
-from pushsim.sim.model import load_model
-from pushsim.sim.scenario import Scenario
+from pushsim.sim.config.scenario import Scenario
+from pushsim.sim.robot.conventions import turned
+from pushsim.sim.robot.model import load_model
 
 PAYLOAD_SIZE = 0.2  # [m] the payload is a uniform cube of this side
 # [s] correlation time of the IMU attitude's error. An attitude reference integrates its

@@ -26,7 +26,7 @@ import numpy as np
 from pushsim.planner.limits import capture_distance
 from pushsim.planner.reach import quintic_demands
 from pushsim.planner.support import Sole
-from pushsim.sim.spool import Spool
+from pushsim.sim.plants.spool import Spool
 
 CAPTURE_EVERY = 50  # control ticks (0.1 s at 500 Hz) between capture-region checks
 DEMAND_BATCH = 50  # swing ticks whose demands are computed together (0.4 ms; 500: 3.6 ms)
@@ -66,7 +66,7 @@ class HealthRecorder:
                               np.inf)
         self.names = tuple(model.actuator(i).name for i in range(model.nu))
         self.weight = float(np.sum(model.body_mass)) * 9.81
-        spool = spool or Spool()  # the arrays (pushsim.sim.spool: on disk for a long run)
+        spool = spool or Spool()  # the arrays (pushsim.sim.plants.spool: on disk for a long run)
         self.sole = spool.array((n, 2, 3))
         self.tilt = spool.array((n, 2))
         self.yaw = spool.array((n, 2))
@@ -113,7 +113,7 @@ class HealthRecorder:
     def _demands(self) -> None:
         """The pending ticks' swing demands, a batch at a time.
 
-        :func:`quintic_demands`: the bits of :meth:`pushsim.sim.swing.Swing.demand` called
+        :func:`quintic_demands`: the bits of :meth:`pushsim.sim.robot.swing.Swing.demand` called
         each tick.
         """
         if not self._pending:

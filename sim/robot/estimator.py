@@ -12,7 +12,7 @@ kinematic chain instead of one pendulum angle: here the servos' deflection
 under load moves the CoM by centimetres while the pelvis tilts by a fraction
 of a degree, which the single-pendulum reading would miss.
 
-The IMU's attitude carries its own error (a bias, a slow wander; ``pushsim.sim.realism``),
+The IMU's attitude carries its own error (a bias, a slow wander; ``pushsim.sim.robot.realism``),
 which tilts every CoM estimate by the CoM height times it (3 mm for 0.2°). The loaded
 soles lie flat on the floor, so, seen through the IMU's attitude and the encoders, a sole
 that looks tilted shows that error: :meth:`ComEstimator.level` learns it over a second,
@@ -31,8 +31,8 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from pushsim.sim.conventions import turned, wxyz_to_xyzw
-from pushsim.sim.model import ROBOT_XML
+from pushsim.sim.robot.conventions import turned, wxyz_to_xyzw
+from pushsim.sim.robot.model import ROBOT_XML
 
 SOLES = ("left_sole_site", "right_sole_site")
 ANKLES = ("left_ankle", "right_ankle")  # the F/T sensors' sites
@@ -59,7 +59,7 @@ class ComEstimator:
     Args:
         velocity_filter: Time constant of the velocity's low-pass [s].
         mass_factors: The controller's link masses over the model file's, by body name
-            (:func:`pushsim.sim.realism.mass_factors`; None: the file's).
+            (:func:`pushsim.sim.robot.realism.mass_factors`; None: the file's).
         level_time: Time constant [s] over which the IMU's tilt error is learnt from the
             loaded soles (:meth:`level`); None: the IMU is taken as it reads.
     """

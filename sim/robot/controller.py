@@ -1,15 +1,15 @@
 """The robot's controller, one control tick (500 Hz): sense, estimate, stabilize, feet, IK.
 
-It reads only sensors (``data.sensordata``, through :class:`pushsim.sim.realism.Sensing`:
+It reads only sensors (``data.sensordata``, through :class:`pushsim.sim.robot.realism.Sensing`:
 noisy and late as the scenario's ``[robot]`` and ``[sensors]`` say) and writes only
 joint targets; the true state never reaches it, and its models of the robot carry the
 scenario's mass errors and know nothing of a payload. The wiring, in order:
 
-1. :class:`pushsim.sim.walker.Walker`: phase bookkeeping, re-plans (the planner
+1. :class:`pushsim.sim.robot.walker.Walker`: phase bookkeeping, re-plans (the planner
    process), the ZMP reference; at each touch-down the foothold is re-based by leg
    odometry;
-2. :class:`pushsim.sim.sensors.SensorMap`: IMU inclination, ankle F/T, encoders;
-3. :class:`pushsim.sim.estimator.ComEstimator`: the CoM through the measured
+2. :class:`pushsim.sim.robot.sensors.SensorMap`: IMU inclination, ankle F/T, encoders;
+3. :class:`pushsim.sim.robot.estimator.ComEstimator`: the CoM through the measured
    kinematics from the stance foot, so ``Delta x`` is the paper's inclination
    error (its Fig. 4) through the whole chain;
 4. the stabilizer (:mod:`pushsim.stabilizer`): (36) with saturation and the virtual
@@ -17,9 +17,9 @@ scenario's mass errors and know nothing of a payload. The wiring, in order:
    planner gets the DCM shifted by that momentum); the modified ZMP distributed to per-foot CoP
    targets and a load split that realize it; the ankle damping control tilting each
    loaded foot; the foot force difference control realizing the split in double support;
-5. the swing foot on :class:`pushsim.sim.swing.Swing` toward the plan's landing,
+5. the swing foot on :class:`pushsim.sim.robot.swing.Swing` toward the plan's landing,
    levelled against the measured lean (:mod:`pushsim.stabilizer.level`);
-6. IK (:class:`pushsim.sim.ik.WholeBodyIK`): desired CoM, upright pelvis and torso,
+6. IK (:class:`pushsim.sim.robot.ik.WholeBodyIK`): desired CoM, upright pelvis and torso,
    feet, posture -> joint targets for the position servos.
 """
 
@@ -34,15 +34,15 @@ import numpy as np
 
 from pushsim.planner.gait import LEFT, RIGHT, Timing
 from pushsim.planner.support import Foot, Sole, polygon
-from pushsim.sim.conventions import yaw_between
-from pushsim.sim.estimator import ComEstimator
-from pushsim.sim.ik import WholeBodyIK
-from pushsim.sim.planner_process import Mode, PlannerClient
-from pushsim.sim.plant import options_of, timing_of
-from pushsim.sim.realism import Sensing, mass_factors, realism_of
-from pushsim.sim.scenario import CONTROL_TICK, Scenario
-from pushsim.sim.sensors import SensorMap
-from pushsim.sim.walker import Walker
+from pushsim.sim.config.gait import options_of, timing_of
+from pushsim.sim.config.scenario import CONTROL_TICK, Scenario
+from pushsim.sim.planning.planner_process import Mode, PlannerClient
+from pushsim.sim.robot.conventions import yaw_between
+from pushsim.sim.robot.estimator import ComEstimator
+from pushsim.sim.robot.ik import WholeBodyIK
+from pushsim.sim.robot.realism import Sensing, mass_factors, realism_of
+from pushsim.sim.robot.sensors import SensorMap
+from pushsim.sim.robot.walker import Walker
 from pushsim.stabilizer import FootCompliance, ForceDifference, Gains, distribute, stabilize
 from pushsim.stabilizer.hip import Hip, HipParams, deadzone, to_heading, to_world
 from pushsim.stabilizer.laws import (
@@ -153,7 +153,7 @@ class WholeBodyParams(NamedTuple):
         hip: The hip strategy's constants (:mod:`pushsim.stabilizer.hip`): the trunk
             stores the angular momentum a push gives beyond the reference's; None: the
             trunk is held upright (``full`` and its ablations; ``hip``, ``timing`` and
-            ``timing+crossover`` set it, :func:`pushsim.sim.strategy.upper_body`).
+            ``timing+crossover`` set it, :func:`pushsim.sim.config.strategy.upper_body`).
         push_momentum: Gain on the push's angular momentum in the stabilizer's CoM
             velocity (0: off; 1 is the physics). The measured centroidal angular momentum
             beyond the IK reference's (and beyond what the hip strategy's trunk holds)
@@ -165,7 +165,7 @@ class WholeBodyParams(NamedTuple):
             runs up to 1.18 N·m·s past the reference's at each lift-off (the servos' lag),
             and with 1.5 unpushed runs are bit for bit those without the term.
         yaw_momentum: Cost of the IK reference's centroidal yaw momentum
-            (:class:`pushsim.sim.ik.WholeBodyIK`; 0: none). A swing leg sent to a landing a
+            (:class:`pushsim.sim.robot.ik.WholeBodyIK`; 0: none). A swing leg sent to a landing a
             push moved swings its 16.5 kg at a lateral offset from the CoM: walking at
             0.3 m/s, 40 N·s diagonally backward toward the swing side in the middle of
             single support, the reference's yaw momentum went to +2.7 N·m·s within 0.16 s
@@ -178,7 +178,7 @@ class WholeBodyParams(NamedTuple):
             54-60 N·s fell, where 52-56 survived without the row).
         level_time: Time constant [s] over which the estimator learns the IMU's tilt
             error from the loaded soles, which lie flat on the floor
-            (:meth:`pushsim.sim.estimator.ComEstimator.level`; None: the IMU as it reads).
+            (:meth:`pushsim.sim.robot.estimator.ComEstimator.level`; None: the IMU as it reads).
     """
 
     plan_margin: float = 0.03
@@ -209,7 +209,7 @@ class WholeBodyParams(NamedTuple):
 class Controller:
     """The robot's controller for one control tick: sense, stabilize, place the feet, IK.
 
-    It reads only sensors (:class:`pushsim.sim.sensors.SensorMap`) and writes only joint
+    It reads only sensors (:class:`pushsim.sim.robot.sensors.SensorMap`) and writes only joint
     targets; the true state never reaches it.
     """
 

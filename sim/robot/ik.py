@@ -26,7 +26,7 @@ a crossing leg goes around the stance leg. The robot model makes the legs collid
 
 After each solve, ``angular_momentum`` is the reference motion's centroidal angular
 momentum (what the desired model and the planner are told of the legs' swing,
-pushsim.sim.controller).
+pushsim.sim.robot.controller).
 """
 
 from __future__ import annotations
@@ -40,9 +40,9 @@ import mink
 import mujoco
 import numpy as np
 
-from pushsim.sim.conventions import norm as _norm
-from pushsim.sim.model import HOME_KEY, load_model
-from pushsim.sim.realism import scale_masses
+from pushsim.sim.robot.conventions import norm as _norm
+from pushsim.sim.robot.model import HOME_KEY, load_model
+from pushsim.sim.robot.realism import scale_masses
 
 _lie: Any  # mink's compiled SE(3) operations (its wheels carry them; else mink's own path)
 try:

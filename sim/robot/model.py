@@ -1,7 +1,7 @@
 """The E2-DR-class robot model: how to load it, and its facts.
 
 The MJCF is ``models/e2dr/e2dr.xml`` (robot) with ``models/e2dr/scene.xml``
-(robot + floor + light), package data (:mod:`pushsim.sim.resources`). Both MuJoCo
+(robot + floor + light), package data (:mod:`pushsim.sim.config.resources`). Both MuJoCo
 and Pinocchio load the same robot file.
 """
 
@@ -14,7 +14,7 @@ from typing import NamedTuple
 import mujoco
 import numpy as np
 
-from pushsim.sim.resources import MODEL_DIR
+from pushsim.sim.config.resources import MODEL_DIR
 
 ROBOT_XML = MODEL_DIR / "e2dr.xml"
 SCENE_XML = MODEL_DIR / "scene.xml"

@@ -1,11 +1,11 @@
-"""What the two plants share: the scenario's gait and planner options, and a run's records.
+"""What the two plants share: one entry point, :func:`simulate`, and a run's records.
 
 Two plants run a scenario behind one interface, :func:`simulate`:
 
 * ``"lip"``: the paper's Fig. 5 error model, a desired and a pushed actual LIP
-  (:func:`pushsim.sim.lip.run_lip`), seconds per run;
+  (:func:`pushsim.sim.plants.lip.run_lip`), seconds per run;
 * ``"mujoco"``: the 33-DoF robot in MuJoCo with its sensors, stabilizer, IK and the
-  planner in its own process (:func:`pushsim.sim.wholebody.run_mujoco`).
+  planner in its own process (:func:`pushsim.sim.plants.wholebody.run_mujoco`).
 
 Both return a :class:`RunResult` whose :class:`Trace` has the same fields, so the
 summary, the figures and the experiments read either; the whole-body run adds its
@@ -19,32 +19,12 @@ from typing import Any, NamedTuple, get_args
 
 import numpy as np
 
-from pushsim.planner.gait import LEFT, RIGHT, Command, Timing
-from pushsim.planner.planner import Options
-from pushsim.sim.runlog import PlanLog, ReplanLog
-from pushsim.sim.scenario import Model, Scenario
-from pushsim.sim.strategy import Strategy
+from pushsim.planner.gait import Timing
+from pushsim.sim.config.scenario import Model, Scenario
+from pushsim.sim.config.strategy import Strategy
+from pushsim.sim.planning.runlog import PlanLog, ReplanLog
 
 MODELS: tuple[str, ...] = get_args(Model)
-
-
-def timing_of(scenario: Scenario) -> Timing:
-    """The scenario's [gait] as the planner's gait clock."""
-    g = scenario.gait
-    return Timing(g.start, g.step_time, g.double_support_time,
-                  LEFT if g.first_swing == "left" else RIGHT, g.steps,
-                  commands=tuple(Command(c.t, c.vx, c.vy, c.yaw_rate) for c in g.commands))
-
-
-def options_of(scenario: Scenario, omega: float, **overrides) -> Options:
-    """The scenario's [planner] as planner options (``overrides`` replace fields)."""
-    p = scenario.planner
-    return Options(omega, p.footstep_optimization, p.degree, p.pieces_per_step,
-                   p.horizon_steps, p.mu, p.epsilon, p.solver, timing=p.timing,
-                   min_swing=p.min_swing, max_swing=p.max_swing,
-                   min_double_support=p.min_double_support, crossover=p.crossover,
-                   crossover_clearance=p.crossover_clearance,
-                   max_crossing=p.max_crossing)._replace(**overrides)
 
 
 class Trace(NamedTuple):
@@ -76,7 +56,7 @@ class RunResult(NamedTuple):
     wall_time: float
     solver: str
     mass: float
-    wholebody: Any = None  # pushsim.sim.wholebody.WholeBodyTrace on the robot, else None
+    wholebody: Any = None  # pushsim.sim.plants.wholebody.WholeBodyTrace on the robot, else None
     timing: Timing | None = None  # the gait clock as it ran, re-times included (None: scenario)
 
 
@@ -89,12 +69,12 @@ def simulate(scenario: Scenario, model: Model = "mujoco", strategy: Strategy = "
         ValueError: An unknown model or strategy.
     """
     if model == "lip":
-        from pushsim.sim.lip import run_lip
+        from pushsim.sim.plants.lip import run_lip
 
         return run_lip(scenario, progress=progress, shadows=shadows, strategy=strategy,
                        **options)
     if model == "mujoco":
-        from pushsim.sim.wholebody import run_mujoco
+        from pushsim.sim.plants.wholebody import run_mujoco
 
         return run_mujoco(scenario, progress=progress, shadows=shadows, strategy=strategy,
                           **options)

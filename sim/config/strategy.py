@@ -30,7 +30,7 @@ from __future__ import annotations
 
 from typing import Literal, get_args
 
-from pushsim.sim.scenario import Scenario
+from pushsim.sim.config.scenario import Scenario
 
 Strategy = Literal["stabilizer", "zmp", "full", "hip", "timing", "timing+crossover"]
 STRATEGIES: tuple[str, ...] = get_args(Strategy)

@@ -11,7 +11,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-PACKAGE_ROOT = Path(__file__).resolve().parents[1]  # the checkout, or site-packages/pushsim
+PACKAGE_ROOT = Path(__file__).resolve().parents[2]  # the checkout, or site-packages/pushsim
 MODEL_DIR = Path(os.environ.get("PUSHSIM_MODEL_DIR", PACKAGE_ROOT / "models" / "e2dr"))
 SCENARIO_DIR = PACKAGE_ROOT / "scenarios"
 DEFAULT_SCENARIO = "paper_fig7"  # what `pushsim run` runs with no argument

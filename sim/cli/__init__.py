@@ -1,0 +1,65 @@
+"""The ``pushsim`` command line: one module per subcommand, each with its options.
+
+Each module ``pushsim.sim.cli.<name>`` has ``add_parser(sub)`` (its options) and
+``cmd_<name>(args)`` (what it does, returning an exit code,
+:mod:`pushsim.sim.cli.common`).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+
+from rich.text import Text
+
+from pushsim.sim.cli import (
+    ablate,
+    bench,
+    capability,
+    check,
+    model_info,
+    render,
+    report,
+    run,
+    scenarios,
+    view,
+)
+from pushsim.sim.cli import map as map_cmd
+from pushsim.sim.cli.common import EXIT_BAD_INPUT, BadInput, err
+from pushsim.sim.robot.model import ModelNotFoundError
+
+# the order `pushsim --help` lists them in
+SUBCOMMANDS = (check, model_info, scenarios, run, render, ablate, report, view, capability,
+               map_cmd, bench)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argparse tree of every subcommand."""
+    parser = argparse.ArgumentParser(
+        prog="pushsim",
+        description="Humanoid push recovery: simultaneous ZMP/footstep optimization on the "
+        "analytical DCM (Kamioka et al. 2018), E2-DR-class robot in MuJoCo.",
+    )
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    for module in SUBCOMMANDS:
+        module.add_parser(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``pushsim`` console script; returns the exit code."""
+    args = build_parser().parse_args(argv)
+    try:
+        return int(args.func(args))
+    except BadInput as exc:
+        for line in exc.messages:
+            err.print(Text.assemble(("error", "bold red"), f": {line}"), soft_wrap=True)
+        return EXIT_BAD_INPUT
+    except ModelNotFoundError as exc:
+        err.print(Text.assemble(("error", "bold red"), f": {exc}"), soft_wrap=True)
+        return EXIT_BAD_INPUT
+
+
+if __name__ == "__main__":
+    sys.exit(main())

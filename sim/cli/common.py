@@ -1,0 +1,141 @@
+"""What every subcommand shares: exit codes, consoles, bad input, common options, progress.
+
+Exit codes: 0 ran and every ``[expect]`` entry held; 1 ran but an expectation failed;
+2 bad input (the message names file, field and problem; no traceback; nothing
+written); 3 not possible on this machine (``view`` without a display, ``--video`` or
+``render`` without a GL backend; results written first).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from collections.abc import Sequence
+from pathlib import Path
+
+from rich.console import Console
+
+from pushsim.sim.config.scenario import Scenario, ScenarioError, load_scenario
+
+EXIT_OK, EXIT_EXPECTATION, EXIT_BAD_INPUT, EXIT_NOT_HERE = 0, 1, 2, 3
+
+err = Console(stderr=True, highlight=False)
+console = Console(highlight=False)
+
+
+class BadInput(Exception):
+    """Raised by a subcommand for input it refuses; printed without traceback, exit 2."""
+
+    def __init__(self, messages: Sequence[str]):
+        super().__init__("\n".join(messages))
+        self.messages = list(messages)
+
+
+def load(path: str | Path) -> Scenario:
+    """The scenario at path (a file or a built-in name); BadInput naming the field if not."""
+    try:
+        return load_scenario(path)
+    except ScenarioError as exc:
+        raise BadInput(exc.messages) from None
+
+
+def with_robot(scenario: Scenario, preset: str | None) -> Scenario:
+    """The scenario with ``--robot``'s preset in force (None: its own [robot] preset).
+
+    The scenario's explicit [robot] and [sensors] fields still override the preset.
+    """
+    if preset is None or preset == scenario.robot.preset:
+        return scenario
+    return scenario.replace(robot={**scenario.robot.model_dump(), "preset": preset})
+
+
+def note_realism_on_lip(scenario: Scenario, model: str) -> None:
+    """Say so when realism settings meet the two-LIP model, which has none of it."""
+    from pushsim.sim.robot.realism import Realism, realism_of
+
+    if model == "lip" and realism_of(scenario) != Realism():
+        err.print("note: the two-LIP model has no sensors, links or floor: [robot], "
+                  "[sensors] and [world] apply to the whole-body robot only")
+
+
+def robot_option(p: argparse.ArgumentParser) -> None:
+    """The ``--robot ideal|realistic`` option."""
+    p.add_argument("--robot", choices=("ideal", "realistic"), default=None,
+                   help="the robot preset: ideal sensors and model, or realistic noise, "
+                        "latency and mass errors (default: the scenario's [robot] preset; "
+                        "ideal for capability)")
+
+
+NAMED_DIRECTIONS = {"forward": (1.0, 0.0, 0.0), "backward": (-1.0, 0.0, 0.0),
+                    "left": (0.0, 1.0, 0.0), "right": (0.0, -1.0, 0.0)}
+
+
+def parse_direction(text: str) -> tuple[float, float, float]:
+    """``--direction``: a named direction or x,y,z, returned as a unit vector."""
+    if text in NAMED_DIRECTIONS:
+        return NAMED_DIRECTIONS[text]
+    try:
+        v = tuple(float(x) for x in text.split(","))
+    except ValueError:
+        v = ()
+    if len(v) != 3 or not any(v):
+        raise BadInput([f"--direction: give three numbers x,y,z, not all zero, or one of "
+                        f"{', '.join(NAMED_DIRECTIONS)} (got {text!r})"])
+    n = math.sqrt(sum(c * c for c in v))
+    return (v[0] / n, v[1] / n, v[2] / n)
+
+
+def port(text: str) -> int:
+    """A TCP port for argparse: 0 (a free one) to 65535."""
+    try:
+        port = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"a port number, not {text!r}") from None
+    if not 0 <= port <= 65535:
+        raise argparse.ArgumentTypeError(f"a port is 0 to 65535, not {port}")
+    return port
+
+
+class RunProgress:
+    """A rich progress bar over simulated time (plain lines when not on a terminal)."""
+
+    def __init__(self, scenario: Scenario):
+        from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
+
+        self._bar = Progress(TextColumn(f"{scenario.name}"), BarColumn(),
+                             TextColumn("{task.completed:.1f}/{task.total:.1f} s sim"),
+                             TimeRemainingColumn(), console=err, transient=True)
+        self._total = scenario.duration
+
+    def __enter__(self):
+        self._bar.__enter__()
+        task = self._bar.add_task("run", total=self._total)
+        return lambda t: self._bar.update(task, completed=t)
+
+    def __exit__(self, *exc):
+        return self._bar.__exit__(*exc)
+
+
+class CellsBar:
+    """A rich progress bar over a map's cells (cells done, ETA)."""
+
+    def __init__(self, title: str):
+        from rich.progress import (
+            BarColumn,
+            MofNCompleteColumn,
+            Progress,
+            TextColumn,
+            TimeRemainingColumn,
+        )
+
+        self._bar = Progress(TextColumn(title), BarColumn(), MofNCompleteColumn(),
+                             TextColumn("cells"), TimeRemainingColumn(), console=err,
+                             transient=True)
+
+    def __enter__(self):
+        self._bar.__enter__()
+        task = self._bar.add_task("cells", total=None)
+        return lambda done, total: self._bar.update(task, completed=done, total=total)
+
+    def __exit__(self, *exc):
+        return self._bar.__exit__(*exc)
