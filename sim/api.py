@@ -109,13 +109,19 @@ class Result(Mapping):
         """Whether every ``[expect]`` entry held (what exit code 0 means)."""
         return bool(self.summary["expectations"]["held"])
 
+    @property
+    def checked(self) -> bool:
+        """Whether the ``[expect]`` table was checked (not for an ablation's strategy)."""
+        return bool(self.summary["expectations"].get("checked", True))
+
     def __repr__(self) -> str:
         s = self.summary
         verdict = f"fell at {s['fall_time']:.2f} s" if s["fell"] else "no fall"
         responses = ", ".join(str(p.get("response")) for p in s["pushes"]) or "no pushes"
+        expect = ("not checked" if not self.checked else "held" if self.held else "failed")
         return (f"<pushsim.Result {s['scenario']} ({s['model']}, {s['strategy']}): {verdict}, "
                 f"{s['steps_taken']} steps, pushes: {responses}; expectations "
-                f"{'held' if self.held else 'failed'}; out={self.out}>")
+                f"{expect}; out={self.out}>")
 
 
 def _as_scenario(scenario: ScenarioLike) -> Scenario:

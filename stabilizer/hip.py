@@ -9,7 +9,7 @@ CoM along the push: on a rigid body pivoting at its ankle the push acts as
 gap is"). With the ZMP already at the sole's edge that is what decides a fall.
 
 Instead the controller compares the measured centroidal angular momentum
-(:meth:`pushsim.sim.estimator.ComEstimator.angular_momentum`: IMU and encoders) with its
+(:meth:`pushsim.sim.robot.estimator.ComEstimator.angular_momentum`: IMU and encoders) with its
 IK reference's. What exceeds the reference by more than ``deadband`` (the gait's own
 tracking lag stays within it) is taken into a stored momentum ``S`` (heading frame:
 roll, pitch), which the trunk carries by turning at ``S / inertia``: in roll the pelvis
@@ -106,3 +106,22 @@ def to_world(v: Sequence[float] | np.ndarray, yaw: float) -> np.ndarray:
     """Heading-frame x, y components into the world frame."""
     c, s = math.cos(yaw), math.sin(yaw)
     return np.array([c * v[0] - s * v[1], s * v[0] + c * v[1]])
+
+
+def trunk_excess(measured: npt.ArrayLike, reference: npt.ArrayLike, yaw: float,
+                 stance: int | None, held: bool) -> np.ndarray:
+    """The angular momentum the trunk may store: measured beyond the reference's, heading frame.
+
+    ``measured - reference`` (world x, y [N·m·s]) turned into the heading frame (roll,
+    pitch). In single support (``stance``: the stance side, +1 left / -1 right; None in
+    double support) a roll toward the swing foot's side is left to the step, which the
+    planner moves out to meet it; storing it too cost pushes toward the swing side in the
+    middle and late in single support. Zero while ``held``: after a touch-down the
+    reference's momentum jumps to the re-based foothold, which is no motion of the robot's.
+    """
+    excess = to_heading(np.asarray(measured) - np.asarray(reference), yaw)
+    if stance is not None and excess[0] * stance > 0.0:  # a roll toward the swing side
+        excess[0] = 0.0
+    if held:
+        excess[:] = 0.0
+    return excess

@@ -60,3 +60,31 @@ def level_swing(measured: np.ndarray, reference: np.ndarray, pivot: np.ndarray,
     roll, pitch, new_yaw = rpy_of(back @ np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]))
     pivot = np.asarray(pivot, float)
     return pivot + back @ (np.asarray(pos, float) - pivot), new_yaw, roll, pitch
+
+
+LEVEL_IN = 0.25  # fraction of single support over which the swing foot is levelled in
+
+
+def smoothstep(s: float) -> float:
+    """0 below 0, 1 above 1, C1 in between (3 s² - 2 s³)."""
+    s = min(max(s, 0.0), 1.0)
+    return s * s * (3.0 - 2.0 * s)
+
+
+def level_in(t: float, t0: float, t1: float, pos: np.ndarray, yaw: float, tilt: np.ndarray,
+             levelled: tuple[np.ndarray, float, float, float]
+             ) -> tuple[np.ndarray, float, np.ndarray]:
+    """The swing target blended from lift-off's into the levelled pose over ``LEVEL_IN``.
+
+    From lift-off (the foot as the stance left it: planned pose ``pos``, ``yaw``, the
+    ankle control's ``tilt`` (roll, pitch) [rad]) into :func:`level_swing`'s
+    ``levelled`` (xyz, yaw, roll, pitch) over the first ``LEVEL_IN`` of the swing
+    ``[t0, t1]`` [s], by :func:`smoothstep`; the foot then lands as levelled, and the
+    ankle control and the height go on from there, with no jump at either end. The yaw
+    is blended across +-pi. Returns the target's (xyz, yaw, tilt).
+    """
+    lpos, lyaw, lroll, lpitch = levelled
+    w = smoothstep((t - t0) / (LEVEL_IN * (t1 - t0)))
+    turn = math.remainder(lyaw - yaw, math.tau)
+    return pos + w * (lpos - pos), yaw + w * turn, (1.0 - w) * tilt + w * np.array(
+        [lroll, lpitch])

@@ -10,13 +10,13 @@ import numpy as np
 import pytest
 
 import pushsim
+from pushsim.sim.config.controller import WholeBodyParams
 from pushsim.sim.config.scenario import Command, load_scenario
 from pushsim.sim.experiments import pushmap
 from pushsim.sim.experiments.probe import PUSH_DURATION
 from pushsim.sim.outputs.fall import CAUSES, analyse, events, why_lines
 from pushsim.sim.plants import wholebody
 from pushsim.sim.plants.wholebody import run_mujoco
-from pushsim.sim.robot.controller import WholeBodyParams
 from pushsim.sim.robot.model import home_data, load_model
 from pushsim.sim.robot.realism import plant_model
 from pushsim.sim.robot.swing import SwingLimits, quintic_demand

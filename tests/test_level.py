@@ -6,7 +6,7 @@ import mink
 import numpy as np
 import pytest
 
-from pushsim.stabilizer.level import lean, level_swing, rpy_of
+from pushsim.stabilizer.level import LEVEL_IN, lean, level_in, level_swing, rpy_of, smoothstep
 
 
 def _rot(axis, angle):
@@ -56,3 +56,24 @@ def test_rpy_round_trip():
         got = rpy_of(mink.SO3.from_rpy_radians(r, p, y).as_matrix())
         assert got == pytest.approx((r, p, y), abs=1e-12)
     assert math.isfinite(rpy_of(np.eye(3))[0])
+
+
+def test_level_in_blends_from_lift_off_into_the_levelled_pose():
+    """Nothing of the levelled pose at lift-off, all of it after LEVEL_IN of the swing, C1."""
+    pos, yaw, tilt = np.array([0.1, 0.2, 0.03]), 3.1, np.array([0.01, -0.02])
+    levelled = (np.array([0.12, 0.19, 0.035]), -3.1, 0.004, 0.006)  # across +-pi from yaw
+    t0, t1 = 5.0, 5.5
+    p0, y0, k0 = level_in(t0, t0, t1, pos, yaw, tilt, levelled)
+    assert p0 == pytest.approx(pos) and y0 == yaw and k0 == pytest.approx(tilt)
+    end = t0 + LEVEL_IN * (t1 - t0)
+    for t in (end, end + 0.1, t1):
+        p1, y1, k1 = level_in(t, t0, t1, pos, yaw, tilt, levelled)
+        assert p1 == pytest.approx(levelled[0])
+        assert y1 == pytest.approx(yaw + math.remainder(-3.1 - 3.1, math.tau))  # the short way
+        assert abs(y1 - yaw) < 0.1
+        assert k1 == pytest.approx(levelled[2:])
+    mid = level_in(t0 + 0.5 * LEVEL_IN * (t1 - t0), t0, t1, pos, yaw, tilt, levelled)
+    assert mid[0] == pytest.approx(0.5 * (pos + levelled[0]))  # smoothstep(0.5) = 0.5
+    assert smoothstep(-1.0) == 0.0 and smoothstep(2.0) == 1.0
+    h = 1e-6  # C1: the slope is zero at both ends
+    assert smoothstep(h) / h < 1e-5 and (1.0 - smoothstep(1.0 - h)) / h < 1e-5

@@ -225,9 +225,9 @@ def test_the_lip_in_the_robots_soles_plans_there_and_the_margins_shape_its_map()
     swing side late in single support the margins raise it, 41.5 -> 44.2, README). The
     cells are cached apart."""
     from pushsim.planner.support import Sole
+    from pushsim.sim.config.controller import WholeBodyParams
     from pushsim.sim.experiments.probe import LipSnapshot
     from pushsim.sim.experiments.pushmap import cell_key, code_version, run_task
-    from pushsim.sim.robot.controller import WholeBodyParams
 
     wb = WholeBodyParams()
     snap = LipSnapshot(SCENARIO, "full", 2.0, like=("margins",))

@@ -10,10 +10,11 @@ import numpy as np
 import pytest
 
 from pushsim.sim.cli import main
+from pushsim.sim.config.controller import WholeBodyParams
 from pushsim.sim.config.resources import SCENARIO_DIR
 from pushsim.sim.config.scenario import ScenarioError, load_scenario
 from pushsim.sim.plants.wholebody import CONTROL_EVERY, copy_run, physics
-from pushsim.sim.robot.controller import Controller, WholeBodyParams
+from pushsim.sim.robot.controller import Controller
 from pushsim.sim.robot.conventions import turned
 from pushsim.sim.robot.model import MASS, home_data, load_model
 from pushsim.sim.robot.realism import (

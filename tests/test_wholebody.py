@@ -14,11 +14,11 @@ import numpy as np
 import pytest
 
 from pushsim.sim.cli import main
+from pushsim.sim.config.controller import WholeBodyParams
 from pushsim.sim.config.resources import SCENARIO_DIR
 from pushsim.sim.config.scenario import Push, load_scenario
 from pushsim.sim.outputs.summary import build_summary
 from pushsim.sim.plants.wholebody import run_mujoco
-from pushsim.sim.robot.controller import WholeBodyParams
 from pushsim.sim.robot.estimator import ComEstimator
 from pushsim.sim.robot.ik import WholeBodyIK
 from pushsim.sim.robot.model import home_data, load_model

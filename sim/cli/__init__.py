@@ -19,6 +19,7 @@ from pushsim.sim.cli import (
     capability,
     check,
     model_info,
+    params,
     render,
     report,
     run,
@@ -30,8 +31,8 @@ from pushsim.sim.cli.common import EXIT_BAD_INPUT, BadInput, err
 from pushsim.sim.robot.model import ModelNotFoundError
 
 # the order `pushsim --help` lists them in
-SUBCOMMANDS = (check, model_info, scenarios, run, render, ablate, report, view, capability,
-               map_cmd, bench)
+SUBCOMMANDS = (check, model_info, scenarios, params, run, render, ablate, report, view,
+               capability, map_cmd, bench)
 
 
 def build_parser() -> argparse.ArgumentParser:

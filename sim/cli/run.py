@@ -103,10 +103,11 @@ def print_report(summary: dict, out: Path, figures: list[Path]) -> None:
                   + f"); QP median {pl['qp_solve_ms']['median']} ms, cycle median "
                   f"{pl['cycle_ms']['median']} ms")
     if summary["pushes"]:
+        # units under the names: the table fits 80 columns (a pipe, a narrow terminal)
         table = Table(title="pushes (virtual ZMP and ZMP shift along the push)")
-        for col in ("t [s]", "J [N·s]", "Δv [m/s]", "response", "virt [mm]", "ΔZMP [mm]",
-                    "Δfoot x,y [mm]", "ok"):
-            table.add_column(escape(col), no_wrap=True)
+        for col in ("t\n[s]", "J\n[N·s]", "Δv\n[m/s]", "response", "virt\n[mm]",
+                    "ΔZMP\n[mm]", "Δfoot x,y\n[mm]", "ok"):
+            table.add_column(escape(col), no_wrap=True, justify="right")
         for p in summary["pushes"]:
             mm = lambda v: "-" if v is None else f"{1e3 * v:.1f}"  # noqa: E731
             change = p.get("footstep_change")
@@ -121,7 +122,10 @@ def print_report(summary: dict, out: Path, figures: list[Path]) -> None:
     for line in realtime_lines(summary):
         console.print(line, highlight=False)
     exp = summary["expectations"]
-    if exp["held"]:
+    if not exp.get("checked", True):
+        console.print(f"expectations: not checked (strategy {summary['strategy']}; [expect] "
+                      "describes the paper's strategy)", markup=False)
+    elif exp["held"]:
         console.print("expectations: held")
     for f in exp["failed"]:
         console.print(f"[red]expectation failed[/red]: {f}")

@@ -34,6 +34,7 @@ from pydantic import (
 
 from pushsim.sim.config import bounds
 from pushsim.sim.config.bounds import CONTROL_TICK
+from pushsim.sim.config.controller import settings_models
 from pushsim.sim.config.resources import builtin_scenarios
 
 Response = Literal["none", "zmp", "footstep"]
@@ -368,6 +369,9 @@ class WorldSettings(_Frozen):
     friction: Annotated[float, Field(ge=0.1, le=2.0)] = 1.0
 
 
+# ``[controller]`` and ``[controller.hip]``: built from pushsim.sim.config.controller.PARAMS
+ControllerSettings, HipSettings = settings_models(_Frozen, __name__)
+
 Outcome = Literal["survived", "fell"]
 _Outcomes = Annotated[tuple[Outcome, ...], BeforeValidator(_list_to_tuple)] | None
 
@@ -412,11 +416,24 @@ class Expect(_Frozen):
 
 
 class Scenario(_Frozen):
-    """A validated scenario (DESIGN.md, "Scenario TOML").
+    """A validated scenario: what to run, how to walk, which pushes, what must hold.
 
-    ``model`` (added field): the model the scenario is written for — "lip" for the
-    paper's two-LIP error model — used by ``pushsim run`` unless ``--model`` says
-    otherwise, and by the scenario tests.
+    Attributes:
+        name: The scenario's name, ``[a-z0-9_-]+``; its run folder is ``runs/<name>/``.
+        description: Free text, shown by ``pushsim scenarios``.
+        model: The plant it is written for: "mujoco" (the whole-body robot) or "lip"
+            (the paper's two-LIP error model); ``--model`` overrides it.
+        duration: Simulated time [s].
+        seed: Seed of every random draw (sensor noise, mass errors).
+        gait: ``[gait]``: step timing and walking commands.
+        planner: ``[planner]``: the ZMP/footstep QP's options.
+        push: ``[[push]]``: the pushes.
+        expect: ``[expect]``: what the run must show to exit 0.
+        robot: ``[robot]``: the robot the controller faces (realism).
+        sensors: ``[sensors]``: sensor noise.
+        world: ``[world]``: the floor.
+        controller: ``[controller]``: the whole-body controller's constants
+            (``pushsim params``; :mod:`pushsim.sim.config.controller`).
     """
 
     name: Annotated[str, Field(pattern=r"^[a-z0-9_-]+$")]
@@ -431,6 +448,7 @@ class Scenario(_Frozen):
     robot: RobotSettings = RobotSettings()
     sensors: SensorSettings = SensorSettings()
     world: WorldSettings = WorldSettings()
+    controller: ControllerSettings = ControllerSettings()  # type: ignore[valid-type]
 
     @model_validator(mode="after")
     def _check(self) -> Self:

@@ -103,9 +103,10 @@ class LipSnapshot:
             raise ValueError(f"lip_like: {sorted(unknown)} not in {LIP_LIKE}")
         self.delay = "delay" in like
         if "margins" in like:
-            from pushsim.sim.robot.controller import WholeBodyParams
+            from pushsim.sim.config.controller import params_of
 
-            plan_sole, fallback, self.sole = WholeBodyParams().soles()
+            # the robot's margins, its scenario's [controller] entries included
+            plan_sole, fallback, self.sole = params_of(scenario.controller, False).soles()
             self.opts = options_of(scenario, omega, sole=plan_sole, fallback_sole=fallback)
         self.legs = LegMomentum(self.params) if "legs" in like else None
         self.gains = Gains.from_poles(omega)
@@ -252,18 +253,18 @@ class RobotSnapshot:
     def __init__(self, scenario: Scenario, strategy: Strategy, t_push: float):
         import mujoco
 
+        from pushsim.sim.config.controller import params_of
         from pushsim.sim.config.strategy import apply, upper_body
         from pushsim.sim.plants.wholebody import CONTROL_EVERY, physics
-        from pushsim.sim.robot.controller import Controller, WholeBodyParams
+        from pushsim.sim.robot.controller import Controller
         from pushsim.sim.robot.model import home_data
         from pushsim.sim.robot.realism import plant_model
-        from pushsim.stabilizer.hip import HipParams
 
         scenario, model_zmp = apply(scenario, strategy)
         self.model = plant_model(scenario)
         self.data = home_data(self.model)
         mujoco.mj_forward(self.model, self.data)
-        params = WholeBodyParams(hip=HipParams() if upper_body(strategy) else None)
+        params = params_of(scenario.controller, upper_body(strategy))
         self.ctl = Controller(self.model, self.data, scenario, params, "lockstep",
                               True, True, model_zmp)
         self.dt = CONTROL_EVERY * self.model.opt.timestep
@@ -297,7 +298,7 @@ class RobotSnapshot:
                     return False
                 mujoco.mj_subtreeVel(model, data)
                 xi = data.subtree_com[1][:2] + data.subtree_linvel[1][:2] / omega
-                if settle.update(t, out["virt"], xi - ctl.walker.des.dcm(omega)):
+                if settle.update(t, out.virt, xi - ctl.walker.des.dcm(omega)):
                     return True
                 physics(model, data, (push,), body)
             return True
@@ -323,7 +324,7 @@ class RobotSnapshot:
             for k in range(self.k0, self.k0 + int(round(window / dt))):
                 t = k * dt
                 out = ctl.step(t, data, dt)
-                rec.append((t, out["p_ref"], out["virt"]))
+                rec.append((t, out.p_ref, out.virt))
                 if _fall(model, data) is not None:
                     break
                 physics(model, data, (push,), body)

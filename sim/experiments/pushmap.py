@@ -124,10 +124,20 @@ def code_version() -> str:
 
 def cell_key(version: str, scenario: Scenario, model: Model, strategy: Strategy, cell: Cell,
              tol: float, regimes: bool = False, body: str = PUSH_BODY) -> str:
-    """The cache key of a cell: what decides its result."""
+    """The cache key of a cell: what decides its result.
+
+    The code's digest (``version``), the scenario, the model, the strategy, the cell and
+    the bisection; for the robot also its controller constants in force (the defaults
+    with the scenario's ``[controller]`` entries).
+    """
+    from pushsim.sim.config.controller import as_dict, params_of
+    from pushsim.sim.config.strategy import upper_body
+
+    constants = as_dict(params_of(scenario.controller, upper_body(strategy))) \
+        if model == "mujoco" else None
     text = json.dumps([version, scenario.model_dump(mode="json"), model, strategy,
                        cell.phase, round(cell.angle, 9), tol] + (["regimes"] if regimes else [])
-                      + ([body] if body != PUSH_BODY else []), sort_keys=True)
+                      + ([body] if body != PUSH_BODY else []) + [constants], sort_keys=True)
     return hashlib.sha256(text.encode()).hexdigest()[:24]
 
 

@@ -214,7 +214,8 @@ def build_summary(scenario: Scenario, model: Model, result, wall_time: float,
     summary["strategy"] = strategy
     if strategy != "full":  # [expect] describes the paper's strategy
         summary["expectations"] = {"held": True, "failed": [], "checked": False,
-                                   "note": f"not checked: strategy {strategy!r} (ablation)"}
+                                   "note": f"not checked: strategy {strategy!r} (ablation; "
+                                           "[expect] describes the paper's strategy)"}
     wb = result.wholebody
     if wb is not None:
         summary["control_tick_ms"] = {**_stats(wb.tick_ms), "late": late_ticks(wb)}
@@ -226,6 +227,8 @@ def build_summary(scenario: Scenario, model: Model, result, wall_time: float,
         from pushsim.sim.robot.realism import realism_of
 
         summary["robot"] = realism_of(scenario).as_dict()
+        if result.controller is not None:  # the constants in force ([controller] included)
+            summary["controller"] = result.controller
         trunk = getattr(wb, "trunk", np.zeros((0, 2)))
         if len(trunk):  # the hip strategy (pushsim.stabilizer.hip): how far the trunk turned
             dt = float(tr.t[1] - tr.t[0]) if len(tr.t) > 1 else 0.0
@@ -250,7 +253,7 @@ def check_expectations(scenario: Scenario, summary: dict) -> dict:
                 failed.append(f"responses[{i}] (push at t = {got['t']:g} s, "
                               f"{got['impulse']:g} N*s): expected {want!r}, got "
                               f"{got['response']!r}")
-    return {"held": not failed, "failed": failed}
+    return {"held": not failed, "failed": failed, "checked": True}
 
 
 def cpu_model() -> str:

@@ -256,9 +256,11 @@ def run_lip(scenario: Scenario, params: LipParams = LipParams(),
         if progress is not None and k % 100 == 0:
             progress(t)
     sl = slice(0, last)
-    trace = Trace(np.arange(last) * DT, force_rec[sl], rec["p_ref"][sl], rec["p_mod"][sl],
-                  rec["virt"][sl], rec["dx"][sl], rec["xi_act"][sl], rec["xi_des"][sl],
-                  feet_rec[sl], rec["delta"][sl], walker.replans, walker.plans, shadow_runs)
-    return RunResult(trace, fell, fall_time, fall_reason, walker.steps_taken,
-                     time.perf_counter() - wall0, walker.planner.solver_name, params.mass,
-                     timing=walker.timing)
+    trace = Trace(t=np.arange(last) * DT, force=force_rec[sl], p_ref=rec["p_ref"][sl],
+                  p_mod=rec["p_mod"][sl], virt=rec["virt"][sl], dx=rec["dx"][sl],
+                  xi_act=rec["xi_act"][sl], xi_des=rec["xi_des"][sl], feet=feet_rec[sl],
+                  delta=rec["delta"][sl], replans=walker.replans, plans=walker.plans,
+                  shadows=shadow_runs)
+    return RunResult(trace=trace, fell=fell, fall_time=fall_time, fall_reason=fall_reason,
+                     steps_taken=walker.steps_taken, wall_time=time.perf_counter() - wall0,
+                     solver=walker.planner.solver_name, mass=params.mass, timing=walker.timing)

@@ -58,6 +58,7 @@ class RunResult(NamedTuple):
     mass: float
     wholebody: Any = None  # pushsim.sim.plants.wholebody.WholeBodyTrace on the robot, else None
     timing: Timing | None = None  # the gait clock as it ran, re-times included (None: scenario)
+    controller: dict | None = None  # the robot's controller constants in force (as_dict)
 
 
 def simulate(scenario: Scenario, model: Model = "mujoco", strategy: Strategy = "full",

@@ -31,6 +31,7 @@ import mujoco
 import numpy as np
 
 from pushsim.planner.gait import LEFT, RIGHT
+from pushsim.sim.config.controller import WholeBodyParams, as_dict, params_of
 from pushsim.sim.config.scenario import Scenario
 from pushsim.sim.config.strategy import Strategy, upper_body
 from pushsim.sim.config.strategy import apply as apply_strategy
@@ -39,7 +40,7 @@ from pushsim.sim.planning.runlog import PlanLog, ReplanLog
 from pushsim.sim.plants.health import Health, HealthRecorder, empty
 from pushsim.sim.plants.plant import RunResult, Trace
 from pushsim.sim.plants.spool import Spool
-from pushsim.sim.robot.controller import Controller, WholeBodyParams
+from pushsim.sim.robot.controller import Controller
 from pushsim.sim.robot.model import home_data
 from pushsim.sim.robot.realism import plant_model
 from pushsim.stabilizer.hip import HipParams
@@ -140,7 +141,7 @@ def _continue(twin: Controller, model: mujoco.MjModel, shadow_data: mujoco.MjDat
     refs = np.zeros((n, 2))
     try:
         for k, t in enumerate(ts):
-            refs[k] = twin.step(float(t), shadow_data, dt)["p_ref"]
+            refs[k] = twin.step(float(t), shadow_data, dt).p_ref
             if _fall(model, shadow_data) is not None:
                 return ts[:k + 1], refs[:k + 1], twin.walker.plans
             physics(model, shadow_data, (), [])
@@ -262,7 +263,7 @@ def _wait_until(due: float, chore: Callable[[], bool] | None = None) -> None:
 
 def run_mujoco(scenario: Scenario, progress: Callable[[float], None] | None = None,
                stabilizer_on: bool = True, shadows: bool = True, compliance_on: bool = True,
-               params: WholeBodyParams = WholeBodyParams(), planner_mode: Mode = "lockstep",
+               params: WholeBodyParams | None = None, planner_mode: Mode = "lockstep",
                fault_at: float | None = None, strategy: Strategy = "full",
                spool: Path | None = None) -> RunResult:
     """Run a scenario on the whole-body robot.
@@ -280,7 +281,9 @@ def run_mujoco(scenario: Scenario, progress: Callable[[float], None] | None = No
     """
     wall0 = time.perf_counter()
     scenario, model_zmp = apply_strategy(scenario, strategy)
-    if upper_body(strategy) and params.hip is None:
+    if params is None:  # the defaults with the scenario's [controller] entries
+        params = params_of(scenario.controller, upper_body(strategy))
+    elif upper_body(strategy) and params.hip is None:
         params = params._replace(hip=HipParams())
     model = plant_model(scenario)  # the payload and the floor's friction, unknown to the controller
     data = home_data(model)
@@ -349,16 +352,16 @@ def run_mujoco(scenario: Scenario, progress: Callable[[float], None] | None = No
             # record (the true state for the log and the verdict only)
             mujoco.mj_subtreeVel(model, data)
             com = data.subtree_com[1].copy()
-            r = out["readings"]
-            for key in ("p_ref", "p_mod", "virt", "dx"):
-                rec[key][k] = out[key]
+            r = out.readings
+            rec["p_ref"][k], rec["p_mod"][k] = out.p_ref, out.p_mod
+            rec["virt"][k], rec["dx"][k] = out.virt, out.dx
             rec["xi_act"][k] = com[:2] + data.subtree_linvel[1][:2] / omega
             rec["xi_des"][k] = walker.des.dcm(omega)
             rec["delta"][k] = walker.in_force.delta
             rec["p_meas"][k], rec["tilt"][k] = r.zmp, (r.roll, r.pitch)
-            rec["est"][k], rec["des"][k] = out["x_est"], walker.des.x
-            if trunk is not None and out["trunk"] is not None:
-                trunk[k] = out["trunk"]
+            rec["est"][k], rec["des"][k] = out.x_est, walker.des.x
+            if trunk is not None and out.trunk is not None:
+                trunk[k] = out.trunk
             rec3["force"][k] = np.sum([p.force(t) for p in pushes], axis=0) if pushes else 0.0
             rec3["com"][k], rec3["com_ik"][k] = com, ctl.ik.com_position()
             feet_rec[k] = [walker.feet[LEFT].xy, walker.feet[RIGHT].xy]
@@ -383,18 +386,25 @@ def run_mujoco(scenario: Scenario, progress: Callable[[float], None] | None = No
             job.cancel()
     paced = ((last - 1) * dt_c, wall_end - wall_start) if len(behind_ms) else None
     sl = slice(0, last)
-    trace = Trace(np.arange(last) * dt_c, rec3["force"][sl], rec["p_ref"][sl], rec["p_mod"][sl],
-                  rec["virt"][sl], rec["dx"][sl], rec["xi_act"][sl], rec["xi_des"][sl],
-                  feet_rec[sl], rec["delta"][sl], walker.replans, walker.plans, shadow_runs)
+    trace = Trace(t=np.arange(last) * dt_c, force=rec3["force"][sl], p_ref=rec["p_ref"][sl],
+                  p_mod=rec["p_mod"][sl], virt=rec["virt"][sl], dx=rec["dx"][sl],
+                  xi_act=rec["xi_act"][sl], xi_des=rec["xi_des"][sl], feet=feet_rec[sl],
+                  delta=rec["delta"][sl], replans=walker.replans, plans=walker.plans,
+                  shadows=shadow_runs)
     extra = WholeBodyTrace(
-        rec["p_meas"][sl], rec3["com"][sl], rec["tilt"][sl], rec["des"][sl], rec3["com_ik"][sl],
-        rec["est"][sl], tick_ms[sl], np.array(ctl.landing_error), np.array(drift),
-        ctl.client.faults, ctl.client.restarts, 1e3 * np.array(ctl.client.latencies),
-        (np.arange(0, last, QPOS_EVERY) * dt_c, configs[:(last + QPOS_EVERY - 1) // QPOS_EVERY]),
-        planner_mode,
-        health.result(trace.t), ctl.client.wait,
-        np.zeros((0, 2)) if trunk is None else trunk[sl], behind_ms[:last] if len(behind_ms)
-        else np.zeros(0), paced)
-    return RunResult(trace, fell, fall_time, fall_reason, walker.steps_taken,
-                     time.perf_counter() - wall0, ctl.client.solver_name,
-                     float(np.sum(model.body_mass)), extra, ctl.timing)
+        p_meas=rec["p_meas"][sl], com=rec3["com"][sl], tilt=rec["tilt"][sl],
+        com_des=rec["des"][sl], com_ik=rec3["com_ik"][sl], com_est=rec["est"][sl],
+        tick_ms=tick_ms[sl], landing_error=np.array(ctl.landing_error),
+        landing_drift=np.array(drift), planner_faults=ctl.client.faults,
+        planner_restarts=ctl.client.restarts,
+        latency_ms=1e3 * np.array(ctl.client.latencies),
+        qpos=(np.arange(0, last, QPOS_EVERY) * dt_c,
+              configs[:(last + QPOS_EVERY - 1) // QPOS_EVERY]),
+        planner_mode=planner_mode, health=health.result(trace.t),
+        planner_wait=ctl.client.wait,
+        trunk=np.zeros((0, 2)) if trunk is None else trunk[sl],
+        behind_ms=behind_ms[:last] if len(behind_ms) else np.zeros(0), paced=paced)
+    return RunResult(trace=trace, fell=fell, fall_time=fall_time, fall_reason=fall_reason,
+                     steps_taken=walker.steps_taken, wall_time=time.perf_counter() - wall0,
+                     solver=ctl.client.solver_name, mass=float(np.sum(model.body_mass)),
+                     wholebody=extra, timing=ctl.timing, controller=as_dict(params))

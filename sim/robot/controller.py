@@ -33,7 +33,8 @@ import mujoco
 import numpy as np
 
 from pushsim.planner.gait import LEFT, RIGHT, Timing
-from pushsim.planner.support import Foot, Sole, polygon
+from pushsim.planner.support import Foot, polygon
+from pushsim.sim.config.controller import WholeBodyParams
 from pushsim.sim.config.gait import options_of, timing_of
 from pushsim.sim.config.scenario import CONTROL_TICK, Scenario
 from pushsim.sim.planning.planner_process import Mode, PlannerClient
@@ -41,169 +42,33 @@ from pushsim.sim.robot.conventions import yaw_between
 from pushsim.sim.robot.estimator import ComEstimator
 from pushsim.sim.robot.ik import WholeBodyIK
 from pushsim.sim.robot.realism import Sensing, mass_factors, realism_of
-from pushsim.sim.robot.sensors import SensorMap
+from pushsim.sim.robot.sensors import Readings, SensorMap
 from pushsim.sim.robot.walker import Walker
 from pushsim.stabilizer import FootCompliance, ForceDifference, Gains, distribute, stabilize
-from pushsim.stabilizer.hip import Hip, HipParams, deadzone, to_heading, to_world
-from pushsim.stabilizer.laws import (
-    handover_pole,
-    momentum_accel,
-    momentum_dcm_offset,
-    momentum_velocity,
-)
-from pushsim.stabilizer.level import level_swing
+from pushsim.stabilizer.ground import GroundSeek
+from pushsim.stabilizer.hip import Hip, to_world, trunk_excess
+from pushsim.stabilizer.laws import handover_pole
+from pushsim.stabilizer.level import level_in, level_swing
+from pushsim.stabilizer.momentum import MomentumFeed, push_velocity
 
 G = 9.81
 SIDE_NAME = {LEFT: "left", RIGHT: "right"}
 LANDED_Z_DECAY = 0.1  # [s] a landed foot's levelled height returns to the floor's
-LEVEL_IN = 0.25  # fraction of single support over which the swing foot is levelled in
 REBASE_HOLD = 4  # control ticks the reference's angular momentum is held after a re-base
 SEEK_LOAD = 0.05  # share of the weight below which a landed foot has not found the ground
 SEEK_MAX = 0.03  # [m] deepest a landed foot is lowered to find it
 
 
-def _smoothstep(s: float) -> float:
-    """0 below 0, 1 above 1, C1 in between."""
-    s = min(max(s, 0.0), 1.0)
-    return s * s * (3.0 - 2.0 * s)
+class Tick(NamedTuple):
+    """What one control tick decided (world frame, x and y components [m])."""
 
-
-class WholeBodyParams(NamedTuple):
-    """Controller settings of the whole-body loop, with why each is what it is.
-
-    Attributes:
-        plan_margin: The planner plans the ZMP inside the soles shrunk by this [m], so
-            that the stabilizer has room to move it: with the full sole the plan puts
-            the ZMP 3 cm from the outer edge when walking in place and every model
-            error tips the robot over it. Per edge, measured on the on-the-spot map
-            (2026-12-23, robot, tol 1 N·s; stabilizer/README.md, "Open"): 1 cm on every
-            edge raised the pushes toward the stance side (in the middle of single
-            support by 1.6-2.6 N·s) and lowered those toward the swing side and late
-            diagonal ones (by up to 3.6, 135° late in single support 37.0 -> 33.4); 1 cm
-            on the outer edges only did the opposite (toward the swing side up to +2.4,
-            toward the stance side down to -3.4); 1 cm only while recovering (from a
-            re-plan that moved a landing over 2 cm, through the next step's single
-            support) left 13 of 15 cells measured as they were. The margin acts through
-            the unpushed gait, which it shapes, not through room during a recovery.
-        stab_margin: The modified ZMP is saturated to the soles shrunk by this [m].
-            5 mm (it was 1 cm until the desired model knew the legs' angular
-            momentum): measured on both maps against 1 cm, 22 of 32 cells higher
-            walking at 0.3 m/s (by up to 4.3 N·s) and 21 of 32 on the spot (up to
-            3.5), none lower by more than 0.6 N·s. Shrinking the plan's margin
-            to 2 cm as well lowered 20 cells on the spot and 15 walking, 12 of them
-            by 1.2-4.1 N·s (late single support above all), so it stays 3 cm.
-        alpha: A fixed second pole of the stabilizer [1/s] (stabilizer/README.md); None:
-            scheduled by the time to the next touch-down
-            (:func:`pushsim.stabilizer.laws.handover_pole`), from omega, as on the two-LIP
-            model, up to ``alpha_max``. It was a fixed 8 /s while the robot's everyday
-            model errors were large (walking forward fell after 13 steps at omega); with
-            the foot force difference control and swing-foot levelling every walking
-            scenario walks at omega. Measured on the maps: at omega the pushes survived in
-            double support and early in single support rose by 1-7 N·s, but late ones
-            toward the stance side fell (walking, diagonally backward late in single
-            support, 32 -> 22 N·s): the error reached the planner too late to move the
-            landing. The schedule keeps both (README).
-        alpha_max: The fastest scheduled pole [1/s] (the old fixed one).
-        handover: Time constants of the pole before the touch-down: the pole is omega
-            until 1/omega = 0.3 s before it, then rises to hand the error over (measured on
-            walking cells at 0.3 m/s, 2 was worse early in single support, by up to
-            3.7 N·s sideways, and no better late).
-        damping: Ankle damping D of :class:`pushsim.stabilizer.FootCompliance` [N·m·s/rad].
-        velocity_filter: Time constant of the CoM-velocity estimate's low-pass [s].
-        force_damping: D of :class:`pushsim.stabilizer.ForceDifference` [N·s/m] (None:
-            off). Without it, walking on the spot the measured ZMP lagged the modified one
-            by 40-60 ms through each weight transfer, the CoM overshot 3-5 mm sideways
-            into single support, and the lateral modified ZMP saturated 30 % of the time
-            (virtual ZMP up to 46 mm); with 1e4 the lateral virtual ZMP is 0 there. 5e3
-            (2026-12-24, the feet twice as quick to a load error): both robot maps higher
-            in sum at each of three push timings (walking +4.7 to +7.2 N·s, on the spot
-            +3.9 to +9.5), walking backward in the middle of single support 67.4 -> 70.4
-            N·s (stabilizer/README.md, "How sensitive the maps are").
-        swing_level: The swing foot's target turned against the measured lean
-            (:mod:`pushsim.stabilizer.level`), so it lands flat where planned. Without
-            it, pushes in the middle and late in single support made the foot strike toe
-            or edge first and bounce the robot off the floor; with it the robot's
-            middle-of-single-support cells on the spot rose from 15-29 to 39-64 N·s
-            (forward, toward the swing side, backward; README).
-        momentum: Gain of the whole body's angular momentum terms (0: off): the desired
-            model integrates the CoM acceleration the IK reference's angular momentum
-            rate adds to the LIP, and the planner is given the DCM shifted by what that
-            momentum will give back (:func:`pushsim.stabilizer.laws.momentum_accel`,
-            :func:`pushsim.stabilizer.laws.momentum_dcm_offset`; stabilizer/README.md).
-            1 is the physics; walking forward unpushed it took the CoM's distance to the
-            desired model from 16.4 to 3.4 mm at most and the modified ZMP's margin in
-            single support from 4.0 to 15.4 mm; 0.5 was measured on map cells, worse.
-        momentum_filter: Time constant of the angular momentum's low-pass [s].
-        ground_seek: Speed [m/s] at which a landed foot that carries nothing in its
-            double support is lowered until it does (:meth:`Controller._seek_ground`;
-            0: off). A push that rolls the robot away from the landing foot leaves it
-            hanging 5-10 mm above the floor through the whole double support (on the
-            spot, 37 N·s at 315° late in single support), and the other foot then lifts
-            carrying 81 % of the weight. Unpushed it never acts (walking at 0.3 m/s:
-            0 ticks). With the exact load split of
-            :func:`pushsim.stabilizer.distribution.distribute` and without it, that cell
-            fell at 36 N·s; with it 40 survives, as before the exact split (README).
-        fallback_margin: The margin [m] of the soles the planner falls back to when no
-            strict plan keeps the ZMP inside the ones shrunk by ``plan_margin``
-            (``Options.fallback_sole``, status "full_sole"; None: no fallback, straight
-            to the relaxed QP). The stabilizer's own margin: a plan past it is one the
-            stabilizer would saturate anyway. A push that needs the sole's last 3 cm then
-            gets a strict plan that uses them instead of a relaxed one that does not
-            capture; unpushed walking never needs it (planner/README.md).
-        hip: The hip strategy's constants (:mod:`pushsim.stabilizer.hip`): the trunk
-            stores the angular momentum a push gives beyond the reference's; None: the
-            trunk is held upright (``full`` and its ablations; ``hip``, ``timing`` and
-            ``timing+crossover`` set it, :func:`pushsim.sim.config.strategy.upper_body`).
-        push_momentum: Gain on the push's angular momentum in the stabilizer's CoM
-            velocity (0: off; 1 is the physics). The measured centroidal angular momentum
-            beyond the IK reference's (and beyond what the hip strategy's trunk holds)
-            becomes CoM velocity as the ground takes it out, ``(L_y, -L_x) / (m z)``
-            (:func:`pushsim.stabilizer.laws.momentum_velocity`), within about 0.2 s of a
-            torso push; the stabilizer is given it at once (:meth:`Controller._push_velocity`).
-        push_deadband: The excess [N·m·s], per axis of the heading frame, left out of
-            ``push_momentum``: unpushed, walking at 0.3 m/s, the measured pitch momentum
-            runs up to 1.18 N·m·s past the reference's at each lift-off (the servos' lag),
-            and with 1.5 unpushed runs are bit for bit those without the term.
-        yaw_momentum: Cost of the IK reference's centroidal yaw momentum
-            (:class:`pushsim.sim.robot.ik.WholeBodyIK`; 0: none). A swing leg sent to a landing a
-            push moved swings its 16.5 kg at a lateral offset from the CoM: walking at
-            0.3 m/s, 40 N·s diagonally backward toward the swing side in the middle of
-            single support, the reference's yaw momentum went to +2.7 N·m·s within 0.16 s
-            while the robot's stayed near -1.6; the stance sole must supply that rate
-            (about 29 N·m) against the floor's torsional friction, and it spun. With the
-            cost the upper body turns against the swing and the robot survives it; on the
-            maps (against 0) walking 11 of 32 cells higher, that one 36.2 -> 51.3 N·s
-            (57 -> 80 %), on the spot 10, none lower by more than 1.1 N·s. A cost of 10
-            lost 6.5 N·s on the spot backward in the middle of single support (scanned:
-            54-60 N·s fell, where 52-56 survived without the row).
-        level_time: Time constant [s] over which the estimator learns the IMU's tilt
-            error from the loaded soles, which lie flat on the floor
-            (:meth:`pushsim.sim.robot.estimator.ComEstimator.level`; None: the IMU as it reads).
-    """
-
-    plan_margin: float = 0.03
-    stab_margin: float = 0.005
-    alpha: float | None = None
-    alpha_max: float = 8.0
-    handover: float = 1.0
-    damping: float = 150.0
-    velocity_filter: float = 0.02
-    force_damping: float | None = 5.0e3
-    swing_level: bool = True
-    momentum: float = 1.0
-    momentum_filter: float = 0.01
-    ground_seek: float = 0.1
-    fallback_margin: float | None = 0.005
-    hip: HipParams | None = None
-    level_time: float | None = 1.0
-    push_momentum: float = 1.0
-    push_deadband: float = 1.5
-    yaw_momentum: float = 3.0
-
-    def soles(self) -> tuple[Sole, Sole | None, Sole]:
-        """The soles the margins make: planned in, the planner's fallback, stabilized in."""
-        fallback = None if self.fallback_margin is None else Sole(margin=self.fallback_margin)
-        return Sole(margin=self.plan_margin), fallback, Sole(margin=self.stab_margin)
+    p_ref: np.ndarray  # the plan's ZMP reference
+    p_mod: np.ndarray  # the modified ZMP, saturated to the soles
+    virt: np.ndarray  # the virtual ZMP (37)
+    dx: np.ndarray  # the inclination error Delta x = x_des - x_est (36)
+    x_est: np.ndarray  # the estimated CoM
+    readings: Readings  # what the sensors read this tick
+    trunk: tuple[float, float] | None  # the hip strategy's trunk turn (roll, pitch) [rad]
 
 
 class Controller:
@@ -243,15 +108,16 @@ class Controller:
         self._imu_ik = self.ik.model.site("imu").id
         self.hip = None if params.hip is None else Hip(params.hip)
         self._yaw = 0.0  # the IK's heading of the last tick (the hip strategy's frame)
-        self._landed_z = {LEFT: 0.0, RIGHT: 0.0}  # levelled height at touch-down, decaying
-        self._seek = {LEFT: 0.0, RIGHT: 0.0}  # how far a landed foot is lowered to find the floor
-        self._ang: np.ndarray | None = None  # low-passed reference angular momentum x, y
-        self._ang_hold = 0  # ticks it is held after a touch-down's re-base
+        self.ground = GroundSeek(params.ground_seek, SEEK_LOAD * self.ik.mass * G, SEEK_MAX,
+                                 LANDED_Z_DECAY)
+        self.feed = MomentumFeed(params.momentum, params.momentum_filter, self.ik.mass,
+                                 self.ik.com_height, self.omega)
+        self._ang_hold = 0  # ticks the momentum terms are held after a touch-down's re-base
         self.landing_error: list[float] = []
         self.tick_ms = 0.0  # the last tick's time [ms] (sensors to joint targets)
 
-    def step(self, t: float, data: mujoco.MjData, dt: float) -> dict:
-        """One control tick at time t; sets ``data.ctrl``; returns what it decided."""
+    def step(self, t: float, data: mujoco.MjData, dt: float) -> Tick:
+        """One control tick at time t [s]; sets ``data.ctrl``; returns what it decided."""
         walker = self.walker
         steps_before = walker.steps_taken
         p_ref = walker.tick(t)
@@ -265,7 +131,8 @@ class Controller:
         x_est, v_est = self.estimator.update(r.quat, r.q, holds, weights, dt)
         self.estimator.level(weights, dt)
         measured = self._measured_momentum(r, dt)
-        v_eff = v_est + self._push_velocity(measured)
+        held = self._ang_hold > 0
+        v_eff = v_est + self._push_velocity(measured, held)
         dx, dv = walker.des.x - x_est, walker.des.v - v_eff
         if self.params.alpha is None:  # the pole that hands a push over before the landing
             self.gains = Gains.from_poles(self.omega, handover_pole(
@@ -277,16 +144,16 @@ class Controller:
             virt, p_mod = out.virt, out.modified
         else:
             virt, p_mod = np.zeros(2), p_ref.copy()
-        trunk = self._trunk(measured, dt)
-        walker.advance(virt, dt, self._momentum_accel(dt))
+        trunk = self._trunk(measured, held, dt)
+        walker.advance(virt, dt, self._momentum_accel(held, dt))
         targets = self._feet(t, r, p_mod, dt)
         yaw = yaw_between(targets["left"][1], targets["right"][1])  # follows the swing
         self.ik.solve(walker.des.x, targets, yaw, dt, trunk)
         self._yaw = yaw
         data.ctrl[:] = self.ik.joint_targets()
         self.tick_ms = 1e3 * (time.perf_counter() - tick0)
-        return {"p_ref": p_ref, "p_mod": p_mod, "virt": virt, "dx": dx, "x_est": x_est,
-                "readings": r, "trunk": trunk}
+        return Tick(p_ref=p_ref, p_mod=p_mod, virt=virt, dx=dx, x_est=x_est, readings=r,
+                    trunk=trunk)
 
     def _measured_momentum(self, r, dt: float) -> np.ndarray | None:
         """The measured centroidal angular momentum x, y [N·m·s], world; None when unused."""
@@ -294,94 +161,48 @@ class Controller:
             return None
         return self.estimator.angular_momentum(r.quat, r.q, r.gyro, dt)[:2]
 
-    def _push_velocity(self, measured: np.ndarray | None) -> np.ndarray | np.floating:
-        """What the push's angular momentum will add to the CoM's velocity [m/s], world.
+    def _push_velocity(self, measured: np.ndarray | None, held: bool
+                       ) -> np.ndarray | np.floating:
+        """:func:`pushsim.stabilizer.momentum.push_velocity` of this tick [m/s], world.
 
-        The measured centroidal angular momentum beyond the IK reference's (and beyond
-        what the hip strategy's trunk holds), past ``params.push_deadband`` in each axis
-        of the heading frame, through :func:`pushsim.stabilizer.laws.momentum_velocity`,
-        times ``params.push_momentum``. The ground takes it out within a fraction of a
-        second, and the CoM then has that velocity as well: the stabilizer is given it
-        at once instead of when it shows in the CoM. Zero for ``REBASE_HOLD`` ticks after
-        a touch-down, when the reference's momentum jumps to the re-based foothold (as
-        for the hip strategy), and inside the deadband (unpushed, every tick).
+        Zero when the measured momentum is not read, the term is off, or ``held``.
         """
         gain = self.params.push_momentum
-        if measured is None or gain == 0.0 or self._ang_hold > 0:
+        if measured is None or gain == 0.0 or held:
             return np.float64(0.0)
-        excess = to_heading(measured - self.ik.angular_momentum[:2], self._yaw)
-        if self.hip is not None:
-            excess = excess - self.hip.stored
-        over = deadzone(excess, self.params.push_deadband)
-        if not over.any():
-            return np.float64(0.0)
-        return gain * momentum_velocity(to_world(over, self._yaw), self.ik.mass,
-                                        self.ik.com_height)
+        stored = None if self.hip is None else self.hip.stored
+        return push_velocity(measured, self.ik.angular_momentum[:2], self._yaw, stored, gain,
+                             self.params.push_deadband, self.ik.mass, self.ik.com_height)
 
-    def _trunk(self, measured: np.ndarray | None, dt: float) -> tuple[float, float] | None:
+    def _trunk(self, measured: np.ndarray | None, held: bool, dt: float
+               ) -> tuple[float, float] | None:
         """The hip strategy's trunk turn (roll, pitch) [rad], or None (upright).
 
-        The measured centroidal angular momentum against the IK reference's of the last
-        tick, in the heading frame (:mod:`pushsim.stabilizer.hip`); none for
-        ``REBASE_HOLD`` ticks after a touch-down, whose re-based foothold makes the
-        reference's momentum jump (unpushed, up to 10.6 N·m·s). In single support a
-        roll toward the swing foot's side is left to the step, which the planner moves
-        out to meet it: storing that too cost pushes toward the swing side in the middle
-        and late in single support up to 8.3 N·s on the maps (stabilizer/README.md).
+        :func:`pushsim.stabilizer.hip.trunk_excess` into :class:`pushsim.stabilizer.hip.Hip`.
         """
         if self.hip is None or measured is None:
             return None
-        excess = to_heading(measured - self.ik.angular_momentum[:2], self._yaw)
         ph = self.walker.phase
-        if ph.kind == "ss" and excess[0] * ph.stance > 0.0:  # a roll toward the swing side
-            excess[0] = 0.0
-        if self._ang_hold > 0:  # the reference jumped to the re-based foothold: not a motion
-            excess[:] = 0.0
+        excess = trunk_excess(measured, self.ik.angular_momentum[:2], self._yaw,
+                              ph.stance if ph.kind == "ss" else None, held)
         roll, pitch = self.hip.update(excess, dt)
         return (float(roll), float(pitch)) if self.hip.active else None
 
-    def _momentum_accel(self, dt: float) -> np.ndarray:
-        """What the reference's angular momentum adds to the desired model's CoM [m/s²].
+    def _momentum_accel(self, held: bool, dt: float) -> np.ndarray:
+        """:class:`pushsim.stabilizer.momentum.MomentumFeed` of this tick [m/s²].
 
-        :func:`pushsim.stabilizer.laws.momentum_accel` of the IK reference's centroidal
-        angular momentum rate, times ``params.momentum``: the desired model then moves
-        the CoM as the whole body does with its ZMP at the modified one, instead of the
-        stabilizer moving that ZMP to make up for the swing leg. ``L`` is low-passed
-        first, and held for ``REBASE_HOLD`` ticks after a touch-down: the reference jumps
-        to the re-based foothold then (up to 10 N·m·s for one tick walking at 0.3 m/s),
-        which is no motion of the robot's.
+        The reference's angular momentum less what the hip strategy's trunk stores (the
+        push's, not the ground's doing); its DCM offset goes to the walker's requests.
+        The re-base hold counts down here, after every term of the tick has read it.
         """
         ang = self.ik.angular_momentum[:2]
-        if self.hip is not None:  # the push's stored momentum is not the ground's doing
+        if self.hip is not None:
             ang = ang - to_world(self.hip.stored, self._yaw)
-        if self._ang is None:
-            self._ang = ang.copy()
-        before = self._ang.copy()
-        if self._ang_hold > 0:  # the reference jumps to the re-based foothold: not a motion
+        accel = self.feed.update(ang, held, dt)
+        if held:
             self._ang_hold -= 1
-        else:
-            self._ang += (ang - self._ang) * (dt / (self.params.momentum_filter + dt))
-        rate = (self._ang - before) / dt
-        gain, mass, height = self.params.momentum, self.ik.mass, self.ik.com_height
-        self.walker.dcm_offset = gain * momentum_dcm_offset(self._ang, mass, height, self.omega)
-        return gain * momentum_accel(rate, mass, height)
-
-    def _seek_ground(self, side: int, ph, load: float, dt: float) -> None:
-        """Lower a landed foot that carries nothing in its double support until it does.
-
-        The foot the weight moves onto (the stance foot of the step's double support) is
-        lowered at ``params.ground_seek`` while its sensor reads less than ``SEEK_LOAD``
-        of the weight, at most ``SEEK_MAX``; it keeps that depth while loaded and returns
-        to the floor's height with ``LANDED_Z_DECAY`` once its double support is over.
-        """
-        speed = self.params.ground_seek
-        if speed <= 0.0:
-            return
-        if ph.kind == "ds" and ph.stance == side:
-            if load < SEEK_LOAD * self.ik.mass * G:
-                self._seek[side] = min(self._seek[side] + speed * dt, SEEK_MAX)
-        else:
-            self._seek[side] *= 1.0 - dt / (LANDED_Z_DECAY + dt)
+        self.walker.dcm_offset = self.feed.dcm_offset
+        return accel
 
     @property
     def timing(self) -> Timing:
@@ -437,27 +258,19 @@ class Controller:
                 if self.swing_level:
                     stance = walker.feet[ph.stance]
                     ref = self.ik.cfg.data.site_xmat[self._imu_ik].reshape(3, 3)
-                    lpos, lyaw, lroll, lpitch = level_swing(
-                        r.attitude, ref, np.array([stance.x, stance.y, 0.0]),
-                        pos, yaw)
-                    # from lift-off (the foot as the stance left it) into the levelled pose
-                    # over the first LEVEL_IN of the swing; the foot lands as levelled, the
-                    # ankle control and the height go on from there (no jump at either end)
-                    w = _smoothstep((t - ph.t0) / (LEVEL_IN * (ph.t1 - ph.t0)))
-                    turn = math.remainder(lyaw - yaw, math.tau)  # across +-pi
-                    pos, yaw = pos + w * (lpos - pos), yaw + w * turn
-                    tilt = (1.0 - w) * tilt + w * np.array([lroll, lpitch])
+                    levelled = level_swing(r.attitude, ref,
+                                           np.array([stance.x, stance.y, 0.0]), pos, yaw)
+                    pos, yaw, tilt = level_in(t, ph.t0, ph.t1, pos, yaw, tilt, levelled)
                     self.compliance.tilt[side] = tilt
-                    self._landed_z[side] = pos[2] - z
+                    self.ground.touch(side, pos[2] - z)
                 else:
                     tilt = np.zeros(2)
                 targets[SIDE_NAME[side]] = (pos, yaw, float(tilt[0]), float(tilt[1]))
             else:
                 roll, pitch = self.compliance.update(side, wrench, cops[side], dt, foot.yaw)
-                self._landed_z[side] *= 1.0 - dt / (LANDED_Z_DECAY + dt)
-                self._seek_ground(side, ph, wrench.force_z, dt)
+                g = self.ground
+                g.stance(side, ph.kind == "ds" and ph.stance == side, wrench.force_z, dt)
                 targets[SIDE_NAME[side]] = (
-                    np.array([foot.x, foot.y,
-                              lift[side] + self._landed_z[side] - self._seek[side]]),
+                    np.array([foot.x, foot.y, lift[side] + g.landed[side] - g.depth[side]]),
                     foot.yaw, roll, pitch)
         return targets
