@@ -1,7 +1,8 @@
 """xi_target: the DCM at the horizon end that keeps the motion bounded under the ZMP after it.
 
 For the tail ZMP p(s), s >= 0 from the horizon end, the bounded solution of
-xi' = omega (xi - p) has (DESIGN.md, math notes)
+xi' = omega (xi - p) has (the architecture page, "Numerical rules"; the paper defers
+to its ref. [15])
 
     xi_target = omega * integral_0^inf exp(-omega s) p(s) ds.
 

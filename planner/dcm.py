@@ -200,7 +200,7 @@ def xi_mon_discrete(j: int, k: int, period: float, omega: float) -> float:
         omega: LIP natural frequency [1/s].
 
     Returns:
-        xi_p[k] [m per unit coefficient]. Conditioning degrades as ``omega T -> 0``
+        ``xi_p[k]``, in m per unit coefficient. Conditioning degrades as ``omega T -> 0``
         (the table's ``(1 - 1/z)^-(j+1)``); compare with :func:`xi_discrete_sum`.
     """
     z = math.exp(omega * period)

@@ -3,13 +3,13 @@
 The paper's planner first converts the commanded direction and speed into
 footsteps and timing "by a heuristic conversion" (its section VI-B), then
 optimizes ZMP and footsteps. This module is that conversion, with the gait
-clock of DESIGN.md: step ``k`` occupies ``[start + k T, start + (k+1) T)``,
+clock of the scenario contract: step ``k`` occupies ``[start + k T, start + (k+1) T)``,
 double support (DS) first — the weight moves onto the stance foot — then
 single support (SS) while the other foot swings and lands at the end of the
 step. Step 0 swings ``first_swing``; the feet alternate. After ``steps`` steps
 a final DS moves the weight to the middle of the feet and the robot stands.
 
-The clock can be re-timed (:meth:`Timing.retimed`, issue #13): a :class:`Retime` gives
+The clock can be re-timed (:meth:`Timing.retimed`, step timing): a :class:`Retime` gives
 step k's single support and step k+1's double support other lengths, and every later
 phase moves by the difference. With no retimes every phase time is computed exactly as
 by the fixed clock above, to the bit.
@@ -77,7 +77,7 @@ class Retime(NamedTuple):
 
 
 class Timing(NamedTuple):
-    """The gait clock (DESIGN.md), in planner types.
+    """The gait clock (the module docstring), in planner types.
 
     Attributes:
         start: Start of step 0 [s].

@@ -1,7 +1,7 @@
 """Physical push limits of the LIP: forward at the start of single support, and any cell.
 
-The yardstick for capability figures (DESIGN.md's table is these formulas at
-h = 0.85 m). A forward impulse J moves the DCM by ``J / (m omega)``; walking in
+The yardstick for capability figures (the docs' capability page tabulates these
+formulas at the robot's CoM height). A forward impulse J moves the DCM by ``J / (m omega)``; walking in
 place its nominal x is at the stance ankle when single support starts. With the
 ZMP held at the toe (``front`` ahead of the ankle) the DCM's lead over the toe,
 d, grows as ``d e^(omega t)``:
@@ -75,7 +75,7 @@ def half_sine_factor(duration: float, omega: float) -> float:
 # --- any direction, any phase: the capture region --------------------------------------
 #
 # With the ZMP p(s) anywhere in the support polygon P(s) of the gait (fixed timing), the
-# DCM stays bounded iff it equals  omega * int_0^inf e^(-omega s) p(s) ds  (DESIGN.md), so
+# DCM stays bounded iff it equals  omega * int_0^inf e^(-omega s) p(s) ds  (planner.cyclic), so
 # the DCMs that can be captured form the weighted Minkowski sum
 #
 #     C = sum_i (e^(-omega t0_i) - e^(-omega t1_i)) P_i        (supports i, times from now)

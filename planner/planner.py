@@ -89,14 +89,14 @@ class Options(NamedTuple):
     sole: Sole = Sole()
     max_reach: float = 0.4
     min_lateral: float = 0.16
-    # step timing (issue #13; planner/README.md, "Step timing"): when the strict QP has no
+    # step timing (planner/README.md, "Step timing"): when the strict QP has no
     # solution on the clock in force, the step in force may be re-timed within these bounds
     timing: bool = False
     min_swing: float = 0.3  # [s] single support
     max_swing: float = 1.0  # [s]
     min_double_support: float = 0.1  # [s]
     swing_limits: SwingLimits = SwingLimits()
-    # crossover steps (issue #13; planner/README.md, "Crossover steps"): when no clock
+    # crossover steps (planner/README.md, "Crossover steps"): when no clock
     # (re-timed, if timing is on) has a solution, the landing may cross the stance foot
     crossover: bool = False
     crossover_clearance: float = 0.03  # [m] between the soles, along the stance foot

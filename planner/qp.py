@@ -20,7 +20,7 @@ What mu and epsilon trade against: H integrates the squared ZMP acceleration
 ``epsilon`` of smoothness cost per metre of change — so small pushes change no
 footstep at all; ``mu`` then prices large changes quadratically (mu = 1e3: a
 0.1 m change costs 5 on top of the l1 part). Measured on the walking-in-place
-horizon (tests/test_qp.py): with epsilon = 1e1 (DESIGN.md's first guess) the
+horizon (tests/test_qp.py): with epsilon = 1e1 (the first guess) the
 smoothness term alone pulls the landing 2 cm inward with no push at all, so the
 default is epsilon = 1e3, with which no footstep moves below ~20 N·s.
 """
@@ -81,7 +81,7 @@ class Landing(NamedTuple):
         max_reach: Largest distance landing-stance [m] (inscribed octagon).
         min_lateral: Smallest lateral distance, no crossing [m].
         region: 0 — the paper's step region, on the landing foot's own side at least
-            ``min_lateral`` across; +1 / -1 — a crossover step (issue #13), the landing
+            ``min_lateral`` across; +1 / -1 — a crossover step, the landing
             foot in front of / behind the stance foot by at least ``clear_x`` and on
             either side of it, at most ``max_crossing`` past the stance ankle.
         clear_x: Smallest distance along the stance foot [m] in a crossover region:

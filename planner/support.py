@@ -2,7 +2,7 @@
 
 A foot is its ankle-point position and yaw; its sole rectangle about that point
 is ``x in [back, front]``, ``y in [-half_width, half_width]`` in the foot frame
-(DESIGN.md: back 0.08 m, front 0.14 m, half width 0.06 m for E2-DR).
+(the E2-DR-class model's sole: back 0.08 m, front 0.14 m, half width 0.06 m).
 """
 
 from __future__ import annotations

@@ -23,7 +23,7 @@ def test_bench_sim_writes_the_loop_against_bare_physics(tmp_path):
 
 
 def test_bench_planner_writes_both_runs_and_the_walking_push(tmp_path):
-    """The planner benchmark's JSON (issue #16): the re-plans on the spot and walking, a
+    """The planner benchmark's JSON: the re-plans on the spot and walking, a
     strong push while walking among them, every failure accounted for (timings
     reported, not asserted)."""
     out = tmp_path / "planner.json"

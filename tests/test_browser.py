@@ -1,4 +1,4 @@
-"""The Rerun log in a real browser (#15): ``pushsim view RUN --web`` serves a run, headless
+"""The Rerun log in a real browser: ``pushsim view RUN --web`` serves a run, headless
 Chromium opens it, and the screenshot shows the 3-D view and the plots.
 
 Chromium is Debian's ``chromium`` package (``.ci/run`` installs it when missing), driven

@@ -1,4 +1,4 @@
-"""Crossover steps (issue #13, ``[planner] crossover``, strategy ``timing+crossover``): when
+"""Crossover steps (``[planner] crossover``, strategy ``timing+crossover``): when
 no clock has a solution for a push toward the stance side, the landing may cross behind
 the stance foot, clear of its sole, and the swing goes around it."""
 

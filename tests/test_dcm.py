@@ -1,4 +1,4 @@
-"""DCM closed forms (eqs. 6-14) against numerical integration, degrees 0-9 (issue #3)."""
+"""DCM closed forms (eqs. 6-14) against numerical integration, degrees 0-9."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Any scenario document is refused naming a field, or runs to a clean verdict (issue #15).
+"""Any scenario document is refused naming a field, or runs to a clean verdict.
 
 Property-based (hypothesis, derandomized so that CI runs the same examples every time):
 documents of random keys, types and magnitudes, NaN and infinities, deep and huge values,

@@ -1,4 +1,4 @@
-"""Physical push limits (planner/limits.py) against DESIGN.md's table, LIP integration and
+"""Physical push limits (planner/limits.py) against the closed forms' table, LIP integration and
 an explicit ZMP plan (any direction and phase)."""
 
 from __future__ import annotations

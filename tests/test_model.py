@@ -1,4 +1,4 @@
-"""Facts of the E2-DR-class model (issue #2): structure, size, mass, feet, sensors, servos."""
+"""Facts of the E2-DR-class model: structure, size, mass, feet, sensors, servos."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""MuJoCo and Pinocchio load the same robot file and agree (issue #2, item 3)."""
+"""MuJoCo and Pinocchio load the same robot file and agree."""
 
 from __future__ import annotations
 

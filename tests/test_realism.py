@@ -1,4 +1,4 @@
-"""Realism (issue #14): scenario sections, noise and delay as configured, the payload and the
+"""Realism: scenario sections, noise and delay as configured, the payload and the
 mass errors where they belong, and no ground truth in the controller."""
 
 from __future__ import annotations

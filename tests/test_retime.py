@@ -1,4 +1,4 @@
-"""A walker re-timed mid-step (sim/robot/walker.py, Walker.retime; issue #13): the clock, the
+"""A walker re-timed mid-step (sim/robot/walker.py, Walker.retime): the clock, the
 swing, the planner and the touch-down follow the new time, and nothing jumps."""
 
 from __future__ import annotations

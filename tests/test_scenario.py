@@ -1,4 +1,4 @@
-"""Scenario files: every shipped one is accepted, every malformed one refused (issue #2)."""
+"""Scenario files: every shipped one is accepted, every malformed one refused."""
 
 from __future__ import annotations
 
@@ -38,7 +38,7 @@ BAD = [
      "must be >= 0.002"),
     ("ds_over_half", HEAD + "[gait]\nstep_time = 0.5\ndouble_support_time = 0.3\n",
      "gait.double_support_time", "at most half of step_time"),
-    # issue #15's table: each passed `pushsim check` and then broke `pushsim run`
+    # a probe's table: each passed `pushsim check` and then broke `pushsim run`
     ("duration_inf", 'name = "bad"\nduration = inf\n', "duration", "must be finite"),
     ("duration_huge", 'name = "bad"\nduration = 1e12\n', "duration", "must be <= 3600"),
     ("tiny_steps", HEAD + "[gait]\nstep_time = 1e-6\ndouble_support_time = 1e-7\n",

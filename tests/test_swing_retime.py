@@ -1,4 +1,4 @@
-"""A swing re-timed in the air (sim/robot/swing.py, Swing.retime; issue #13): it lands at rest
+"""A swing re-timed in the air (sim/robot/swing.py, Swing.retime): it lands at rest
 on its target at the new time, and neither the foot's position nor its velocity jumps."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Step timing (issue #13): with ``[planner] timing`` on, the planner re-times the step in
+"""Step timing: with ``[planner] timing`` on, the planner re-times the step in
 force when the strict QP has no solution on the clock in force; never otherwise."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""The whole-body loop (issue #4, part 1): sensors, estimator, IK, swing, walking in place."""
+"""The whole-body loop: sensors, estimator, IK, swing, walking in place."""
 
 from __future__ import annotations
 
@@ -187,7 +187,7 @@ SHARED = ("walk_forward", "walk_in_place")  # read by other tests too: one run (
                  else []) for p in MUJOCO_SCENARIOS])
 def test_mujoco_scenario_expectations_hold(path, tmp_path, request):
     """Every whole-body scenario runs as a test through its [expect] table, writing a run.rrd
-    that Rerun verifies and that holds the entities of issue #4. The scenarios other tests
+    that Rerun verifies and that holds the entities the architecture page lists. The scenarios other tests
     read too run once, through the API (``pushsim run`` is the API's call); the rest
     through the CLI."""
     if request.node.get_closest_marker("shared_run") is not None:

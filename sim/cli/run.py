@@ -54,7 +54,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     return code
 
 
-LATE_SHARE_HELD = 0.001  # realtime held: at most this share of the control ticks late (#16)
+LATE_SHARE_HELD = 0.001  # realtime held: at most this share of the control ticks late
 
 
 def realtime_lines(summary: dict) -> list[str]:

@@ -1,7 +1,7 @@
 """The physical bounds of every scenario input, in one place, with the reason for each.
 
 ``pushsim.sim.config.scenario`` validates against these, for TOML files and for scenarios built
-in code alike (issue #15). A value outside them is refused before anything runs: a
+in code alike. A value outside them is refused before anything runs: a
 scenario that passes ``pushsim check`` runs to a verdict.
 
 Every float of a scenario must also be finite: NaN and infinity are refused everywhere.
@@ -58,3 +58,49 @@ def whole_ticks(value: float, tick: float = CONTROL_TICK) -> bool:
 def step_of(vx: float, vy: float, step_time: float) -> float:
     """How far [m] the nominal landing lies from its stance foot for a command (planner.gait)."""
     return math.hypot(vx * step_time, NOMINAL_WIDTH + abs(vy) * step_time)
+
+# Why each scenario field's bound is what it is, by the field's TOML path (the scenario
+# reference in the docs prints them; a test checks that every bounded field has one).
+FIELD_REASONS: dict[str, str] = {
+    "name": "it names the run's folder: lowercase letters, digits, _ and - on every file "
+            "system",
+    "duration": "an hour of simulated time; a soak is minutes, and a run's records grow "
+                "with its length",
+    "seed": "a 64-bit seed for numpy's generator",
+    "gait.start": "within the longest run",
+    "gait.step_time": "0.3 s is a fast walk's step (and the shortest re-timed swing), 2 s a "
+                      "very careful one; whole control ticks",
+    "gait.double_support_time": "at least one control tick, at most half the step; whole "
+                                "control ticks",
+    "gait.steps": "a count",
+    "gait.commands[].t": "a time in the run",
+    "planner.degree": "the paper uses 9; below 3 a piece cannot meet position, velocity and "
+                      "acceleration at both ends",
+    "planner.pieces_per_step": "the paper's 2 (double and single support), up to 4 per step",
+    "planner.horizon_steps": "the paper plans 2 steps; 6 is past where a push's effect on the "
+                             "plan has decayed, and the QP grows with each",
+    "planner.mu": "a weight: positive",
+    "planner.epsilon": "a weight: not negative",
+    "planner.min_swing": "0.3 s is the fastest swing the leg's servos follow; 1 s a slow one",
+    "planner.max_swing": "as min_swing",
+    "planner.min_double_support": "0.1 s to move the weight over, at most 0.5 s",
+    "planner.crossover_clearance": "1-10 cm between the soles as a crossed foot passes",
+    "planner.max_crossing": "at most 20 cm past the stance ankle, inside the legs' reach",
+    "push[].t": "a time in the run",
+    "push[].impulse": "600 N·s is 7 m/s for the 85 kg robot, ten times what any map cell "
+                      "survives",
+    "push[].peak_force": "20 kN: 24 times the robot's weight, the peak of a 600 N·s push over "
+                         "50 ms",
+    "push[].duration": "at least one physics step (shorter falls between steps), at most 10 s "
+                       "(a steady shove, not a push)",
+    "robot.latency": "up to 50 ms, whole control ticks; typical hardware has 2-10 ms",
+    "robot.mass_error": "up to 30 % per link",
+    "robot.payload.mass": "up to 40 kg, half the robot's mass",
+    "robot.payload.position": "within 0.5 m of the torso's frame",
+    "sensors.imu_attitude_noise": "0.1 rad (6 deg) is far past any IMU in use",
+    "sensors.gyro_noise": "1 rad/s is far past any gyro in use",
+    "sensors.ft_force_noise": "50 N is 6 % of the robot's weight",
+    "sensors.ft_torque_noise": "5 N·m is a 6 mm CoP error under the whole weight",
+    "sensors.encoder_noise": "10 mrad is far past any joint encoder in use",
+    "world.friction": "0.1 is ice, 2 is rubber on rubber",
+}

@@ -1,6 +1,6 @@
 """Scenario files: TOML -> typed, validated, immutable configuration.
 
-The contract (field names and units) is DESIGN.md's "Scenario TOML". Every
+The contract (field names and units) is the architecture page's "Scenario TOML". Every
 field except ``name`` and ``duration`` has a default. Bad input raises
 :class:`ScenarioError`, whose lines each name the file, the field and the
 problem, e.g. ``bad.toml: push[0].impulse: must be > 0 (got -3.0)``. Every number is
@@ -100,7 +100,7 @@ class Command(_Frozen):
 
 
 class Gait(_Frozen):
-    """Step timing and commands (DESIGN.md, gait clock).
+    """Step timing and commands (the gait clock: the module docstring).
 
     Attributes:
         start: Time the first step begins [s]; the robot stands before it.
@@ -173,12 +173,12 @@ class PlannerOptions(_Frozen):
         epsilon: l1 weight on footstep change (35) [1/m]; makes small pushes change no step
             (1e1 lets the smoothness cost move feet with no push at all; see planner.qp).
         solver: QP backend.
-        timing: Step timing (issue #13): when the strict QP has no solution on the gait
+        timing: Step timing: when the strict QP has no solution on the gait
             clock in force, the step in force may be re-timed (planner/README.md, "Step
             timing"); off by default, the paper's fixed clock. ``--strategy timing``.
         min_swing, max_swing: Bounds of a re-timed single support [s].
         min_double_support: Least length of a re-timed double support [s].
-        crossover: Crossover steps (issue #13): when no clock has a solution, the
+        crossover: Crossover steps: when no clock has a solution, the
             landing may cross in front of or behind the stance foot (planner/README.md,
             "Crossover steps"); off by default. ``--strategy timing+crossover``.
         crossover_clearance: Least gap between the soles along the stance foot [m].
@@ -313,7 +313,7 @@ class Payload(_Frozen):
 
 
 class RobotSettings(_Frozen):
-    """``[robot]``: the robot the controller faces (issue #14; ``pushsim.sim.robot.realism``).
+    """``[robot]``: the robot the controller faces (``pushsim.sim.robot.realism``).
 
     Fields left out take the preset's values.
 

@@ -42,7 +42,7 @@ T = TypeVar("T")
 
 BENCH_IMPULSES = (5.0, 10.0, 15.0, 20.0, 25.0, 30.0, 35.0, 40.0, 45.0)  # [N·s]
 # walking at WALK_SPEED: forward pushes at the start of single support of steps 8 and 14
-# (issue #16's case: 20 N·s at 0.3 m/s once took 7455 QP iterations), re-plans added
+# (a case seen once: 20 N·s at 0.3 m/s once took 7455 QP iterations), re-plans added
 WALK_IMPULSES = (20.0, 35.0)  # [N·s]
 WALK_SPEED = 0.3  # [m/s]
 WALK_STEPS = 20
@@ -117,7 +117,7 @@ def _lip_runs(scenarios: tuple[Scenario, ...]) -> list[_Runs]:
 
 
 def bench_planner(solver: Solver = "daqp", strategy: str = "full") -> dict:
-    """Run the benchmark; the dict has DESIGN.md's keys plus iterations and machine facts.
+    """Run the benchmark; the dict has summary.json's planner keys plus iterations and machine facts.
 
     Two LIP runs, their re-plans together: :func:`bench_scenario` (on the spot) and
     :func:`walk_scenario` (strong pushes while walking, also reported alone, ``walking``),

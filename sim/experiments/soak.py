@@ -1,4 +1,4 @@
-"""``pushsim bench soak``: long whole-body runs, for leaks, slow-downs and drift (#15).
+"""``pushsim bench soak``: long whole-body runs, for leaks, slow-downs and drift.
 
 Three runs of the whole-body robot, each as ``pushsim run`` makes it (lockstep planner
 process, run.rrd written), each in its own process so that its peak memory is its own:

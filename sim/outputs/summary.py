@@ -1,7 +1,7 @@
-"""summary.json (DESIGN.md contract): verdicts, per-push responses, planner timing, expectations.
+"""summary.json (the architecture page's contract): verdicts, per-push responses, planner timing, expectations.
 
 Response of a push, from the plan's own outputs in the window from the push
-until two steps later (DESIGN.md): "footstep" if any planned footstep moved by
+until two steps later: "footstep" if any planned footstep moved by
 more than :data:`THRESHOLDS` ``.footstep`` from the unperturbed plan made at the
 same time; else "zmp" if the ZMP reference moved more than ``.zmp`` from the
 unperturbed one; else "none". "Unperturbed" is a shadow run forked at the push's
@@ -194,7 +194,7 @@ def build_summary(scenario: Scenario, model: Model, result, wall_time: float,
     from pushsim.sim.config.strategy import apply
 
     ran = apply(scenario, strategy)[0].planner  # the [planner] the run had (its strategy's)
-    if ran.timing:  # step timing on (issue #13): what it re-timed
+    if ran.timing:  # step timing on: what it re-timed
         tm = result.timing
         summary["planner"]["timing"] = {
             "retimed_steps": [{"step": r.step, "single_support": round(r.single_support, 4),
@@ -203,7 +203,7 @@ def build_summary(scenario: Scenario, model: Model, result, wall_time: float,
             "retimed_plans": sum(p.timing is not None for _, p in tr.plans),
             "late": sum(s == "late" for s in status),  # re-timed too late: plan in force kept
         }
-    if ran.crossover:  # crossover steps on (issue #13): which steps crossed
+    if ran.crossover:  # crossover steps on: which steps crossed
         crossed = [(p.changed_step, p.crossover) for _, p in tr.plans if p.crossover]
         summary["planner"]["crossover"] = {
             "crossed_plans": len(crossed),
@@ -223,7 +223,7 @@ def build_summary(scenario: Scenario, model: Model, result, wall_time: float,
         summary["landing_drift_m"] = _stats(wb.landing_drift)
         summary["planner"].update(mode=wb.planner_mode, process_faults=wb.planner_faults,
                                   restarts=wb.planner_restarts, latency_ms=_stats(wb.latency_ms))
-        # the robot the controller faced (issue #14): presets, noise, delay, model error
+        # the robot the controller faced: presets, noise, delay, model error
         from pushsim.sim.robot.realism import realism_of
 
         summary["robot"] = realism_of(scenario).as_dict()

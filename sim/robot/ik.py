@@ -1,7 +1,7 @@
 """Whole-body IK (mink): the desired model's CoM, upright pelvis and torso, both feet, posture.
 
 The IK integrates its own configuration from the previous *desired*
-configuration (DESIGN.md whole-body notes): the floating base it outputs is the
+configuration (the architecture page, "How position-controlled humanoids walk"): the floating base it outputs is the
 reference motion, never the measured one, so no unintended feedback loop closes
 through it. Joint targets for the position servos are its hinge angles.
 

@@ -1,4 +1,4 @@
-"""What a real robot faces: sensor noise, latency, model error, a payload, the floor (issue #14).
+"""What a real robot faces: sensor noise, latency, model error, a payload, the floor.
 
 A scenario's ``[robot]``, ``[sensors]`` and ``[world]`` sections, resolved against the
 robot preset into one :class:`Realism`, reach the run in three places:

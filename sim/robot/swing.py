@@ -14,7 +14,7 @@ clock): the horizontal quintic simply has another time left (its motion ends at
 goes on from where it is, at the rate it has, to 1 at the new touch-down along a monotone
 cubic, so the foot's position and velocity do not jump.
 
-Around the stance foot (crossover steps, issue #13): a swing given ``around`` (the
+Around the stance foot (crossover steps): a swing given ``around`` (the
 stance foot and the keep-out box about it) whose foot must get to the other side of
 the stance foot, or into the band beside it, goes around in front or behind: in the
 stance foot's frame, beside the stance foot it first moves along the foot (by
