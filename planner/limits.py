@@ -1,10 +1,10 @@
 """Physical push limits of the LIP: forward at the start of single support, and any cell.
 
 The yardstick for capability figures (the docs' capability page tabulates these
-formulas at the robot's CoM height). A forward impulse J moves the DCM by ``J / (m omega)``; walking in
-place its nominal x is at the stance ankle when single support starts. With the
-ZMP held at the toe (``front`` ahead of the ankle) the DCM's lead over the toe,
-d, grows as ``d e^(omega t)``:
+formulas at the robot's CoM height). A forward impulse J moves the DCM by
+``J / (m omega)``; walking in place its nominal x is at the stance ankle when single
+support starts. With the ZMP held at the toe (``front`` ahead of the ankle) the DCM's
+lead over the toe, d, grows as ``d e^(omega t)``:
 
 * no step (ankle/ZMP only): captured iff ``d <= 0``:  ``J = m omega front``;
 * one step of length L at the end of single support (t_ss), the ZMP then at the

@@ -2,7 +2,8 @@
 
 With stiff position-servoed ankles the contact ZMP is dictated by the dynamics, so
 the modified ZMP of (36)-(37) is realized by changing the feet's reference poses
-(the architecture page, "How position-controlled humanoids walk"). Per foot and per axis of the foot's own frame:
+(the architecture page, "How position-controlled humanoids walk"). Per foot and per
+axis of the foot's own frame:
 
     theta' = f_z (p_des - p_meas) / D - theta / T,   |theta| <= max_tilt,
 

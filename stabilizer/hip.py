@@ -5,7 +5,7 @@ A push on the torso, 0.29 m above the CoM, gives the robot an angular momentum o
 trunk upright hands that angular momentum to the ground at once, and the ground takes
 it out only through the centroidal moment pivot leaving the ZMP, which accelerates the
 CoM along the push: on a rigid body pivoting at its ankle the push acts as
-``1 + 0.29 / 0.85 = 1.34`` times the same push at the CoM (README, "Where the robot/LIP
+``1 + 0.29 / 0.85 = 1.34`` times the same push at the CoM (the lab notebook, "Where the robot/LIP
 gap is"). With the ZMP already at the sole's edge that is what decides a fall.
 
 Instead the controller compares the measured centroidal angular momentum

@@ -149,8 +149,8 @@ def momentum_velocity(ang: npt.ArrayLike, mass: float, height: float) -> np.ndar
     ``(L_y, -L_x) / (m z)`` to the CoM's velocity, whatever the ZMP does meanwhile; at
     once, it adds exactly that, and the DCM moves by it over omega. A push ``J`` at a
     height ``h`` above the CoM gives ``L = h J`` besides ``J`` of linear momentum, so
-    the CoM ends up with ``(1 + h / z) J / m``: the 1.34 times of a torso push (README,
-    "Where the robot/LIP gap is").
+    the CoM ends up with ``(1 + h / z) J / m``: the 1.34 times of a torso push (the lab
+    notebook, "Where the robot/LIP gap is").
 
     Args:
         ang: Angular momentum about the CoM, x and y [N·m·s], (2,).

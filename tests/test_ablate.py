@@ -16,6 +16,8 @@ from pushsim.sim.experiments.ablate import AFTER, Outcome, check, one_push
 from pushsim.sim.experiments.capability import base_scenario
 from pushsim.sim.plants.lip import run_lip
 
+pytestmark = pytest.mark.slow  # whole-body runs: not in the fast tier
+
 ABLATION = SCENARIO_DIR / "ablation_forward.toml"
 
 

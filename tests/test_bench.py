@@ -9,6 +9,8 @@ import pytest
 
 from pushsim.sim.cli import main
 
+pytestmark = pytest.mark.slow  # whole-body runs: not in the fast tier
+
 
 def test_bench_sim_writes_the_loop_against_bare_physics(tmp_path):
     out = tmp_path / "bench.json"

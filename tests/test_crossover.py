@@ -16,6 +16,8 @@ from pushsim.sim.experiments.capability import base_scenario, make_push
 from pushsim.sim.plants.lip import LipParams, run_lip
 from pushsim.sim.robot.swing import Around, Swing
 
+pytestmark = pytest.mark.slow  # whole-body runs: not in the fast tier
+
 RIGHT = (0.0, -1.0, 0.0)  # toward the stance side: step 4 swings the left foot
 DT = 0.002
 

@@ -21,6 +21,8 @@ from pushsim.sim.robot.model import home_data, load_model
 from pushsim.sim.robot.realism import plant_model
 from pushsim.sim.robot.swing import SwingLimits, quintic_demand
 
+pytestmark = pytest.mark.slow  # whole-body runs: not in the fast tier
+
 
 def _short(name: str, duration: float, steps: int, **gait):
     sc = load_scenario(name)
@@ -136,7 +138,7 @@ def test_a_stance_foot_spinning_is_named(monkeypatch):
     vertical on its heel corner, 3 deg within 0.16 s, while the swing leg reaches back;
     that is named before the landing the swing can no longer make and before the sole
     slides. With the model's torsional friction the same push is survived (the map's cell
-    went 22.4 -> 45+ N*s with it; README). Unpushed walking turns no stance sole by more
+    went 22.4 -> 45+ N*s with it; the lab notebook). Unpushed walking turns no stance sole by more
     than 0.1 deg (measured; the threshold is 3). Constructed without the IK's yaw row
     (``WholeBodyParams.yaw_momentum`` 0): with it the upper body turns against the swing,
     the sole is not asked for the swing's yaw reaction, and the point contacts survive

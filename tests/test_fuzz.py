@@ -16,12 +16,15 @@ import time
 from pathlib import Path
 
 import hypothesis
+import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import pushsim
 from pushsim.sim.cli import main
 from pushsim.sim.config.scenario import ScenarioError, load_scenario
+
+pytestmark = pytest.mark.slow  # whole-body runs: not in the fast tier
 
 BARE = re.compile(r"^[A-Za-z0-9_-]+$")
 

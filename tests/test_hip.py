@@ -11,6 +11,8 @@ from pushsim.sim.robot.ik import WholeBodyIK
 from pushsim.sim.robot.model import home_data, load_model
 from pushsim.stabilizer.hip import Hip, HipParams, to_heading, to_world
 
+pytestmark = pytest.mark.slow  # whole-body runs: not in the fast tier
+
 DT = 0.002
 
 

@@ -1,4 +1,4 @@
-"""The two-LIP error model (pushsim run --model lip): the issue's must-shows as tests."""
+"""The two-LIP error model (pushsim run --model lip): what it must show, as tests."""
 
 from __future__ import annotations
 

@@ -222,7 +222,7 @@ def test_the_lip_in_the_robots_soles_plans_there_and_the_margins_shape_its_map()
     (3 cm, 5 mm as the fallback) and saturates its modified ZMP 5 mm inside, as the
     whole-body loop does. Pushed toward the stance side early in single support it survives
     less (brackets apart; on the 8-direction map 15.0 -> 11.7 N·s; diagonally toward the
-    swing side late in single support the margins raise it, 41.5 -> 44.2, README). The
+    swing side late in single support the margins raise it, 41.5 -> 44.2, the lab notebook). The
     cells are cached apart."""
     from pushsim.planner.support import Sole
     from pushsim.sim.config.controller import WholeBodyParams
@@ -280,7 +280,7 @@ def test_the_legs_momentum_is_the_iks_and_slows_the_lips_fall_sideways():
     that momentum: pushed toward the stance side at the start of single support, the
     legs turning against the CoM's motion slow its fall, and 16.5 N·s that the massless
     model does not survive, it does (on the 8-direction map on the spot 15.0 -> 17.0
-    N·s, README)."""
+    N·s, the lab notebook)."""
     import copy
 
     import numpy as np

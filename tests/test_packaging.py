@@ -13,6 +13,8 @@ from pathlib import Path
 
 import pytest
 
+pytestmark = pytest.mark.slow  # whole-body runs: not in the fast tier
+
 REPO = Path(__file__).resolve().parents[1]
 
 

@@ -27,6 +27,8 @@ from pushsim.sim.robot.realism import (
     realism_of,
 )
 
+pytestmark = pytest.mark.slow  # whole-body runs: not in the fast tier
+
 DT = 0.002
 BASE = """name = "r"
 duration = 2.0

@@ -1,12 +1,16 @@
-"""The soak's one-minute version (#15; the full one is `pushsim bench soak`, figures in the
-README): no fall, memory flat, the in-place footholds hardly creeping. Tick times are
+"""The soak's one-minute version (the full one is `pushsim bench soak`, figures in the lab
+notebook): no fall, memory flat, the in-place footholds hardly creeping. Tick times are
 reported, not asserted (CI machines are noisy)."""
 
 from __future__ import annotations
 
 import math
 
+import pytest
+
 from pushsim.sim.experiments.soak import SHORT, mixed, soak
+
+pytestmark = pytest.mark.slow  # whole-body runs: not in the fast tier
 
 
 def test_the_mixed_soak_alternates_its_commands_and_pushes_every_ten_seconds():

@@ -4,8 +4,11 @@ from __future__ import annotations
 
 import mujoco
 import numpy as np
+import pytest
 
 from pushsim.sim.robot.model import home_data
+
+pytestmark = pytest.mark.slow  # whole-body runs: not in the fast tier
 
 
 def test_noisy_controls_no_warnings(model):

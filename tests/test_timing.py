@@ -10,6 +10,8 @@ from pushsim.sim.config.scenario import PlannerOptions, load_scenario
 from pushsim.sim.experiments.capability import base_scenario, make_push
 from pushsim.sim.plants.lip import LipParams, run_lip
 
+pytestmark = pytest.mark.slow  # whole-body runs: not in the fast tier
+
 
 def _forward(impulse: float, timing: bool):
     base, t_push = base_scenario()

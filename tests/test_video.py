@@ -17,6 +17,8 @@ from pushsim.sim.cli import main
 from pushsim.sim.config.scenario import Push
 from pushsim.sim.outputs.video import FPS, SLOW, frame_times, slow_windows
 
+pytestmark = pytest.mark.slow  # whole-body runs: not in the fast tier
+
 RERUN = str(Path(sys.executable).parent / "rerun")
 
 

@@ -25,6 +25,8 @@ from pushsim.sim.robot.model import home_data, load_model
 from pushsim.sim.robot.sensors import SensorMap
 from pushsim.sim.robot.swing import Swing, quintic_step
 
+pytestmark = pytest.mark.slow  # whole-body runs: not in the fast tier
+
 
 def _settled():
     model = load_model()
@@ -187,9 +189,9 @@ SHARED = ("walk_forward", "walk_in_place")  # read by other tests too: one run (
                  else []) for p in MUJOCO_SCENARIOS])
 def test_mujoco_scenario_expectations_hold(path, tmp_path, request):
     """Every whole-body scenario runs as a test through its [expect] table, writing a run.rrd
-    that Rerun verifies and that holds the entities the architecture page lists. The scenarios other tests
-    read too run once, through the API (``pushsim run`` is the API's call); the rest
-    through the CLI."""
+    that Rerun verifies and that holds the entities the architecture page lists. The
+    scenarios other tests read too run once, through the API (``pushsim run`` is the
+    API's call); the rest through the CLI."""
     if request.node.get_closest_marker("shared_run") is not None:
         tmp_path = request.getfixturevalue("shared_run")(path.stem).out
     else:

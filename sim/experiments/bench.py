@@ -117,7 +117,7 @@ def _lip_runs(scenarios: tuple[Scenario, ...]) -> list[_Runs]:
 
 
 def bench_planner(solver: Solver = "daqp", strategy: str = "full") -> dict:
-    """Run the benchmark; the dict has summary.json's planner keys plus iterations and machine facts.
+    """Run the benchmark; the dict has summary.json's planner keys, iterations, machine facts.
 
     Two LIP runs, their re-plans together: :func:`bench_scenario` (on the spot) and
     :func:`walk_scenario` (strong pushes while walking, also reported alone, ``walking``),

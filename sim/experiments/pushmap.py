@@ -222,7 +222,7 @@ def run_task(scenario: Scenario, model: Model, strategy: Strategy, phase: str,
                 ratio = lo / bound["steps"]
             cell = {"phase": phase, "angle": angle, "name": swing_side_name(scenario, angle),
                     # exact values, so that a cell's probes can be run again as they were:
-                    # near the robot's limit survival flips with 1e-5 N*s (README)
+                    # near the robot's limit survival flips with 1e-5 N*s (the lab notebook)
                     "step": step, "t": t_push, "direction": list(direction),
                     "survived": lo, "failed": up,
                     "survived_delta_v": round(lo / MASS, 4),

@@ -1,4 +1,4 @@
-"""summary.json (the architecture page's contract): verdicts, per-push responses, planner timing, expectations.
+"""summary.json (a contract: the architecture page): verdicts, responses, timing, expectations.
 
 Response of a push, from the plan's own outputs in the window from the push
 until two steps later: "footstep" if any planned footstep moved by

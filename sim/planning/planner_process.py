@@ -421,6 +421,15 @@ class PlannerClient:
                 self._fault()
         return out
 
+    def drop_pipe(self) -> None:
+        """Close this process's end of the pipe without a word to the planner process.
+
+        After the whole process forked (a push's shadow beside the run), the child plans
+        on the pipe; the parent's copy of it goes, and the planner goes on for the child.
+        """
+        if self._conn is not None:
+            self._conn.close()
+
     def close(self) -> None:
         """Stop the planner process, or (lockstep) hand it to the next run of this process.
 

@@ -100,10 +100,9 @@ def copy_run(ctl: Controller, model: mujoco.MjModel, data: mujoco.MjData
         twin.client = client.fork()
     else:
         twin.client = PlannerClient(twin.timing, twin.walker.options, "inprocess")
-        if ctl.walker.pending_request is not None and twin.walker._pending is not None:
+        if ctl.walker.pending_request is not None and twin.walker.awaiting_plan:
             twin.client.submit(ctl.walker.pending_request)  # the plan the run waits for
-    twin.walker.planner = twin.client
-    twin.walker._client = twin.client if ctl.walker._client is not None else None
+    twin.walker.attach(twin.client, pipelined=ctl.walker.pipelined)
     twin_data = mujoco.MjData(model)
     mujoco.mj_copyData(twin_data, model, data)
     return twin, twin_data
@@ -198,9 +197,7 @@ class ShadowJob:
             finally:
                 os._exit(code)
         os.close(write)
-        conn = twin.client._conn  # the twin's planner pipe is the child's now (closed here
-        if conn is not None:  # without a word to its planner: the child still plans on it)
-            conn.close()
+        twin.client.drop_pipe()  # the twin's planner pipe is the child's now
         self.pid, self._read = pid, read
 
     def result(self) -> tuple[np.ndarray, np.ndarray, Sequence]:

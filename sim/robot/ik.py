@@ -1,9 +1,9 @@
 """Whole-body IK (mink): the desired model's CoM, upright pelvis and torso, both feet, posture.
 
-The IK integrates its own configuration from the previous *desired*
-configuration (the architecture page, "How position-controlled humanoids walk"): the floating base it outputs is the
-reference motion, never the measured one, so no unintended feedback loop closes
-through it. Joint targets for the position servos are its hinge angles.
+The IK integrates its own configuration from the previous *desired* configuration (the
+architecture page, "How position-controlled humanoids walk"): the floating base it
+outputs is the reference motion, never the measured one, so no unintended feedback loop
+closes through it. Joint targets for the position servos are its hinge angles.
 
 Tasks and what their weights trade (mink costs are per unit of task error):
 
@@ -183,8 +183,12 @@ class WholeBodyIK:
         self._lm = [t.lm_damping for t in frame_tasks]
         self._com_jac = np.empty((3, m.nv))
         self._posture_err = np.empty(m.nv)
+        # the free joint's velocity dofs, which the posture task leaves alone (as mink's own
+        # PostureTask does: it zeroes its error there)
+        free = [j for j in range(m.njnt) if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE]
+        self._free_dofs = np.array([m.jnt_dofadr[j] + i for j in free for i in range(6)], int)
         self._posture_jac = np.eye(m.nv)
-        self._posture_jac[:, self.posture._v_ids] = 0.0
+        self._posture_jac[:, self._free_dofs] = 0.0
         self._posture_rows = self.posture.cost[:, None] * self._posture_jac  # (_rows's)
         self._up, self._down = np.empty(m.nv), np.empty(m.nv)
         self._no_rows = np.zeros((0, m.nv))
@@ -311,7 +315,7 @@ class WholeBodyIK:
         r += 6 * (nf - feet)
         post, err = self.posture, self._posture_err
         mujoco.mj_differentiatePos(m, err, 1.0, post.target_q, self.cfg.q)
-        err[post._v_ids] = 0.0
+        err[self._free_dofs] = 0.0
         we_post = post.cost * (-post.gain * err)  # its rows' Jacobian: constant (init)
         w[r:r + m.nv] = self._posture_rows
         e[r:r + m.nv] = we_post

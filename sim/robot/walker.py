@@ -86,6 +86,21 @@ class Walker:
         """LIP natural frequency [1/s]."""
         return self.options.omega
 
+    @property
+    def pipelined(self) -> bool:
+        """Whether plans come from a pipelined planner (asked at t, applied at t + delay)."""
+        return self._client is not None
+
+    @property
+    def awaiting_plan(self) -> bool:
+        """Whether a plan has been asked of the pipelined planner and not yet applied."""
+        return self._pending is not None
+
+    def attach(self, client: PlannerClient, pipelined: bool) -> None:
+        """Plan with ``client`` from now on (a copy of the run gets its own planner)."""
+        self.planner = client
+        self._client = client if pipelined else None
+
     def fork(self) -> Walker:
         """A copy from this instant with a fresh planner and empty records."""
         w = Walker.__new__(Walker)
