@@ -2,6 +2,7 @@
 
     python docs/generate.py            # write every generated page and table
     python docs/generate.py --check    # exit 1 naming each page that differs (the test)
+    python docs/generate.py --figures  # and draw the maps' figures again from their data
     python docs/generate.py --measure NAME|all   # re-measure data (slow), then write
 
 Generated:
@@ -41,6 +42,8 @@ from pushsim.sim.cli import build_parser
 from pushsim.sim.config.bounds import FIELD_REASONS
 from pushsim.sim.config.controller import HIP_PARAMS, PARAMS, WholeBodyParams, as_dict
 from pushsim.sim.config.scenario import Scenario
+from pushsim.sim.experiments.mapfigures import lip_ratio, polar
+from pushsim.sim.experiments.pushmap import MapResult
 from pushsim.sim.outputs.summary import cpu_model
 from pushsim.stabilizer.hip import HipParams
 
@@ -290,7 +293,15 @@ def scenario_reference() -> str:
                 c_text = "`[a-z0-9_-]+`"
             else:
                 c_text = _bound_text(c)
-            rows.append([f"`{key}`", _type_text(field.annotation), _default_text(field),
+            default = _default_text(field)
+            if path.startswith("controller") and name != "hip":
+                d = as_dict(WholeBodyParams(hip=HipParams()))
+                v = (d["hip"] if path.endswith("hip") else d)[name]
+                off = (HIP_PARAMS if path.endswith("hip") else PARAMS)[name].off
+                default = (f'"{off}"' if v is None else str(v).lower() if isinstance(v, bool)
+                           else ", ".join(f"{x:g}" if not isinstance(x, bool) else str(x).lower()
+                                          for x in v) if isinstance(v, list) else f"{v:g}")
+            rows.append([f"`{key}`", _type_text(field.annotation), default,
                          c_text, _rst_to_md(meaning).replace("|", "\\|"), reason])
         out.append(_md_table(["field", "type", "default", "bound", "meaning", "why the bound"],
                              rows))
@@ -347,7 +358,8 @@ def cli_reference() -> str:
             for name, sub in a.choices.items():
                 full = f"{prefix} {name}"
                 inner = [x for x in sub._actions if isinstance(x, argparse._SubParsersAction)]
-                out.append(f"\n## `{full}`\n\n{(helps.get(name) or '').capitalize()}.\n")
+                text = helps.get(name) or ""
+                out.append(f"\n## `{full}`\n\n{text[:1].upper() + text[1:]}.\n")
                 if sub.description:
                     out.append(f"{sub.description}\n")
                 out.append("```text\n" + sub.format_usage().strip() + "\n```\n")
@@ -640,10 +652,30 @@ def measure(names: list[str]) -> None:
         manifest_path.write_text(json.dumps(manifest, indent=1, sort_keys=True) + "\n")
 
 
+def figures() -> list[Path]:
+    """The maps' figures in docs/, drawn again from their committed map.json."""
+    written = []
+    for name in ("walk_in_place", "walk_forward"):
+        doc = _data(f"map_{name}.json")
+        robot = MapResult({k: v for k, v in doc.items() if k not in
+                           ("cells", "lip_map", "lip_map_at_body", "robot_over_lip")},
+                          doc["cells"])
+        lip, lip_at = (MapResult(doc[k]["meta"], doc[k]["cells"]) if k in doc else None
+                       for k in ("lip_map", "lip_map_at_body"))
+        with tempfile.TemporaryDirectory() as tmp:
+            paths = polar(robot, Path(tmp), lip, lip_at)
+            shutil.copy(paths[-1], DOCS / f"map_{name}.png")  # map_polar.png: every phase
+        lip_ratio(robot, DOCS / f"map_{name}_lip_ratio.png", lip, lip_at)
+        written += [DOCS / f"map_{name}.png", DOCS / f"map_{name}_lip_ratio.png"]
+    return written
+
+
 def main(argv: list[str] | None = None) -> int:
     """Write (or ``--check``) every generated page; ``--measure`` first re-measures data."""
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--check", action="store_true", help="only compare; exit 1 on a difference")
+    ap.add_argument("--figures", action="store_true",
+                    help="also draw the maps' figures in docs/ again from their data")
     ap.add_argument("--measure", nargs="+", metavar="NAME",
                     help=f"re-measure these data files first ('all': every one): "
                          f"{', '.join(MEASUREMENTS)}")
@@ -663,7 +695,11 @@ def main(argv: list[str] | None = None) -> int:
                 path.parent.mkdir(parents=True, exist_ok=True)
                 path.write_text(text, encoding="utf-8")
     for path in stale:
-        print(f"{'differs' if args.check else 'wrote'}: {path.relative_to(ROOT)}")
+        shown = path.relative_to(ROOT) if path.is_relative_to(ROOT) else path
+        print(f"{'differs' if args.check else 'wrote'}: {shown}")
+    if args.figures and not args.check:
+        for path in figures():
+            print(f"drew: {path.relative_to(ROOT)}")
     return 1 if (args.check and stale) else 0
 
 

@@ -23,6 +23,7 @@ def test_importing_pushsim_imports_no_simulator():
     assert out == ["False", "False"]
 
 
+@pytest.mark.slow
 def test_run_by_name_returns_the_summary_trace_and_folder(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     sc = pushsim.load_scenario("lip_hierarchy").replace(duration=6.0, push=[
@@ -95,6 +96,7 @@ def test_builtin_names_are_the_scenarios_own(capsys):
     assert "Stand in the home pose" in out  # descriptions are shown
 
 
+@pytest.mark.slow
 def test_a_script_without_the_main_guard_stops_with_a_clear_error(tmp_path):
     """The planner process starts with spawn, which re-imports the calling script: without
     `if __name__ == "__main__":` the run must say so and stop, not hang."""

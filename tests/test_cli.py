@@ -66,6 +66,7 @@ def test_console_script_installed():
     assert res.returncode == 0 and "model-info" in res.stdout
 
 
+@pytest.mark.slow
 def test_report_redraws_a_runs_figures(tmp_path, capsys):
     """`pushsim report RUN_DIR` rebuilds the Fig. 7-9 figures from the run's saved trace."""
     scen = tmp_path / "short.toml"

@@ -17,6 +17,8 @@ from pushsim.sim.experiments.capability import base_scenario
 from pushsim.sim.outputs.summary import build_summary
 from pushsim.sim.plants.lip import LipParams, run_lip
 
+pytestmark = pytest.mark.slow  # runs of the two-LIP model and maps: not in the fast tier
+
 SCENARIOS = sorted((SCENARIO_DIR).glob("*.toml"))
 LIP_SCENARIOS = [p for p in SCENARIOS if tomllib.loads(p.read_text()).get("model") == "lip"]
 

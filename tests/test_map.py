@@ -17,6 +17,8 @@ from pushsim.sim.config.scenario import load_scenario
 from pushsim.sim.experiments.capability import capability
 from pushsim.sim.experiments.pushmap import Cell, make_map, swing_side_name, tasks_for
 
+pytestmark = pytest.mark.slow  # runs of the two-LIP model and maps: not in the fast tier
+
 SCENARIO = load_scenario("walk_in_place")
 SMALL = dict(directions=2, phases=("ss_start",), tol=2.0)
 

@@ -82,3 +82,4 @@ def test_the_feed_off_adds_nothing():
     for L in ([0.0, 0.0], [1.0, 2.0], [5.0, -3.0]):
         assert not feed.update(np.array(L), False, DT).any()
         assert not feed.dcm_offset.any()
+

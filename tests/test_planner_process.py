@@ -147,6 +147,7 @@ def test_the_planner_process_collects_its_garbage_after_a_plan_is_sent():
             gc.enable()
 
 
+@pytest.mark.slow
 def test_realtime_counts_the_ticks_that_start_late(monkeypatch):
     """--planner realtime paces the loop to the wall clock and counts late ticks: a 40 ms
     stall of one control tick makes the ticks after it late until the loop catches up
@@ -182,6 +183,7 @@ def test_realtime_counts_the_ticks_that_start_late(monkeypatch):
     assert late_ticks(run_mujoco(sc, shadows=False).wholebody) is None
 
 
+@pytest.mark.slow
 def test_realtime_applies_a_plan_the_tick_it_arrives_and_survives_a_killed_planner():
     """Realtime: plans are applied as they arrive (latency about one planner cycle, not a
     10 ms re-plan period); a planner process killed mid-run is found, restarted and

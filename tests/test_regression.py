@@ -36,6 +36,7 @@ def _without_wall_clock(x):
     return x
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("model", ["lip", "mujoco"])
 def test_summary_is_the_reference(model, tmp_path):
     result = pushsim.run(DATA / "regression.toml", model=model, log=False, out=tmp_path)
@@ -67,6 +68,7 @@ def _avx512_loops() -> list[str]:
             if ("512" in f or f == "X86_V4") and umath.__cpu_features__.get(f)]
 
 
+@pytest.mark.slow
 def test_a_lockstep_run_is_the_same_bits_with_numpys_avx512_loops_switched_off():
     """The two-LIP model's regression run, trace and all, gives the same bits with numpy's
     AVX-512 loops (this machine's) as without them (NPY_DISABLE_CPU_FEATURES: the loops of

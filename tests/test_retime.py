@@ -34,6 +34,7 @@ def _walk(until: float, retime_at: float | None = None, lengths=(0.35, 0.15)):
     return w, np.array(refs), np.array(swing), touch
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("t_retime", [2.65, 3.0])
 def test_a_retimed_step_lands_then(t_retime):
     """Step 2's single support (2.75-3.25 s nominal) cut to 0.35 s, re-timed in its

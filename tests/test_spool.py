@@ -103,6 +103,7 @@ def pushed_walk():
         Push(t=1.2, impulse=15.0, direction=(0.6, 0.8, 0.0)),)})
 
 
+@pytest.mark.slow
 def test_a_run_with_its_records_on_disk_is_the_run_in_memory_bit_for_bit(
         pushed_walk, tmp_path, monkeypatch):
     monkeypatch.setattr(spool_mod, "BLOCK", 300)  # eight blocks, the push across one
@@ -128,6 +129,7 @@ def test_a_run_with_its_records_on_disk_is_the_run_in_memory_bit_for_bit(
     assert len(disk.wholebody.tick_ms) == len(disk.trace.t)
 
 
+@pytest.mark.slow
 def test_pushsim_run_keeps_the_records_on_disk_and_leaves_only_its_outputs(tmp_path):
     import pushsim
 

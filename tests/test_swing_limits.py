@@ -85,6 +85,7 @@ def test_a_landing_in_the_air_stays_in_the_box():
     assert prob.landing_box is not None and np.isfinite(mats.u).sum() > 0
 
 
+@pytest.mark.slow
 def test_the_lip_no_longer_survives_what_no_swing_can_do():
     """Walking on the spot, forward 0.1 s before touch-down: without swing limits the LIP
     survived 119 N*s by moving the landing 0.53 m in 0.1 s; with them it falls at 100."""
@@ -135,6 +136,7 @@ def _box_one_at_a_time(p, v, a, remaining, limits):
     return lo, hi
 
 
+@pytest.mark.slow
 def test_the_stacked_box_is_the_one_target_at_a_time_box_to_the_bit():
     """reachable_box probes both targets and both limits in one stacked pass, on its own
     sample grid (numpy's linspace steps): the boxes of one target and one limit at a time

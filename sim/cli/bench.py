@@ -125,7 +125,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("bench", help="benchmarks")
     bench = p.add_subparsers(dest="what", required=True, metavar="WHAT")
     p = bench.add_parser("planner", help="re-plan timing (>= 1000 re-plans, pushes)")
-    p.add_argument("--solver", choices=("osqp", "daqp"), default="daqp")
+    p.add_argument("--solver", choices=("osqp", "daqp"), default="daqp",
+                   help="the planner's QP solver")
     p.add_argument("--strategy", choices=("full", "timing"), default="full",
                    help="timing: with step timing on; also reports the candidates per re-plan")
     p.add_argument("--json", metavar="PATH", help="also write the result as JSON")

@@ -76,7 +76,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     """The ``capability`` subcommand's options."""
     p = sub.add_parser("capability", help="bisect the largest survivable push at the start "
                        "of single support")
-    p.add_argument("--model", choices=("mujoco", "lip"), default="lip")
+    p.add_argument("--model", choices=("mujoco", "lip"), default="lip",
+                   help="the two-LIP model (default; seconds) or the whole-body robot")
     p.add_argument("--no-footsteps", action="store_true",
                    help="ZMP re-planning only (same as --strategy zmp)")
     p.add_argument("--strategy", choices=STRATEGIES, default="full",

@@ -32,5 +32,6 @@ def cmd_check(args: argparse.Namespace) -> int:
 def add_parser(sub: argparse._SubParsersAction) -> None:
     """The ``check`` subcommand's options."""
     p = sub.add_parser("check", help="validate scenario files")
-    p.add_argument("scenarios", nargs="+", metavar="SCENARIO")
+    p.add_argument("scenarios", nargs="+", metavar="SCENARIO",
+                   help="TOML files, or built-in scenarios' names")
     p.set_defaults(func=cmd_check)

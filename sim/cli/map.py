@@ -131,8 +131,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                        "against the LIP bound")
     p.add_argument("scenario", nargs="?", metavar="SCENARIO",
                    help="its gait (default walk_in_place; e.g. walk_forward for 0.3 m/s)")
-    p.add_argument("--model", choices=("lip", "mujoco"), default="lip")
-    p.add_argument("--strategy", choices=STRATEGIES, default="full")
+    p.add_argument("--model", choices=("lip", "mujoco"), default="lip",
+                   help="the two-LIP model (default; seconds a map) or the whole-body robot "
+                   "(minutes; the two-LIP maps are drawn beside it)")
+    p.add_argument("--strategy", choices=STRATEGIES, default="full",
+                   help="the push-recovery strategy (pushsim run --help)")
     p.add_argument("--directions", type=int, default=8, metavar="N",
                    help="evenly spaced from forward, relative to the heading (default 8)")
     p.add_argument("--phases", default=None, metavar="P[,P...]",
@@ -146,7 +149,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="also bisect the none -> zmp and zmp -> footstep thresholds per cell")
     p.add_argument("--jobs", type=int, default=None, metavar="N",
                    help="workers (default: one per core)")
-    p.add_argument("--backend", choices=("local", "ray"), default="local")
+    p.add_argument("--backend", choices=("local", "ray"), default="local",
+                   help="where the cells run: a local process pool, or a Ray cluster")
     p.add_argument("--address", default=None, metavar="ADDR",
                    help="a Ray cluster to join (--backend ray; default: start a local one)")
     p.add_argument("--out", metavar="DIR",

@@ -51,7 +51,7 @@ def cmd_render(args: argparse.Namespace) -> int:
 def add_parser(sub: argparse._SubParsersAction) -> None:
     """The ``render`` subcommand's options."""
     p = sub.add_parser("render", help="write run.mp4 of a finished whole-body run")
-    p.add_argument("run_dir", metavar="RUN_DIR")
+    p.add_argument("run_dir", metavar="RUN_DIR", help="a run folder written by `pushsim run`")
     p.add_argument("--still", type=float, default=None, metavar="T",
                    help="only the frame at simulated time T [s], as RUN_DIR/frame_<T>.png")
     p.set_defaults(func=cmd_render)

@@ -43,6 +43,6 @@ def cmd_report(args: argparse.Namespace) -> int:
 def add_parser(sub: argparse._SubParsersAction) -> None:
     """The ``report`` subcommand's options."""
     p = sub.add_parser("report", help="figures like the paper's Fig. 7-9 from a run folder")
-    p.add_argument("run_dir", metavar="RUN_DIR")
+    p.add_argument("run_dir", metavar="RUN_DIR", help="a run folder written by `pushsim run`")
     p.add_argument("--out", metavar="DIR", help="where to write (default RUN_DIR/figures)")
     p.set_defaults(func=cmd_report)

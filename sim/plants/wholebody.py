@@ -170,8 +170,8 @@ class ShadowJob:
     and sends it back pickled; this process goes on with the run meanwhile. The child
     touches nothing but the copy (its own planner pipe, its own MuJoCo data) and leaves
     with ``os._exit``, so no handler of the run's (its records' files) runs twice.
-    :meth:`result` waits for it. paper_fig7's nine shadows cost 8.7 s of a 29.4 s run
-    in turn (2026-12-22).
+    :meth:`result` waits for it. Why: paper_fig7's nine shadows cost about a third of
+    the run's time in turn (the lab notebook).
     """
 
     def __init__(self, ctl: Controller, model: mujoco.MjModel, data: mujoco.MjData, t0: float,
@@ -242,13 +242,11 @@ def _fall(model: mujoco.MjModel, data: mujoco.MjData) -> str | None:
 def _wait_until(due: float, chore: Callable[[], bool] | None = None) -> None:
     """Realtime: wait for the wall clock's ``due`` [s, perf_counter] on the core, spinning.
 
-    A loop that sleeps between ticks runs each tick slower, by how much depending on the
-    hour: on this 2-core machine (a virtual one), in realtime runs of walk_forward that
-    slept, the control tick's median was 1.0-1.3 ms where a lockstep run's was 0.7 at
-    the same time, and 5-59 % of the ticks started late (6 runs); spinning, 0.70-0.74 ms
-    and 0.00-0.02 % (3 runs, records in memory; 2026-12-22). Sleeping all but the last
-    0.5 or 1 ms of each wait was in between. A real-time control loop keeps its core;
-    the planner process has the other.
+    A loop that sleeps between ticks runs each tick slower: on a 2-core virtual machine,
+    realtime runs of walk_forward that slept had a control tick 1.4-1.9 times a lockstep
+    run's and 5-59 % of their ticks late; spinning, about a lockstep run's tick and under
+    0.1 % late (the lab notebook). A real-time control loop keeps its core; the planner
+    process has the other.
 
     ``chore``: work that can be done ahead, a piece a call (False: none left), done
     while at least ``CHORE_ROOM`` is left.

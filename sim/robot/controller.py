@@ -39,7 +39,7 @@ from pushsim.sim.config.gait import options_of, timing_of
 from pushsim.sim.config.scenario import CONTROL_TICK, Scenario
 from pushsim.sim.planning.planner_process import Mode, PlannerClient
 from pushsim.sim.robot.conventions import yaw_between
-from pushsim.sim.robot.estimator import ComEstimator
+from pushsim.sim.robot.estimator import ComEstimator, anchor_weights
 from pushsim.sim.robot.ik import WholeBodyIK
 from pushsim.sim.robot.realism import Sensing, mass_factors, realism_of
 from pushsim.sim.robot.sensors import Readings, SensorMap
@@ -228,13 +228,9 @@ class Controller:
         self.landing_error.append(float(np.linalg.norm(seen - planned.xy)))
         walker.feet[side] = Foot(float(seen[0]), float(seen[1]), planned.yaw)
 
-    def _weights(self, r) -> list[float]:
-        """How much each foot anchors the CoM estimate: the stance foot, or by load."""
-        ph = self.walker.phase
-        if ph.kind == "ss":
-            return [float(ph.stance == LEFT), float(ph.stance == RIGHT)]
-        fl, fr = r.left.force_z, r.right.force_z
-        return [fl, fr] if fl + fr > 1.0 else [0.5, 0.5]
+    def _weights(self, r: Readings) -> list[float]:
+        """:func:`pushsim.sim.robot.estimator.anchor_weights` of this tick's phase and loads."""
+        return anchor_weights(self.walker.phase, r.left.force_z, r.right.force_z)
 
     def _feet(self, t: float, r, p_mod: np.ndarray, dt: float) -> dict:
         """IK targets of both soles: stance feet tilted by the damping control, the swing."""

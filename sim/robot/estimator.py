@@ -31,6 +31,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
+from pushsim.planner.gait import LEFT, RIGHT, Phase
 from pushsim.sim.robot.conventions import turned, wxyz_to_xyzw
 from pushsim.sim.robot.model import ROBOT_XML
 
@@ -182,3 +183,15 @@ class ComEstimator:
         """
         a, b = self.data.oMf[self.soles[stance]], self.data.oMf[self.soles[other]]
         return (b.translation - a.translation)[:2].copy()
+
+
+def anchor_weights(phase: Phase, load_left: float, load_right: float) -> list[float]:
+    """How much each foot (left, right) anchors the CoM estimate.
+
+    In single support the stance foot alone; in double support each by its load [N] (the
+    more a foot carries, the less it slips), evenly when the feet carry nothing (1 N in
+    all: airborne).
+    """
+    if phase.kind == "ss":
+        return [float(phase.stance == LEFT), float(phase.stance == RIGHT)]
+    return [load_left, load_right] if load_left + load_right > 1.0 else [0.5, 0.5]
