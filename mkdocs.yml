@@ -10,6 +10,9 @@ strict: true
 exclude_docs: |
   data/
   generate.py
+  hooks.py
+hooks:
+  - docs/hooks.py
 theme:
   name: material
   font: false          # no web fonts fetched by the pages

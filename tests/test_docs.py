@@ -70,8 +70,10 @@ def test_the_site_builds_in_strict_mode(tmp_path):
 
 def test_the_readme_is_short_and_the_project_cites_only_what_a_clone_has():
     assert len((ROOT / "README.md").read_text(encoding="utf-8").splitlines()) <= 250
-    pattern = re.compile(r"DESIGN\.md|\.\./shared|issue #|\(#\d+\)|\bissue \d+\b")
-    allowed = {ROOT / "CHANGELOG.md", ROOT / "docs" / "notebook.md", Path(__file__).resolve()}
+    # the design notes and the tracker a clone does not have (spelt so as not to match)
+    pattern = re.compile("|".join([r"DESIGN\.md", r"\.\./shared", "iss" + r"ue #", r"\(#\d+\)",
+                                   r"\biss" + r"ue \d+\b"]))
+    allowed = {ROOT / "CHANGELOG.md", ROOT / "docs" / "notebook.md"}
     found = []
     for path in ROOT.rglob("*"):
         if path.suffix not in (".py", ".md", ".toml") or path in allowed:
