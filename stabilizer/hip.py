@@ -9,20 +9,19 @@ CoM along the push: on a rigid body pivoting at its ankle the push acts as
 gap is"). With the ZMP already at the sole's edge that is what decides a fall.
 
 Instead the controller compares the measured centroidal angular momentum
-(:meth:`pushsim.sim.robot.estimator.ComEstimator.angular_momentum`: IMU and encoders) with its
-IK reference's. What exceeds the reference by more than ``deadband`` (the gait's own
-tracking lag stays within it) is taken into a stored momentum ``S`` (heading frame:
-roll, pitch), which the trunk carries by turning at ``S / inertia``: in roll the pelvis
-and the torso about the stance hip, in pitch the torso about its pitch joint. Only roll
-by default (``axes``): with pitch too, an earlier form of this law lost forward pushes
-in the middle of single support on the spot (68.9 -> 60.9 N·s, against 64.9 with roll
-only) and its map mean was lower (35.0 against 35.3 N·s). The IK's
-CoM task keeps the CoM where the desired model wants it, so the lower body moves the
-other way and the turn stores the momentum instead of tipping the robot. ``S`` is let go
-to the ground with time constant ``release``, once the push has passed and mostly after
-the next touch-down has widened the support, and the trunk returns upright with the
-same time constant. At ``max_angle`` the trunk stops and what it still holds goes to
-the ground at once (as without this layer).
+(:meth:`pushsim.sim.robot.estimator.ComEstimator.angular_momentum`: IMU and encoders)
+with its IK reference's. What exceeds the reference by more than ``deadband`` (the
+gait's own tracking lag stays within it) is taken into a stored momentum ``S`` (heading
+frame: roll, pitch), which the trunk carries by turning at ``S / inertia``: in roll the
+pelvis and the torso about the stance hip, in pitch the torso about its pitch joint.
+Only roll by default (``axes``): with pitch too, the map lost forward pushes in the
+middle of single support on the spot (the lab notebook). The IK's CoM task keeps the
+CoM where the desired model wants it, so the lower body moves the other way and the
+turn stores the momentum instead of tipping the robot. ``S`` is let go to the ground
+with time constant ``release``, once the push has passed and mostly after the next
+touch-down has widened the support, and the trunk returns upright with the same time
+constant. At ``max_angle`` the trunk stops and what it still holds goes to the ground
+at once (as without this layer).
 
 ``S`` follows the excess with time constant ``follow``: ::
 

@@ -22,8 +22,7 @@
 
 The layers beyond the paper stack: ``hip`` < ``timing`` < ``timing+crossover``, each
 with the ones before it (on the robot, step timing and crossover steps with the trunk
-held upright measured lower toward the stance side: 15.5 and 14.5 N·s against 16.9 and
-18.8 with it).
+held upright survived less toward the stance side: the lab notebook).
 """
 
 from __future__ import annotations

@@ -12,15 +12,23 @@ scenario's mass errors and know nothing of a payload. The wiring, in order:
 3. :class:`pushsim.sim.robot.estimator.ComEstimator`: the CoM through the measured
    kinematics from the stance foot, so ``Delta x`` is the paper's inclination
    error (its Fig. 4) through the whole chain;
-4. the stabilizer (:mod:`pushsim.stabilizer`): (36) with saturation and the virtual
-   ZMP (37) and the IK reference's angular momentum rate into the desired model (the
-   planner gets the DCM shifted by that momentum); the modified ZMP distributed to per-foot CoP
-   targets and a load split that realize it; the ankle damping control tilting each
-   loaded foot; the foot force difference control realizing the split in double support;
+4. the stabilizer's laws (:mod:`pushsim.stabilizer`; this module wires them and holds
+   no law of its own): (36) with saturation and the virtual ZMP (37), its second pole
+   scheduled by the time to the touch-down (``handover_pole``); the IK reference's
+   angular momentum into the desired model and the planner's DCM
+   (:class:`~pushsim.stabilizer.momentum.MomentumFeed`) and a push's measured one into
+   the CoM velocity (:func:`~pushsim.stabilizer.momentum.push_velocity`); the trunk's
+   momentum storage (:mod:`pushsim.stabilizer.hip`, the ``hip`` strategies); the modified
+   ZMP distributed to per-foot CoP targets and a load split that realize it; the ankle
+   damping control tilting each loaded foot; the foot force difference control realizing
+   the split in double support; ground seeking (:mod:`pushsim.stabilizer.ground`);
 5. the swing foot on :class:`pushsim.sim.robot.swing.Swing` toward the plan's landing,
    levelled against the measured lean (:mod:`pushsim.stabilizer.level`);
 6. IK (:class:`pushsim.sim.robot.ik.WholeBodyIK`): desired CoM, upright pelvis and torso,
    feet, posture -> joint targets for the position servos.
+
+The constants are :class:`pushsim.sim.config.controller.WholeBodyParams` (a scenario's
+``[controller]`` table).
 """
 
 from __future__ import annotations
