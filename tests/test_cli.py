@@ -139,3 +139,22 @@ def test_a_realtime_run_says_whether_the_machine_held_real_time():
     assert realtime_lines({"control_tick_ms": {"median": 0.7, "late": None},
                            "planner": {}}) == []
     assert realtime_lines({"planner": {}}) == []  # the two-LIP model: no control tick
+
+
+def test_the_run_table_fits_80_columns_and_an_ablation_says_its_expectations_went_unchecked(
+        tmp_path, capsys, monkeypatch):
+    """Piped (rich's 80 columns), the push table's cells are whole; a strategy other than
+    the paper's does not claim its [expect] held."""
+    monkeypatch.setenv("COLUMNS", "80")
+    scen = tmp_path / "three.toml"
+    scen.write_text('name = "three"\nmodel = "lip"\nduration = 5.0\n'
+                    '[[push]]\nt = 2.0\nimpulse = 3.0\n[[push]]\nt = 3.0\nimpulse = 12.5\n'
+                    'direction = [0.7, 0.7, 0.0]\n[[push]]\nt = 4.0\nimpulse = 30.0\n'
+                    '[expect]\nfall = true\n', encoding="utf-8")
+    assert main(["run", str(scen), "--out", str(tmp_path / "a")]) == 1  # it did not fall
+    out = capsys.readouterr().out
+    assert max(len(line) for line in out.splitlines()) <= 80
+    assert "…" not in out and "zmp" in out and "expectation failed" in out
+    assert main(["run", str(scen), "--out", str(tmp_path / "b"), "--strategy", "zmp"]) == 0
+    out = capsys.readouterr().out
+    assert "expectations: not checked (strategy zmp" in out and "held" not in out
