@@ -290,7 +290,9 @@ def scenario_reference() -> str:
                 if not reason:
                     reason = FIELD_REASONS.get(re.sub(r"\[\]$", "", full), "")
             if "pattern" in str(field.metadata):
-                c_text = "`[a-z0-9_-]+`"
+                longest = next((m.max_length for m in field.metadata
+                                if getattr(m, "max_length", None)), None)
+                c_text = "`[a-z0-9_-]+`" + (f", ≤ {longest} characters" if longest else "")
             else:
                 c_text = _bound_text(c)
             default = _default_text(field)

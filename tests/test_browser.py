@@ -31,9 +31,10 @@ LOAD_TIMEOUT = 180.0  # [s] for the viewer to show the recording (software GL, l
 MIN_DARK = 0.005  # share of the 3-D view that is the robot (1.5 % in docs/viewer.png)
 MIN_SERIES = 5e-4  # share of a plot in colour: its legend's dots alone are about 1e-3
 
-pytestmark = pytest.mark.skipif(
+pytestmark = [pytest.mark.skipif(
     CHROMIUM is None and not os.environ.get("CI"),
-    reason="no chromium here (Debian: apt-get install chromium); CI installs it")
+    reason="no chromium here (Debian: apt-get install chromium); CI installs it"),
+    pytest.mark.slow]  # a browser and a served run: not in the fast tier
 
 
 def _as_in_a_terminal() -> None:

@@ -153,7 +153,8 @@ def test_the_run_table_fits_80_columns_and_an_ablation_says_its_expectations_wen
                     '[expect]\nfall = true\n', encoding="utf-8")
     assert main(["run", str(scen), "--out", str(tmp_path / "a")]) == 1  # it did not fall
     out = capsys.readouterr().out
-    assert max(len(line) for line in out.splitlines()) <= 80
+    table = [line for line in out.splitlines() if line[:1] in "┏┃┡│└"]
+    assert len(table) >= 6 and max(len(line) for line in table) <= 80
     assert "…" not in out and "zmp" in out and "expectation failed" in out
     assert main(["run", str(scen), "--out", str(tmp_path / "b"), "--strategy", "zmp"]) == 0
     out = capsys.readouterr().out

@@ -6,8 +6,8 @@ import argparse
 import json
 from pathlib import Path
 
-from rich.markup import escape
 from rich.table import Table
+from rich.text import Text
 
 from pushsim.sim.cli.common import (
     EXIT_EXPECTATION,
@@ -56,14 +56,14 @@ def cmd_ablate(args: argparse.Namespace) -> int:
     outcomes = ablate(scenario, model, strategies, jobs=args.jobs, progress=progress)
     table = Table(title=f"{scenario.name} ({model}): each push alone")
     table.add_column("J [N·s]")
-    table.add_column(escape("Δv [m/s]"))
+    table.add_column("Δv [m/s]")
     for s in strategies:
         table.add_column(s)
     mass = MASS  # both models
     for i, p in enumerate(scenario.push):
         cells = []
         for o in (o for o in outcomes if o.index == i):
-            cells.append(f"survived ({o.response})" if o.survived else "[red]fell[/red]")
+            cells.append(f"survived ({o.response})" if o.survived else Text("fell", "red"))
         table.add_row(f"{p.magnitude:g}", f"{p.magnitude / mass:.3f}", *cells)
     console.print(table)
     failed = check(scenario, outcomes)
@@ -76,7 +76,7 @@ def cmd_ablate(args: argparse.Namespace) -> int:
     (out / "ablation.json").write_text(json.dumps(result, indent=2) + "\n")
     png = figure(scenario, outcomes, out / "ablation.png")
     for f in failed:
-        console.print(f"[red]expectation failed[/red]: {f}")
+        console.print(Text.assemble(("expectation failed", "red"), f": {f}"))
     if scenario.expect.ablation is not None and not failed:
         console.print("expectations: held")
     console.print(f"wrote {out / 'ablation.json'} and {png}")

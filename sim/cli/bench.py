@@ -6,8 +6,8 @@ import argparse
 import json
 from pathlib import Path
 
-from rich.markup import escape
 from rich.table import Table
+from rich.text import Text
 
 from pushsim.sim.cli.common import (
     EXIT_EXPECTATION,
@@ -29,7 +29,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
     table = Table(title=f"planner benchmark: {result['replans']} re-plans, {result['solver']}, "
                   f"strategy {result['strategy']}, {result['cpu']}")
     for col in ("", "median [ms]", "p99 [ms]", "max [ms]"):
-        table.add_column(escape(col))  # a unit in brackets is rich markup otherwise
+        table.add_column(col)  # a unit in brackets is rich markup otherwise
     for key, label in (("qp_solve_ms", "QP solve"), ("cycle_ms", "planner cycle")):
         s = result[key]
         table.add_row(label, f"{s['median']:.3f}", f"{s['p99']:.3f}", f"{s['max']:.3f}")
@@ -75,12 +75,12 @@ def _bench_sim(args: argparse.Namespace) -> int:
     table.add_row("real-time factor, bare physics", f"{r['physics_rtf']:.2f}")
     table.add_row("ratio (the figure to track)", f"{r['ratio']:.4f}")
     t = r["tick_ms"]
-    table.add_row(escape("control tick median / p99 / max [ms]"),
+    table.add_row("control tick median / p99 / max [ms]",
                   f"{t['median']:.3f} / {t['p99']:.3f} / {t['max']:.3f}")
     w = r["planner_wait_ms"]
-    table.add_row(escape("waiting on the planner [ms]"),
+    table.add_row("waiting on the planner [ms]",
                   f"{w['total']:.0f} ({w['per_tick']:.3f} per tick)")
-    table.add_row(escape("loop / log / physics [s]"),
+    table.add_row("loop / log / physics [s]",
                   f"{r['loop_s']} / {r['log_s']} / {r['physics_s']}")
     console.print(table)
     if args.json:
@@ -102,10 +102,10 @@ def _bench_soak(args: argparse.Namespace) -> int:
     for col in ("run", "fell", "peak RSS run / planner [MB] (vs baseline)",
                 "RSS first / last [MB] (the records' growth)",
                 "tick p99 first / last [ms]", "foothold creep x [mm] (per step)"):
-        table.add_column(escape(col))
+        table.add_column(col)
     for name, x in r["runs"].items():
         table.add_row(
-            f"{name} ({x['sim_time_s']:g} s)", "[red]fell[/red]" if x["fell"] else "no",
+            f"{name} ({x['sim_time_s']:g} s)", Text("fell", "red") if x["fell"] else "no",
             " / ".join(f"{x['peak_rss_mb'][k]:.0f}" + (
                 f" ({x['peak_rss_vs_baseline'][k]:.2f}x)" if "peak_rss_vs_baseline" in x else "")
                 for k in ("run", "planner")),

@@ -13,6 +13,7 @@ from pushsim.sim.cli.common import (
     console,
     err,
     parse_direction,
+    positive,
     robot_option,
 )
 from pushsim.sim.config.strategy import STRATEGIES, Strategy
@@ -25,6 +26,8 @@ def cmd_capability(args: argparse.Namespace) -> int:
     from pushsim.sim.experiments.capability import capability, regimes
 
     direction = parse_direction(args.direction)
+    positive("--tol", args.tol, "N*s")
+    positive("--peak", args.peak, "N")
     if args.regimes:
         reg = regimes(args.model, direction, progress=lambda j, r: err.print(
             f"  probe {j:7.2f} N·s: {r}"), peak=args.peak, robot=args.robot or "ideal")

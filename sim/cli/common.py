@@ -19,8 +19,11 @@ from pushsim.sim.config.scenario import Scenario, ScenarioError, load_scenario
 
 EXIT_OK, EXIT_EXPECTATION, EXIT_BAD_INPUT, EXIT_NOT_HERE = 0, 1, 2, 3
 
-err = Console(stderr=True, highlight=False)
-console = Console(highlight=False)
+# No markup: paths, scenario names and messages are printed as they are ("[" included);
+# colour goes through rich.text.Text. Soft wrap: a line is not broken into the terminal's
+# width (a path stays whole, to copy); tables still fit it.
+err = Console(stderr=True, highlight=False, markup=False, soft_wrap=True)
+console = Console(highlight=False, markup=False, soft_wrap=True)
 
 
 class BadInput(Exception):
@@ -78,11 +81,19 @@ def parse_direction(text: str) -> tuple[float, float, float]:
         v = tuple(float(x) for x in text.split(","))
     except ValueError:
         v = ()
-    if len(v) != 3 or not any(v):
-        raise BadInput([f"--direction: give three numbers x,y,z, not all zero, or one of "
+    if len(v) != 3 or not any(v) or not all(math.isfinite(c) for c in v):
+        raise BadInput([f"--direction: give three finite numbers x,y,z, not all zero, or one of "
                         f"{', '.join(NAMED_DIRECTIONS)} (got {text!r})"])
     n = math.sqrt(sum(c * c for c in v))
+    if not math.isfinite(n):  # squares past 1e308
+        n = math.hypot(*v)
     return (v[0] / n, v[1] / n, v[2] / n)
+
+
+def positive(option: str, value: float | None, unit: str) -> None:
+    """Refuse an option's number unless it is finite and > 0 (None: not given)."""
+    if value is not None and not (math.isfinite(value) and value > 0.0):
+        raise BadInput([f"{option}: must be a finite number > 0 [{unit}] (got {value:g})"])
 
 
 def port(text: str) -> int:

@@ -7,8 +7,8 @@ import json
 import os
 from pathlib import Path
 
-from rich.markup import escape
 from rich.table import Table
+from rich.text import Text
 
 from pushsim.sim.cli.common import (
     EXIT_OK,
@@ -96,7 +96,7 @@ def cmd_map(args: argparse.Namespace) -> int:
         for ph in phases:
             c = result.cell(ph, angle)
             if c is None or c.get("status") != "done":
-                row.append("[red]failed[/red]")
+                row.append(Text("failed", "red"))
                 continue
             refs = [m.cell(ph, angle) for m in (lip, lip_at) if m is not None]
             extra = "; ".join(f"{r['survived']:.1f}" for r in refs if r and r.get("survived"))
@@ -112,12 +112,12 @@ def cmd_map(args: argparse.Namespace) -> int:
                               f"{100 * r['min']:.0f}-{100 * r['max']:.0f} %; cells >= 80 %: "
                               f"{r['at_least_80']} of {r['n']}, >= 90 %: {r['at_least_90']}")
     if result.meta["failed_cells"]:
-        console.print(f"[red]failed cells[/red]: {result.meta['failed_cells']}")
+        console.print(Text.assemble(("failed cells", "red"), f": {result.meta['failed_cells']}"))
         reasons = dict.fromkeys(c.get("reason", "") for c in result.cells
                                 if c.get("status") == "failed")
         for reason in reasons:  # each distinct error once, its last line first
             last = reason.strip().splitlines()[-1] if reason.strip() else "no reason given"
-            console.print(f"[red]why[/red]: {escape(last)}")
+            console.print(Text.assemble(("why", "red"), f": {last}"))
     if args.json:
         Path(args.json).write_text(json.dumps({**result.meta, "cells": result.cells},
                                               indent=1) + "\n")

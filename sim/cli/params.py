@@ -52,7 +52,7 @@ def cmd_params(args: argparse.Namespace) -> int:
         return EXIT_OK
     where = f"{scenario.name}'s [controller]" if scenario else "the defaults"
     console.print(f"controller constants ({where}); set any in a scenario's [controller] "
-                  "table, the hip.* ones in [controller.hip]:", markup=False)
+                  "table, the hip.* ones in [controller.hip]:", soft_wrap=False)
     rows = [(name, values[name], p) for name, p in PARAMS.items() if name != "hip"]
     rows += [(f"hip.{name}", values["hip"][name], p) for name, p in HIP_PARAMS.items()]
     for name, value, p in rows:
@@ -65,7 +65,7 @@ def cmd_params(args: argparse.Namespace) -> int:
         console.print(_indent(p.meaning), markup=False, highlight=False)
     console.print("hip.* act when the strategy turns the hip strategy on (hip, timing, "
                   "timing+crossover). Each bound's reason: pushsim params --json, or the "
-                  "docs' controller reference.", markup=False)
+                  "docs' controller reference.", soft_wrap=False)
     return EXIT_OK
 
 

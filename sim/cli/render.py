@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import argparse
+import math
+import zipfile
 from pathlib import Path
 
 from rich.text import Text
@@ -35,6 +37,8 @@ def render_video(run_dir: Path, still: float | None = None) -> int:
 
 def cmd_render(args: argparse.Namespace) -> int:
     """run.mp4 of a finished whole-body run, from its trace.npz (and into its run.rrd)."""
+    if args.still is not None and not (math.isfinite(args.still) and args.still >= 0.0):
+        raise BadInput([f"--still: a simulated time >= 0 [s] (got {args.still:g})"])
     run_dir = Path(args.run_dir)
     missing = [n for n in ("trace.npz", "scenario.json") if not (run_dir / n).is_file()]
     if missing:
@@ -42,7 +46,10 @@ def cmd_render(args: argparse.Namespace) -> int:
                         "writes them)"])
     from pushsim.sim.outputs.video import check_renderable
 
-    problem = check_renderable(run_dir)
+    try:
+        problem = check_renderable(run_dir)
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
+        raise BadInput([f"{run_dir}: damaged ({exc}); run the scenario again"]) from None
     if problem is not None:
         raise BadInput([f"{run_dir}: {problem}"])
     return render_video(run_dir, args.still)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import zipfile
 from pathlib import Path
 
 from pushsim.sim.cli.common import (
@@ -31,9 +32,22 @@ def cmd_report(args: argparse.Namespace) -> int:
     except ValidationError as exc:
         raise BadInput([f"{run / 'scenario.json'}: not a scenario: {exc.errors()[0]['msg']}"]
                        ) from None
-    model = json.loads((run / "summary.json").read_text()).get("model", "?")
-    trace = SavedTrace(run / "trace.npz")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise BadInput([f"{run / 'scenario.json'}: cannot read it ({exc})"]) from None
+    try:
+        summary = json.loads((run / "summary.json").read_text(encoding="utf-8"))
+        model = summary.get("model", "?") if isinstance(summary, dict) else "?"
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise BadInput([f"{run / 'summary.json'}: damaged, not JSON ({exc}); run the "
+                        "scenario again"]) from None
+    try:
+        trace = SavedTrace(run / "trace.npz")
+    except (OSError, ValueError, zipfile.BadZipFile, EOFError) as exc:
+        raise BadInput([f"{run / 'trace.npz'}: damaged ({exc}); run the scenario "
+                        "again"]) from None
     out = Path(args.out) if args.out else run / "figures"
+    if out.exists() and not out.is_dir():
+        raise BadInput([f"--out {out}: a file is there, not a folder"])
     paths = write_figures(trace, scenario, out, model, trace.measured)
     for p in paths:
         console.print(f"wrote {p}")

@@ -6,8 +6,8 @@ import argparse
 import os
 from pathlib import Path
 
-from rich.markup import escape
 from rich.table import Table
+from rich.text import Text
 
 from pushsim.sim.cli.common import (
     EXIT_EXPECTATION,
@@ -89,13 +89,13 @@ def realtime_lines(summary: dict) -> list[str]:
 
 def print_report(summary: dict, out: Path, figures: list[Path]) -> None:
     """The verdict, the planner's counts, the push table, why it fell, the expectations."""
-    verdict = (f"[bold red]FELL[/bold red] at t = {summary['fall_time']:.3f} s: "
-               f"{summary['fall_reason']}" if summary["fell"]
-               else "[bold green]no fall[/bold green]")
+    verdict = (Text.assemble(("FELL", "bold red"), f" at t = {summary['fall_time']:.3f} s: "
+                             f"{summary['fall_reason']}") if summary["fell"]
+               else Text("no fall", "bold green"))
     pl = summary["planner"]
-    console.print(f"{summary['scenario']} ({summary['model']}): {verdict}; "
-                  f"{summary['steps_taken']} steps; sim {summary['sim_time']:g} s in "
-                  f"{summary['wall_time']:.1f} s")
+    console.print(Text.assemble(f"{summary['scenario']} ({summary['model']}): ", verdict,
+                                f"; {summary['steps_taken']} steps; sim "
+                                f"{summary['sim_time']:g} s in {summary['wall_time']:.1f} s"))
     console.print(f"planner {pl['solver']}: {pl['replans']} re-plans, {pl['failures']} not solved "
                   f"({pl['relaxed']} relaxed, {pl['kept_previous']} kept the previous plan"
                   + (f"; {pl['capped']} with a solve stopped at its iteration limit"
@@ -107,7 +107,7 @@ def print_report(summary: dict, out: Path, figures: list[Path]) -> None:
         table = Table(title="pushes (virtual ZMP and ZMP shift along the push)")
         for col in ("t\n[s]", "J\n[N·s]", "Δv\n[m/s]", "response", "virt\n[mm]",
                     "ΔZMP\n[mm]", "Δfoot x,y\n[mm]", "ok"):
-            table.add_column(escape(col), no_wrap=True, justify="right")
+            table.add_column(col, no_wrap=True, justify="right")
         for p in summary["pushes"]:
             mm = lambda v: "-" if v is None else f"{1e3 * v:.1f}"  # noqa: E731
             change = p.get("footstep_change")
@@ -115,12 +115,12 @@ def print_report(summary: dict, out: Path, figures: list[Path]) -> None:
                           str(p.get("response")), mm(p.get("max_virtual_zmp")),
                           mm(p.get("max_zmp_reference_shift")),
                           "-" if change is None else f"{1e3 * change[0]:.0f},{1e3 * change[1]:.0f}",
-                          "yes" if p["survived"] else "[red]no[/red]")
+                          "yes" if p["survived"] else Text("no", "red"))
         console.print(table)
     for line in why_lines(summary.get("fall_analysis")):
         console.print(line, highlight=False, markup=False)
-    for line in realtime_lines(summary):
-        console.print(line, highlight=False)
+    for line in realtime_lines(summary):  # rich markup of its own, numbers only
+        console.print(line, highlight=False, markup=True)
     exp = summary["expectations"]
     if not exp.get("checked", True):
         console.print(f"expectations: not checked (strategy {summary['strategy']}; [expect] "
@@ -128,7 +128,7 @@ def print_report(summary: dict, out: Path, figures: list[Path]) -> None:
     elif exp["held"]:
         console.print("expectations: held")
     for f in exp["failed"]:
-        console.print(f"[red]expectation failed[/red]: {f}")
+        console.print(Text.assemble(("expectation failed", "red"), f": {f}"))
     console.print(f"wrote {out / 'summary.json'} and {len(figures)} figures in {out / 'figures'}")
 
 

@@ -40,6 +40,9 @@ MAX_TURN_PER_STEP = 0.7
 # pushes: each forks a shadow of the run (two steps of simulation, for its response), so a
 # scenario with many costs that many times more; 100 is a push every 2 s of a 200 s run
 MAX_PUSHES = 100
+# a scenario's name is its run folder's (runs/<name>/): 100 characters leave room under the
+# 255 bytes a file name may have, for the map's folders named after it
+MAX_NAME = 100
 # [N*s] 600 N*s is a change of velocity of 7 m/s for the 85 kg robot, ten times what any
 # cell of the maps survives: no push-recovery question needs more
 MAX_IMPULSE = 600.0
@@ -62,8 +65,8 @@ def step_of(vx: float, vy: float, step_time: float) -> float:
 # Why each scenario field's bound is what it is, by the field's TOML path (the scenario
 # reference in the docs prints them; a test checks that every bounded field has one).
 FIELD_REASONS: dict[str, str] = {
-    "name": "it names the run's folder: lowercase letters, digits, _ and - on every file "
-            "system",
+    "name": "it names the run's folder: lowercase letters, digits, _ and -, at most 100 "
+            "characters, a folder name on every file system",
     "duration": "an hour of simulated time; a soak is minutes, and a run's records grow "
                 "with its length",
     "seed": "a 64-bit seed for numpy's generator",

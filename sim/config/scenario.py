@@ -139,7 +139,7 @@ class Gait(_Frozen):
                     f"allows {bounds.MAX_STEP:.3f} m (sim/config/bounds.py)")
             if abs(c.yaw_rate) * T > bounds.MAX_TURN_PER_STEP + 1e-12:
                 raise ValueError(
-                    f"@commands[{i}].yaw_rate: turns each step by {abs(c.yaw_rate) * T:.2f} rad;"
+                    f"@commands[{i}].yaw_rate: turns each step by {abs(c.yaw_rate) * T:.3g} rad;"
                     f" at most {bounds.MAX_TURN_PER_STEP:g} rad (sim/config/bounds.py; got "
                     f"{c.yaw_rate:g} rad/s)")
         times = [c.t for c in self.commands]
@@ -236,6 +236,8 @@ class Push(_Frozen):
     @classmethod
     def _normalise(cls, v: tuple[float, float, float]) -> tuple[float, float, float]:
         n = math.sqrt(sum(c * c for c in v))
+        if math.isinf(n) and all(math.isfinite(c) for c in v):  # squares past 1e308
+            n = math.hypot(*v)
         if not n > 1e-9 or not math.isfinite(n):
             raise ValueError(f"must be a non-zero, finite vector (got {list(v)})")
         if abs(n - 1.0) <= 4.0 * sys.float_info.epsilon:
@@ -436,7 +438,7 @@ class Scenario(_Frozen):
             (``pushsim params``; :mod:`pushsim.sim.config.controller`).
     """
 
-    name: Annotated[str, Field(pattern=r"^[a-z0-9_-]+$")]
+    name: Annotated[str, Field(pattern=r"^[a-z0-9_-]+$", max_length=bounds.MAX_NAME)]
     description: str = ""
     model: Model = "mujoco"
     duration: Annotated[float, Field(ge=bounds.MIN_DURATION, le=bounds.MAX_DURATION)]
@@ -551,7 +553,8 @@ def _message(err: Mapping[str, Any]) -> str:
     if err["type"] == "missing":
         return "required field is missing"
     if err["type"] not in ("value_error", "assertion_error") and "input" in err:
-        msg += f" (got {err['input']!r})"
+        got = repr(err["input"])
+        msg += f" (got {got if len(got) <= 60 else got[:50] + '...' + got[-6:]})"
     return msg
 
 
@@ -631,6 +634,9 @@ def load_scenario(source: str | os.PathLike, bodies: Iterable[str] | None = None
         text = path.read_text(encoding="utf-8")
     except OSError as exc:
         raise ScenarioError([f"{path}: cannot read file: {exc.strerror or exc}"]) from None
+    except UnicodeDecodeError as exc:  # latin-1, UTF-16, binary: say where
+        raise ScenarioError([f"{path}: not UTF-8 (byte 0x{exc.object[exc.start]:02x} at "
+                             f"offset {exc.start})"]) from None
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:

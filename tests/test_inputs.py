@@ -1,0 +1,118 @@
+"""Bad input of every kind is refused cleanly: exit 2, the file or option named, no
+traceback, nothing written; paths and user strings are printed as they are."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+import pushsim
+from pushsim.sim.cli import main
+from pushsim.sim.config.scenario import ScenarioError, load_scenario
+
+GOOD = 'name = "ok"\nmodel = "lip"\nduration = 2.0\n'
+
+
+def _refused(capsys, argv, *words):
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert "Traceback" not in err
+    for w in words:
+        assert w in err, err
+    return err
+
+
+@pytest.mark.parametrize("data, byte, offset", [
+    (GOOD.encode() + 'description = "caf\u00e9"\n'.encode("latin-1"), 0xE9, len(GOOD) + 18),
+    (GOOD.encode("utf-16"), 0xFF, 0),
+])
+def test_a_file_that_is_not_utf8_is_refused_saying_where(tmp_path, capsys, data, byte, offset):
+    path = tmp_path / "enc.toml"
+    path.write_bytes(data)
+    want = f"{path}: not UTF-8 (byte 0x{byte:02x} at offset {offset})"
+    _refused(capsys, ["check", str(path)], want)
+    with pytest.raises(ScenarioError) as e:
+        pushsim.load_scenario(path)
+    assert e.value.messages == [want]
+
+
+def test_paths_with_brackets_are_printed_as_they_are(tmp_path, capsys):
+    folder = tmp_path / "d[/b]" / "o2[red]x"
+    folder.mkdir(parents=True)
+    path = folder / "x.toml"
+    path.write_text(GOOD, encoding="utf-8")
+    assert main(["check", str(path)]) == 0
+    assert str(path) in capsys.readouterr().out
+    out = tmp_path / "o[/b]"
+    assert main(["run", str(path), "--out", str(out), "--no-log"]) == 0
+    text = capsys.readouterr().out.replace("\n", "")
+    assert str(out / "summary.json") in text and (out / "summary.json").is_file()
+
+
+def test_the_lip_note_names_the_sections(tmp_path, capsys):
+    path = tmp_path / "real.toml"
+    path.write_text(GOOD + '[robot]\npreset = "realistic"\n', encoding="utf-8")
+    assert main(["check", str(path)]) == 0
+    assert main(["run", str(path), "--out", str(tmp_path / "r"), "--no-log"]) == 0
+    assert "[robot], [sensors] and [world] apply" in capsys.readouterr().err
+
+
+def test_a_name_too_long_for_a_folder_is_refused_by_check(tmp_path, capsys):
+    path = tmp_path / "long.toml"
+    path.write_text(GOOD.replace('"ok"', '"' + "a" * 300 + '"'), encoding="utf-8")
+    err = _refused(capsys, ["check", str(path)], f"{path}: name:", "at most 100 characters")
+    assert len(err) < 400  # the 300 characters are not echoed whole
+    assert not (tmp_path / "runs").exists()
+
+
+def test_huge_but_finite_numbers_are_handled_as_numbers(tmp_path):
+    sc = pushsim.Scenario(name="big", duration=2.0, model="lip",
+                          push=(pushsim.Push(t=1.0, impulse=5.0, direction=(1e200, 1e200, 0.0)),))
+    assert sc.push[0].direction == pytest.approx((math.sqrt(0.5), math.sqrt(0.5), 0.0))
+    path = tmp_path / "yaw.toml"
+    path.write_text(GOOD + "[gait]\ncommands = [{ t = 0.0, yaw_rate = 1e300 }]\n",
+                    encoding="utf-8")
+    with pytest.raises(ScenarioError) as e:
+        load_scenario(path)
+    assert max(len(m) for m in e.value.messages) < 200
+
+
+@pytest.mark.parametrize("argv, option", [
+    (["capability", "--tol", "0"], "--tol"),
+    (["capability", "--tol", "-1"], "--tol"),
+    (["capability", "--tol", "nan"], "--tol"),
+    (["capability", "--peak", "-5"], "--peak"),
+    (["capability", "--peak", "0"], "--peak"),
+    (["capability", "--direction", "nan,0,0"], "--direction"),
+    (["capability", "--direction=inf,0,0"], "--direction"),
+])
+def test_cli_numbers_are_checked_naming_the_option(capsys, argv, option):
+    _refused(capsys, argv, option)
+
+
+def test_a_damaged_run_folder_is_refused_naming_what_is_damaged(tmp_path, capsys):
+    path = tmp_path / "ok.toml"
+    path.write_text(GOOD + "[[push]]\nt = 1.0\nimpulse = 5.0\n", encoding="utf-8")
+    run = tmp_path / "run"
+    assert main(["run", str(path), "--out", str(run)]) == 0
+    capsys.readouterr()
+    (tmp_path / "afile").write_text("x")
+    _refused(capsys, ["report", str(run), "--out", str(tmp_path / "afile")], "--out",
+             "a file is there")
+    trace = (run / "trace.npz").read_bytes()
+    (run / "trace.npz").write_bytes(trace[: len(trace) // 2])
+    _refused(capsys, ["report", str(run)], "trace.npz: damaged")
+    (run / "trace.npz").write_bytes(trace)
+    (run / "summary.json").write_text("")
+    _refused(capsys, ["report", str(run)], "summary.json: damaged")
+
+
+def test_render_refuses_a_still_that_is_not_a_time(tmp_path, capsys):
+    run = tmp_path / "run"
+    run.mkdir()
+    for name in ("trace.npz", "scenario.json"):
+        (run / name).write_text("")
+    for bad in ("nan", "-1", "inf"):
+        _refused(capsys, ["render", str(run), f"--still={bad}"], "--still")
+    assert not any(p.name.startswith("frame_") for p in run.iterdir())
