@@ -35,6 +35,7 @@ from pushsim.sim.config.resources import builtin_scenarios as _builtin_paths
 from pushsim.sim.config.scenario import Model, Scenario, check_scenario
 from pushsim.sim.config.scenario import load_scenario as _load
 from pushsim.sim.config.strategy import STRATEGIES, Strategy
+from pushsim.sim.outputs.folder import RunFolder
 from pushsim.sim.plants.plant import MODELS, RunResult, Trace, simulate
 
 PLANNER_MODES = ("lockstep", "realtime", "inprocess")
@@ -165,6 +166,7 @@ def run(scenario: ScenarioLike, model: Model | None = None, strategy: Strategy =
 
     Raises:
         ScenarioError: An invalid scenario, with one message per problem.
+        pushsim.sim.outputs.folder.FolderBusyError: Another run is writing ``out``.
         ValueError: An unknown model, strategy or planner mode.
         SpawnGuardError: Called unguarded from a script being re-imported by ``spawn``.
         pushsim.sim.outputs.video.VideoUnavailable: ``video`` with no GL backend
@@ -182,15 +184,21 @@ def run(scenario: ScenarioLike, model: Model | None = None, strategy: Strategy =
         raise SpawnGuardError(GUARD_MESSAGE)
     wall0 = time.perf_counter()
     folder = Path(out) if out is not None else Path("runs") / sc.name
-    # the records go to unnamed files in the run's folder (pushsim.sim.plants.spool): a long run's
-    # memory stays as a short one's
-    options: dict[str, Any] = {"spool": folder}
-    if model == "mujoco":
-        options["planner_mode"] = planner
-    result = simulate(sc, model, strategy, progress=progress, **options)
-    from pushsim.sim.outputs.write import write_run
+    owned = RunFolder(folder)  # locked and marked incomplete until every output is written
+    owned.open()
+    try:
+        # the records go to unnamed files in the run's folder (pushsim.sim.plants.spool): a
+        # long run's memory stays as a short one's
+        options: dict[str, Any] = {"spool": folder}
+        if model == "mujoco":
+            options["planner_mode"] = planner
+        result = simulate(sc, model, strategy, progress=progress, **options)
+        from pushsim.sim.outputs.write import write_run
 
-    summary, files = write_run(folder, sc, model, strategy, result, wall0, log=log)
+        summary, files = write_run(folder, sc, model, strategy, result, wall0, log=log)
+        owned.finish()  # the run is whole; a video is an addition to it
+    finally:
+        owned.release()  # interrupted or failed: the marker stays, the folder is incomplete
     if video:
         from pushsim.sim.outputs.video import add_to_rrd, render_run
 

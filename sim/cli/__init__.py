@@ -8,7 +8,9 @@ Each module ``pushsim.sim.cli.<name>`` has ``add_parser(sub)`` (its options) and
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
+import threading
 from collections.abc import Sequence
 
 from rich.text import Text
@@ -27,7 +29,14 @@ from pushsim.sim.cli import (
     view,
 )
 from pushsim.sim.cli import map as map_cmd
-from pushsim.sim.cli.common import EXIT_BAD_INPUT, BadInput, err
+from pushsim.sim.cli.common import (
+    EXIT_BAD_INPUT,
+    EXIT_INTERRUPTED,
+    EXIT_TERMINATED,
+    BadInput,
+    Terminated,
+    err,
+)
 from pushsim.sim.robot.model import ModelNotFoundError
 
 # the order `pushsim --help` lists them in
@@ -51,8 +60,16 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``pushsim`` console script; returns the exit code."""
     args = build_parser().parse_args(argv)
+    previous = signal.signal(signal.SIGTERM, _terminate) \
+        if threading.current_thread() is threading.main_thread() else None
     try:
         return int(args.func(args))
+    except KeyboardInterrupt:
+        err.print("interrupted")
+        return EXIT_INTERRUPTED
+    except Terminated:
+        err.print("terminated")
+        return EXIT_TERMINATED
     except BadInput as exc:
         for line in exc.messages:
             err.print(Text.assemble(("error", "bold red"), f": {line}"), soft_wrap=True)
@@ -60,6 +77,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ModelNotFoundError as exc:
         err.print(Text.assemble(("error", "bold red"), f": {exc}"), soft_wrap=True)
         return EXIT_BAD_INPUT
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+
+
+def _terminate(signum: int, frame: object) -> None:
+    """SIGTERM: unwind like Ctrl-C, so that the run's planner and folder are closed."""
+    raise Terminated
 
 
 if __name__ == "__main__":

@@ -18,6 +18,11 @@ from rich.console import Console
 from pushsim.sim.config.scenario import Scenario, ScenarioError, load_scenario
 
 EXIT_OK, EXIT_EXPECTATION, EXIT_BAD_INPUT, EXIT_NOT_HERE = 0, 1, 2, 3
+EXIT_INTERRUPTED, EXIT_TERMINATED = 130, 143  # SIGINT (Ctrl-C), SIGTERM: 128 + the signal
+
+
+class Terminated(BaseException):
+    """Raised in the main thread on SIGTERM (:func:`pushsim.sim.cli.main` installs it)."""
 
 # No markup: paths, scenario names and messages are printed as they are ("[" included);
 # colour goes through rich.text.Text. Soft wrap: a line is not broken into the terminal's
@@ -117,11 +122,17 @@ class RunProgress:
                              TextColumn("{task.completed:.1f}/{task.total:.1f} s sim"),
                              TimeRemainingColumn(), console=err, transient=True)
         self._total = scenario.duration
+        self.last = 0.0  # [s] the simulated time reached
 
     def __enter__(self):
         self._bar.__enter__()
         task = self._bar.add_task("run", total=self._total)
-        return lambda t: self._bar.update(task, completed=t)
+
+        def tick(t: float) -> None:
+            self.last = t
+            self._bar.update(task, completed=t)
+
+        return tick
 
     def __exit__(self, *exc):
         return self._bar.__exit__(*exc)

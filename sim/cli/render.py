@@ -16,6 +16,7 @@ from pushsim.sim.cli.common import (
     console,
     err,
 )
+from pushsim.sim.outputs.folder import incomplete
 
 
 def render_video(run_dir: Path, still: float | None = None) -> int:
@@ -40,6 +41,9 @@ def cmd_render(args: argparse.Namespace) -> int:
     if args.still is not None and not (math.isfinite(args.still) and args.still >= 0.0):
         raise BadInput([f"--still: a simulated time >= 0 [s] (got {args.still:g})"])
     run_dir = Path(args.run_dir)
+    if incomplete(run_dir):
+        raise BadInput([f"{run_dir}: an incomplete run (run.incomplete: interrupted, "
+                        "failed or still running); run the scenario again"])
     missing = [n for n in ("trace.npz", "scenario.json") if not (run_dir / n).is_file()]
     if missing:
         raise BadInput([f"{run_dir}: not a run folder (no {', '.join(missing)}; `pushsim run` "

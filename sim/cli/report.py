@@ -12,6 +12,7 @@ from pushsim.sim.cli.common import (
     BadInput,
     console,
 )
+from pushsim.sim.outputs.folder import incomplete
 
 
 def cmd_report(args: argparse.Namespace) -> int:
@@ -23,6 +24,9 @@ def cmd_report(args: argparse.Namespace) -> int:
     from pushsim.sim.outputs.records import SavedTrace
 
     run = Path(args.run_dir)
+    if incomplete(run):
+        raise BadInput([f"{run}: an incomplete run (run.incomplete: interrupted, "
+                        "failed or still running); run the scenario again"])
     needed = [run / "trace.npz", run / "scenario.json", run / "summary.json"]
     missing = [str(p) for p in needed if not p.is_file()]
     if missing:

@@ -11,10 +11,14 @@ from rich.text import Text
 
 from pushsim.sim.cli.common import (
     EXIT_EXPECTATION,
+    EXIT_INTERRUPTED,
     EXIT_OK,
+    EXIT_TERMINATED,
     BadInput,
     RunProgress,
+    Terminated,
     console,
+    err,
     load,
     note_realism_on_lip,
     robot_option,
@@ -43,9 +47,20 @@ def cmd_run(args: argparse.Namespace) -> int:
         raise BadInput([f"--out {out}: cannot make the run's folder ({e.strerror})"]) from None
     if not os.access(out, os.W_OK | os.X_OK):
         raise BadInput([f"--out {out}: the run's folder is not writable"])
-    with RunProgress(scenario) as tick:
-        result = run(scenario, model, args.strategy, log=not args.no_log, out=out,
-                     planner=args.planner, progress=tick)
+    from pushsim.sim.outputs.folder import MARKER, FolderBusyError
+
+    progress = RunProgress(scenario)
+    try:
+        with progress as tick:
+            result = run(scenario, model, args.strategy, log=not args.no_log, out=out,
+                         planner=args.planner, progress=tick)
+    except FolderBusyError as exc:
+        raise BadInput([str(exc)]) from None
+    except (KeyboardInterrupt, Terminated) as exc:
+        code = EXIT_TERMINATED if isinstance(exc, Terminated) else EXIT_INTERRUPTED
+        err.print(f"interrupted at t = {progress.last:.1f} s of {scenario.duration:g} s: {out} is "
+                  f"marked incomplete ({MARKER}); run it again to replace it")
+        return code
     assert result.out is not None  # run() always writes its folder
     print_report(result.summary, result.out, result.files["figures"])
     code = EXIT_OK if result.held else EXIT_EXPECTATION

@@ -15,6 +15,7 @@ from pushsim.sim.cli.common import (
     err,
     port,
 )
+from pushsim.sim.outputs.folder import incomplete
 
 
 def cmd_view(args: argparse.Namespace) -> int:
@@ -23,6 +24,9 @@ def cmd_view(args: argparse.Namespace) -> int:
     import subprocess
 
     path = Path(args.run_dir)
+    if path.is_dir() and incomplete(path):
+        raise BadInput([f"{path}: an incomplete run (run.incomplete: interrupted, "
+                        "failed or still running); run the scenario again"])
     rrd = path / "run.rrd" if path.is_dir() else path
     if not rrd.is_file():
         raise BadInput([f"{rrd}: no such file (runs write run.rrd unless --no-log)"])

@@ -140,6 +140,9 @@ def _collect_after_send(served: int) -> None:
 def _serve(conn: Connection, timing: Timing, options: Options, batch: bool = False) -> None:
     """Child process: answer requests until the pipe closes (``batch``: see :func:`_batch`)."""
     signal.signal(signal.SIGCHLD, signal.SIG_IGN)  # forked copies are reaped by the kernel
+    # Ctrl-C reaches the whole process group: the run decides, and stops this process as
+    # it unwinds (or, gone, its pipe closes); the planner never prints a traceback of it
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     if batch:
         _batch()
     gc.disable()  # collections after each plan is sent (_collect_after_send), not inside one

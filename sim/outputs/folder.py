@@ -1,0 +1,80 @@
+"""A run folder owned while it is written: locked, marked incomplete, cleared of a past run.
+
+While ``pushsim run`` (or :func:`pushsim.run`) writes a folder it holds ``run.incomplete``
+open with an exclusive lock (``flock``): a second run into the same folder finds it locked
+and is refused (:class:`FolderBusyError`); the lock goes with the process, however it
+ends. The file is removed last, when every output is on disk, so a folder that still has
+it is not a finished run (interrupted, killed, or still running), and ``report``,
+``render`` and ``view`` refuse it. At the start the outputs of a run before are removed,
+so that nothing stale is left beside the new run's files.
+"""
+
+from __future__ import annotations
+
+import fcntl
+import os
+import shutil
+from pathlib import Path
+from typing import IO
+
+MARKER = "run.incomplete"
+# what a run writes (pushsim.sim.outputs.write, .video); nothing else in the folder is touched
+OUTPUTS = ("summary.json", "figures", "trace.npz", "scenario.json", "run.rrd", "run.mp4")
+
+
+class FolderBusyError(RuntimeError):
+    """Another run is writing this folder now."""
+
+
+class RunFolder:
+    """The folder of one run, owned from :meth:`open` until :meth:`finish`."""
+
+    def __init__(self, path: Path):
+        """``path``: the run's folder (made if missing)."""
+        self.path = path
+        self._lock: IO[str] | None = None
+
+    def open(self) -> None:
+        """Lock the folder, mark it incomplete and clear a past run's outputs.
+
+        Raises:
+            FolderBusyError: Another run holds the folder.
+            OSError: The folder cannot be made or written.
+        """
+        self.path.mkdir(parents=True, exist_ok=True)
+        lock = open(self.path / MARKER, "a+", encoding="utf-8")  # noqa: SIM115 (held open)
+        try:
+            fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            lock.seek(0)
+            holder = lock.read().strip()
+            lock.close()
+            raise FolderBusyError(f"{self.path}: another run is writing it ({holder or 'a run'});"
+                                  " wait for it, or give another --out") from None
+        lock.seek(0)
+        lock.truncate()
+        lock.write(f"pushsim run, pid {os.getpid()}: not finished\n")
+        lock.flush()
+        self._lock = lock
+        for name in OUTPUTS:
+            old = self.path / name
+            if old.is_dir() and not old.is_symlink():
+                shutil.rmtree(old)
+            elif old.exists() or old.is_symlink():
+                old.unlink()
+
+    def finish(self) -> None:
+        """Every output is written: remove the marker, then let the lock go."""
+        (self.path / MARKER).unlink(missing_ok=True)
+        self.release()
+
+    def release(self) -> None:
+        """Let the lock go, leaving the marker (the run did not finish)."""
+        if self._lock is not None:
+            self._lock.close()
+            self._lock = None
+
+
+def incomplete(path: Path) -> bool:
+    """Whether ``path`` holds a run that has not finished (its marker is there)."""
+    return (path / MARKER).exists()
