@@ -6,6 +6,8 @@ from __future__ import annotations
 import math
 
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 import pushsim
 from pushsim.sim.cli import main
@@ -116,3 +118,21 @@ def test_render_refuses_a_still_that_is_not_a_time(tmp_path, capsys):
     for bad in ("nan", "-1", "inf"):
         _refused(capsys, ["render", str(run), f"--still={bad}"], "--still")
     assert not any(p.name.startswith("frame_") for p in run.iterdir())
+
+
+_TOML_BITS = [b'name = "f"\n', b'duration = 2.0\n', b'model = "lip"\n', b'description = "',
+              b'[gait]\n', b'[[push]]\n', b't = 1.0\n', b'impulse = 3.0\n', b'"\n', b'[/b]',
+              b'[red]', b'\xe9', b'\xff\xfe', b'\x00', b'\xc3\xa9', b'=', b'\n']
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.lists(st.one_of(st.sampled_from(_TOML_BITS), st.binary(max_size=6)), max_size=14))
+def test_any_bytes_are_a_scenario_or_a_refusal_naming_the_file(tmp_path_factory, parts):
+    """Any file, UTF-8 or not, markup characters or not: a Scenario, or ScenarioError with
+    every line naming the file; never another exception."""
+    path = tmp_path_factory.mktemp("fuzz") / "f[x].toml"
+    path.write_bytes(b"".join(parts))
+    try:
+        load_scenario(path, bodies=("torso", "pelvis"))
+    except ScenarioError as exc:
+        assert exc.messages and all(m.startswith(f"{path}: ") for m in exc.messages)
