@@ -9,6 +9,7 @@ import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import pytest
 
@@ -16,10 +17,12 @@ from pushsim.sim.cli import main
 from pushsim.sim.config.scenario import load_scenario
 from pushsim.sim.experiments.capability import capability
 from pushsim.sim.experiments.pushmap import Cell, make_map, swing_side_name, tasks_for
+from pushsim.sim.outputs.folder import MAP_MARKER
 
 pytestmark = pytest.mark.slow  # runs of the two-LIP model and maps: not in the fast tier
 
 SCENARIO = load_scenario("walk_in_place")
+PUSHSIM = str(Path(sys.executable).parent / "pushsim")
 SMALL = dict(directions=2, phases=("ss_start",), tol=2.0)
 
 
@@ -95,23 +98,80 @@ def test_ray_backend_gives_the_same_cells(small_local, tmp_path):
     assert _cells(on_ray) == _cells(small_local)
 
 
-def test_an_interrupted_map_resumes_with_the_same_cells(small_local, tmp_path):
+def _map(out, jobs: int) -> list[str]:
+    """``pushsim map`` as ``lip_map`` makes it (the two-LIP model, walk_in_place)."""
+    return [PUSHSIM, "map", "--directions", "4", "--phases", "ds,ss_start", "--tol", "2",
+            "--jobs", str(jobs), "--out", str(out)]
+
+
+def _start(out, jobs: int, cells: int) -> subprocess.Popen:
+    """The map in its own process group, once ``cells`` cells are cached."""
+    proc = subprocess.Popen(_map(out, jobs), start_new_session=True, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 240
+    while time.monotonic() < deadline and len(list((out / "cells").glob("*.json"))) < cells:
+        time.sleep(0.01)  # a two-LIP cell takes about a second
+    assert proc.poll() is None, proc.communicate()
+    return proc
+
+
+def _gone(group: int) -> bool:
+    """Whether every process of the group (the map, its workers, its queue) has ended."""
+    deadline = time.monotonic() + 10
+    while time.monotonic() < deadline:
+        try:
+            os.killpg(group, 0)
+        except ProcessLookupError:
+            return True
+        time.sleep(0.1)
+    return False
+
+
+def test_a_map_stopped_by_ctrl_c_says_what_it_kept_and_resumes_to_the_bit(lip_map, tmp_path):
+    """A real SIGINT to the process group (as Ctrl-C sends it) after two cells, on two
+    workers; run again on one worker, which groups the cells into other tasks: the map is
+    ``lip_map`` (uninterrupted, two workers) cell for cell."""
     out = tmp_path / "map"
-    cmd = [sys.executable, "-m", "pushsim", "map", "--directions", "2", "--phases", "ss_start",
-           "--tol", "2", "--jobs", "1", "--out", str(out)]
-    proc = subprocess.Popen(cmd, start_new_session=True, stdout=subprocess.DEVNULL,
-                            stderr=subprocess.DEVNULL)
-    deadline = time.time() + 240
-    while time.time() < deadline and not list((out / "cells").glob("*.json")):
-        time.sleep(0.01)  # a two-LIP cell takes 0.3 s on a fast machine
-    os.killpg(proc.pid, signal.SIGKILL)  # the map and its workers, halfway
-    proc.wait()
-    assert len(list((out / "cells").glob("*.json"))) == 1 and not (out / "map.json").exists()
-    assert main(cmd[3:]) == 0  # run again: one cell from the cache, one computed
+    proc = _start(out, jobs=2, cells=2)
+    os.killpg(proc.pid, signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130 and "Traceback" not in err
+    assert _gone(proc.pid)  # its workers stopped too
+    kept = len(list((out / "cells").glob("*.json")))
+    assert err.strip().splitlines()[-1] == (
+        f"interrupted: cells kept: {kept} of 8 of the two-LIP map in {out / 'cells'}; "
+        "run the same command again to resume")
+    assert (out / MAP_MARKER).is_file() and not (out / "map.json").exists()
+    assert 2 <= kept < 8
+    assert main(_map(out, jobs=1)[1:]) == 0  # again: the kept cells from the cache
     doc = json.loads((out / "map.json").read_text())
-    assert doc["cells_from_cache"] == 1
+    assert doc["cells_from_cache"] == kept and not (out / MAP_MARKER).exists()
     assert [{k: v for k, v in c.items() if k != "wall_time"} for c in doc["cells"]] == \
-        _cells(small_local)
+        _cells(lip_map)
+
+
+def test_a_second_map_into_a_folder_being_written_is_refused_and_sigterm_ends_the_first(
+        tmp_path, capsys):
+    out = tmp_path / "map"
+    proc = _start(out, jobs=1, cells=1)
+    assert main(_map(out, jobs=1)[1:]) == 2
+    refused = capsys.readouterr().err
+    assert "another run is writing it" in refused and f"pushsim map, pid {proc.pid}" in refused
+    proc.terminate()  # SIGTERM, to the map alone
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 143 and "Traceback" not in err
+    assert err.strip().splitlines()[-1].startswith("interrupted: cells kept: ")
+    assert _gone(proc.pid) and (out / MAP_MARKER).is_file()
+
+
+def test_a_cell_is_the_same_whichever_cells_its_task_holds(lip_map):
+    """A cell's bisection starts from its own bound: computed alone it is the cell its
+    four-direction task made."""
+    from pushsim.sim.experiments.pushmap import run_task
+
+    alone = run_task(SCENARIO, "lip", "full", "ss_start", [180.0], 2.0, body=None)
+    assert {k: v for k, v in alone[0].items() if k != "wall_time"} == \
+        {k: v for k, v in lip_map.cell("ss_start", 180.0).items() if k != "wall_time"}
 
 
 @pytest.mark.parametrize(("args", "message"), [

@@ -11,10 +11,14 @@ from rich.table import Table
 from rich.text import Text
 
 from pushsim.sim.cli.common import (
+    EXIT_INTERRUPTED,
     EXIT_OK,
+    EXIT_TERMINATED,
     BadInput,
     CellsBar,
+    Terminated,
     console,
+    err,
     load,
     note_realism_on_lip,
     robot_option,
@@ -72,15 +76,46 @@ def cmd_map(args: argparse.Namespace) -> int:
     kw = dict(scenario=scenario, strategy=args.strategy, directions=args.directions,
               phases=phases, tol=args.tol, jobs=args.jobs, backend=args.backend,
               address=args.address, regimes=args.regimes, lip_like=lip_like)
+    from pushsim.sim.outputs.folder import MAP_MARKER, MAP_OUTPUTS, FolderBusyError, RunFolder
+
+    folder = RunFolder(out, MAP_MARKER, MAP_OUTPUTS, "pushsim map")
+    try:
+        folder.open()
+    except FolderBusyError as exc:
+        raise BadInput([str(exc)]) from None
+    except OSError as e:
+        raise BadInput([f"--out {out}: cannot make the map's folder ({e.strerror})"]) from None
+    main_map = "two-LIP map" if args.model == "lip" else "robot map"
+    kept = {"map": main_map, "done": 0, "total": 0}
+
+    def counted(bar, name):
+        def progress(done: int, total: int) -> None:
+            kept.update(map=name, done=done, total=total)
+            bar(done, total)
+        return progress
+
     lip = lip_at = None
-    if args.model == "mujoco" and not args.no_lip:  # the LIP maps beside it: seconds each
-        with CellsBar(f"{scenario.name} two-LIP map") as bar:
-            lip = make_map(model="lip", out=out, progress=bar, **kw)
-        with CellsBar(f"{scenario.name} two-LIP map, at the {body}'s height") as bar:
-            lip_at = make_map(model="lip", out=out, progress=bar, body=body, **kw)
-    with CellsBar(f"{scenario.name} {args.model} map") as bar:
-        result = make_map(model=args.model, out=out, progress=bar, body=body, **kw)
+    try:
+        if args.model == "mujoco" and not args.no_lip:  # the LIP maps beside it: seconds each
+            with CellsBar(f"{scenario.name} two-LIP map") as bar:
+                lip = make_map(model="lip", out=out, progress=counted(bar, "two-LIP map"), **kw)
+            with CellsBar(f"{scenario.name} two-LIP map, at the {body}'s height") as bar:
+                lip_at = make_map(model="lip", out=out, body=body, **kw,
+                                  progress=counted(bar, f"two-LIP map at the {body}'s height"))
+        with CellsBar(f"{scenario.name} {args.model} map") as bar:
+            result = make_map(model=args.model, out=out, body=body, **kw,
+                              progress=counted(bar, main_map))
+    except (KeyboardInterrupt, Terminated) as exc:
+        folder.release()
+        err.print(f"interrupted: cells kept: {kept['done']} of {kept['total']} of the "
+                  f"{kept['map']} in {out / 'cells'}; run the same "
+                  f"command again to resume")
+        return EXIT_TERMINATED if isinstance(exc, Terminated) else EXIT_INTERRUPTED
+    except BaseException:
+        folder.release()
+        raise
     paths = write_map(result, out, lip, lip_at)
+    folder.finish()
     where = (f"on the {body}" if args.model == "mujoco" else
              "at the point mass" if body is None else f"at the {body}'s height")
     beside = f" (two-LIP model at its CoM; at the {body}'s height)" if lip is not None else ""

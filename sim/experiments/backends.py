@@ -12,16 +12,22 @@ from a deterministic snapshot), so the backends give the same cells bit for bit.
 
 A task that fails because its worker died (or a Ray node went away) is retried once
 with the cells it had not reported; a second failure is returned with its reason.
+
+Interrupted (Ctrl-C, or SIGTERM raised as an exception by the CLI), the workers are
+stopped at once, not awaited: they ignore the terminal's SIGINT themselves, so that
+only the map's own process decides, and the cells already recorded stay cached.
 """
 
 from __future__ import annotations
 
 import os
 import queue as queue_mod
+import signal
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 from multiprocessing import get_context
+from multiprocessing.managers import SyncManager
 from pathlib import Path
 
 from pushsim.sim.config.scenario import Model, Scenario
@@ -52,6 +58,26 @@ def _inject_fault() -> None:
         except FileExistsError:
             return
         os._exit(70)
+
+
+def _ignore_sigint() -> None:
+    """A worker's (and the queue manager's) start: Ctrl-C is the map process's to handle."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _stop(pool: ProcessPoolExecutor) -> None:
+    """Stop the pool's workers now: cancel what has not started, kill what runs.
+
+    ``shutdown`` alone would wait for the running tasks (minutes on the robot); Python
+    3.11 has no public way to end them, hence the pool's process table.
+    """
+    procs = list((getattr(pool, "_processes", None) or {}).values())  # shutdown drops them
+    pool.shutdown(wait=False, cancel_futures=True)
+    for proc in procs:
+        if proc.is_alive():
+            proc.kill()
+    for proc in procs:
+        proc.join(timeout=5.0)
 
 
 def _worker(args: tuple, q) -> list[dict]:
@@ -89,7 +115,9 @@ def _local(tasks, scenario, model, strategy, extra, jobs, record) -> list[tuple[
     failed: list[tuple[Task, str]] = []
     attempts = {i: 0 for i in range(len(tasks))}
     todo = dict(enumerate(tasks))
-    with ctx.Manager() as manager:
+    manager = SyncManager(ctx=ctx)
+    manager.start(initializer=_ignore_sigint)
+    with manager:
         q = manager.Queue()
 
         def drain(timeout: float = 0.0) -> None:
@@ -109,32 +137,39 @@ def _local(tasks, scenario, model, strategy, extra, jobs, record) -> list[tuple[
 
         while todo:
             broken: str | None = None
-            with one_blas_thread(), ProcessPoolExecutor(min(jobs, len(todo)),
-                                                        mp_context=ctx) as pool:
-                futures = {pool.submit(_worker, (scenario, model, strategy, *t, *extra), q): i
-                           for i, t in todo.items()}
-                pending = set(futures)
-                while pending:
-                    drain(timeout=0.5)
-                    finished = {f for f in pending if f.done()}
-                    pending -= finished
-                    for f in finished:
-                        i = futures[f]
-                        try:
-                            cells = f.result()
-                        except BrokenProcessPool as exc:
-                            broken = f"worker died: {exc}"
-                            continue
-                        except Exception as exc:  # noqa: BLE001 - a cell's own error
-                            broken = broken or f"{type(exc).__name__}: {exc}"
-                            attempts[i] = RETRIES  # not a dead worker: do not retry
-                            failed.append((todo.pop(i), broken))
-                            continue
-                        for cell in cells:
-                            if (cell["phase"], cell["angle"]) not in seen:
-                                seen.add((cell["phase"], cell["angle"]))
-                                record(cell)
-                        todo.pop(i, None)
+            with one_blas_thread():  # the workers start at submit: their environment
+                pool = ProcessPoolExecutor(min(jobs, len(todo)), mp_context=ctx,
+                                           initializer=_ignore_sigint)
+                try:
+                    futures = {pool.submit(_worker, (scenario, model, strategy, *t, *extra), q): i
+                               for i, t in todo.items()}
+                    pending = set(futures)
+                    while pending:
+                        drain(timeout=0.5)
+                        finished = {f for f in pending if f.done()}
+                        pending -= finished
+                        for f in finished:
+                            i = futures[f]
+                            try:
+                                cells = f.result()
+                            except BrokenProcessPool as exc:
+                                broken = f"worker died: {exc}"
+                                continue
+                            except Exception as exc:  # noqa: BLE001 - a cell's own error
+                                broken = broken or f"{type(exc).__name__}: {exc}"
+                                attempts[i] = RETRIES  # not a dead worker: do not retry
+                                failed.append((todo.pop(i), broken))
+                                continue
+                            for cell in cells:
+                                if (cell["phase"], cell["angle"]) not in seen:
+                                    seen.add((cell["phase"], cell["angle"]))
+                                    record(cell)
+                            todo.pop(i, None)
+                except BaseException:  # an interrupt: end the workers, keep what they sent
+                    _stop(pool)
+                    drain()
+                    raise
+                pool.shutdown(wait=True)
             drain()
             for i in list(todo):
                 rest = _remaining(todo[i], seen)
@@ -194,6 +229,7 @@ def _check_reachable(address: str, timeout: float = 3.0) -> None:
 
 def _ray(tasks, scenario, model, strategy, extra, jobs, address, record):
     ray = connect_ray(address, jobs)
+    pending: list = []
     try:
         remote = ray.remote(num_cpus=1, max_retries=RETRIES)(_worker)
         refs = {remote.remote((scenario, model, strategy, *t, *extra), None): t
@@ -211,6 +247,10 @@ def _ray(tasks, scenario, model, strategy, extra, jobs, address, record):
                 for cell in cells:
                     record(cell)
         return failed
+    except BaseException:  # an interrupt: the tasks still running are stopped
+        for ref in pending:
+            ray.cancel(ref, force=True)
+        raise
     finally:
         if not address:  # the local instance this map started
             ray.shutdown()

@@ -19,7 +19,10 @@ has to cancel, and its cells' bounds are for that height. The robot's bounds are
 push at the CoM.
 
 Work is split into tasks of one phase and some directions, so that a phase's
-snapshot is made once per task; a task reports each cell as it finishes. Finished
+snapshot is made once per task; a task reports each cell as it finishes. A cell's
+result depends only on its own inputs (its bisection starts from its own bound,
+:data:`GUESS`), so the grouping into tasks, the number of workers and the order
+of the cells do not change it. Finished
 cells are cached in ``OUT/cells/`` under a key of what decides them (the digest of
 the code that does, :func:`code_version`; scenario, model, strategy, phase, angle,
 tolerance), so an interrupted map computes only what is missing when run again. A
@@ -45,8 +48,11 @@ from pushsim.sim.experiments.probe import PUSH_BODY, PUSH_DURATION, heading_dire
 
 PHASES = ("ds", "ss_start", "ss_mid", "ss_late")
 FIRST_HI = 60.0  # [N·s] first bracket top where no bound is known
-# The first cell's guess, as a share of its LIP bound (each next cell in a task guesses the
-# share its predecessor reached): the LIP model reaches about 95 %, the robot 43-70 %.
+# A cell's first probe, as a share of its own LIP bound: the LIP model reaches about 95 %,
+# the robot 43-70 %. It depends on the cell alone, never on a neighbour's result, so that
+# a cell is the same whichever task computes it, in whichever order, on any number of
+# workers, and whether its map ran whole or was interrupted and resumed (a guess seeded
+# from the previous direction made a resumed map's cells differ by up to ``tol``).
 GUESS = {"lip": 0.93, "mujoco": 0.6}
 
 
@@ -201,7 +207,6 @@ def run_task(scenario: Scenario, model: Model, strategy: Strategy, phase: str,
     lip = LipParams(at_body=lip_at_body)  # the bounds are the two-LIP model's
     omega = lip.omega
     factor = half_sine_factor(PUSH_DURATION, omega) * lip.push_gain(pushed)
-    ratio = GUESS[model]
     out: list[dict[str, Any]] = []
     try:
         for angle in angles:
@@ -217,9 +222,7 @@ def run_task(scenario: Scenario, model: Model, strategy: Strategy, phase: str,
                                        direction=direction, body=pushed))
 
             lo, up, probes = bisect(survives, hi=hi, tol=tol,
-                                    guess=ratio * bound["steps"] if known else None)
-            if known and lo > 0:  # the next direction's guess: this one's share of its bound
-                ratio = lo / bound["steps"]
+                                    guess=GUESS[model] * bound["steps"] if known else None)
             cell = {"phase": phase, "angle": angle, "name": swing_side_name(scenario, angle),
                     # exact values, so that a cell's probes can be run again as they were:
                     # near the robot's limit survival flips with 1e-5 N*s (the lab notebook)

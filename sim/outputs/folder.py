@@ -7,6 +7,9 @@ ends. The file is removed last, when every output is on disk, so a folder that s
 it is not a finished run (interrupted, killed, or still running), and ``report``,
 ``render`` and ``view`` refuse it. At the start the outputs of a run before are removed,
 so that nothing stale is left beside the new run's files.
+
+A map's folder is owned the same way (``map.incomplete``; its outputs map.json, map.csv
+and the figures), while its cell cache ``cells/`` is kept: an interrupted map resumes from it.
 """
 
 from __future__ import annotations
@@ -20,6 +23,8 @@ from typing import IO
 MARKER = "run.incomplete"
 # what a run writes (pushsim.sim.outputs.write, .video); nothing else in the folder is touched
 OUTPUTS = ("summary.json", "figures", "trace.npz", "scenario.json", "run.rrd", "run.mp4")
+MAP_MARKER = "map.incomplete"
+MAP_OUTPUTS = ("map.json", "map.csv", "map*.png")  # pushsim.sim.experiments.pushmap.write_map
 
 
 class FolderBusyError(RuntimeError):
@@ -29,9 +34,18 @@ class FolderBusyError(RuntimeError):
 class RunFolder:
     """The folder of one run, owned from :meth:`open` until :meth:`finish`."""
 
-    def __init__(self, path: Path):
-        """``path``: the run's folder (made if missing)."""
+    def __init__(self, path: Path, marker: str = MARKER, outputs: tuple[str, ...] = OUTPUTS,
+                 what: str = "pushsim run"):
+        """A folder to own.
+
+        ``path``: the folder (made if missing); ``marker``: the marker file's name;
+        ``outputs``: the names (glob patterns) of what is written there; ``what``: the
+        writer, as the marker names it.
+        """
         self.path = path
+        self.marker = marker
+        self.outputs = outputs
+        self.what = what
         self._lock: IO[str] | None = None
 
     def open(self) -> None:
@@ -42,7 +56,7 @@ class RunFolder:
             OSError: The folder cannot be made or written.
         """
         self.path.mkdir(parents=True, exist_ok=True)
-        lock = open(self.path / MARKER, "a+", encoding="utf-8")  # noqa: SIM115 (held open)
+        lock = open(self.path / self.marker, "a+", encoding="utf-8")  # noqa: SIM115 (held open)
         try:
             fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
@@ -53,19 +67,19 @@ class RunFolder:
                                   " wait for it, or give another --out") from None
         lock.seek(0)
         lock.truncate()
-        lock.write(f"pushsim run, pid {os.getpid()}: not finished\n")
+        lock.write(f"{self.what}, pid {os.getpid()}: not finished\n")
         lock.flush()
         self._lock = lock
-        for name in OUTPUTS:
-            old = self.path / name
-            if old.is_dir() and not old.is_symlink():
-                shutil.rmtree(old)
-            elif old.exists() or old.is_symlink():
-                old.unlink()
+        for pattern in self.outputs:
+            for old in self.path.glob(pattern):
+                if old.is_dir() and not old.is_symlink():
+                    shutil.rmtree(old)
+                elif old.exists() or old.is_symlink():
+                    old.unlink()
 
     def finish(self) -> None:
         """Every output is written: remove the marker, then let the lock go."""
-        (self.path / MARKER).unlink(missing_ok=True)
+        (self.path / self.marker).unlink(missing_ok=True)
         self.release()
 
     def release(self) -> None:
