@@ -159,3 +159,33 @@ def test_the_run_table_fits_80_columns_and_an_ablation_says_its_expectations_wen
     assert main(["run", str(scen), "--out", str(tmp_path / "b"), "--strategy", "zmp"]) == 0
     out = capsys.readouterr().out
     assert "expectations: not checked (strategy zmp" in out and "held" not in out
+
+
+def test_an_unexpected_error_is_one_line_naming_the_saved_traceback(monkeypatch, capsys):
+    """Anything but refused input is a bug: exit 70, one line, the traceback in a file."""
+    from pushsim.sim.cli import params
+
+    def broken(args):
+        raise ZeroDivisionError("a planted bug")
+
+    monkeypatch.delenv("PUSHSIM_TRACEBACK", raising=False)
+    monkeypatch.setattr(params, "cmd_params", broken)
+    assert main(["params"]) == 70
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and "a bug in pushsim (ZeroDivisionError: a planted bug)" in lines[0]
+    saved = Path(re.search(r"report it with (\S+), which", lines[0]).group(1))
+    text = saved.read_text(encoding="utf-8")
+    saved.unlink()
+    assert "command: pushsim params" in text and "Traceback" in text and "in broken" in text
+    monkeypatch.setenv("PUSHSIM_TRACEBACK", "1")  # a developer's: raised as it is
+    with pytest.raises(ZeroDivisionError):
+        main(["params"])
+
+
+def test_a_reader_that_leaves_early_is_not_an_error():
+    """``pushsim scenarios | head -1``: no BrokenPipeError traceback, exit 141."""
+    pushsim = str(Path(sys.executable).parent / "pushsim")
+    proc = subprocess.Popen([pushsim, "params"], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    proc.stdout.close()  # gone before the first line
+    err = proc.stderr.read().decode()
+    assert proc.wait(timeout=60) in (0, 141) and "Traceback" not in err, err

@@ -81,3 +81,33 @@ def test_a_rerun_replaces_the_folder_whole(tmp_path, capsys):
     capsys.readouterr()
     assert not (out / "figures" / "push_0.png").exists()  # the first run's, gone
     assert (out / "mine.txt").read_text() == "not a run's" and not (out / MARKER).exists()
+
+
+@pytest.mark.slow
+def test_an_interrupted_ablation_stops_its_workers_and_keeps_nothing(tmp_path):
+    """Ctrl-C (SIGINT to the group) while two workers run: they are stopped, not awaited."""
+    from pushsim.sim.outputs.folder import ABLATION_MARKER
+
+    out = tmp_path / "ablation"
+    p = subprocess.Popen([PUSHSIM, "ablate", "ablation_forward", "--jobs", "2", "--out", str(out)],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                         start_new_session=True)
+    deadline = time.monotonic() + 60.0
+    while not (out / ABLATION_MARKER).is_file() and time.monotonic() < deadline:
+        time.sleep(0.1)
+    time.sleep(3.0)  # the workers started, their first whole-body runs going
+    assert p.poll() is None
+    os.killpg(p.pid, signal.SIGINT)
+    _, err = p.communicate(timeout=30)  # the 18 runs would take minutes
+    assert p.returncode == 130 and "Traceback" not in err
+    assert err.strip().splitlines()[-1].startswith("interrupted after ")
+    assert "nothing kept" in err and sorted(x.name for x in out.iterdir()) == [ABLATION_MARKER]
+    deadline = time.monotonic() + 10.0
+    while time.monotonic() < deadline:  # the workers and their planner processes end too
+        try:
+            os.killpg(p.pid, 0)
+        except ProcessLookupError:
+            break
+        time.sleep(0.1)
+    else:
+        pytest.fail("a process of the ablation is still running")

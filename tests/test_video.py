@@ -98,3 +98,21 @@ def test_a_lip_run_cannot_be_drawn(tmp_path, capsys):
     assert main(["run", str(scen), "--out", str(tmp_path / "run")]) == 0
     assert main(["render", str(tmp_path / "run")]) == 2
     assert "no configurations" in capsys.readouterr().err
+
+
+def test_an_interrupted_render_leaves_no_half_video_and_the_old_one_whole(tmp_path, monkeypatch):
+    """The frames go to run.part.mp4, renamed when whole; interrupted, it is removed."""
+    from pushsim.sim.outputs import video
+
+    (tmp_path / "run.mp4").write_bytes(b"the video of before")
+
+    def interrupted(run_dir, out, env, progress, still=None):
+        out.write_bytes(b"half a vid")
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(video, "check_renderable", lambda run_dir: None)
+    monkeypatch.setattr(video, "_child", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        video.render_run(tmp_path, progress=False)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run.mp4"]
+    assert (tmp_path / "run.mp4").read_bytes() == b"the video of before"

@@ -8,9 +8,13 @@ Each module ``pushsim.sim.cli.<name>`` has ``add_parser(sub)`` (its options) and
 from __future__ import annotations
 
 import argparse
+import os
+import platform
 import signal
 import sys
+import tempfile
 import threading
+import traceback
 from collections.abc import Sequence
 
 from rich.text import Text
@@ -31,6 +35,8 @@ from pushsim.sim.cli import (
 from pushsim.sim.cli import map as map_cmd
 from pushsim.sim.cli.common import (
     EXIT_BAD_INPUT,
+    EXIT_BROKEN_PIPE,
+    EXIT_BUG,
     EXIT_INTERRUPTED,
     EXIT_TERMINATED,
     BadInput,
@@ -64,22 +70,46 @@ def main(argv: Sequence[str] | None = None) -> int:
         if threading.current_thread() is threading.main_thread() else None
     try:
         return int(args.func(args))
-    except KeyboardInterrupt:
-        err.print("interrupted")
-        return EXIT_INTERRUPTED
-    except Terminated:
-        err.print("terminated")
-        return EXIT_TERMINATED
-    except BadInput as exc:
-        for line in exc.messages:
+    except (KeyboardInterrupt, Terminated) as exc:  # a subcommand that keeps nothing
+        err.print("interrupted; nothing kept" if isinstance(exc, KeyboardInterrupt)
+                  else "terminated; nothing kept")
+        return EXIT_INTERRUPTED if isinstance(exc, KeyboardInterrupt) else EXIT_TERMINATED
+    except (BadInput, ModelNotFoundError) as exc:
+        for line in exc.messages if isinstance(exc, BadInput) else [str(exc)]:
             err.print(Text.assemble(("error", "bold red"), f": {line}"), soft_wrap=True)
         return EXIT_BAD_INPUT
-    except ModelNotFoundError as exc:
-        err.print(Text.assemble(("error", "bold red"), f": {exc}"), soft_wrap=True)
-        return EXIT_BAD_INPUT
+    except BrokenPipeError:  # the reader left (``pushsim scenarios | head``): not an error
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return EXIT_BROKEN_PIPE
+    except Exception as exc:
+        if os.environ.get("PUSHSIM_TRACEBACK"):
+            raise
+        return _bug_report(exc, argv)
     finally:
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
+
+
+def _bug_report(exc: Exception, argv: Sequence[str] | None) -> int:
+    """An exception no subcommand expected: one line to the user, the traceback to a file.
+
+    Every refusal of input is a :class:`BadInput` (exit 2), so anything else reaching
+    here is a bug in pushsim. The traceback, the command and the versions go to a file
+    in the temporary folder, named in the line, to attach to a report; set
+    ``PUSHSIM_TRACEBACK=1`` to have it raised instead.
+    """
+    from pushsim import __version__
+
+    fd, path = tempfile.mkstemp(prefix="pushsim-bug-", suffix=".txt")
+    with os.fdopen(fd, "w", encoding="utf-8") as f:
+        f.write(f"pushsim {__version__}, Python {platform.python_version()}, "
+                f"{platform.platform()}\n")
+        f.write(f"command: pushsim {' '.join(sys.argv[1:] if argv is None else argv)}\n\n")
+        f.write("".join(traceback.format_exception(exc)))
+    err.print(Text.assemble(("error", "bold red"),
+                            f": a bug in pushsim ({type(exc).__name__}: {exc}); please report "
+                            f"it with {path}, which holds the traceback"), soft_wrap=True)
+    return EXIT_BUG
 
 
 def _terminate(signum: int, frame: object) -> None:

@@ -11,8 +11,11 @@ from rich.text import Text
 
 from pushsim.sim.cli.common import (
     EXIT_EXPECTATION,
+    EXIT_INTERRUPTED,
     EXIT_OK,
+    EXIT_TERMINATED,
     BadInput,
+    Terminated,
     console,
     err,
     load,
@@ -53,7 +56,30 @@ def cmd_ablate(args: argparse.Namespace) -> int:
         err.print(f"  [{len(done)}/{n}] {o.strategy:10s} {p.magnitude:6.2f} N·s: "
                   + ("survived" if o.survived else f"fell at {o.fall_time:.2f} s"))
 
-    outcomes = ablate(scenario, model, strategies, jobs=args.jobs, progress=progress)
+    from pushsim.sim.outputs.folder import (
+        ABLATION_MARKER,
+        ABLATION_OUTPUTS,
+        FolderBusyError,
+        RunFolder,
+    )
+
+    folder = RunFolder(out, ABLATION_MARKER, ABLATION_OUTPUTS, "pushsim ablate")
+    try:
+        folder.open()
+    except FolderBusyError as exc:
+        raise BadInput([str(exc)]) from None
+    except OSError as e:
+        raise BadInput([f"--out {out}: cannot make the folder ({e.strerror})"]) from None
+    try:
+        outcomes = ablate(scenario, model, strategies, jobs=args.jobs, progress=progress)
+    except (KeyboardInterrupt, Terminated) as exc:
+        folder.release()
+        err.print(f"interrupted after {len(done)} of {n} runs; nothing kept ({out} is marked "
+                  f"incomplete: {ABLATION_MARKER})")
+        return EXIT_TERMINATED if isinstance(exc, Terminated) else EXIT_INTERRUPTED
+    except BaseException:
+        folder.release()
+        raise
     table = Table(title=f"{scenario.name} ({model}): each push alone")
     table.add_column("J [N·s]")
     table.add_column("Δv [m/s]")
@@ -67,7 +93,6 @@ def cmd_ablate(args: argparse.Namespace) -> int:
         table.add_row(f"{p.magnitude:g}", f"{p.magnitude / mass:.3f}", *cells)
     console.print(table)
     failed = check(scenario, outcomes)
-    out.mkdir(parents=True, exist_ok=True)
     result = {"scenario": scenario.name, "model": model,
               "pushes": [{"t": p.t, "impulse": p.magnitude, "direction": list(p.direction),
                           "delta_v": round(p.magnitude / mass, 4)} for p in scenario.push],
@@ -79,6 +104,7 @@ def cmd_ablate(args: argparse.Namespace) -> int:
         console.print(Text.assemble(("expectation failed", "red"), f": {f}"))
     if scenario.expect.ablation is not None and not failed:
         console.print("expectations: held")
+    folder.finish()
     console.print(f"wrote {out / 'ablation.json'} and {png}")
     return EXIT_OK if not failed else EXIT_EXPECTATION
 

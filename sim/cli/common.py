@@ -3,7 +3,9 @@
 Exit codes: 0 ran and every ``[expect]`` entry held; 1 ran but an expectation failed;
 2 bad input (the message names file, field and problem; no traceback; nothing
 written); 3 not possible on this machine (``view`` without a display, ``--video`` or
-``render`` without a GL backend; results written first).
+``render`` without a GL backend; results written first); 130 / 143 interrupted by
+SIGINT / SIGTERM (one line says what was kept); 70 a bug (one line names the file that
+holds its traceback, :func:`pushsim.sim.cli.main`).
 """
 
 from __future__ import annotations
@@ -19,6 +21,8 @@ from pushsim.sim.config.scenario import Scenario, ScenarioError, load_scenario
 
 EXIT_OK, EXIT_EXPECTATION, EXIT_BAD_INPUT, EXIT_NOT_HERE = 0, 1, 2, 3
 EXIT_INTERRUPTED, EXIT_TERMINATED = 130, 143  # SIGINT (Ctrl-C), SIGTERM: 128 + the signal
+EXIT_BROKEN_PIPE = 141  # the output's reader left: 128 + SIGPIPE, as a shell reports it
+EXIT_BUG = 70  # EX_SOFTWARE (sysexits.h): an error pushsim did not expect, a bug
 
 
 class Terminated(BaseException):
@@ -27,8 +31,17 @@ class Terminated(BaseException):
 # No markup: paths, scenario names and messages are printed as they are ("[" included);
 # colour goes through rich.text.Text. Soft wrap: a line is not broken into the terminal's
 # width (a path stays whole, to copy); tables still fit it.
-err = Console(stderr=True, highlight=False, markup=False, soft_wrap=True)
-console = Console(highlight=False, markup=False, soft_wrap=True)
+class _Console(Console):
+    """A console whose reader leaving (a broken pipe) is :func:`pushsim.sim.cli.main`'s to end."""
+
+    def on_broken_pipe(self) -> None:
+        """Hand the broken pipe on (rich's default ends the process with exit 1, silently)."""
+        self.quiet = True
+        raise BrokenPipeError
+
+
+err = _Console(stderr=True, highlight=False, markup=False, soft_wrap=True)
+console = _Console(highlight=False, markup=False, soft_wrap=True)
 
 
 class BadInput(Exception):

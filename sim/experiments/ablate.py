@@ -10,14 +10,12 @@ from __future__ import annotations
 
 import os
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import as_completed
 from dataclasses import dataclass
-from multiprocessing import get_context
 from pathlib import Path
 
 from pushsim.sim.config.scenario import Model, Scenario
 from pushsim.sim.config.strategy import STRATEGIES, Strategy
-from pushsim.sim.planning.planner_process import one_blas_thread
 
 AFTER = 4.0  # [s] of run after each push
 
@@ -67,7 +65,9 @@ def ablate(scenario: Scenario, model: Model, strategies=STRATEGIES, jobs: int | 
             if progress is not None:
                 progress(out[-1])
     else:
-        with one_blas_thread(), ProcessPoolExecutor(jobs, mp_context=get_context("spawn")) as pool:
+        from pushsim.sim.experiments.backends import worker_pool
+
+        with worker_pool(jobs) as pool:  # stopped at once on Ctrl-C
             futures = [pool.submit(_run, scenario, model, s, i) for s, i in pairs]
             for f in as_completed(futures):
                 out.append(f.result())

@@ -23,9 +23,10 @@ from __future__ import annotations
 import os
 import queue as queue_mod
 import signal
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
+from contextlib import contextmanager
 from multiprocessing import get_context
 from multiprocessing.managers import SyncManager
 from pathlib import Path
@@ -78,6 +79,26 @@ def _stop(pool: ProcessPoolExecutor) -> None:
             proc.kill()
     for proc in procs:
         proc.join(timeout=5.0)
+
+
+@contextmanager
+def worker_pool(jobs: int, ctx=None) -> Iterator[ProcessPoolExecutor]:
+    """A pool of ``jobs`` worker processes (one BLAS thread each), stopped on an interrupt.
+
+    The workers ignore SIGINT, so a Ctrl-C reaches the calling process alone; when it (or
+    any exception) leaves the block, the workers are stopped at once (:func:`_stop`)
+    rather than awaited, and the exception goes on. Left normally, the pool is shut down
+    after its tasks.
+    """
+    with one_blas_thread():  # the workers start at submit, in this environment
+        pool = ProcessPoolExecutor(jobs, mp_context=ctx or get_context("spawn"),
+                                   initializer=_ignore_sigint)
+        try:
+            yield pool
+        except BaseException:
+            _stop(pool)
+            raise
+        pool.shutdown(wait=True)
 
 
 def _worker(args: tuple, q) -> list[dict]:
@@ -137,10 +158,8 @@ def _local(tasks, scenario, model, strategy, extra, jobs, record) -> list[tuple[
 
         while todo:
             broken: str | None = None
-            with one_blas_thread():  # the workers start at submit: their environment
-                pool = ProcessPoolExecutor(min(jobs, len(todo)), mp_context=ctx,
-                                           initializer=_ignore_sigint)
-                try:
+            try:
+                with worker_pool(min(jobs, len(todo)), ctx) as pool:
                     futures = {pool.submit(_worker, (scenario, model, strategy, *t, *extra), q): i
                                for i, t in todo.items()}
                     pending = set(futures)
@@ -165,11 +184,9 @@ def _local(tasks, scenario, model, strategy, extra, jobs, record) -> list[tuple[
                                     seen.add((cell["phase"], cell["angle"]))
                                     record(cell)
                             todo.pop(i, None)
-                except BaseException:  # an interrupt: end the workers, keep what they sent
-                    _stop(pool)
-                    drain()
-                    raise
-                pool.shutdown(wait=True)
+            except BaseException:  # an interrupt: the workers are stopped; keep what they sent
+                drain()
+                raise
             drain()
             for i in list(todo):
                 rest = _remaining(todo[i], seen)

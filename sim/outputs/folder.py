@@ -9,7 +9,8 @@ it is not a finished run (interrupted, killed, or still running), and ``report``
 so that nothing stale is left beside the new run's files.
 
 A map's folder is owned the same way (``map.incomplete``; its outputs map.json, map.csv
-and the figures), while its cell cache ``cells/`` is kept: an interrupted map resumes from it.
+and the figures), while its cell cache ``cells/`` is kept: an interrupted map resumes from it;
+so is an ablation's (``ablation.incomplete``; ablation.json and ablation.png).
 """
 
 from __future__ import annotations
@@ -25,6 +26,8 @@ MARKER = "run.incomplete"
 OUTPUTS = ("summary.json", "figures", "trace.npz", "scenario.json", "run.rrd", "run.mp4")
 MAP_MARKER = "map.incomplete"
 MAP_OUTPUTS = ("map.json", "map.csv", "map*.png")  # pushsim.sim.experiments.pushmap.write_map
+ABLATION_MARKER = "ablation.incomplete"
+ABLATION_OUTPUTS = ("ablation.json", "ablation.png")  # pushsim.sim.cli.ablate
 
 
 class FolderBusyError(RuntimeError):

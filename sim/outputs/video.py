@@ -304,16 +304,21 @@ def render_run(run_dir: Path, progress: bool = True, still: float | None = None)
     out = run_dir / ("run.mp4" if still is None else f"frame_{still:.2f}.png")
     backends = os.environ.get("PUSHSIM_VIDEO_GL", "egl,osmesa").split(",")
     answers = []
-    for backend in (b.strip() for b in backends if b.strip()):
-        env = {**os.environ, "MUJOCO_GL": backend}
-        if backend in ("egl", "osmesa"):
-            env["PYOPENGL_PLATFORM"] = backend
-        code, err = _child(run_dir, out, env, progress, still)
-        if code == 0:
-            return out
-        if code != EXIT_NO_GL:
-            raise RuntimeError(f"rendering {out} failed (exit {code}): {err.strip()}")
-        answers.append(err.strip() or backend)
+    part = out.with_name(f"{out.stem}.part{out.suffix}")  # renamed when whole: an interrupted
+    try:                                                  # render leaves no half video
+        for backend in (b.strip() for b in backends if b.strip()):
+            env = {**os.environ, "MUJOCO_GL": backend}
+            if backend in ("egl", "osmesa"):
+                env["PYOPENGL_PLATFORM"] = backend
+            code, err = _child(run_dir, part, env, progress, still)
+            if code == 0:
+                part.replace(out)
+                return out
+            if code != EXIT_NO_GL:
+                raise RuntimeError(f"rendering {out} failed (exit {code}): {err.strip()}")
+            answers.append(err.strip() or backend)
+    finally:
+        part.unlink(missing_ok=True)
     raise VideoUnavailable(
         "no GL backend could render here (" + "; ".join(answers) + "). Headless machines "
         "need EGL (Debian: libegl1) or OSMesa (libosmesa6); the run's other results are "
@@ -339,7 +344,8 @@ def _child(run_dir: Path, out: Path, env: dict, progress: bool,
                 TimeRemainingColumn,
             )
 
-            bar = Progress(TextColumn(f"rendering {out.name} ({env['MUJOCO_GL']})"), BarColumn(),
+            name = out.name.replace(".part", "")
+            bar = Progress(TextColumn(f"rendering {name} ({env['MUJOCO_GL']})"), BarColumn(),
                            MofNCompleteColumn(), TimeRemainingColumn(),
                            console=Console(stderr=True), transient=True)
             bar.start()
