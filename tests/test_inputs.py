@@ -93,6 +93,20 @@ def test_cli_numbers_are_checked_naming_the_option(capsys, argv, option):
     _refused(capsys, argv, option)
 
 
+@pytest.mark.parametrize("command", [["bench", "planner"], ["bench", "sim"],
+                                     ["bench", "soak", "--short"], ["capability"], ["map"]])
+def test_a_json_file_that_cannot_be_written_is_refused_before_any_work(tmp_path, capsys,
+                                                                       command):
+    """--json into a missing folder, or onto a folder: exit 2 at once, nothing written."""
+    for target, says in ((tmp_path / "missing" / "r.json", "no folder"),
+                         (tmp_path, "is a folder")):
+        assert main([*command, "--json", str(target),
+                     *(["--out", str(tmp_path / "o")] if command == ["map"] else [])]) == 2
+        err = capsys.readouterr().err
+        assert f"--json {target}: {says}" in err
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_a_damaged_run_folder_is_refused_naming_what_is_damaged(tmp_path, capsys):
     path = tmp_path / "ok.toml"
     path.write_text(GOOD + "[[push]]\nt = 1.0\nimpulse = 5.0\n", encoding="utf-8")

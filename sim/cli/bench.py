@@ -14,15 +14,18 @@ from pushsim.sim.cli.common import (
     EXIT_OK,
     console,
     err,
+    output_file,
+    write_file,
 )
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
     """Planner timing along a walking-in-place LIP run with pushes; or the loop's timing."""
+    json_path = output_file(args.json)
     if args.what == "sim":
-        return _bench_sim(args)
+        return _bench_sim(args, json_path)
     if args.what == "soak":
-        return _bench_soak(args)
+        return _bench_soak(args, json_path)
     from pushsim.sim.experiments.bench import bench_planner
 
     result = bench_planner(args.solver, strategy=args.strategy)
@@ -56,12 +59,12 @@ def cmd_bench(args: argparse.Namespace) -> int:
                   f"max {it['max']}; failures {result['failures']} (relaxed {result['relaxed']}, "
                   f"kept previous {result['kept_previous']}); re-plans with a solve at its "
                   f"iteration limit {result['capped']}")
-    if args.json:
-        Path(args.json).write_text(json.dumps(result, indent=2) + "\n")
+    if json_path is not None:
+        write_file(json_path, json.dumps(result, indent=2) + "\n")
     return EXIT_OK
 
 
-def _bench_sim(args: argparse.Namespace) -> int:
+def _bench_sim(args: argparse.Namespace, json_path: Path | None) -> int:
     from pushsim.sim.experiments.bench import SIM_PUSH, SIM_STEPS, WALK_SPEED, bench_sim
 
     console.print(f"bench sim: bare physics, then {SIM_STEPS} steps forward at {WALK_SPEED:g} m/s "
@@ -83,12 +86,12 @@ def _bench_sim(args: argparse.Namespace) -> int:
     table.add_row("loop / log / physics [s]",
                   f"{r['loop_s']} / {r['log_s']} / {r['physics_s']}")
     console.print(table)
-    if args.json:
-        Path(args.json).write_text(json.dumps(r, indent=2) + "\n")
+    if json_path is not None:
+        write_file(json_path, json.dumps(r, indent=2) + "\n")
     return EXIT_OK
 
 
-def _bench_soak(args: argparse.Namespace) -> int:
+def _bench_soak(args: argparse.Namespace, json_path: Path | None) -> int:
     from pushsim.sim.experiments.soak import SHORT, soak
 
     spans = SHORT if args.short else (600.0, 300.0, 60.0, 60.0)
@@ -115,8 +118,8 @@ def _bench_soak(args: argparse.Namespace) -> int:
             f"{x['foothold_creep_mm']['x']:.1f} ({x['foothold_creep_mm']['per_step_x']:.3f})"
             if name != "mixed" else "-")
     console.print(table)
-    if args.json:
-        Path(args.json).write_text(json.dumps(r, indent=2) + "\n")
+    if json_path is not None:
+        write_file(json_path, json.dumps(r, indent=2) + "\n")
     return EXIT_EXPECTATION if any(x["fell"] for x in r["runs"].values()) else EXIT_OK
 
 

@@ -5,16 +5,17 @@ from __future__ import annotations
 import argparse
 import json
 import math
-from pathlib import Path
 from typing import cast
 
 from pushsim.sim.cli.common import (
     EXIT_OK,
     console,
     err,
+    output_file,
     parse_direction,
     positive,
     robot_option,
+    write_file,
 )
 from pushsim.sim.config.strategy import STRATEGIES, Strategy
 from pushsim.sim.robot.model import MASS
@@ -26,6 +27,7 @@ def cmd_capability(args: argparse.Namespace) -> int:
     from pushsim.sim.experiments.capability import capability, regimes
 
     direction = parse_direction(args.direction)
+    json_path = output_file(args.json)
     positive("--tol", args.tol, "N*s")
     positive("--peak", args.peak, "N")
     if args.regimes:
@@ -35,8 +37,8 @@ def cmd_capability(args: argparse.Namespace) -> int:
         console.print(f"none -> zmp between {reg.zmp[0]:.2f} and {reg.zmp[1]:.2f} N·s (Δv "
                       f"{reg.zmp[1] / m:.3f} m/s); zmp -> footstep between {reg.footstep[0]:.2f} "
                       f"and {reg.footstep[1]:.2f} N·s (Δv {reg.footstep[1] / m:.3f} m/s)")
-        if args.json:
-            Path(args.json).write_text(json.dumps(
+        if json_path is not None:
+            write_file(json_path, json.dumps(
                 {"model": args.model, "peak_force": args.peak, "direction": list(direction),
                  "none_to_zmp": list(reg.zmp),
                  "zmp_to_footstep": list(reg.footstep), "probes": reg.probes}, indent=2) + "\n")
@@ -70,8 +72,8 @@ def cmd_capability(args: argparse.Namespace) -> int:
                   f"kick: footholds as planned {lim.no_step:.1f}, the next landing moved "
                   f"{lim.one_step:.1f}, every landing moved {lim.steps:.1f} N·s" +
                   ("" if factor is None else f" (x{1 / factor:.3f} for a 50 ms half-sine push)"))
-    if args.json:
-        Path(args.json).write_text(json.dumps(result, indent=2) + "\n")
+    if json_path is not None:
+        write_file(json_path, json.dumps(result, indent=2) + "\n")
     return EXIT_OK
 
 

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -50,6 +51,38 @@ class BadInput(Exception):
     def __init__(self, messages: Sequence[str]):
         super().__init__("\n".join(messages))
         self.messages = list(messages)
+
+
+def output_file(value: str | None, option: str = "--json") -> Path | None:
+    """The file ``option`` names, checked before any work is done (None: not given).
+
+    Raises:
+        BadInput: It names a folder, a folder that is missing, or one not writable here.
+    """
+    if value is None:
+        return None
+    path = Path(value)
+    try:
+        if path.is_dir():
+            raise BadInput([f"{option} {value}: is a folder; give a file's name"])
+        folder = path.parent
+        if not folder.is_dir():
+            raise BadInput([f"{option} {value}: no folder {folder}"])
+        if not os.access(folder, os.W_OK) or (path.exists() and not os.access(path, os.W_OK)):
+            raise BadInput([f"{option} {value}: not writable here"])
+    except OSError as e:
+        raise BadInput([f"{option} {value}: {e.strerror}"]) from None
+    return path
+
+
+def write_file(path: Path, text: str) -> None:
+    """Write ``path`` whole or not at all: a temporary sibling, renamed into place."""
+    part = path.with_name(f".{path.name}.part")
+    try:
+        part.write_text(text, encoding="utf-8")
+        part.replace(path)
+    finally:
+        part.unlink(missing_ok=True)
 
 
 def load(path: str | Path) -> Scenario:

@@ -21,8 +21,10 @@ from pushsim.sim.cli.common import (
     err,
     load,
     note_realism_on_lip,
+    output_file,
     robot_option,
     with_robot,
+    write_file,
 )
 from pushsim.sim.config.strategy import STRATEGIES
 
@@ -34,6 +36,7 @@ def cmd_map(args: argparse.Namespace) -> int:
     from pushsim.sim.robot.model import robot_body_names
 
     scenario = with_robot(load(args.scenario or "walk_in_place"), args.robot)
+    json_path = output_file(args.json)
     phases = tuple(args.phases.split(",")) if args.phases else PHASES
     problems = [f"--phases: unknown phase {p!r}; any of {', '.join(PHASES)}"
                 for p in phases if p not in PHASES]
@@ -153,8 +156,8 @@ def cmd_map(args: argparse.Namespace) -> int:
         for reason in reasons:  # each distinct error once, its last line first
             last = reason.strip().splitlines()[-1] if reason.strip() else "no reason given"
             console.print(Text.assemble(("why", "red"), f": {last}"))
-    if args.json:
-        Path(args.json).write_text(json.dumps({**result.meta, "cells": result.cells},
+    if json_path is not None:
+        write_file(json_path, json.dumps({**result.meta, "cells": result.cells},
                                               indent=1) + "\n")
     console.print(f"wrote {paths[0]}, {paths[1]} and {len(paths) - 2} figures")
     return EXIT_OK
