@@ -200,3 +200,40 @@ def test_realtime_applies_a_plan_the_tick_it_arrives_and_survives_a_killed_plann
     killed = run_mujoco(sc, planner_mode="realtime", shadows=False, fault_at=1.5)
     assert killed.wholebody.planner_faults >= 1 and killed.wholebody.planner_restarts >= 1
     assert not killed.fell
+
+
+def test_a_bug_in_the_planner_process_is_one_line_and_a_saved_traceback(monkeypatch, capsys):
+    """An exception inside a plan ends the process's loop (the client restarts it) with one
+    line naming the saved traceback, not a traceback printed over the run's output."""
+    import gc
+    import re
+    import signal
+    from multiprocessing import Pipe
+    from pathlib import Path
+
+    from pushsim.sim.planning import planner_process
+
+    class Broken:
+        def __init__(self, timing, options):
+            pass
+
+        def plan(self, req):
+            raise ZeroDivisionError("a planted bug")
+
+    monkeypatch.setattr(planner_process, "Planner", Broken)
+    ours, theirs = Pipe()
+    ours.send("a request")
+    handlers = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGCHLD)}
+    try:
+        planner_process._serve(theirs, None, None)  # returns: nothing reached the pipe
+    finally:
+        for s, h in handlers.items():
+            signal.signal(s, h)
+        gc.enable()
+    assert not ours.poll()
+    line = capsys.readouterr().err.strip()
+    assert line.startswith("planner process: a bug in pushsim (ZeroDivisionError: a planted bug)")
+    saved = Path(re.search(r"report it with (\S+);", line).group(1))
+    text = saved.read_text(encoding="utf-8")
+    saved.unlink()
+    assert "the planner process" in text and "in plan" in text and "Traceback" in text

@@ -9,12 +9,9 @@ from __future__ import annotations
 
 import argparse
 import os
-import platform
 import signal
 import sys
-import tempfile
 import threading
-import traceback
 from collections.abc import Sequence
 
 from rich.text import Text
@@ -94,18 +91,12 @@ def _bug_report(exc: Exception, argv: Sequence[str] | None) -> int:
     """An exception no subcommand expected: one line to the user, the traceback to a file.
 
     Every refusal of input is a :class:`BadInput` (exit 2), so anything else reaching
-    here is a bug in pushsim. The traceback, the command and the versions go to a file
-    in the temporary folder, named in the line, to attach to a report; set
+    here is a bug in pushsim (:mod:`pushsim.sim.outputs.bugreport`); set
     ``PUSHSIM_TRACEBACK=1`` to have it raised instead.
     """
-    from pushsim import __version__
+    from pushsim.sim.outputs.bugreport import save
 
-    fd, path = tempfile.mkstemp(prefix="pushsim-bug-", suffix=".txt")
-    with os.fdopen(fd, "w", encoding="utf-8") as f:
-        f.write(f"pushsim {__version__}, Python {platform.python_version()}, "
-                f"{platform.platform()}\n")
-        f.write(f"command: pushsim {' '.join(sys.argv[1:] if argv is None else argv)}\n\n")
-        f.write("".join(traceback.format_exception(exc)))
+    path = save(exc, f"command: pushsim {' '.join(sys.argv[1:] if argv is None else argv)}")
     err.print(Text.assemble(("error", "bold red"),
                             f": a bug in pushsim ({type(exc).__name__}: {exc}); please report "
                             f"it with {path}, which holds the traceback"), soft_wrap=True)

@@ -36,6 +36,7 @@ import gc
 import multiprocessing as mp
 import os
 import signal
+import sys
 import time
 from collections.abc import Iterator
 from multiprocessing import reduction
@@ -177,6 +178,13 @@ def _serve(conn: Connection, timing: Timing, options: Options, batch: bool = Fal
                 conn.send(last)
             except (BrokenPipeError, OSError):  # the controller went away
                 return
+            except Exception as exc:  # a bug: one line, not a traceback over the run's output
+                from pushsim.sim.outputs.bugreport import save
+
+                print(f"planner process: a bug in pushsim ({type(exc).__name__}: {exc}); "
+                      f"please report it with {save(exc, 'the planner process')}; the run "
+                      "goes on with a new planner process", file=sys.stderr, flush=True)
+                return  # the client counts the fault and restarts it
             served += 1
             _collect_after_send(served)
     finally:
