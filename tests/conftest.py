@@ -44,7 +44,7 @@ SECONDS = {
     "test_fall.py::test_a_stance_foot_spinning_is_named": 12,
     "test_hip.py::test_only_the_hip_strategy_survives_hip_lateral_stance": 12,
     "test_crossover.py::test_only_crossover_survives_crossover_lateral": 11,
-    "test_map": 89, "test_video": 37, "test_lip": 60, "test_packaging": 27,
+    "test_map": 125, "test_video": 37, "test_lip": 60, "test_packaging": 27,
     # the shared runs' groups: the run, then each test reading it (the browser test in
     # walk_forward's, the fall analysis's check in walk_in_place's)
     "run_walk_in_place": 75, "run_walk_forward": 95,

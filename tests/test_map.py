@@ -157,7 +157,7 @@ def test_a_second_map_into_a_folder_being_written_is_refused_and_sigterm_ends_th
     assert main(_map(out, jobs=1)[1:]) == 2
     refused = capsys.readouterr().err
     assert "another run is writing it" in refused and f"pushsim map, pid {proc.pid}" in refused
-    proc.terminate()  # SIGTERM, to the map alone
+    os.killpg(proc.pid, signal.SIGTERM)  # to the group: the workers and queue ignore it
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 143 and "Traceback" not in err
     assert err.strip().splitlines()[-1].startswith("interrupted: cells kept: ")

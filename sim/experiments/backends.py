@@ -14,8 +14,9 @@ A task that fails because its worker died (or a Ray node went away) is retried o
 with the cells it had not reported; a second failure is returned with its reason.
 
 Interrupted (Ctrl-C, or SIGTERM raised as an exception by the CLI), the workers are
-stopped at once, not awaited: they ignore the terminal's SIGINT themselves, so that
-only the map's own process decides, and the cells already recorded stay cached.
+stopped at once, not awaited: they ignore SIGINT and SIGTERM themselves (a Ctrl-C or a
+signal to the process group reaches them too), so that only the map's own process
+decides, and the cells already recorded stay cached.
 """
 
 from __future__ import annotations
@@ -26,7 +27,7 @@ import signal
 from collections.abc import Callable, Iterator
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
-from contextlib import contextmanager
+from contextlib import contextmanager, suppress
 from multiprocessing import get_context
 from multiprocessing.managers import SyncManager
 from pathlib import Path
@@ -61,9 +62,15 @@ def _inject_fault() -> None:
         os._exit(70)
 
 
-def _ignore_sigint() -> None:
-    """A worker's (and the queue manager's) start: Ctrl-C is the map process's to handle."""
+def _ignore_interrupts() -> None:
+    """A worker's (and the queue manager's) start: SIGINT and SIGTERM are its caller's.
+
+    Ctrl-C, or a SIGTERM to the process group, reaches every process at once; the caller
+    alone acts on it and stops the workers (:func:`_stop`), so that no worker's death is
+    taken for a failed task, and no worker prints a traceback.
+    """
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
 
 
 def _stop(pool: ProcessPoolExecutor) -> None:
@@ -85,14 +92,14 @@ def _stop(pool: ProcessPoolExecutor) -> None:
 def worker_pool(jobs: int, ctx=None) -> Iterator[ProcessPoolExecutor]:
     """A pool of ``jobs`` worker processes (one BLAS thread each), stopped on an interrupt.
 
-    The workers ignore SIGINT, so a Ctrl-C reaches the calling process alone; when it (or
-    any exception) leaves the block, the workers are stopped at once (:func:`_stop`)
-    rather than awaited, and the exception goes on. Left normally, the pool is shut down
-    after its tasks.
+    The workers ignore SIGINT and SIGTERM, so an interrupt is the calling process's
+    alone; when it (or any exception) leaves the block, the workers are stopped at once
+    (:func:`_stop`) rather than awaited, and the exception goes on. Left normally, the
+    pool is shut down after its tasks.
     """
     with one_blas_thread():  # the workers start at submit, in this environment
         pool = ProcessPoolExecutor(jobs, mp_context=ctx or get_context("spawn"),
-                                   initializer=_ignore_sigint)
+                                   initializer=_ignore_interrupts)
         try:
             yield pool
         except BaseException:
@@ -137,7 +144,7 @@ def _local(tasks, scenario, model, strategy, extra, jobs, record) -> list[tuple[
     attempts = {i: 0 for i in range(len(tasks))}
     todo = dict(enumerate(tasks))
     manager = SyncManager(ctx=ctx)
-    manager.start(initializer=_ignore_sigint)
+    manager.start(initializer=_ignore_interrupts)
     with manager:
         q = manager.Queue()
 
@@ -185,7 +192,8 @@ def _local(tasks, scenario, model, strategy, extra, jobs, record) -> list[tuple[
                                     record(cell)
                             todo.pop(i, None)
             except BaseException:  # an interrupt: the workers are stopped; keep what they sent
-                drain()
+                with suppress(OSError, EOFError):  # (the queue's manager may be gone too)
+                    drain()
                 raise
             drain()
             for i in list(todo):
