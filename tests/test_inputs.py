@@ -68,6 +68,42 @@ def test_a_name_too_long_for_a_folder_is_refused_by_check(tmp_path, capsys):
     assert not (tmp_path / "runs").exists()
 
 
+def _number_fields() -> list[tuple[str, str]]:
+    """Every number field of a scenario, as (table header, key), from the scenario reference."""
+    from pathlib import Path
+
+    fields, header = [], ""
+    page = Path(__file__).resolve().parents[1] / "docs" / "reference" / "scenario.md"
+    for line in page.read_text(encoding="utf-8").splitlines():
+        if line.startswith("## "):
+            header = "" if "Top level" in line else line[3:].strip("`")
+        elif line.startswith("| `") and line.split("|")[2].strip().startswith("number"):
+            fields.append((header, line.split("`")[1]))
+    return fields
+
+
+NUMBER_FIELDS = _number_fields()
+
+
+@pytest.mark.parametrize("value", ["1e300", "-1e300"])
+def test_a_huge_value_in_any_number_field_is_refused_in_a_short_line(tmp_path, value):
+    """Every number field (the reference lists them) given +-1e300: a ScenarioError whose
+    lines stay short (a value is printed in a few digits, never 300), or a valid scenario."""
+    assert len(NUMBER_FIELDS) > 40  # the reference was read
+    first = {"[[push]]": "t = 1.0\nimpulse = 5.0\n"}
+    for header, key in NUMBER_FIELDS:
+        entry = {"duration": value} if not header else {}
+        text = (f"name = \"ok\"\nmodel = \"lip\"\nduration = {entry.get('duration', '2.0')}\n"
+                + (f"{header}\n{first.get(header, '')}" if header else "")
+                + (f"{key} = {value}\n" if key != "duration" or header else ""))
+        path = tmp_path / "huge.toml"
+        path.write_text(text, encoding="utf-8")
+        try:
+            load_scenario(path)
+        except ScenarioError as e:
+            assert max(len(m) for m in e.messages) < 300, (header, key, e.messages)
+
+
 def test_huge_but_finite_numbers_are_handled_as_numbers(tmp_path):
     sc = pushsim.Scenario(name="big", duration=2.0, model="lip",
                           push=(pushsim.Push(t=1.0, impulse=5.0, direction=(1e200, 1e200, 0.0)),))

@@ -135,7 +135,7 @@ class Gait(_Frozen):
             if step > bounds.MAX_STEP + 1e-12:
                 raise ValueError(
                     f"@commands[{i}]: vx = {c.vx:g}, vy = {c.vy:g} m/s put each landing "
-                    f"{step:.3f} m from its stance foot in {T:g} s steps; the step region "
+                    f"{step:.3g} m from its stance foot in {T:g} s steps; the step region "
                     f"allows {bounds.MAX_STEP:.3f} m (sim/config/bounds.py)")
             if abs(c.yaw_rate) * T > bounds.MAX_TURN_PER_STEP + 1e-12:
                 raise ValueError(
@@ -277,7 +277,7 @@ class Push(_Frozen):
     def _peak_bounded(self) -> Self:
         if self.peak > bounds.MAX_PEAK_FORCE:
             raise ValueError(f"@duration: {self.magnitude:g} N*s in {self.duration:g} s peaks at "
-                             f"{self.peak:.0f} N; at most {bounds.MAX_PEAK_FORCE:g} N "
+                             f"{self.peak:.3g} N; at most {bounds.MAX_PEAK_FORCE:g} N "
                              "(sim/config/bounds.py)")
         return self
 
