@@ -122,6 +122,9 @@ def test_huge_but_finite_numbers_are_handled_as_numbers(tmp_path):
     (["capability", "--tol", "nan"], "--tol"),
     (["capability", "--peak", "-5"], "--peak"),
     (["capability", "--peak", "0"], "--peak"),
+    (["capability", "--peak", "1e300"], "--peak"),  # a push no scenario allows
+    (["capability", "--peak", "50"], "--peak"),  # 600 N*s would take 19 s
+    (["capability", "--tol", "1e-300"], "--tol"),  # a bisection that never ends
     (["capability", "--direction", "nan,0,0"], "--direction"),
     (["capability", "--direction=inf,0,0"], "--direction"),
 ])
@@ -186,3 +189,15 @@ def test_any_bytes_are_a_scenario_or_a_refusal_naming_the_file(tmp_path_factory,
         load_scenario(path, bodies=("torso", "pelvis"))
     except ScenarioError as exc:
         assert exc.messages and all(m.startswith(f"{path}: ") for m in exc.messages)
+
+
+def test_a_probe_too_small_for_its_peak_lasts_one_physics_step():
+    """capability --peak: a bisection's small probe is a one-step push, not a refused one."""
+    from pushsim.sim.config import bounds
+    from pushsim.sim.experiments.capability import make_push
+
+    small = make_push(1.0, 0.5, peak=20000.0)  # pi * 0.5 / 40000 = 39 us at that peak
+    assert small.duration == bounds.PUSH_DURATION[0] and small.magnitude == 0.5
+    assert small.peak < 20000.0
+    large = make_push(1.0, 100.0, peak=20000.0)
+    assert large.peak == pytest.approx(20000.0) and large.magnitude == pytest.approx(100.0)

@@ -176,8 +176,11 @@ def test_a_cell_is_the_same_whichever_cells_its_task_holds(lip_map):
 
 @pytest.mark.parametrize(("args", "message"), [
     (["--phases", "ss_early"], "unknown phase 'ss_early'"),
-    (["--directions", "0"], "--directions: must be >= 1"),
-    (["--tol", "0"], "--tol: must be > 0"),
+    (["--directions", "0"], "--directions: must be 1 to 360"),
+    (["--directions", "100000"], "--directions: must be 1 to 360"),
+    (["--tol", "0"], "--tol: must be a finite number in [0.01, 50]"),
+    (["--tol", "1e-9"], "--tol: must be a finite number in [0.01, 50]"),
+    (["--json", "/nonexistent/m.json"], "--json /nonexistent/m.json: no folder"),
     (["--jobs", "0"], "--jobs: must be >= 1"),
     (["--body", "nosuch"], "--body: no robot body 'nosuch'"),
     (["--backend", "ray", "--address", "127.0.0.1:1"], "cannot reach a Ray cluster"),

@@ -9,14 +9,16 @@ from typing import cast
 
 from pushsim.sim.cli.common import (
     EXIT_OK,
+    TOL_BOUNDS,
+    bounded,
     console,
     err,
     output_file,
     parse_direction,
-    positive,
     robot_option,
     write_file,
 )
+from pushsim.sim.config import bounds
 from pushsim.sim.config.strategy import STRATEGIES, Strategy
 from pushsim.sim.robot.model import MASS
 
@@ -28,8 +30,10 @@ def cmd_capability(args: argparse.Namespace) -> int:
 
     direction = parse_direction(args.direction)
     json_path = output_file(args.json)
-    positive("--tol", args.tol, "N*s")
-    positive("--peak", args.peak, "N")
+    bounded("--tol", args.tol, *TOL_BOUNDS)
+    low = math.ceil(math.pi * bounds.MAX_IMPULSE / (2.0 * bounds.PUSH_DURATION[1]))
+    bounded("--peak", args.peak, low, bounds.MAX_PEAK_FORCE, "[N]", "a scenario's largest "
+            "impulse fits in its longest push, up to its bound on the peak (sim/config/bounds.py)")
     if args.regimes:
         reg = regimes(args.model, direction, progress=lambda j, r: err.print(
             f"  probe {j:7.2f} N·s: {r}"), peak=args.peak, robot=args.robot or "ideal")

@@ -141,10 +141,18 @@ def parse_direction(text: str) -> tuple[float, float, float]:
     return (v[0] / n, v[1] / n, v[2] / n)
 
 
-def positive(option: str, value: float | None, unit: str) -> None:
-    """Refuse an option's number unless it is finite and > 0 (None: not given)."""
-    if value is not None and not (math.isfinite(value) and value > 0.0):
-        raise BadInput([f"{option}: must be a finite number > 0 [{unit}] (got {value:g})"])
+def bounded(option: str, value: float | None, low: float, high: float, unit: str,
+            why: str) -> None:
+    """Refuse an option's number unless finite and in [low, high], saying why the bound."""
+    if value is not None and not (math.isfinite(value) and low <= value <= high):
+        raise BadInput([f"{option}: must be a finite number in [{low:g}, {high:g}] {unit} "
+                        f"(got {value:.3g}): {why}"])
+
+
+# The bisections' bracket width: finer than 0.01 N*s (0.1 mm/s of the robot's speed)
+# nothing is learnt, as the verdict flips within it; 50 N*s is most of a map's range.
+TOL_BOUNDS = (0.01, 50.0, "[N*s]", "0.01 N*s is 0.1 mm/s of the robot's speed, finer than "
+              "any verdict is stable; 50 N*s is most of a map's range")
 
 
 def port(text: str) -> int:

@@ -14,9 +14,11 @@ from pushsim.sim.cli.common import (
     EXIT_INTERRUPTED,
     EXIT_OK,
     EXIT_TERMINATED,
+    TOL_BOUNDS,
     BadInput,
     CellsBar,
     Terminated,
+    bounded,
     console,
     err,
     load,
@@ -27,6 +29,8 @@ from pushsim.sim.cli.common import (
     write_file,
 )
 from pushsim.sim.config.strategy import STRATEGIES
+
+MAX_DIRECTIONS = 360  # directions of a map: one a degree
 
 
 def cmd_map(args: argparse.Namespace) -> int:
@@ -40,10 +44,13 @@ def cmd_map(args: argparse.Namespace) -> int:
     phases = tuple(args.phases.split(",")) if args.phases else PHASES
     problems = [f"--phases: unknown phase {p!r}; any of {', '.join(PHASES)}"
                 for p in phases if p not in PHASES]
-    if args.directions < 1:
-        problems.append(f"--directions: must be >= 1 (got {args.directions})")
-    if not args.tol > 0:
-        problems.append(f"--tol: must be > 0 [N*s] (got {args.tol:g})")
+    if not 1 <= args.directions <= MAX_DIRECTIONS:
+        problems.append(f"--directions: must be 1 to {MAX_DIRECTIONS} (got {args.directions}): "
+                        "one a degree at most, each a row of probes per phase")
+    try:
+        bounded("--tol", args.tol, *TOL_BOUNDS)
+    except BadInput as exc:
+        problems += exc.messages
     if args.jobs is not None and args.jobs < 1:
         problems.append(f"--jobs: must be >= 1 (got {args.jobs})")
     if args.address and args.backend != "ray":

@@ -9,10 +9,12 @@ run, listed in the result so that a reader can see the bracket close.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from typing import NamedTuple
 
 from pushsim.planner.limits import Limits
+from pushsim.sim.config import bounds
 from pushsim.sim.config.scenario import (
     Gait,
     Model,
@@ -41,9 +43,16 @@ DURATION = 0.05  # [s] of the half-sine push, unless a peak force is given
 
 def make_push(t: float, impulse: float, direction=(1.0, 0.0, 0.0),
               peak: float | None = None) -> Push:
-    """A half-sine push: 50 ms long, or as long as ``peak`` [N] needs (rigid-bar pushes)."""
+    """A half-sine push: 50 ms long, or as long as ``peak`` [N] needs (rigid-bar pushes).
+
+    With ``peak``, the duration is ``pi * impulse / (2 * peak)``, but never shorter than
+    the shortest push a scenario allows (one physics step, ``bounds.PUSH_DURATION``): a
+    small probe of a bisection then peaks below ``peak``, rather than being refused.
+    """
     if peak is None:
         return Push(t=t, impulse=impulse, duration=DURATION, direction=direction)
+    if math.pi * impulse / (2.0 * peak) < bounds.PUSH_DURATION[0]:
+        return Push(t=t, impulse=impulse, duration=bounds.PUSH_DURATION[0], direction=direction)
     return Push(t=t, impulse=impulse, peak_force=peak, direction=direction)
 
 
