@@ -223,7 +223,7 @@ def test_a_bug_in_the_planner_process_is_one_line_and_a_saved_traceback(monkeypa
     monkeypatch.setattr(planner_process, "Planner", Broken)
     ours, theirs = Pipe()
     ours.send("a request")
-    handlers = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGCHLD)}
+    handlers = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM, signal.SIGCHLD)}
     try:
         planner_process._serve(theirs, None, None)  # returns: nothing reached the pipe
     finally:

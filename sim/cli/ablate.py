@@ -94,7 +94,7 @@ def cmd_ablate(args: argparse.Namespace) -> int:
     console.print(table)
     failed = check(scenario, outcomes)
     result = {"scenario": scenario.name, "model": model,
-              "pushes": [{"t": p.t, "impulse": p.magnitude, "direction": list(p.direction),
+              "pushes": [{"t": p.start, "impulse": p.magnitude, "direction": list(p.direction),
                           "delta_v": round(p.magnitude / mass, 4)} for p in scenario.push],
               "runs": [asdict(o) for o in outcomes],
               "expectations": {"held": not failed, "failed": failed}}

@@ -51,6 +51,11 @@ MAX_PEAK_FORCE = 20000.0
 # [s] a push lasts at least one physics step (shorter ones fall between steps and act as
 # nothing) and at most 10 s (a steady shove, not a push)
 PUSH_DURATION = (PHYSICS_STEP, 10.0)
+# [m/s] a push given as a change of velocity: 7 m/s times the 85 kg robot is 595 N*s, inside
+# MAX_IMPULSE
+MAX_DV = 7.0
+# a push's step index: an hour of the fastest steps
+MAX_STEP_INDEX = 12000
 
 
 def whole_ticks(value: float, tick: float = CONTROL_TICK) -> bool:
@@ -96,6 +101,9 @@ FIELD_REASONS: dict[str, str] = {
                          "50 ms",
     "push[].duration": "at least one physics step (shorter falls between steps), at most 10 s "
                        "(a steady shove, not a push)",
+    "push[].step": "a step of the gait clock; an hour of the fastest steps at most",
+    "push[].at": "a fraction of the phase, from its start (0) to its end (1)",
+    "push[].dv": "7 m/s times the 85 kg robot is 595 N·s, inside the impulse's bound",
     "robot.latency": "up to 50 ms, whole control ticks; typical hardware has 2-10 ms",
     "robot.mass_error": "up to 30 % per link",
     "robot.payload.mass": "up to 40 kg, half the robot's mass",

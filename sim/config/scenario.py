@@ -48,6 +48,7 @@ Side = Literal["left", "right"]
 Model = Literal["mujoco", "lip"]  # the plant (pushsim.sim.plants.plant)
 Solver = Literal["osqp", "daqp"]  # the planner's QP solver
 Preset = Literal["ideal", "realistic"]  # the robot's realism preset (pushsim.sim.robot.realism)
+PushPhase = Literal["single_support", "double_support"]  # the part of a step a push is in
 
 
 def _list_to_tuple(value: Any) -> Any:
@@ -160,6 +161,41 @@ class Gait(_Frozen):
         """Start time of step ``k`` [s]."""
         return self.start + k * self.step_time
 
+    def time_in(self, k: int, at: float, phase: PushPhase = "single_support") -> float:
+        """The time [s] a fraction ``at`` (0 to 1) into step ``k``'s swing or double support.
+
+        The gait clock's definition of a moment of a step, which a push given by ``step``
+        and ``at`` and every map cell (:func:`pushsim.sim.experiments.pushmap.phase_time`)
+        use: double support lasts ``[start_k, start_k + double_support_time)``, the swing
+        the rest of the step.
+        """
+        t0 = self.step_start(k)
+        if phase == "double_support":
+            return t0 + at * self.double_support_time
+        return t0 + self.double_support_time + at * self.single_support_time
+
+    def heading_at(self, t: float) -> float:
+        """The nominal heading [rad] at ``t``: the yaw of the gait's nominal footsteps.
+
+        Each step turns by its command's ``yaw_rate`` times ``step_time`` (the last step
+        of a counted gait, which stops, by nothing; planner.gait's landing heuristic); the
+        heading at ``t`` is the sum over the steps begun before ``t``'s step, 0 before the
+        first. The heading a ``frame = "heading"`` push's direction is taken in.
+        """
+        T = self.step_time
+        k = math.floor((t - self.start) / T + 1e-9)
+        yaw = 0.0
+        for j in range(max(0, k)):
+            if self.steps is not None and j >= self.steps - 1:
+                break
+            t_j = self.step_start(j)
+            rate = 0.0
+            for c in self.commands:  # the command in force at the step's start
+                if c.t <= t_j:
+                    rate = c.yaw_rate
+            yaw += rate * T
+        return yaw
+
 
 class PlannerOptions(_Frozen):
     """Options of the ZMP/footstep QP (paper section IV).
@@ -209,27 +245,52 @@ class PlannerOptions(_Frozen):
 
 
 class Push(_Frozen):
-    """An external force with a half-sine profile, applied at a body's CoM.
+    """An external force applied at a body's CoM, half-sine (the default) or constant.
 
-    Give two of ``impulse``, ``peak_force`` and ``duration`` (default 0.05 s); the
-    third follows from ``impulse = 2 * peak_force * duration / pi``. Impulse and
-    peak force together describe a stiff, short push like the paper's rigid bar.
+    When: ``t``, or ``step`` and ``at`` in gait terms: a fraction of that step's swing
+    (``in = "single_support"``, the default) or of its double support. How hard: two of
+    ``impulse``, ``peak_force`` and ``duration`` (default 0.05 s), with ``impulse = 2 *
+    peak_force * duration / pi`` for a half sine and ``peak_force * duration`` for a
+    constant force; or ``dv``, a change of velocity, whose impulse is ``dv`` times the
+    robot's mass (85 kg; a payload is not counted). Which way: ``direction`` in the world
+    frame, or in the gait's nominal heading at the push (``frame = "heading"``,
+    :meth:`Gait.heading_at`). Impulse and peak force together describe a stiff, short push
+    like the paper's rigid bar.
+
+    The scenario resolves the gait terms when it validates: its pushes then have ``t``,
+    ``impulse`` and a world ``direction``, and keep ``step``, ``at`` and ``dv`` as given
+    (checked against ``t`` and ``impulse`` if the scenario validates again).
 
     Attributes:
-        t: Start of the force profile [s].
+        t: Start of the force profile [s] (or give ``step`` and ``at``).
+        step: The step of the gait clock the push is in (with ``at``; instead of ``t``).
+        at: Where in that step's phase it starts, 0 (its start) to 1 (its end).
+        phase: The phase of the step ``at`` is a fraction of (unset: single support); the
+            TOML key is ``in``.
         impulse: Integral of the force [N·s].
-        peak_force: Peak of the half sine [N].
+        dv: Change of velocity [m/s] (instead of ``impulse``): impulse / robot's mass.
+        peak_force: Peak of the profile [N].
         duration: Length of the profile [s].
-        direction: World-frame direction, normalised by the loader.
+        profile: "half_sine", or "constant" (a step up and down, as IHMC's tests push).
+        direction: Direction, normalised by the loader.
+        frame: "world", or "heading": ``direction`` is in the robot's nominal heading.
         body: Robot body the force acts on.
     """
 
-    t: Annotated[float, Field(ge=0.0)]
+    model_config = ConfigDict(**_Frozen.model_config, populate_by_name=True)
+
+    t: Annotated[float, Field(ge=0.0)] | None = None
+    step: Annotated[int, Field(ge=0, le=bounds.MAX_STEP_INDEX)] | None = None
+    at: Annotated[float, Field(ge=0.0, le=1.0)] | None = None
+    phase: PushPhase | None = Field(default=None, alias="in")
     impulse: Annotated[float, Field(gt=0.0, le=bounds.MAX_IMPULSE)] | None = None
+    dv: Annotated[float, Field(gt=0.0, le=bounds.MAX_DV)] | None = None
     peak_force: Annotated[float, Field(gt=0.0, le=bounds.MAX_PEAK_FORCE)] | None = None
     duration: Annotated[float, Field(ge=bounds.PUSH_DURATION[0],
                                      le=bounds.PUSH_DURATION[1])] = 0.05
+    profile: Literal["half_sine", "constant"] = "half_sine"
     direction: Vec3 = (1.0, 0.0, 0.0)
+    frame: Literal["world", "heading"] = "world"
     body: str = "torso"
 
     @field_validator("direction")
@@ -257,27 +318,39 @@ class Push(_Frozen):
 
     @model_validator(mode="before")
     @classmethod
-    def _two_of_three(cls, data: Any) -> Any:
+    def _when_and_how_hard(cls, data: Any) -> Any:
         if not isinstance(data, dict):
             return data
-        given = [k for k in ("impulse", "peak_force") if data.get(k) is not None]
-        if not given:
-            raise ValueError("give impulse [N*s] or peak_force [N] (got neither)")
-        if len(given) == 2:  # a rigid-bar push: the profile lasts as long as the two need
-            if data.get("duration") is not None:
+        given = {k for k, v in data.items() if v is not None}
+        if "t" not in given and "step" not in given:
+            raise ValueError("give t [s], or step and at (got neither)")
+        if "step" in given and "at" not in given:
+            raise ValueError("give at (0 to 1) with step")
+        for key in ("at", "in", "phase"):
+            if key in given and "step" not in given:
+                raise ValueError(f"{key}: only with step (a push given by t is placed by t)")
+        if not given & {"impulse", "peak_force", "dv"}:
+            raise ValueError("give impulse [N*s], dv [m/s] or peak_force [N] (got none)")
+        if "dv" in given and "peak_force" in given:
+            raise ValueError("give dv with duration (default 0.05 s), not with peak_force")
+        if "impulse" in given and "peak_force" in given:  # a rigid-bar push: as long as needed
+            if "duration" in given:
                 raise ValueError("give two of impulse [N*s], peak_force [N] and duration [s],"
                                  " not all three")
             j, f = data["impulse"], data["peak_force"]
             if isinstance(j, int | float) and isinstance(f, int | float) and j > 0 and f > 0:
                 data = {k: v for k, v in data.items() if k != "peak_force"}
-                data["duration"] = j * math.pi / (2.0 * f)
+                data["duration"] = (j / f if data.get("profile") == "constant"
+                                    else j * math.pi / (2.0 * f))
         return data
 
     @model_validator(mode="after")
     def _peak_bounded(self) -> Self:
+        if self.impulse is None and self.peak_force is None:
+            return self  # a dv push: bounded when its scenario resolves it
         if self.peak > bounds.MAX_PEAK_FORCE:
             raise ValueError(f"@duration: {self.magnitude:g} N*s in {self.duration:g} s peaks at "
-                             f"{self.peak:.3g} N; at most {bounds.MAX_PEAK_FORCE:g} N "
+                             f"{_newtons(self.peak)} N; at most {bounds.MAX_PEAK_FORCE:g} N "
                              "(sim/config/bounds.py)")
         return self
 
@@ -286,19 +359,47 @@ class Push(_Frozen):
         """Impulse [N·s] whichever way the push was given."""
         if self.impulse is not None:
             return self.impulse
-        assert self.peak_force is not None
+        if self.peak_force is None:
+            raise ValueError("a dv push's impulse is its scenario's (dv times the robot's "
+                             "mass): read the push from a validated scenario")
+        if self.profile == "constant":
+            return self.peak_force * self.duration
         return 2.0 * self.peak_force * self.duration / math.pi
 
     @property
     def peak(self) -> float:
-        """Peak force [N] of the half sine."""
+        """Peak force [N] of the profile."""
+        if self.profile == "constant":
+            return self.magnitude / self.duration
         return self.magnitude * math.pi / (2.0 * self.duration)
 
     def force(self, t: float) -> tuple[float, float, float]:
-        """World-frame force [N] at time ``t``."""
-        s = (t - self.t) / self.duration
-        f = self.peak * math.sin(math.pi * s) if 0.0 <= s <= 1.0 else 0.0
+        """World-frame force [N] at time ``t``.
+
+        The constant profile acts on ``[t, t + duration)``, its ends taken 1 ns early so
+        that a physics or control step's grid samples it ``duration / step`` times
+        wherever it starts, and a push of 50 ms gives 50 physics steps' impulse exactly.
+        """
+        if self.profile == "constant":
+            s = t - self.start
+            f = self.peak if -1e-9 <= s < self.duration - 1e-9 else 0.0
+        else:
+            u = (t - self.start) / self.duration
+            f = self.peak * math.sin(math.pi * u) if 0.0 <= u <= 1.0 else 0.0
         return (f * self.direction[0], f * self.direction[1], f * self.direction[2])
+
+    @property
+    def start(self) -> float:
+        """``t`` [s], which a push given by step and at has once its scenario resolved it."""
+        if self.t is None:
+            raise ValueError("a push given by step and at has its time from its scenario's "
+                             "gait: read the push from a validated scenario")
+        return self.t
+
+
+def _newtons(f: float) -> str:
+    """A force for a message: whole newtons, or three digits past a million (1e300 too)."""
+    return f"{f:.0f}" if abs(f) < 1e6 else f"{f:.3g}"
 
 
 class Payload(_Frozen):
@@ -454,14 +555,17 @@ class Scenario(_Frozen):
 
     @model_validator(mode="after")
     def _check(self) -> Self:
+        object.__setattr__(self, "push", tuple(self._resolved(i, p)
+                                               for i, p in enumerate(self.push)))
         if len(self.push) > bounds.MAX_PUSHES:
             raise ValueError(f"@push: at most {bounds.MAX_PUSHES} pushes, each forks a shadow "
                              f"of the run (sim/config/bounds.py; got {len(self.push)})")
         for i, p in enumerate(self.push):
-            if p.t + p.duration > self.duration:
+            if p.start + p.duration > self.duration:
                 raise ValueError(
-                    f"@push[{i}].t: the push must end within the run: it ends at "
-                    f"{p.t + p.duration:g} s, duration = {self.duration:g} s"
+                    f"@push[{i}].{'t' if p.step is None else 'step'}: the push must end within "
+                    f"the run: it ends at {p.start + p.duration:g} s, duration = "
+                    f"{self.duration:g} s"
                 )
         g = self.gait
         if g.steps is not None and g.step_start(g.steps) > self.duration + 1e-9:
@@ -483,6 +587,45 @@ class Scenario(_Frozen):
                     f"got {len(got)}"
                 )
         return self
+
+    def _resolved(self, i: int, p: Push) -> Push:
+        """Push ``i`` with its gait terms resolved: ``t``, ``impulse``, a world direction.
+
+        Idempotent: a resolved push keeps ``step``, ``at`` and ``dv``, and validated again
+        they must give the ``t`` and ``impulse`` it has (else the gait or the push was
+        changed under it, and which one holds is not guessed).
+        """
+        update: dict[str, Any] = {}
+        if p.step is not None:
+            assert p.at is not None  # Push's own validator
+            t = self.gait.time_in(p.step, p.at, p.phase or "single_support")
+            if p.t is not None and abs(p.t - t) > 1e-9:
+                raise ValueError(f"@push[{i}].t: {p.t:.6g} s is not step {p.step} at {p.at:g} "
+                                 f"of its {(p.phase or 'single_support').replace('_', ' ')} "
+                                 f"({t:.6g} s); give t, or "
+                                 "step and at")
+            update["t"] = t
+        if p.dv is not None:
+            from pushsim.sim.robot.model import MASS
+
+            j = p.dv * MASS
+            if p.impulse is not None and abs(p.impulse - j) > 1e-9 * j:
+                raise ValueError(f"@push[{i}].impulse: {p.impulse:.6g} N*s is not dv = {p.dv:g} "
+                                 f"m/s times the robot's {MASS:g} kg; give impulse or dv")
+            update["impulse"] = j
+        if p.frame == "heading":
+            yaw = self.gait.heading_at(update["t"] if "t" in update else p.start)
+            c, s_, (x, y, z) = math.cos(yaw), math.sin(yaw), p.direction
+            update["direction"] = (c * x - s_ * y, s_ * x + c * y, z)
+            update["frame"] = "world"
+        if not update:
+            return p
+        out = p.model_copy(update=update)
+        if out.peak > bounds.MAX_PEAK_FORCE:
+            raise ValueError(f"@push[{i}].dv: {out.magnitude:.3g} N*s in {out.duration:g} s "
+                             f"peaks at {_newtons(out.peak)} N; at most "
+                             f"{bounds.MAX_PEAK_FORCE:g} N (sim/config/bounds.py)")
+        return out
 
     def replace(self, **fields: Any) -> Scenario:
         """A copy with ``fields`` replaced, validated like a file (``source``: its name).

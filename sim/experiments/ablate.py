@@ -37,7 +37,7 @@ class Outcome:
 def one_push(scenario: Scenario, index: int) -> Scenario:
     """The scenario with only push ``index``, ending ``AFTER`` s after it."""
     push = scenario.push[index]
-    end = min(scenario.duration, push.t + push.duration + AFTER)
+    end = min(scenario.duration, push.start + push.duration + AFTER)
     return scenario.model_copy(update={"push": (push,), "duration": end})
 
 
@@ -91,7 +91,7 @@ def check(scenario: Scenario, outcomes: list[Outcome]) -> list[str]:
         if table[o.index] != got:
             p = scenario.push[o.index]
             failed.append(f"ablation.{o.strategy}[{o.index}] ({p.magnitude:g} N*s at t = "
-                          f"{p.t:g} s): expected {table[o.index]!r}, got {got!r}")
+                          f"{p.start:g} s): expected {table[o.index]!r}, got {got!r}")
     return failed
 
 

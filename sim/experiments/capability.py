@@ -64,7 +64,7 @@ def base_scenario(direction=(1.0, 0.0, 0.0), footsteps: bool = True, step: int =
     ``robot``: the robot preset ([robot] preset; :mod:`pushsim.sim.robot.realism`).
     """
     gait = Gait()
-    t_push = gait.step_start(step) + gait.double_support_time
+    t_push = gait.time_in(step, 0.0)  # the start of single support (Gait.time_in)
     sc = Scenario(name="capability", duration=t_push + after, gait=gait,
                   planner=PlannerOptions(footstep_optimization=footsteps),
                   push=(make_push(t_push, impulse, direction),),

@@ -192,8 +192,8 @@ class LipSnapshot:
         w, act, dt = self._fork(), self.act, self.dt
         legs = None if self.legs is None else self.legs.copy()
         omega = self.params.omega
-        check = push.t + push.duration
-        settle = _Settle(push.t + push.duration + LIP_SETTLE_STEPS * self.timing.step_time, dt)
+        check = push.start + push.duration
+        settle = _Settle(push.start + push.duration + LIP_SETTLE_STEPS * self.timing.step_time, dt)
         for k in range(self.k0, self.k0 + int(round((AFTER + push.duration) / dt))):
             t = k * dt
             p_ref = self._tick(w, t, legs)
@@ -289,7 +289,7 @@ class RobotSnapshot:
         ctl, data = copy_run(self.ctl, model, self.data)
         body = [model.body(push.body).id]
         omega = ctl.omega
-        settle = _Settle(push.t + push.duration + SETTLE_STEPS * self.timing.step_time, self.dt)
+        settle = _Settle(push.start + push.duration + SETTLE_STEPS * self.timing.step_time, self.dt)
         try:
             for k in range(self.k0, self.k0 + int(round((AFTER + push.duration) / self.dt))):
                 t = k * self.dt

@@ -41,12 +41,17 @@ from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Any, NamedTuple
 
-from pushsim.sim.config.scenario import Model, Push, Scenario
+from pushsim.sim.config.scenario import Model, Push, PushPhase, Scenario
 from pushsim.sim.config.strategy import Strategy
 from pushsim.sim.experiments.capability import bisect
 from pushsim.sim.experiments.probe import PUSH_BODY, PUSH_DURATION, heading_direction, snapshot
 
 PHASES = ("ds", "ss_start", "ss_mid", "ss_late")
+# each phase of a map as a push's `at` and `in` (Gait.time_in: the same moment a scenario's
+# `step`/`at` push names)
+PHASE_AT: dict[str, tuple[float, PushPhase]] = {
+    "ds": (0.5, "double_support"), "ss_start": (0.0, "single_support"),
+    "ss_mid": (0.5, "single_support"), "ss_late": (0.75, "single_support")}
 FIRST_HI = 60.0  # [N·s] first bracket top where no bound is known
 # A cell's first probe, as a share of its own LIP bound: the LIP model reaches about 95 %,
 # the robot 43-70 %. It depends on the cell alone, never on a neighbour's result, so that
@@ -65,10 +70,8 @@ class Cell(NamedTuple):
 
 def phase_time(scenario: Scenario, step: int, phase: str) -> float:
     """The push time [s] of ``phase`` in step ``step``."""
-    g = scenario.gait
-    t0, ds, ss = g.step_start(step), g.double_support_time, g.single_support_time
-    return {"ds": t0 + 0.5 * ds, "ss_start": t0 + ds, "ss_mid": t0 + ds + 0.5 * ss,
-            "ss_late": t0 + ds + 0.75 * ss}[phase]
+    at, part = PHASE_AT[phase]
+    return scenario.gait.time_in(step, at, part)
 
 
 def push_step(scenario: Scenario) -> int:

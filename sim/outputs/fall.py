@@ -131,7 +131,7 @@ def events(result, scenario, t0: float, t1: float,
     err = np.linalg.norm(tr.xi_act[inside] - tr.xi_des[inside], axis=1)
     pushed = np.zeros(len(t), bool)
     for p in scenario.push:
-        pushed |= (t >= p.t - 1e-9) & (t < p.t + p.duration - 1e-9)
+        pushed |= (t >= p.start - 1e-9) & (t < p.start + p.duration - 1e-9)
     hit = _first(t, (err > th.dcm_error) & ~pushed)
     if hit is not None:
         i, dur = hit
@@ -294,8 +294,8 @@ def analyse(result, scenario, thresholds: FallThresholds = THRESHOLDS) -> dict |
     if not result.fell or result.fall_time is None:
         return None
     tf = float(result.fall_time)
-    before = [p for p in scenario.push if p.t <= tf + 1e-9]
-    t0 = max((p.t for p in before), default=0.0)
+    before = [p for p in scenario.push if p.start <= tf + 1e-9]
+    t0 = max((p.start for p in before), default=0.0)
     found = events(result, scenario, t0, tf, thresholds)
     return {"window": [round(t0, 4), round(tf, 4)],
             "since": "the last push" if before else "the start",

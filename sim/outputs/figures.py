@@ -118,8 +118,8 @@ def _panels(trace, k: slice, pushes, title: str, measured: np.ndarray | None = N
     ax[6].set_xlabel("time [s]")
     for a in ax:
         for p in pushes:
-            if t[0] <= p.t <= t[-1]:
-                a.axvline(p.t, color="0.6", lw=0.8, ls="--")
+            if t[0] <= p.start <= t[-1]:
+                a.axvline(p.start, color="0.6", lw=0.8, ls="--")
         a.grid(alpha=0.3)
         a.legend(loc="upper right", fontsize=7)
     fig.suptitle(title)
@@ -143,12 +143,12 @@ def write_figures(trace, scenario, out: Path, model: str,
     fig.savefig(paths[-1], dpi=80)
     plt.close(fig)
     for i, p in enumerate(scenario.push):
-        k = slice(int(np.searchsorted(trace.t, p.t - 0.5, side="left")),
-                  int(np.searchsorted(trace.t, p.t + 2.0, side="right")))
+        k = slice(int(np.searchsorted(trace.t, p.start - 0.5, side="left")),
+                  int(np.searchsorted(trace.t, p.start + 2.0, side="right")))
         if k.stop <= k.start:
             continue
         shadow = (getattr(trace, "shadows", None) or {}).get(i)
-        fig = _panels(trace, k, (p,), f"{scenario.name}: push {i} at t = {p.t:g} s, "
+        fig = _panels(trace, k, (p,), f"{scenario.name}: push {i} at t = {p.start:g} s, "
                       f"{p.magnitude:g} N·s", measured,
                       None if shadow is None else (shadow[0], shadow[1]))
         paths.append(out / f"push_{i}.png")

@@ -84,7 +84,7 @@ def _along(direction) -> np.ndarray | None:
 
 def push_response(trace, index: int, push, step_time: float) -> dict:
     """Classify push ``index`` (module docstring) against its unperturbed shadow run."""
-    t0, t1 = push.t, push.t + 2.0 * step_time
+    t0, t1 = push.start, push.start + 2.0 * step_time
     u = _along(push.direction)
 
     def split(d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -157,13 +157,17 @@ def build_summary(scenario: Scenario, model: Model, result, wall_time: float,
     capped = replans.column("capped")
     pushes = []
     for i, p in enumerate(scenario.push):
-        entry = {"t": p.t, "impulse": round(p.magnitude, 4), "direction": list(p.direction),
+        entry = {"t": p.start, "impulse": round(p.magnitude, 4), "direction": list(p.direction),
                  "delta_v": round(p.magnitude / result.mass, 4)}
-        if result.fell and result.fall_time is not None and result.fall_time < p.t:
+        if p.profile != "half_sine":
+            entry["profile"] = p.profile
+        if p.step is not None:  # given in gait terms: as given, beside the t it resolved to
+            entry.update(step=p.step, at=p.at, **({"in": p.phase} if p.phase else {}))
+        if result.fell and result.fall_time is not None and result.fall_time < p.start:
             entry.update(response=None, survived=False, note="fell before this push")
         else:
             entry.update(push_response(tr, i, p, scenario.gait.step_time))
-            later = [q.t for q in scenario.push if q.t > p.t]
+            later = [q.start for q in scenario.push if q.start > p.start]
             entry["survived"] = bool(not result.fell or (
                 result.fall_time is not None and later and result.fall_time >= later[0]))
         pushes.append(entry)

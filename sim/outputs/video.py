@@ -62,8 +62,8 @@ def slow_windows(pushes, duration: float) -> list[tuple[float, float]]:
     end = round(duration * FPS)
     spans = []
     for p in pushes:
-        a = max(0, math.floor((p.t - BEFORE) * FPS + 1e-9))
-        b = min(end, math.ceil((p.t + p.duration + AFTER) * FPS - 1e-9))
+        a = max(0, math.floor((p.start - BEFORE) * FPS + 1e-9))
+        b = min(end, math.ceil((p.start + p.duration + AFTER) * FPS - 1e-9))
         if b > a:
             spans.append([a, b])
     spans.sort()
@@ -264,8 +264,8 @@ def _render(run_dir: Path, out: Path, at: float | None = None) -> int:
         frame = np.concatenate(views, axis=1)
         lines = [f"t = {t:6.2f} s"]
         if is_slow:
-            near = [p for p in scenario.push if p.t - BEFORE - 1e-9 <= t <=
-                    p.t + p.duration + AFTER + 1e-9]
+            near = [p for p in scenario.push if p.start - BEFORE - 1e-9 <= t <=
+                    p.start + p.duration + AFTER + 1e-9]
             lines.append(f"slow motion x{1 / SLOW:g}" + "".join(
                 f", push {p.magnitude:g} N*s" for p in near[:1]))
         frame = _caption(frame, lines)

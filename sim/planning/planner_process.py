@@ -144,6 +144,9 @@ def _serve(conn: Connection, timing: Timing, options: Options, batch: bool = Fal
     # Ctrl-C reaches the whole process group: the run decides, and stops this process as
     # it unwinds (or, gone, its pipe closes); the planner never prints a traceback of it
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    # SIGTERM ends it, whatever its parent ignores (a map's or an ablation's worker ignores
+    # SIGTERM, and a spawned child inherits that): its parent's exit terminates it so
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
     if batch:
         _batch()
     gc.disable()  # collections after each plan is sent (_collect_after_send), not inside one

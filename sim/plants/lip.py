@@ -219,7 +219,7 @@ def run_lip(scenario: Scenario, params: LipParams = LipParams(),
     gains = Gains.from_poles(omega)
     walker = Walker(timing, opts, gains.alpha, model_zmp=model_zmp)
     pushes = scenario.push if pushes is None else pushes
-    pending = sorted(range(len(pushes)), key=lambda i: pushes[i].t) if shadows else []
+    pending = sorted(range(len(pushes)), key=lambda i: pushes[i].start) if shadows else []
     shadow_runs: dict[int, tuple] = {}
     act = LipState(walker.des.x.copy(), np.zeros(2))
     n = int(round(scenario.duration / DT))
