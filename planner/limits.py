@@ -72,6 +72,24 @@ def half_sine_factor(duration: float, omega: float) -> float:
                                                                                / math.pi)
 
 
+def constant_factor(duration: float, omega: float) -> float:
+    """:func:`half_sine_factor` for a constant force of this duration (IHMC's pushes).
+
+    For ``F = F0`` on ``[0, D)`` the DCM moves by ``F0 (1 - e^(-omega D)) / (m omega^2)``,
+    against ``F0 D / (m omega)`` for a kick of the same impulse: the factor is ``(1 -
+    e^(-omega D)) / (omega D)`` (0.92 for 50 ms at omega 3.36, 0.50 for 0.4 s).
+    """
+    x = omega * duration
+    return -math.expm1(-x) / x
+
+
+def push_factor(duration: float, omega: float, profile: str = "half_sine") -> float:
+    """The factor of a push's profile: :func:`half_sine_factor` or :func:`constant_factor`."""
+    if profile == "constant":
+        return constant_factor(duration, omega)
+    return half_sine_factor(duration, omega)
+
+
 # --- any direction, any phase: the capture region --------------------------------------
 #
 # With the ZMP p(s) anywhere in the support polygon P(s) of the gait (fixed timing), the

@@ -60,6 +60,27 @@ def test_half_sine_factor_against_quadrature():
     assert half_sine_factor(d, omega) == pytest.approx(num / (2 * d / math.pi), rel=1e-10)
 
 
+@pytest.mark.parametrize("d", [0.05, 0.4])
+def test_constant_factor_against_quadrature_and_the_dcm_it_moves(d):
+    """The constant profile's factor: quadrature, and the DCM of a LIP integrated under a
+    constant force with the ZMP held at the origin (xi' = omega (xi - p) + F / (m omega))."""
+    from pushsim.planner.limits import constant_factor, push_factor
+
+    omega, m, f0 = 3.36, 85.0, 100.0
+    num, _ = quad(lambda s: math.exp(-omega * s), 0, d)
+    assert constant_factor(d, omega) == pytest.approx(num / d, rel=1e-10)
+    assert push_factor(d, omega, "constant") == constant_factor(d, omega)
+    assert push_factor(d, omega) == half_sine_factor(d, omega)
+    n = 20000
+    h, xi = d / n, 0.0
+    for _ in range(n):  # midpoint rule on the DCM, exact to O(h^2)
+        mid = xi + 0.5 * h * (omega * xi + f0 / (m * omega))
+        xi += h * (omega * mid + f0 / (m * omega))
+    # seen from the push's start, the DCM moved by xi e^(-omega d); a kick gives J / (m omega)
+    assert xi * math.exp(-omega * d) == pytest.approx(
+        constant_factor(d, omega) * f0 * d / (m * omega), rel=1e-6)
+
+
 # --- any direction and phase: gait_bounds against an explicit ZMP plan ------------------
 
 

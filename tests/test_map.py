@@ -390,3 +390,39 @@ def test_the_legs_momentum_is_the_iks_and_slows_the_lips_fall_sideways():
         survived.append(snap.probe(Push(t=t, impulse=16.5, duration=0.05, direction=direction,
                                         body="torso")))
     assert survived == [False, True]
+
+
+def test_a_constant_profile_map_is_bounded_by_its_own_factor_and_cached_apart(
+        small_local, tmp_path, capsys):
+    """--profile constant: every probe is a constant push, each cell under the two-LIP
+    bound of a constant push (planner.limits.constant_factor), in a cache of its own."""
+    from pushsim.planner.limits import constant_factor, half_sine_factor
+    from pushsim.sim.experiments import pushmap
+
+    out = tmp_path / "map"
+    assert main(["map", "--directions", "2", "--phases", "ss_start", "--tol", "2",
+                 "--profile", "constant", "--jobs", "1", "--out", str(out)]) == 0
+    doc = json.loads((out / "map.json").read_text())
+    assert doc["push"]["profile"] == "constant" and doc["cells_from_cache"] == 0
+    from pushsim.sim.plants.lip import LipParams
+
+    omega = LipParams().omega
+    for cell, sine in zip(doc["cells"], small_local.cells, strict=True):
+        assert cell["survived"] <= cell["lip_bound"]["steps"] and cell["survived"] > 0
+        # the bounds differ by the two profiles' factors alone (same snapshot, same kick)
+        ratio = sine["lip_bound"]["steps"] / cell["lip_bound"]["steps"]
+        assert ratio == pytest.approx(constant_factor(0.05, omega)
+                                      / half_sine_factor(0.05, omega), rel=1e-3)
+    seen = []
+    real = pushmap.Push
+
+    def spy(**kw):
+        seen.append(kw.get("profile"))
+        return real(**kw)
+
+    import unittest.mock
+
+    with unittest.mock.patch.object(pushmap, "Push", spy):
+        pushmap.run_task(SCENARIO, "lip", "full", "ss_start", [0.0], 4.0, body=None,
+                         profile="constant")
+    assert seen and set(seen) == {"constant"}

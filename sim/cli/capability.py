@@ -25,7 +25,7 @@ from pushsim.sim.robot.model import MASS
 
 def cmd_capability(args: argparse.Namespace) -> int:
     """Bisect the largest survivable push at the start of single support (or its regimes)."""
-    from pushsim.planner.limits import half_sine_factor
+    from pushsim.planner.limits import push_factor
     from pushsim.sim.experiments.capability import capability, regimes
 
     direction = parse_direction(args.direction)
@@ -36,7 +36,8 @@ def cmd_capability(args: argparse.Namespace) -> int:
             "impulse fits in its longest push, up to its bound on the peak (sim/config/bounds.py)")
     if args.regimes:
         reg = regimes(args.model, direction, progress=lambda j, r: err.print(
-            f"  probe {j:7.2f} N·s: {r}"), peak=args.peak, robot=args.robot or "ideal")
+            f"  probe {j:7.2f} N·s: {r}"), peak=args.peak, robot=args.robot or "ideal",
+            profile=args.profile)
         m = MASS
         console.print(f"none -> zmp between {reg.zmp[0]:.2f} and {reg.zmp[1]:.2f} N·s (Δv "
                       f"{reg.zmp[1] / m:.3f} m/s); zmp -> footstep between {reg.footstep[0]:.2f} "
@@ -52,14 +53,15 @@ def cmd_capability(args: argparse.Namespace) -> int:
     cap = capability(args.model, direction, strategy, args.tol,
                      progress=lambda j, ok: err.print(
                          f"  probe {j:7.2f} N·s: {'survived' if ok else 'fell'}"),
-                     peak=args.peak, robot=args.robot or "ideal")
+                     peak=args.peak, robot=args.robot or "ideal", profile=args.profile)
     # the 50 ms profile's impulse factor; a --peak push's length varies with its impulse
-    factor = half_sine_factor(0.05, math.sqrt(9.81 / 0.871)) if args.peak is None else None
+    factor = push_factor(0.05, math.sqrt(9.81 / 0.871), args.profile) \
+        if args.peak is None else None
     lim = cap.limits
     result = {
         "model": args.model, "strategy": strategy, "robot": args.robot or "ideal",
         "footstep_optimization": strategy == "full",
-        "direction": list(direction), "peak_force": args.peak,
+        "direction": list(direction), "peak_force": args.peak, "profile": args.profile,
         "survived_impulse": round(cap.survived, 3),
         "failed_impulse": round(cap.failed, 3),
         "survived_delta_v": round(cap.survived / cap.mass, 4),
@@ -68,14 +70,15 @@ def cmd_capability(args: argparse.Namespace) -> int:
                             "steps": round(lim.steps, 2)},
     }
     if factor is not None:
-        result["lip_limits_50ms_half_sine"] = {
+        result[f"lip_limits_50ms_{args.profile}"] = {
             k: round(v / factor, 2) for k, v in zip(("no_step", "one_step", "steps"), lim,
                                                     strict=True)}
     console.print(f"largest push survived: {cap.survived:.2f} N·s (Δv {cap.survived / cap.mass:.3f}"
                   f" m/s); fell at {cap.failed:.2f} N·s. LIP bounds of this direction for a "
                   f"kick: footholds as planned {lim.no_step:.1f}, the next landing moved "
                   f"{lim.one_step:.1f}, every landing moved {lim.steps:.1f} N·s" +
-                  ("" if factor is None else f" (x{1 / factor:.3f} for a 50 ms half-sine push)"))
+                  ("" if factor is None else f" (x{1 / factor:.3f} for a 50 ms "
+                   f"{args.profile.replace('_', '-')} push)"))
     if json_path is not None:
         write_file(json_path, json.dumps(result, indent=2) + "\n")
     return EXIT_OK
@@ -104,6 +107,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--peak", type=float, default=None, metavar="N",
                    help="half-sine pushes with this peak force [N], as long as the impulse "
                    "needs (rigid-bar pushes); default: 50 ms long")
+    p.add_argument("--profile", choices=("half_sine", "constant"), default="half_sine",
+                   help="the push's profile over its 50 ms (default the half sine); constant "
+                        "as IHMC's push tests apply it")
     p.add_argument("--json", metavar="PATH", help="also write the result as JSON")
     robot_option(p)
     p.set_defaults(func=cmd_capability)

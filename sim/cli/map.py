@@ -81,11 +81,13 @@ def cmd_map(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out else Path("runs") / scenario.name / \
         f"map_{args.model}_{args.strategy}{robot}" \
         f"{'' if body is None or (args.model, body) == ('mujoco', 'torso') else '_' + body}" \
-        f"{''.join('_robot_' + x for x in lip_like) if args.model == 'lip' else ''}"
+        f"{''.join('_robot_' + x for x in lip_like) if args.model == 'lip' else ''}" \
+        f"{'' if args.profile == 'half_sine' else '_' + args.profile}"
     note_realism_on_lip(scenario, args.model)
     kw = dict(scenario=scenario, strategy=args.strategy, directions=args.directions,
               phases=phases, tol=args.tol, jobs=args.jobs, backend=args.backend,
-              address=args.address, regimes=args.regimes, lip_like=lip_like)
+              address=args.address, regimes=args.regimes, lip_like=lip_like,
+              profile=args.profile)
     from pushsim.sim.outputs.folder import MAP_MARKER, MAP_OUTPUTS, FolderBusyError, RunFolder
 
     folder = RunFolder(out, MAP_MARKER, MAP_OUTPUTS, "pushsim map")
@@ -208,6 +210,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    "not the full ones), delay (each plan applied 10 ms after it was asked "
                    "for, as the robot's planner process's, not at once), legs (its legs carry the "
                    "robot's angular momentum, measured on the IK, as its swing foot and CoM move)")
+    p.add_argument("--profile", choices=("half_sine", "constant"), default="half_sine",
+                   help="the pushes' profile over their 50 ms (default the half sine); "
+                        "constant as IHMC's push tests apply it")
     p.add_argument("--json", metavar="PATH", help="also write the cells as JSON here")
     robot_option(p)
     p.set_defaults(func=cmd_map)

@@ -49,6 +49,7 @@ Model = Literal["mujoco", "lip"]  # the plant (pushsim.sim.plants.plant)
 Solver = Literal["osqp", "daqp"]  # the planner's QP solver
 Preset = Literal["ideal", "realistic"]  # the robot's realism preset (pushsim.sim.robot.realism)
 PushPhase = Literal["single_support", "double_support"]  # the part of a step a push is in
+Profile = Literal["half_sine", "constant"]  # a push's force profile
 
 
 def _list_to_tuple(value: Any) -> Any:
@@ -288,7 +289,7 @@ class Push(_Frozen):
     peak_force: Annotated[float, Field(gt=0.0, le=bounds.MAX_PEAK_FORCE)] | None = None
     duration: Annotated[float, Field(ge=bounds.PUSH_DURATION[0],
                                      le=bounds.PUSH_DURATION[1])] = 0.05
-    profile: Literal["half_sine", "constant"] = "half_sine"
+    profile: Profile = "half_sine"
     direction: Vec3 = (1.0, 0.0, 0.0)
     frame: Literal["world", "heading"] = "world"
     body: str = "torso"

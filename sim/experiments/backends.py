@@ -32,7 +32,7 @@ from multiprocessing import get_context
 from multiprocessing.managers import SyncManager
 from pathlib import Path
 
-from pushsim.sim.config.scenario import Model, Scenario
+from pushsim.sim.config.scenario import Model, Profile, Scenario
 from pushsim.sim.config.strategy import Strategy
 from pushsim.sim.experiments.probe import PUSH_BODY
 from pushsim.sim.planning.planner_process import one_blas_thread
@@ -112,21 +112,21 @@ def _worker(args: tuple, q) -> list[dict]:
     from pushsim.sim.experiments.pushmap import run_task
 
     _inject_fault()
-    scenario, model, strategy, phase, angles, tol, regimes, body, lip_like = args
+    scenario, model, strategy, phase, angles, tol, regimes, body, lip_like, profile = args
     return run_task(scenario, model, strategy, phase, angles, tol,
                     report=None if q is None else q.put, regimes=regimes, body=body,
-                    lip_like=lip_like)
+                    lip_like=lip_like, profile=profile)
 
 
 def run_tasks(tasks: list[Task], scenario: Scenario, model: Model, strategy: Strategy, tol: float,
               jobs: int, backend: str, address: str | None,
               record: Callable[[dict], None], regimes: bool = False,
-              body: str | None = PUSH_BODY, lip_like: tuple[str, ...] = ()
-              ) -> list[tuple[Task, str]]:
+              body: str | None = PUSH_BODY, lip_like: tuple[str, ...] = (),
+              profile: Profile = "half_sine") -> list[tuple[Task, str]]:
     """Run every task, calling ``record`` with each finished cell; the tasks that failed."""
     if not tasks:
         return []
-    extra = (tol, regimes, body, tuple(lip_like))
+    extra = (tol, regimes, body, tuple(lip_like), profile)
     if backend == "ray":
         return _ray(tasks, scenario, model, strategy, extra, jobs, address, record)
     return _local(tasks, scenario, model, strategy, extra, jobs, record)

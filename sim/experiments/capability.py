@@ -20,6 +20,7 @@ from pushsim.sim.config.scenario import (
     Model,
     PlannerOptions,
     Preset,
+    Profile,
     Push,
     RobotSettings,
     Scenario,
@@ -42,18 +43,21 @@ DURATION = 0.05  # [s] of the half-sine push, unless a peak force is given
 
 
 def make_push(t: float, impulse: float, direction=(1.0, 0.0, 0.0),
-              peak: float | None = None) -> Push:
-    """A half-sine push: 50 ms long, or as long as ``peak`` [N] needs (rigid-bar pushes).
+              peak: float | None = None, profile: Profile = "half_sine") -> Push:
+    """A push of ``profile``: 50 ms long, or as long as ``peak`` [N] needs (rigid-bar pushes).
 
     With ``peak``, the duration is ``pi * impulse / (2 * peak)``, but never shorter than
     the shortest push a scenario allows (one physics step, ``bounds.PUSH_DURATION``): a
     small probe of a bisection then peaks below ``peak``, rather than being refused.
     """
     if peak is None:
-        return Push(t=t, impulse=impulse, duration=DURATION, direction=direction)
-    if math.pi * impulse / (2.0 * peak) < bounds.PUSH_DURATION[0]:
-        return Push(t=t, impulse=impulse, duration=bounds.PUSH_DURATION[0], direction=direction)
-    return Push(t=t, impulse=impulse, peak_force=peak, direction=direction)
+        return Push(t=t, impulse=impulse, duration=DURATION, direction=direction,
+                    profile=profile)
+    length = impulse / peak if profile == "constant" else math.pi * impulse / (2.0 * peak)
+    if length < bounds.PUSH_DURATION[0]:
+        return Push(t=t, impulse=impulse, duration=bounds.PUSH_DURATION[0], direction=direction,
+                    profile=profile)
+    return Push(t=t, impulse=impulse, peak_force=peak, direction=direction, profile=profile)
 
 
 def base_scenario(direction=(1.0, 0.0, 0.0), footsteps: bool = True, step: int = 4,
@@ -138,7 +142,7 @@ def _runner(model: Model, shadows: bool, strategy: Strategy = "full"):
 
 def capability(model: Model = "lip", direction=(1.0, 0.0, 0.0), strategy: Strategy = "full",
                tol: float = 0.5, progress=None, peak: float | None = None,
-               robot: Preset = "ideal") -> Capability:
+               robot: Preset = "ideal", profile: Profile = "half_sine") -> Capability:
     """Bisection on the two-LIP model ("lip") or the whole-body robot ("mujoco").
 
     ``strategy``: the paper's ("full") or an ablation (:mod:`pushsim.sim.config.strategy`);
@@ -148,7 +152,7 @@ def capability(model: Model = "lip", direction=(1.0, 0.0, 0.0), strategy: Strate
     base, t_push = base_scenario(direction, robot=robot)
 
     def survives(j: float) -> bool:
-        return not run(base, (make_push(t_push, j, direction, peak),)).fell
+        return not run(base, (make_push(t_push, j, direction, peak, profile),)).fell
 
     lo, hi, probes = bisect(survives, hi=120.0 if model == "lip" else 60.0, tol=tol,
                             progress=progress)
@@ -182,7 +186,8 @@ class Regimes(NamedTuple):
 
 
 def regimes(model: Model = "lip", direction=(1.0, 0.0, 0.0), tol: float = 0.25,
-            progress=None, peak: float | None = None, robot: Preset = "ideal") -> Regimes:
+            progress=None, peak: float | None = None, robot: Preset = "ideal",
+            profile: Profile = "half_sine") -> Regimes:
     """Bisect the response thresholds of a push at the start of single support."""
     from pushsim.sim.outputs.summary import push_response
 
@@ -192,7 +197,7 @@ def regimes(model: Model = "lip", direction=(1.0, 0.0, 0.0), tol: float = 0.25,
     probes: list = []
 
     def response(j: float) -> int:
-        push = make_push(t_push, j, direction, peak)
+        push = make_push(t_push, j, direction, peak, profile)
         r = push_response(run(base, (push,)).trace, 0, push, base.gait.step_time)["response"]
         probes.append((j, r))
         if progress is not None:

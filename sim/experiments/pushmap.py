@@ -41,7 +41,7 @@ from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Any, NamedTuple
 
-from pushsim.sim.config.scenario import Model, Push, PushPhase, Scenario
+from pushsim.sim.config.scenario import Model, Profile, Push, PushPhase, Scenario
 from pushsim.sim.config.strategy import Strategy
 from pushsim.sim.experiments.capability import bisect
 from pushsim.sim.experiments.probe import PUSH_BODY, PUSH_DURATION, heading_direction, snapshot
@@ -186,15 +186,17 @@ def thresholds(respond: Callable[[float], str], survived: float, tol: float
 def run_task(scenario: Scenario, model: Model, strategy: Strategy, phase: str,
              angles: list[float], tol: float, report: Callable[[dict], None] | None = None,
              regimes: bool = False, body: str | None = PUSH_BODY,
-             lip_like: tuple[str, ...] = ()) -> list[dict]:
+             lip_like: tuple[str, ...] = (), profile: Profile = "half_sine") -> list[dict]:
     """One task: the phase's snapshot, then each direction's bisection (cell dicts).
 
     With ``regimes``, also the response thresholds below the capability (:func:`thresholds`).
     ``body``: the robot body the pushes act on (None: the torso); on the two-LIP model the
     body whose height it is pushed at (None: at the point mass; module docstring).
     ``lip_like``: the robot's planner settings the two-LIP model takes (:data:`LIP_LIKE`).
+    ``profile``: the pushes' profile, "half_sine" or "constant" (:class:`Push`), over
+    :data:`PUSH_DURATION` either way.
     """
-    from pushsim.planner.limits import gait_bounds, half_sine_factor
+    from pushsim.planner.limits import gait_bounds, push_factor
     from pushsim.sim.plants.lip import LipParams
     from pushsim.sim.robot.model import MASS
 
@@ -209,7 +211,7 @@ def run_task(scenario: Scenario, model: Model, strategy: Strategy, phase: str,
     xi0, feet, heading = snap.state()
     lip = LipParams(at_body=lip_at_body)  # the bounds are the two-LIP model's
     omega = lip.omega
-    factor = half_sine_factor(PUSH_DURATION, omega) * lip.push_gain(pushed)
+    factor = push_factor(PUSH_DURATION, omega, profile) * lip.push_gain(pushed)
     out: list[dict[str, Any]] = []
     try:
         for angle in angles:
@@ -222,7 +224,7 @@ def run_task(scenario: Scenario, model: Model, strategy: Strategy, phase: str,
 
             def survives(j: float, direction=direction) -> bool:
                 return snap.probe(Push(t=t_push, impulse=j, duration=PUSH_DURATION,
-                                       direction=direction, body=pushed))
+                                       profile=profile, direction=direction, body=pushed))
 
             lo, up, probes = bisect(survives, hi=hi, tol=tol,
                                     guess=GUESS[model] * bound["steps"] if known else None)
@@ -241,7 +243,8 @@ def run_task(scenario: Scenario, model: Model, strategy: Strategy, phase: str,
             if regimes:
                 def respond(j: float, direction=direction) -> str:
                     return snap.respond(Push(t=t_push, impulse=j, duration=PUSH_DURATION,
-                                             direction=direction, body=pushed))
+                                             profile=profile, direction=direction,
+                                             body=pushed))
 
                 cell["thresholds"], cell["threshold_probes"] = thresholds(respond, lo, tol)
                 cell["wall_time"] = round(time.perf_counter() - cell0 +
@@ -294,14 +297,15 @@ def make_map(scenario: Scenario, model: Model = "lip", strategy: Strategy = "ful
              jobs: int | None = None, backend: str = "local", address: str | None = None,
              out: Path | None = None, progress: Callable[[int, int], None] | None = None,
              regimes: bool = False, body: str | None = None,
-             lip_like: tuple[str, ...] = ()) -> MapResult:
+             lip_like: tuple[str, ...] = (), profile: Profile = "half_sine") -> MapResult:
     """Every cell of the map, from the cache where it has them (module docstring).
 
     ``body``: the body pushed (None: the torso); on the two-LIP model the body whose
     height it is pushed at (None: at its point mass). ``lip_like``: the robot's planner
     settings the two-LIP model takes (:data:`pushsim.sim.experiments.probe.LIP_LIKE`):
     "margins", its soles' margins; "delay", its pipelined plans' delay; "legs", its
-    legs' angular momentum (:class:`pushsim.sim.plants.lip.LegMomentum`).
+    legs' angular momentum (:class:`pushsim.sim.plants.lip.LegMomentum`). ``profile``:
+    the pushes' profile, "half_sine" (the paper's, and the default) or "constant".
     """
     from pushsim.sim.experiments.backends import run_tasks
 
@@ -320,6 +324,8 @@ def make_map(scenario: Scenario, model: Model = "lip", strategy: Strategy = "ful
         key_body = PUSH_BODY if body is None else f"lip at {body}"
         for setting in sorted(set(lip_like)):
             key_body += f", the robot's {setting}"
+    if profile != "half_sine":  # (the half sine's keys as they were)
+        key_body += f", {profile}"
     keys = {c: cell_key(version, scenario, model, strategy, c, tol, regimes, key_body)
             for c in cells}
     for c in cells:
@@ -343,7 +349,7 @@ def make_map(scenario: Scenario, model: Model = "lip", strategy: Strategy = "ful
     missing = [c for c in cells if c not in done]
     tasks = tasks_for(missing, jobs, phases)
     failures = run_tasks(tasks, scenario, model, strategy, tol, jobs, backend, address,
-                         record, regimes, body, lip_like if model == "lip" else ())
+                         record, regimes, body, lip_like if model == "lip" else (), profile)
     for (phase, angles), reason in failures:
         for a in angles:
             if Cell(phase, a) not in done:
@@ -352,7 +358,7 @@ def make_map(scenario: Scenario, model: Model = "lip", strategy: Strategy = "ful
     ordered = [done[c] for c in cells]
     meta = {"scenario": scenario.name, "model": model, "strategy": strategy,
             "directions": directions, "phases": list(phases), "tol": tol, "regimes": regimes,
-            "push": push_meta(model, body),
+            "push": push_meta(model, body, profile),
             "lip_like": sorted(set(lip_like)) if model == "lip" else [],
             "step": push_step(scenario), "code_version": version, "backend": backend,
             "jobs": jobs, "cells_from_cache": cached,
@@ -362,9 +368,10 @@ def make_map(scenario: Scenario, model: Model = "lip", strategy: Strategy = "ful
     return MapResult(meta, ordered)
 
 
-def push_meta(model: Model, body: str | None) -> dict:
+def push_meta(model: Model, body: str | None, profile: Profile = "half_sine") -> dict:
     """The map's push: profile, duration and where it acts."""
-    meta: dict[str, Any] = {"profile": "half sine", "duration": PUSH_DURATION, "body": body}
+    meta: dict[str, Any] = {"profile": "half sine" if profile == "half_sine" else profile,
+                            "duration": PUSH_DURATION, "body": body}
     if model == "lip":
         from pushsim.sim.plants.lip import LipParams
 
