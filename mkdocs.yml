@@ -68,6 +68,7 @@ nav:
       - The paper's experiment: results/paper.md
       - Push-recovery maps: results/maps.md
       - Capability and ablations: results/capability.md
+      - IHMC's push protocol: results/protocol.md
       - Realism: results/realism.md
       - Falls, explained: results/falls.md
       - Performance: results/performance.md

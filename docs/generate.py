@@ -81,6 +81,12 @@ for _d in ("forward", "backward", "left", "right"):
             ["capability", "--model", "lip", "--strategy", _s, "--direction", _d, "--json",
              "out.json"], "out.json")
 
+PROTOCOL_RUNS = [(m, s) for m in ("lip", "mujoco") for s in ("full", "timing+crossover")]
+for _m, _s in PROTOCOL_RUNS:
+    MEASUREMENTS[f"protocol_{_m}_{_s}.json"] = (
+        ["protocol", "ihmc", "--model", _m, "--strategy", _s, "--out", "out"],
+        "out/protocol.json")
+
 
 # ---------------------------------------------------------------------------- helpers
 
@@ -524,6 +530,36 @@ def t_capability_lip() -> str:
             + "*Each cell: the same command with its `--strategy` and `--direction`.*\n")
 
 
+def _protocol_runs() -> list[tuple[str, str, dict]]:
+    """The committed protocol results: (model, strategy, protocol.json), in a fixed order."""
+    return [(m, st, _data(f"protocol_{m}_{st}.json")) for m, st in PROTOCOL_RUNS
+            if (DATA / f"protocol_{m}_{st}.json").is_file()]
+
+
+def t_protocol() -> str:
+    """IHMC's push tests: the Δv each configuration survives, beside IHMC's CI figures."""
+    runs = _protocol_runs()
+    if not runs:
+        return "*Not measured yet.*\n"
+    first = runs[0][2]["tests"]
+    header = ["test", "Atlas [m/s]", "Valkyrie [m/s]"] + [
+        f"{'two-LIP model' if m == 'lip' else 'robot'}, {st} [m/s]" for m, st, _ in runs]
+    rows = []
+    for i, t in enumerate(first):
+        row = [t["test"].replace("_", " "), f"{t['atlas']:g}",
+               "–" if t["valkyrie"] is None else f"{t['valkyrie']:g}"]
+        for _, _, doc in runs:
+            r = doc["tests"][i]
+            more = "≥ " if r["failed_dv"] is None else ""
+            row.append(f"{more}{r['dv']:.2f} ({r['of_atlas']:.2f}×)")
+        rows.append(row)
+    return (_md_table(header, rows) + "\n*Each cell: the largest Δv whose every push is "
+            "survived, and its share of Atlas's figure; bisected to "
+            f"{runs[0][2]['tol']:g} of Atlas's Δv.*\n"
+            + _made([f"protocol_{m}_{st}.json" for m, st, _ in runs[:1]])
+            + "*Each column: the same command with its `--model` and `--strategy`.*\n")
+
+
 def t_falls() -> str:
     """push_beyond_capability's fall analysis: what failed first, in time order."""
     s = _data("push_beyond_capability.json")
@@ -593,6 +629,14 @@ def _results(prefix: str) -> str:
          f"{s['tick_ms']['median']:.2f} ms, QP median {b['qp_solve_ms']['median']:.3f} ms "
          f"({s['cpu']})"],
     ]
+    protocol = {(m, st): doc for m, st, doc in _protocol_runs()}
+    best = protocol.get(("mujoco", "full")) or protocol.get(("lip", "full"))
+    if best is not None:
+        who = "robot" if best["model"] == "mujoco" else "two-LIP model"
+        rows.insert(3, [f"[IHMC's push protocol]({prefix}protocol.md)",
+                        f"{who}, paper's strategy, share of Atlas's CI Δv: " + ", ".join(
+                            f"{r['test'].replace('_', ' ')} {r['of_atlas']:.2f}"
+                            for r in best["tests"] if not r["test"].startswith("long"))])
     return _md_table(["result", "measured"], rows)
 
 
@@ -600,6 +644,7 @@ TABLES: dict[str, Callable[[], str]] = {
     "paper_robot": t_paper_robot, "paper_lip": t_paper_lip, "realistic": t_realistic,
     "map_walk_in_place": t_map_walk_in_place, "map_walk_forward": t_map_walk_forward,
     "ablation": t_ablation, "capability_lip": t_capability_lip, "falls": t_falls,
+    "protocol": t_protocol,
     "performance": t_performance, "readme_results": t_readme_results,
     "results_overview": t_results_overview,
 }
@@ -669,6 +714,15 @@ def figures() -> list[Path]:
             shutil.copy(paths[-1], DOCS / f"map_{name}.png")  # map_polar.png: every phase
         lip_ratio(robot, DOCS / f"map_{name}_lip_ratio.png", lip, lip_at)
         written += [DOCS / f"map_{name}.png", DOCS / f"map_{name}_lip_ratio.png"]
+    runs = _protocol_runs()
+    if runs:
+        from pushsim.sim.experiments.protocol import figure as protocol_figure
+
+        series = {f"{'two-LIP model' if m == 'lip' else 'robot'}, {st}": doc["tests"]
+                  for m, st, doc in runs}
+        written.append(protocol_figure(series, DOCS / "protocol_ihmc.png",
+                                       "IHMC's push tests: Δv survived, beside IHMC's CI "
+                                       "figures (constant 50 ms pushes)"))
     return written
 
 

@@ -23,6 +23,7 @@ from pushsim.sim.cli import (
     check,
     model_info,
     params,
+    protocol,
     render,
     report,
     run,
@@ -44,7 +45,7 @@ from pushsim.sim.robot.model import ModelNotFoundError
 
 # the order `pushsim --help` lists them in
 SUBCOMMANDS = (check, model_info, scenarios, params, run, render, ablate, report, view,
-               capability, map_cmd, bench)
+               capability, map_cmd, protocol, bench)
 
 
 def build_parser() -> argparse.ArgumentParser:

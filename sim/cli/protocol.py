@@ -1,0 +1,161 @@
+"""``pushsim protocol ihmc``: IHMC's push-recovery CI tests, bisected, beside Atlas's."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import time
+from pathlib import Path
+
+from rich.table import Table
+
+from pushsim.sim.cli.common import (
+    EXIT_INTERRUPTED,
+    EXIT_OK,
+    EXIT_TERMINATED,
+    BadInput,
+    Terminated,
+    bounded,
+    console,
+    err,
+    output_file,
+    robot_option,
+    write_file,
+)
+from pushsim.sim.config.scenario import Preset
+from pushsim.sim.config.strategy import STRATEGIES
+
+MARKER = "protocol.incomplete"
+OUTPUTS = ("protocol.json", "protocol.png")
+
+
+def cmd_protocol(args: argparse.Namespace) -> int:
+    """Each of IHMC's push tests: the largest change of velocity all its pushes survive."""
+    from pushsim.sim.experiments.protocol import IHMC, TESTS, figure, run_protocol
+    from pushsim.sim.outputs.folder import FolderBusyError, RunFolder
+    from pushsim.sim.plants.lip import LipParams
+    from pushsim.sim.robot.model import MASS
+
+    json_path = output_file(args.json)
+    problems = []
+    try:
+        bounded("--tol", args.tol, 0.005, 0.5, "(a share of Atlas's Δv)", "from half a "
+                "percent to half of Atlas's figure")
+    except BadInput as exc:
+        problems += exc.messages
+    names = tuple(t.name for t in IHMC) if args.tests is None else \
+        tuple(dict.fromkeys(x.strip() for x in args.tests.split(",") if x.strip()))
+    problems += [f"--tests: unknown test {n!r}; any of {', '.join(TESTS)}"
+                 for n in names if n not in TESTS]
+    if not names:
+        problems.append(f"--tests: one or more of {', '.join(TESTS)}, comma separated")
+    if args.jobs is not None and args.jobs < 1:
+        problems.append(f"--jobs: must be >= 1 (got {args.jobs})")
+    if args.address and args.backend != "ray":
+        problems.append("--address: only with --backend ray")
+    if problems:
+        raise BadInput(problems)
+    jobs = args.jobs or os.cpu_count() or 1
+    if args.backend == "ray":  # refuse before anything is written
+        from pushsim.sim.experiments.backends import BackendError, connect_ray
+
+        try:
+            connect_ray(args.address, jobs)
+        except BackendError as exc:
+            raise BadInput([str(exc)]) from None
+    robot: Preset = args.robot or "ideal"
+    out = Path(args.out) if args.out else Path("runs") / "protocol" / \
+        f"ihmc_{args.model}_{args.strategy}{'' if robot == 'ideal' else '_' + robot}" \
+        f"{'' if args.profile == 'constant' else '_' + args.profile}"
+    folder = RunFolder(out, MARKER, OUTPUTS, "pushsim protocol")
+    try:
+        folder.open()
+    except FolderBusyError as exc:
+        raise BadInput([str(exc)]) from None
+    except OSError as e:
+        raise BadInput([f"--out {out}: cannot make the folder ({e.strerror})"]) from None
+    what = "the two-LIP model" if args.model == "lip" else "the whole-body robot"
+    err.print(f"IHMC's push protocol on {what}, strategy {args.strategy}, {args.profile} "
+              f"pushes: {len(names)} tests, each a bisection to {args.tol:g} of Atlas's Δv, "
+              f"{min(jobs, len(names))} at a time")
+    finished: list[str] = []
+
+    def done(r: dict) -> None:
+        finished.append(r["test"])
+        err.print(f"  [{len(finished)}/{len(names)}] {r['test']:13s} Δv {r['dv']:.3f} m/s "
+                  f"({r['of_atlas']:.2f} of Atlas's {r['atlas']:g}; {len(r['probes'])} runs, "
+                  f"{r['wall_time']:.0f} s)")
+
+    wall0 = time.perf_counter()
+    try:
+        results = run_protocol(names, args.model, args.strategy, args.tol, args.profile, robot,
+                               jobs, args.backend, args.address, done)
+    except (KeyboardInterrupt, Terminated) as exc:
+        folder.release()
+        err.print(f"interrupted after {len(finished)} of {len(names)} tests; nothing kept "
+                  f"({out} is marked incomplete: {MARKER})")
+        return EXIT_TERMINATED if isinstance(exc, Terminated) else EXIT_INTERRUPTED
+    except BaseException:
+        folder.release()
+        raise
+    table = Table(title=f"IHMC's push protocol, {what} ({args.strategy}, {args.profile}): the "
+                  "largest Δv whose every push is survived")
+    for col in ("test", "Δv survived [m/s]", "falls at [m/s]", "Atlas [m/s]",
+                "Valkyrie [m/s]", "of Atlas"):
+        table.add_column(col)
+    for r in results:
+        table.add_row(r["test"], f"{r['dv']:.3f}",
+                      "none up to the bound" if r["failed_dv"] is None else f"{r['failed_dv']:.3f}",
+                      f"{r['atlas']:g}", "-" if r["valkyrie"] is None else f"{r['valkyrie']:g}",
+                      f"{r['of_atlas']:.2f}")
+    console.print(table)
+    lip = LipParams()
+    doc = {"protocol": "ihmc", "model": args.model, "strategy": args.strategy,
+           "profile": args.profile, "robot": robot, "tol": args.tol, "backend": args.backend,
+           "jobs": min(jobs, len(names)), "wall_time": round(time.perf_counter() - wall0, 2),
+           "robot_size": {"mass": MASS, "com_height": lip.height},
+           "source": "ihmc-open-robotics-software: AvatarQuickPushRecoveryWalkingTest, "
+                     "AvatarLongPushRecoveryWalkingTest and the Atlas and Valkyrie subclasses",
+           "tests": results}
+    text = json.dumps(doc, indent=1) + "\n"
+    write_file(out / "protocol.json", text)
+    png = figure({f"{what} ({args.strategy})": results}, out / "protocol.png",
+                 f"IHMC's push tests ({args.profile} pushes) beside IHMC's CI figures")
+    if json_path is not None:
+        write_file(json_path, text)
+    folder.finish()
+    console.print(f"wrote {out / 'protocol.json'} and {png}")
+    return EXIT_OK
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    """The ``protocol`` subcommand's options."""
+    p = sub.add_parser("protocol", help="IHMC's push-recovery CI tests, each bisected: the "
+                       "largest Δv survived, beside Atlas's and Valkyrie's CI figures")
+    p.add_argument("name", choices=("ihmc",), metavar="NAME",
+                   help="the protocol: ihmc (IHMC open-robotics-software's quick- and "
+                        "long-push walking tests)")
+    p.add_argument("--model", choices=("lip", "mujoco"), default="lip",
+                   help="the two-LIP model (default; minutes) or the whole-body robot")
+    p.add_argument("--strategy", choices=STRATEGIES, default="full",
+                   help="the push-recovery strategy (pushsim run --help)")
+    p.add_argument("--tests", default=None, metavar="T[,T...]",
+                   help="only these tests (default all: inward, outward, backward, forward "
+                        "and the long pushes long_inward ... long_forward)")
+    p.add_argument("--tol", type=float, default=0.05,
+                   help="bisection bracket, as a share of Atlas's Δv (default 0.05)")
+    p.add_argument("--profile", choices=("constant", "half_sine"), default="constant",
+                   help="the pushes' profile: IHMC's constant force (default) or the half "
+                        "sine of the same impulse and length")
+    p.add_argument("--jobs", type=int, default=None, metavar="N",
+                   help="tests in parallel (default: one per core)")
+    p.add_argument("--backend", choices=("local", "ray"), default="local",
+                   help="local processes, or a Ray cluster (pushsim[cluster])")
+    p.add_argument("--address", default=None, metavar="ADDR",
+                   help="the Ray cluster to join (default: start one here)")
+    p.add_argument("--out", metavar="DIR",
+                   help="output folder (default runs/protocol/ihmc_<model>_<strategy>/)")
+    p.add_argument("--json", metavar="PATH", help="also write protocol.json here")
+    robot_option(p)
+    p.set_defaults(func=cmd_protocol)

@@ -1,0 +1,252 @@
+"""IHMC's push-recovery CI protocol as a benchmark (``pushsim protocol ihmc``).
+
+IHMC open-robotics-software tests its walking controller in CI with pushes while walking
+(``AvatarQuickPushRecoveryWalkingTest``; the robot's subclass, e.g. Atlas's, sets the
+change of velocity each test must survive). The robot walks forward with 0.3 m steps; a
+push is a constant force of ``dv * m / 0.05 s`` for 50 ms, starting a fraction of the
+nominal swing after the left foot lifts; each test applies three pushes in three left
+swings, the robot walking 4 more steps after each. The long-push test
+(``AvatarLongPushRecoveryWalkingTest``) holds one push for 0.8 of a right swing, from 10 %
+into it, and walks 8 more steps.
+
+Here each test is a scenario on this robot's gait clock (:func:`scenario_of`): walking at
+0.4 m/s (0.3 m steps of 0.75 s), the pushes in gait terms (``step``, ``at``, ``dv``,
+``profile = "constant"``, ``frame = "heading"``) in left-swing steps 6, 12 and 18 (the
+long push in right-swing step 7). A test's pushes keep IHMC's relative sizes (the late
+push of the outward and forward tests is 0.6 of the others); :func:`threshold` bisects
+one scale on all of them, in units of Atlas's CI figure, and reports the largest change
+of velocity whose every push is survived.
+
+Directions are IHMC's, in the walking heading: inward is toward the stance foot (right,
+while the left swings), outward toward the swing foot.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
+from typing import Any
+
+from pushsim.sim.config import bounds
+from pushsim.sim.config.scenario import Model, Preset, Profile, Scenario, parse_scenario
+from pushsim.sim.config.strategy import Strategy
+
+STEP_TIME = 0.75  # [s] this robot's nominal step; 0.3 m steps at VX
+VX = 0.4  # [m/s]
+QUICK_STEPS = (6, 12, 18)  # the left swings pushed (left swings in even steps)
+LONG_STEP = 7  # the right swing pushed by the long push
+QUICK_DURATION = 0.05  # [s] IHMC's pushDuration
+LONG_SHARE = 0.8  # the long push lasts this share of the swing
+
+
+@dataclass(frozen=True)
+class Test:
+    """One of IHMC's push tests.
+
+    Attributes:
+        name: The test's name here.
+        source: The IHMC test method it follows.
+        direction: The pushes' direction in the walking heading.
+        pushes: Per push, (fraction of the swing it starts at, size relative to ``dv``).
+        atlas: Atlas's CI change of velocity for the test [m/s].
+        valkyrie: Valkyrie's [m/s] (None: no such test for it).
+        long: The long push: one push lasting ``LONG_SHARE`` of a right swing.
+        steps_after: Steps walked after the last push.
+    """
+
+    name: str
+    source: str
+    direction: tuple[float, float, float]
+    pushes: tuple[tuple[float, float], ...]
+    atlas: float
+    valkyrie: float | None
+    long: bool = False
+    steps_after: int = 4
+
+
+# IHMC's tests and its robots' figures (AvatarQuickPushRecoveryWalkingTest and
+# AvatarLongPushRecoveryWalkingTest; AtlasQuickPushRecoveryWalkingTest,
+# ValkyrieQuickPushRecoveryWalkingTest, AtlasLongPushRecoveryWalkingTest)
+IHMC: tuple[Test, ...] = (
+    Test("inward", "testInwardPushLeftAtDifferentTimes", (0.0, -1.0, 0.0),
+         ((0.45, 1.0), (0.2, 1.0), (0.7, 1.0)), 0.3, 0.25),
+    Test("outward", "testOutwardPushLeftSwingAtDifferentTimes", (0.0, 1.0, 0.0),
+         ((0.45, 1.0), (0.2, 1.0), (0.65, 0.6)), 0.6, 0.45),
+    Test("backward", "testBackwardPushInLeftSwingAtDifferentTimes", (-1.0, 0.0, 0.0),
+         ((0.45, 1.0), (0.2, 1.0), (0.7, 1.0)), 0.8, 0.7),
+    Test("forward", "testForwardPushInLeftSwingAtDifferentTimes", (1.0, 0.0, 0.0),
+         ((0.5, 1.0), (0.1, 1.0), (0.8, 0.6)), 0.8, 0.7),
+    # the long push in a right swing: inward is toward the left (stance) foot
+    Test("long_inward", "testInwardPushInSwing", (0.0, 1.0, 0.0), ((0.1, 1.0),), 0.45, None,
+         long=True, steps_after=8),
+    Test("long_outward", "testOutwardPushInSwing", (0.0, -1.0, 0.0), ((0.1, 1.0),), 0.35,
+         None, long=True, steps_after=8),
+    Test("long_backward", "testBackwardPushInSwing", (-1.0, 0.0, 0.0), ((0.1, 1.0),), 1.3,
+         None, long=True, steps_after=8),
+    Test("long_forward", "testForwardPushInSwing", (1.0, 0.0, 0.0), ((0.1, 1.0),), 1.2, None,
+         long=True, steps_after=8),
+)
+TESTS = {t.name: t for t in IHMC}
+
+
+def max_scale(test: Test) -> float:
+    """The largest scale a scenario allows: its largest push at ``bounds.MAX_DV``."""
+    return bounds.MAX_DV / (test.atlas * max(rel for _, rel in test.pushes))
+
+
+def scenario_of(test: Test, scale: float, profile: Profile = "constant",
+                robot: Preset = "ideal") -> Scenario:
+    """The test as a scenario, its pushes ``scale`` times Atlas's change of velocity.
+
+    ``profile``: IHMC's constant force, or the half sine of the same impulse and length;
+    ``robot``: the robot's realism preset.
+    """
+    gait = {"step_time": STEP_TIME, "commands": [{"t": 0.0, "vx": VX}]}
+    single = STEP_TIME - 0.25  # the default double support
+    steps = (LONG_STEP,) if test.long else QUICK_STEPS
+    duration = LONG_SHARE * single if test.long else QUICK_DURATION
+    pushes = [{"step": k, "at": at, "dv": min(bounds.MAX_DV, scale * test.atlas * rel),
+               "duration": duration,
+               "profile": profile, "direction": list(test.direction), "frame": "heading"}
+              for k, (at, rel) in zip(steps, test.pushes, strict=True)]
+    end = 1.0 + (steps[-1] + 1 + test.steps_after) * STEP_TIME + 1.0
+    return parse_scenario({"name": f"ihmc_{test.name}", "duration": end, "gait": gait,
+                           "push": pushes, "robot": {"preset": robot},
+                           "description": f"IHMC's {test.source} at {scale:g} x Atlas's "
+                           f"{test.atlas:g} m/s"}, f"ihmc {test.name}")
+
+
+def threshold(test: Test, model: Model = "lip", strategy: Strategy = "full",
+              tol: float = 0.05, profile: Profile = "constant", robot: Preset = "ideal",
+              progress: Callable[[float, bool], None] | None = None) -> dict[str, Any]:
+    """Bisect the test's scale (in Atlas's units) to ``tol``: the largest survived.
+
+    A probe is the whole scenario run on ``model``: survived when the robot walks to its
+    end without falling. The bracket starts at Atlas's figure (scale 1) and doubles while
+    survived, up to :func:`max_scale`.
+    """
+    from pushsim.sim.plants.plant import simulate
+
+    top = max_scale(test)
+    wall0 = time.perf_counter()
+    probes: list[tuple[float, bool]] = []
+
+    def probe(scale: float) -> bool:
+        ok = not simulate(scenario_of(test, scale, profile, robot), model, strategy,
+                          shadows=False).fell
+        probes.append((scale, ok))
+        if progress is not None:
+            progress(scale, ok)
+        return ok
+
+    lo, hi = 0.0, min(1.0, top)
+    while probe(hi):  # raise the top until a probe falls
+        lo = hi
+        if hi >= top:  # survived the largest push a scenario allows: no failed scale
+            break
+        hi = min(2.0 * hi, top)
+    failed: float | None = None if lo >= top else hi
+    while failed is not None and failed - lo > tol:
+        mid = 0.5 * (lo + failed)
+        if probe(mid):
+            lo = mid
+        else:
+            failed = mid
+    return {"test": test.name, "source": test.source, "model": model, "strategy": strategy,
+            "profile": profile, "robot": robot, "tol": tol, "scale": lo, "failed_scale": failed,
+            "dv": round(lo * test.atlas, 4), "failed_dv": None if failed is None else
+            round(failed * test.atlas, 4), "atlas": test.atlas, "valkyrie": test.valkyrie,
+            "of_atlas": round(lo, 4), "probes": probes, "test_spec": asdict(test),
+            "wall_time": round(time.perf_counter() - wall0, 2)}
+
+
+def _one(args: tuple) -> dict[str, Any]:
+    """A worker's task: one test's threshold."""
+    name, model, strategy, tol, profile, robot = args
+    return threshold(TESTS[name], model, strategy, tol, profile, robot)
+
+
+def run_protocol(names: tuple[str, ...], model: Model = "lip", strategy: Strategy = "full",
+                 tol: float = 0.05, profile: Profile = "constant", robot: Preset = "ideal",
+                 jobs: int = 1, backend: str = "local", address: str | None = None,
+                 done: Callable[[dict[str, Any]], None] | None = None) -> list[dict[str, Any]]:
+    """Every test's threshold, in ``names``' order; tests run in parallel on ``jobs``.
+
+    Each test is deterministic and independent of the others, so the backends and the
+    number of workers give the same thresholds (``done`` is called as each finishes).
+    """
+    tasks = [(n, model, strategy, tol, profile, robot) for n in names]
+    results: dict[str, dict[str, Any]] = {}
+
+    def finished(r: dict[str, Any]) -> None:
+        results[r["test"]] = r
+        if done is not None:
+            done(r)
+
+    if backend == "ray":
+        from pushsim.sim.experiments.backends import connect_ray
+
+        ray = connect_ray(address, jobs)
+        remote = ray.remote(num_cpus=1)(_one)
+        pending = [remote.remote(t) for t in tasks]
+        try:
+            while pending:
+                ready, pending = ray.wait(pending, num_returns=1)
+                finished(ray.get(ready[0]))
+        except BaseException:
+            for ref in pending:
+                ray.cancel(ref, force=True)
+            raise
+        finally:
+            if not address:
+                ray.shutdown()
+    elif jobs <= 1 or len(tasks) == 1:
+        for t in tasks:
+            finished(_one(t))
+    else:
+        from concurrent.futures import as_completed
+
+        from pushsim.sim.experiments.backends import worker_pool
+
+        with worker_pool(min(jobs, len(tasks))) as pool:
+            for f in as_completed([pool.submit(_one, t) for t in tasks]):
+                finished(f.result())
+    return [results[n] for n in names]
+
+
+def figure(series: dict[str, list[dict[str, Any]]], path, title: str):
+    """Δv survived per test, for each labelled set of results, beside IHMC's CI figures.
+
+    Each set holds the same tests in the same order; a test survived up to the largest
+    push a scenario allows is marked "≥".
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    first = next(iter(series.values()))
+    names = [r["test"].replace("_", " ") for r in first]
+    bars = [*series.items(), ("Atlas (IHMC CI)", [{"dv": r["atlas"]} for r in first]),
+            ("Valkyrie (IHMC CI)", [{"dv": r["valkyrie"] or 0.0} for r in first])]
+    colours = ["tab:blue", "tab:cyan", "tab:orange", "tab:red"][:len(series)] + ["0.45", "0.75"]
+    width = 0.8 / len(bars)
+    x = np.arange(len(first))
+    fig, ax = plt.subplots(figsize=(1.2 * len(first) + 2.5, 3.8))
+    for k, ((label, results), colour) in enumerate(zip(bars, colours, strict=True)):
+        at = x - 0.4 + (k + 0.5) * width
+        ax.bar(at, [r["dv"] for r in results], width, label=label, color=colour)
+        for i, r in enumerate(results):
+            if r.get("failed_dv", 0.0) is None:  # survived the largest push allowed
+                ax.annotate("≥", (at[i], r["dv"]), ha="center", va="bottom", fontsize=8)
+    ax.set_xticks(x, names, rotation=20)
+    ax.set_ylabel("Δv survived [m/s]")
+    ax.set_title(title, fontsize=10)
+    ax.grid(axis="y", alpha=0.3)
+    ax.legend(fontsize=7, ncol=2)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

@@ -1,0 +1,107 @@
+"""IHMC's push protocol (pushsim.sim.experiments.protocol, ``pushsim protocol ihmc``): the
+tests as scenarios in gait terms, the bisection of one scale, and a smoke run."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from pushsim.sim.cli import main
+from pushsim.sim.config import bounds
+from pushsim.sim.experiments import protocol
+from pushsim.sim.experiments.protocol import IHMC, TESTS, max_scale, scenario_of, threshold
+from pushsim.sim.robot.model import MASS
+
+
+def test_the_quick_tests_push_three_left_swings_with_ihmcs_fractions_and_sizes():
+    for test in (t for t in IHMC if not t.long):
+        sc = scenario_of(test, 1.0)
+        g = sc.gait
+        assert g.step_time * 0.4 == pytest.approx(0.3)  # 0.3 m steps at 0.4 m/s
+        for push, k, (at, rel) in zip(sc.push, protocol.QUICK_STEPS, test.pushes, strict=True):
+            assert k % 2 == 0 and g.first_swing == "left"  # a left swing
+            assert push.t == pytest.approx(g.time_in(k, at))
+            assert push.profile == "constant" and push.duration == 0.05
+            assert push.magnitude == pytest.approx(test.atlas * rel * MASS)
+            assert push.peak == pytest.approx(test.atlas * rel * MASS / 0.05)  # dv m / 0.05 s
+            assert push.direction == pytest.approx(test.direction)  # straight: heading = world
+        assert sc.duration >= sc.push[-1].t + test.steps_after * g.step_time
+    assert TESTS["inward"].direction[1] < 0 < TESTS["outward"].direction[1]  # left swings
+
+
+def test_the_long_push_holds_most_of_a_right_swing():
+    for test in (t for t in IHMC if t.long):
+        sc = scenario_of(test, 0.5)
+        (push,) = sc.push
+        assert protocol.LONG_STEP % 2 == 1  # a right swing
+        assert push.duration == pytest.approx(0.8 * sc.gait.single_support_time)
+        assert push.t == pytest.approx(sc.gait.time_in(protocol.LONG_STEP, 0.1))
+        assert push.magnitude == pytest.approx(0.5 * test.atlas * MASS)
+    assert TESTS["long_inward"].direction[1] > 0  # toward the left, the stance foot
+
+
+def test_every_test_is_a_valid_scenario_up_to_the_largest_scale():
+    for test in IHMC:
+        sc = scenario_of(test, max_scale(test), profile="half_sine")
+        assert max(p.dv for p in sc.push) == pytest.approx(bounds.MAX_DV)
+
+
+@pytest.mark.parametrize("edge", [0.0, 0.37, 0.63, 1.0, 1.7])
+def test_the_bisection_brackets_the_scale_to_its_tolerance(monkeypatch, edge):
+    """With a stand-in plant that survives below ``edge``: the bracket holds the edge."""
+
+    class Result:
+        def __init__(self, fell):
+            self.fell = fell
+
+    def fake(sc, model, strategy, shadows):
+        return Result(max(p.dv for p in sc.push) / (1.0 * TESTS["backward"].atlas) >= edge)
+
+    from pushsim.sim.plants import plant
+
+    monkeypatch.setattr(plant, "simulate", fake)
+    r = threshold(TESTS["backward"], tol=0.05)
+    assert r["scale"] < edge <= r["failed_scale"] or (edge == 0.0 and r["scale"] == 0.0)
+    assert r["failed_scale"] - r["scale"] <= 0.05
+    assert r["dv"] == pytest.approx(r["scale"] * 0.8, abs=1e-4)
+    assert all(ok is (s < edge) for s, ok in r["probes"])
+
+
+def test_a_test_survived_up_to_the_bound_says_so(monkeypatch):
+    class Result:
+        fell = False
+
+    from pushsim.sim.plants import plant
+
+    monkeypatch.setattr(plant, "simulate", lambda *a, **k: Result())
+    r = threshold(TESTS["inward"])
+    assert r["scale"] == max_scale(TESTS["inward"]) and r["failed_scale"] is None
+
+
+@pytest.mark.slow
+def test_protocol_smoke_on_the_two_lip_model(tmp_path, capsys):
+    """One test, a coarse tolerance: the table, protocol.json and its figure."""
+    out = tmp_path / "p"
+    assert main(["protocol", "ihmc", "--tests", "inward", "--tol", "0.25", "--jobs", "1",
+                 "--out", str(out), "--json", str(tmp_path / "p.json")]) == 0
+    doc = json.loads((out / "protocol.json").read_text())
+    assert json.loads((tmp_path / "p.json").read_text()) == doc
+    (r,) = doc["tests"]
+    assert r["test"] == "inward" and r["atlas"] == 0.3 and r["valkyrie"] == 0.25
+    assert r["failed_scale"] - r["scale"] <= 0.25 and 0.0 < r["dv"] < r["failed_dv"]
+    assert (out / "protocol.png").is_file() and not (out / "protocol.incomplete").exists()
+    assert "inward" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(("args", "says"), [
+    (["--tests", "sideways"], "--tests: unknown test 'sideways'"),
+    (["--tol", "0"], "--tol: must be a finite number in [0.005, 0.5]"),
+    (["--jobs", "0"], "--jobs: must be >= 1"),
+    (["--address", "1.2.3.4:1"], "--address: only with --backend ray"),
+    (["--json", "/nonexistent/p.json"], "--json /nonexistent/p.json: no folder"),
+])
+def test_bad_input_is_refused_naming_the_option(tmp_path, capsys, args, says):
+    out = tmp_path / "o"
+    assert main(["protocol", "ihmc", *args, "--out", str(out)]) == 2
+    assert says in capsys.readouterr().err and not out.exists()
