@@ -43,6 +43,7 @@ from pushsim.sim.config.bounds import FIELD_REASONS
 from pushsim.sim.config.controller import HIP_PARAMS, PARAMS, WholeBodyParams, as_dict
 from pushsim.sim.config.scenario import Scenario
 from pushsim.sim.experiments.mapfigures import lip_ratio, polar
+from pushsim.sim.experiments.protocol import figure as protocol_figure
 from pushsim.sim.experiments.pushmap import MapResult
 from pushsim.sim.outputs.summary import cpu_model
 from pushsim.stabilizer.hip import HipParams
@@ -716,8 +717,6 @@ def figures() -> list[Path]:
         written += [DOCS / f"map_{name}.png", DOCS / f"map_{name}_lip_ratio.png"]
     runs = _protocol_runs()
     if runs:
-        from pushsim.sim.experiments.protocol import figure as protocol_figure
-
         series = {f"{'two-LIP model' if m == 'lip' else 'robot'}, {st}": doc["tests"]
                   for m, st, doc in runs}
         written.append(protocol_figure(series, DOCS / "protocol_ihmc.png",
