@@ -20,6 +20,7 @@ from pushsim.sim.cli.common import (
     err,
     load,
     note_realism_on_lip,
+    own_folder,
     robot_option,
     with_robot,
 )
@@ -56,20 +57,9 @@ def cmd_ablate(args: argparse.Namespace) -> int:
         err.print(f"  [{len(done)}/{n}] {o.strategy:10s} {p.magnitude:6.2f} N·s: "
                   + ("survived" if o.survived else f"fell at {o.fall_time:.2f} s"))
 
-    from pushsim.sim.outputs.folder import (
-        ABLATION_MARKER,
-        ABLATION_OUTPUTS,
-        FolderBusyError,
-        RunFolder,
-    )
+    from pushsim.sim.outputs.folder import ABLATION_MARKER, ABLATION_OUTPUTS
 
-    folder = RunFolder(out, ABLATION_MARKER, ABLATION_OUTPUTS, "pushsim ablate")
-    try:
-        folder.open()
-    except FolderBusyError as exc:
-        raise BadInput([str(exc)]) from None
-    except OSError as e:
-        raise BadInput([f"--out {out}: cannot make the folder ({e.strerror})"]) from None
+    folder = own_folder(out, ABLATION_MARKER, ABLATION_OUTPUTS, "pushsim ablate")
     try:
         outcomes = ablate(scenario, model, strategies, jobs=args.jobs, progress=progress)
     except (KeyboardInterrupt, Terminated) as exc:

@@ -15,10 +15,14 @@ import math
 import os
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from rich.console import Console
 
 from pushsim.sim.config.scenario import Scenario, ScenarioError, load_scenario
+
+if TYPE_CHECKING:
+    from pushsim.sim.outputs.folder import RunFolder
 
 EXIT_OK, EXIT_EXPECTATION, EXIT_BAD_INPUT, EXIT_NOT_HERE = 0, 1, 2, 3
 EXIT_INTERRUPTED, EXIT_TERMINATED = 130, 143  # SIGINT (Ctrl-C), SIGTERM: 128 + the signal
@@ -73,6 +77,61 @@ def output_file(value: str | None, option: str = "--json") -> Path | None:
     except OSError as e:
         raise BadInput([f"{option} {value}: {e.strerror}"]) from None
     return path
+
+
+def parallel_options(p: argparse.ArgumentParser, what: str) -> None:
+    """``--jobs``, ``--backend local|ray`` and ``--address``: where ``what`` (e.g. "cells") run."""
+    p.add_argument("--jobs", type=int, default=None, metavar="N",
+                   help=f"{what} in parallel (default: one per core)")
+    p.add_argument("--backend", choices=("local", "ray"), default="local",
+                   help=f"where the {what} run: a local process pool, or a Ray cluster "
+                        "(pushsim[cluster])")
+    p.add_argument("--address", default=None, metavar="ADDR",
+                   help="a Ray cluster to join (--backend ray; default: start a local one)")
+
+
+def parallel_problems(args: argparse.Namespace) -> list[str]:
+    """What is wrong with :func:`parallel_options`' values (empty: nothing)."""
+    problems = []
+    if args.jobs is not None and args.jobs < 1:
+        problems.append(f"--jobs: must be >= 1 (got {args.jobs})")
+    if args.address and args.backend != "ray":
+        problems.append("--address: only with --backend ray")
+    return problems
+
+
+def reach_backend(args: argparse.Namespace, jobs: int) -> None:
+    """With ``--backend ray``, join or start the cluster now, before anything is written.
+
+    Raises:
+        BadInput: Ray is not installed, or ``--address`` cannot be reached.
+    """
+    if args.backend != "ray":
+        return
+    from pushsim.sim.experiments.backends import BackendError, connect_ray
+
+    try:
+        connect_ray(args.address, jobs)
+    except BackendError as exc:
+        raise BadInput([str(exc)]) from None
+
+
+def own_folder(out: Path, marker: str, outputs: tuple[str, ...], what: str) -> RunFolder:
+    """The output folder ``out``, owned (:class:`pushsim.sim.outputs.folder.RunFolder`).
+
+    Raises:
+        BadInput: Another run is writing it, or it cannot be made.
+    """
+    from pushsim.sim.outputs.folder import FolderBusyError, RunFolder
+
+    folder = RunFolder(out, marker, outputs, what)
+    try:
+        folder.open()
+    except FolderBusyError as exc:
+        raise BadInput([str(exc)]) from None
+    except OSError as e:
+        raise BadInput([f"--out {out}: cannot make the folder ({e.strerror})"]) from None
+    return folder
 
 
 def write_file(path: Path, text: str) -> None:

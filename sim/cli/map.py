@@ -24,6 +24,10 @@ from pushsim.sim.cli.common import (
     load,
     note_realism_on_lip,
     output_file,
+    own_folder,
+    parallel_options,
+    parallel_problems,
+    reach_backend,
     robot_option,
     with_robot,
     write_file,
@@ -51,10 +55,7 @@ def cmd_map(args: argparse.Namespace) -> int:
         bounded("--tol", args.tol, *TOL_BOUNDS)
     except BadInput as exc:
         problems += exc.messages
-    if args.jobs is not None and args.jobs < 1:
-        problems.append(f"--jobs: must be >= 1 (got {args.jobs})")
-    if args.address and args.backend != "ray":
-        problems.append("--address: only with --backend ray")
+    problems += parallel_problems(args)
     if args.body is not None and args.body not in robot_body_names():
         problems.append(f"--body: no robot body {args.body!r}; e.g. torso, pelvis")
     from pushsim.sim.experiments.probe import LIP_LIKE
@@ -68,13 +69,7 @@ def cmd_map(args: argparse.Namespace) -> int:
         problems.append(str(exc))
     if problems:
         raise BadInput(problems)
-    if args.backend == "ray":  # refuse before anything is written
-        from pushsim.sim.experiments.backends import BackendError, connect_ray
-
-        try:
-            connect_ray(args.address, args.jobs or os.cpu_count() or 1)
-        except BackendError as exc:
-            raise BadInput([str(exc)]) from None
+    reach_backend(args, args.jobs or os.cpu_count() or 1)
     # the robot is pushed on the torso unless told; the two-LIP model at its point mass
     body = args.body or ("torso" if args.model == "mujoco" else None)
     robot = "" if scenario.robot.preset == "ideal" else "_" + scenario.robot.preset
@@ -88,15 +83,9 @@ def cmd_map(args: argparse.Namespace) -> int:
               phases=phases, tol=args.tol, jobs=args.jobs, backend=args.backend,
               address=args.address, regimes=args.regimes, lip_like=lip_like,
               profile=args.profile)
-    from pushsim.sim.outputs.folder import MAP_MARKER, MAP_OUTPUTS, FolderBusyError, RunFolder
+    from pushsim.sim.outputs.folder import MAP_MARKER, MAP_OUTPUTS
 
-    folder = RunFolder(out, MAP_MARKER, MAP_OUTPUTS, "pushsim map")
-    try:
-        folder.open()
-    except FolderBusyError as exc:
-        raise BadInput([str(exc)]) from None
-    except OSError as e:
-        raise BadInput([f"--out {out}: cannot make the map's folder ({e.strerror})"]) from None
+    folder = own_folder(out, MAP_MARKER, MAP_OUTPUTS, "pushsim map")
     main_map = "two-LIP map" if args.model == "lip" else "robot map"
     kept = {"map": main_map, "done": 0, "total": 0}
 
@@ -194,12 +183,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    "height the two-LIP model is pushed at (default: at its CoM)")
     p.add_argument("--regimes", action="store_true",
                    help="also bisect the none -> zmp and zmp -> footstep thresholds per cell")
-    p.add_argument("--jobs", type=int, default=None, metavar="N",
-                   help="workers (default: one per core)")
-    p.add_argument("--backend", choices=("local", "ray"), default="local",
-                   help="where the cells run: a local process pool, or a Ray cluster")
-    p.add_argument("--address", default=None, metavar="ADDR",
-                   help="a Ray cluster to join (--backend ray; default: start a local one)")
+    parallel_options(p, "cells")
     p.add_argument("--out", metavar="DIR",
                    help="output folder (default runs/<scenario>/map_<model>_<strategy>/)")
     p.add_argument("--no-lip", action="store_true",

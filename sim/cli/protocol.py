@@ -20,20 +20,21 @@ from pushsim.sim.cli.common import (
     console,
     err,
     output_file,
+    own_folder,
+    parallel_options,
+    parallel_problems,
+    reach_backend,
     robot_option,
     write_file,
 )
 from pushsim.sim.config.scenario import Preset
 from pushsim.sim.config.strategy import STRATEGIES
 
-MARKER = "protocol.incomplete"
-OUTPUTS = ("protocol.json", "protocol.png")
-
 
 def cmd_protocol(args: argparse.Namespace) -> int:
     """Each of IHMC's push tests: the largest change of velocity all its pushes survive."""
     from pushsim.sim.experiments.protocol import IHMC, TESTS, figure, run_protocol
-    from pushsim.sim.outputs.folder import FolderBusyError, RunFolder
+    from pushsim.sim.outputs.folder import PROTOCOL_MARKER, PROTOCOL_OUTPUTS
     from pushsim.sim.plants.lip import LipParams
     from pushsim.sim.robot.model import MASS
 
@@ -50,31 +51,16 @@ def cmd_protocol(args: argparse.Namespace) -> int:
                  for n in names if n not in TESTS]
     if not names:
         problems.append(f"--tests: one or more of {', '.join(TESTS)}, comma separated")
-    if args.jobs is not None and args.jobs < 1:
-        problems.append(f"--jobs: must be >= 1 (got {args.jobs})")
-    if args.address and args.backend != "ray":
-        problems.append("--address: only with --backend ray")
+    problems += parallel_problems(args)
     if problems:
         raise BadInput(problems)
     jobs = args.jobs or os.cpu_count() or 1
-    if args.backend == "ray":  # refuse before anything is written
-        from pushsim.sim.experiments.backends import BackendError, connect_ray
-
-        try:
-            connect_ray(args.address, jobs)
-        except BackendError as exc:
-            raise BadInput([str(exc)]) from None
+    reach_backend(args, jobs)
     robot: Preset = args.robot or "ideal"
     out = Path(args.out) if args.out else Path("runs") / "protocol" / \
         f"ihmc_{args.model}_{args.strategy}{'' if robot == 'ideal' else '_' + robot}" \
         f"{'' if args.profile == 'constant' else '_' + args.profile}"
-    folder = RunFolder(out, MARKER, OUTPUTS, "pushsim protocol")
-    try:
-        folder.open()
-    except FolderBusyError as exc:
-        raise BadInput([str(exc)]) from None
-    except OSError as e:
-        raise BadInput([f"--out {out}: cannot make the folder ({e.strerror})"]) from None
+    folder = own_folder(out, PROTOCOL_MARKER, PROTOCOL_OUTPUTS, "pushsim protocol")
     what = "the two-LIP model" if args.model == "lip" else "the whole-body robot"
     err.print(f"IHMC's push protocol on {what}, strategy {args.strategy}, {args.profile} "
               f"pushes: {len(names)} tests, each a bisection to {args.tol:g} of Atlas's Δv, "
@@ -94,7 +80,7 @@ def cmd_protocol(args: argparse.Namespace) -> int:
     except (KeyboardInterrupt, Terminated) as exc:
         folder.release()
         err.print(f"interrupted after {len(finished)} of {len(names)} tests; nothing kept "
-                  f"({out} is marked incomplete: {MARKER})")
+                  f"({out} is marked incomplete: {PROTOCOL_MARKER})")
         return EXIT_TERMINATED if isinstance(exc, Terminated) else EXIT_INTERRUPTED
     except BaseException:
         folder.release()
@@ -148,12 +134,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--profile", choices=("constant", "half_sine"), default="constant",
                    help="the pushes' profile: IHMC's constant force (default) or the half "
                         "sine of the same impulse and length")
-    p.add_argument("--jobs", type=int, default=None, metavar="N",
-                   help="tests in parallel (default: one per core)")
-    p.add_argument("--backend", choices=("local", "ray"), default="local",
-                   help="local processes, or a Ray cluster (pushsim[cluster])")
-    p.add_argument("--address", default=None, metavar="ADDR",
-                   help="the Ray cluster to join (default: start one here)")
+    parallel_options(p, "tests")
     p.add_argument("--out", metavar="DIR",
                    help="output folder (default runs/protocol/ihmc_<model>_<strategy>/)")
     p.add_argument("--json", metavar="PATH", help="also write protocol.json here")

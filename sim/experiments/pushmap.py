@@ -56,8 +56,7 @@ FIRST_HI = 60.0  # [N·s] first bracket top where no bound is known
 # A cell's first probe, as a share of its own LIP bound: the LIP model reaches about 95 %,
 # the robot 43-70 %. It depends on the cell alone, never on a neighbour's result, so that
 # a cell is the same whichever task computes it, in whichever order, on any number of
-# workers, and whether its map ran whole or was interrupted and resumed (a guess seeded
-# from the previous direction made a resumed map's cells differ by up to ``tol``).
+# workers, and whether its map ran whole or was interrupted and resumed.
 GUESS = {"lip": 0.93, "mujoco": 0.6}
 
 

@@ -10,7 +10,7 @@ so that nothing stale is left beside the new run's files.
 
 A map's folder is owned the same way (``map.incomplete``; its outputs map.json, map.csv
 and the figures), while its cell cache ``cells/`` is kept: an interrupted map resumes from it;
-so is an ablation's (``ablation.incomplete``; ablation.json and ablation.png).
+so are an ablation's (``ablation.incomplete``) and a protocol's (``protocol.incomplete``).
 """
 
 from __future__ import annotations
@@ -28,6 +28,8 @@ MAP_MARKER = "map.incomplete"
 MAP_OUTPUTS = ("map.json", "map.csv", "map*.png")  # pushsim.sim.experiments.pushmap.write_map
 ABLATION_MARKER = "ablation.incomplete"
 ABLATION_OUTPUTS = ("ablation.json", "ablation.png")  # pushsim.sim.cli.ablate
+PROTOCOL_MARKER = "protocol.incomplete"
+PROTOCOL_OUTPUTS = ("protocol.json", "protocol.png")  # pushsim.sim.cli.protocol
 
 
 class FolderBusyError(RuntimeError):
