@@ -9,8 +9,17 @@ import pytest
 
 from pushsim.sim.cli import main
 from pushsim.sim.config import bounds
+from pushsim.sim.config.scenario import load_scenario, parse_scenario
 from pushsim.sim.experiments import protocol
-from pushsim.sim.experiments.protocol import IHMC, TESTS, max_scale, scenario_of, threshold
+from pushsim.sim.experiments.protocol import (
+    IHMC,
+    TESTS,
+    max_scale,
+    scenario_of,
+    scenario_table,
+    scenario_toml,
+    threshold,
+)
 from pushsim.sim.robot.model import MASS
 
 
@@ -45,6 +54,18 @@ def test_every_test_is_a_valid_scenario_up_to_the_largest_scale():
     for test in IHMC:
         sc = scenario_of(test, max_scale(test), profile="half_sine")
         assert max(p.dv for p in sc.push) == pytest.approx(bounds.MAX_DV)
+
+
+@pytest.mark.parametrize("profile", ["constant", "half_sine"])
+def test_a_written_scenario_file_reads_back_to_the_same_scenario(tmp_path, profile):
+    for test in IHMC:
+        table = scenario_table(test, 0.7312345678901234, profile, "realistic")
+        table["description"] += ' with "quotes", a \\ and Δv'
+        path = tmp_path / f"{test.name}.toml"
+        path.write_text(scenario_toml(table, "a comment\nover two lines"), encoding="utf-8")
+        assert load_scenario(path) == parse_scenario(table, "the table")
+        assert load_scenario(path).push == scenario_of(test, 0.7312345678901234, profile,
+                                                       "realistic").push
 
 
 @pytest.mark.parametrize("edge", [0.0, 0.37, 0.63, 1.0, 1.7])
@@ -92,6 +113,15 @@ def test_protocol_smoke_on_the_two_lip_model(tmp_path, capsys):
     assert r["failed_scale"] - r["scale"] <= 0.25 and 0.0 < r["dv"] < r["failed_dv"]
     assert (out / "protocol.png").is_file() and not (out / "protocol.incomplete").exists()
     assert "inward" in capsys.readouterr().out
+    # each probe at the bracket's ends, as a file pushsim run repeats, outcome checked
+    survives, falls = out / "scenarios" / "ihmc_inward_survives.toml", \
+        out / "scenarios" / "ihmc_inward_falls.toml"
+    assert load_scenario(falls).push == scenario_of(TESTS["inward"], r["failed_scale"]).push
+    assert load_scenario(survives).push == scenario_of(TESTS["inward"], r["scale"]).push
+    assert load_scenario(falls).model == "lip"
+    assert main(["run", str(falls), "--strategy", "full",
+                 "--out", str(tmp_path / "r")]) == 0
+    assert json.loads((tmp_path / "r" / "summary.json").read_text())["fell"] is True
 
 
 @pytest.mark.parametrize(("args", "says"), [

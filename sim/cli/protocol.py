@@ -110,9 +110,47 @@ def cmd_protocol(args: argparse.Namespace) -> int:
                  f"IHMC's push tests ({args.profile} pushes) beside IHMC's CI figures")
     if json_path is not None:
         write_file(json_path, text)
+    scenarios = write_scenarios(results, out / "scenarios", args)
     folder.finish()
     console.print(f"wrote {out / 'protocol.json'} and {png}")
+    if scenarios:
+        console.print(f"each test at its threshold and where it fell: {out / 'scenarios'}/ "
+                      f"({len(scenarios)} files); to watch one: pushsim run "
+                      f"{scenarios[-1]} --strategy {args.strategy}")
     return EXIT_OK
+
+
+def write_scenarios(results: list[dict], folder: Path, args: argparse.Namespace) -> list[Path]:
+    """Each test as a scenario file at its threshold and at the scale that fell.
+
+    ``ihmc_<test>_survives.toml`` holds the pushes at the largest scale survived (none when
+    even the smallest probe fell), ``ihmc_<test>_falls.toml`` at the bisection's failed
+    scale (none when no probe fell), each with its outcome in ``[expect]``: ``pushsim run``
+    on one (the file names the protocol's ``--model``; give its ``--strategy``) repeats that
+    probe, bit for bit in lockstep mode, checks the outcome and logs it for the viewer.
+    """
+    from pushsim.sim.experiments.protocol import TESTS, scenario_table, scenario_toml
+
+    folder.mkdir(exist_ok=True)
+    written = []
+    for r in results:
+        test = TESTS[r["test"]]
+        for kind, scale in (("survives", r["scale"] if r["scale"] > 0 else None),
+                            ("falls", r["failed_scale"])):
+            if scale is None:
+                continue
+            path = folder / f"ihmc_{test.name}_{kind}.toml"
+            table = scenario_table(test, scale, r["profile"], r["robot"])
+            table["name"] = path.stem
+            table["model"] = args.model
+            table["expect"] = {"fall": kind == "falls"}  # pushsim run checks the probe repeats
+            comment = (f"IHMC's {test.source} at {scale:g} x Atlas's {test.atlas:g} m/s "
+                       f"(dv {scale * test.atlas:.4g} m/s): {args.model}, strategy "
+                       f"{args.strategy}, {kind} in pushsim protocol ihmc.\n"
+                       "Written by pushsim protocol ihmc; pushsim run repeats the probe.")
+            write_file(path, scenario_toml(table, comment))
+            written.append(path)
+    return written
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:

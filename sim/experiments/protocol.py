@@ -23,6 +23,7 @@ while the left swings), outward toward the swing foot.
 
 from __future__ import annotations
 
+import json
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
@@ -95,9 +96,9 @@ def max_scale(test: Test) -> float:
     return bounds.MAX_DV / (test.atlas * max(rel for _, rel in test.pushes))
 
 
-def scenario_of(test: Test, scale: float, profile: Profile = "constant",
-                robot: Preset = "ideal") -> Scenario:
-    """The test as a scenario, its pushes ``scale`` times Atlas's change of velocity.
+def scenario_table(test: Test, scale: float, profile: Profile = "constant",
+                   robot: Preset = "ideal") -> dict[str, Any]:
+    """The test as a scenario file's table, its pushes ``scale`` times Atlas's change of velocity.
 
     ``profile``: IHMC's constant force, or the half sine of the same impulse and length;
     ``robot``: the robot's realism preset.
@@ -111,10 +112,49 @@ def scenario_of(test: Test, scale: float, profile: Profile = "constant",
                "profile": profile, "direction": list(test.direction), "frame": "heading"}
               for k, (at, rel) in zip(steps, test.pushes, strict=True)]
     end = 1.0 + (steps[-1] + 1 + test.steps_after) * STEP_TIME + 1.0
-    return parse_scenario({"name": f"ihmc_{test.name}", "duration": end, "gait": gait,
-                           "push": pushes, "robot": {"preset": robot},
-                           "description": f"IHMC's {test.source} at {scale:g} x Atlas's "
-                           f"{test.atlas:g} m/s"}, f"ihmc {test.name}")
+    return {"name": f"ihmc_{test.name}", "description": f"IHMC's {test.source} at "
+            f"{scale:g} x Atlas's {test.atlas:g} m/s", "duration": end, "gait": gait,
+            "robot": {"preset": robot}, "push": pushes}
+
+
+def scenario_of(test: Test, scale: float, profile: Profile = "constant",
+                robot: Preset = "ideal") -> Scenario:
+    """The test as a scenario (:func:`scenario_table`, parsed and validated)."""
+    return parse_scenario(scenario_table(test, scale, profile, robot), f"ihmc {test.name}")
+
+
+def _toml_value(v: Any) -> str:
+    """One value in TOML: a string, bool, number, list or inline table."""
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int | float):
+        return repr(v)
+    if isinstance(v, str):
+        return json.dumps(v, ensure_ascii=False)  # a JSON string is a TOML basic string
+    if isinstance(v, list | tuple):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    if isinstance(v, dict):
+        return "{ " + ", ".join(f"{k} = {_toml_value(x)}" for k, x in v.items()) + " }"
+    raise TypeError(f"no TOML for {type(v).__name__}")
+
+
+def scenario_toml(table: dict[str, Any], comment: str = "") -> str:
+    """A scenario table as a TOML file that ``pushsim run`` reads back to the same scenario.
+
+    Scalars first, then each sub-table, then each array of tables (``[[push]]``);
+    ``comment`` opens the file as ``#`` lines.
+    """
+    lines = [f"# {c}".rstrip() for c in comment.splitlines()]
+    scalars = {k: v for k, v in table.items() if not isinstance(v, dict | list)}
+    lines += [f"{k} = {_toml_value(v)}" for k, v in scalars.items()]
+    for k, v in table.items():
+        if isinstance(v, dict):
+            lines += ["", f"[{k}]", *(f"{kk} = {_toml_value(x)}" for kk, x in v.items())]
+    for k, v in table.items():
+        if isinstance(v, list):
+            for item in v:
+                lines += ["", f"[[{k}]]", *(f"{kk} = {_toml_value(x)}" for kk, x in item.items())]
+    return "\n".join(lines) + "\n"
 
 
 def threshold(test: Test, model: Model = "lip", strategy: Strategy = "full",

@@ -29,7 +29,7 @@ MAP_OUTPUTS = ("map.json", "map.csv", "map*.png")  # pushsim.sim.experiments.pus
 ABLATION_MARKER = "ablation.incomplete"
 ABLATION_OUTPUTS = ("ablation.json", "ablation.png")  # pushsim.sim.cli.ablate
 PROTOCOL_MARKER = "protocol.incomplete"
-PROTOCOL_OUTPUTS = ("protocol.json", "protocol.png")  # pushsim.sim.cli.protocol
+PROTOCOL_OUTPUTS = ("protocol.json", "protocol.png", "scenarios")  # pushsim.sim.cli.protocol
 
 
 class FolderBusyError(RuntimeError):
