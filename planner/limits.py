@@ -205,16 +205,18 @@ def push_bounds(mass: float, omega: float, xi0: npt.ArrayLike, direction: npt.Ar
 
 
 @functools.lru_cache(maxsize=64)
-def _step_band(side: int, max_reach: float, min_lateral: float) -> np.ndarray:
+def _step_band(side: int, max_reach: float, min_lateral: float, center: float = 0.0
+               ) -> np.ndarray:
     """:func:`step_region`'s polygon in the stance foot's frame, read-only.
 
     Cached: the fall analysis asks for it ten times a simulated second.
     """
-    octagon = [max_reach * np.array([math.cos(a), math.sin(a)])
+    mid = np.array([0.0, side * center])
+    octagon = [mid + max_reach * np.array([math.cos(a), math.sin(a)])
                for a in (math.pi / 8 + k * math.pi / 4 for k in range(8))]
-    lo, hi = min_lateral, max_reach
+    lo, hi = min_lateral, max_reach + center
     pts = [q for q in octagon if lo - 1e-12 <= side * q[1] <= hi + 1e-12]
-    ring = hull_vertices(octagon)
+    ring = hull_vertices(np.array(octagon))
     # edges across the band
     for a, b in zip(ring, np.concatenate((ring[1:], ring[:1])), strict=True):
         for y in (side * lo, side * hi):
@@ -226,23 +228,25 @@ def _step_band(side: int, max_reach: float, min_lateral: float) -> np.ndarray:
 
 
 def step_region(stance: Foot, side: int, nominal: Foot, max_reach: float = 0.4,
-                min_lateral: float = 0.16) -> np.ndarray:
+                min_lateral: float = 0.16, center: float = 0.0) -> np.ndarray:
     """The changes d [m] (CCW vertices) of a landing that the planner's QP allows.
 
-    The landing must lie in the octagon of circumradius ``max_reach`` about the stance
-    foot and on its own side of it, ``min_lateral`` to ``max_reach`` across (no crossing;
-    :func:`pushsim.planner.qp._landing_rows`), in the stance foot's frame.
+    The landing must lie in the octagon of circumradius ``max_reach`` about the point
+    ``center`` across from the stance ankle toward the landing foot's side (0: about the
+    ankle, the paper's region) and on its own side of the stance foot, from
+    ``min_lateral`` across (no crossing; :func:`pushsim.planner.qp._landing_rows`), in the
+    stance foot's frame.
     """
     c, s = math.cos(stance.yaw), math.sin(stance.yaw)
     rot = np.array([[c, -s], [s, c]])
-    local = _step_band(side, max_reach, min_lateral)
+    local = _step_band(side, max_reach, min_lateral, center)
     rel = rot.T @ (nominal.xy - stance.xy)
     return (rot @ (local - rel).T).T
 
 
 def gait_pieces(timing: Timing, t: float, feet: dict[int, Foot], sole: Sole = Sole(),
-                max_reach: float = 0.4, min_lateral: float = 0.16, horizon: float = 8.0
-                ) -> tuple[list[Support], list[StepChange]]:
+                max_reach: float = 0.4, min_lateral: float = 0.16, horizon: float = 8.0,
+                center: float = 0.0) -> tuple[list[Support], list[StepChange]]:
     """The supports and the landings' change regions of the gait from time t.
 
     The supports and the nominal landings follow ``timing`` from ``feet`` (the footholds
@@ -264,7 +268,7 @@ def gait_pieces(timing: Timing, t: float, feet: dict[int, Foot], sole: Sole = So
             stance = feet[-side]
             nominal = timing.landing(ph.step, stance)
             changes.append(StepChange(ph.t1 - t, step_region(stance, side, nominal, max_reach,
-                                                             min_lateral)))
+                                                             min_lateral, center)))
             feet[side] = nominal
         ph = timing.next_phase(ph)
     return supports, changes
@@ -272,23 +276,25 @@ def gait_pieces(timing: Timing, t: float, feet: dict[int, Foot], sole: Sole = So
 
 def capture_distance(omega: float, timing: Timing, t: float, feet: dict[int, Foot],
                      xi: npt.ArrayLike, sole: Sole = Sole(), max_reach: float = 0.4,
-                     min_lateral: float = 0.16) -> float:
+                     min_lateral: float = 0.16, center: float = 0.0) -> float:
     """How far [m] the DCM ``xi`` is outside the capture region of the gait from t (0 in it).
 
     The region of :func:`capture_region` over :func:`gait_pieces`: outside it no ZMP in
     the supports and no landing change in the step regions brings the DCM back.
     """
-    supports, changes = gait_pieces(timing, t, feet, sole, max_reach, min_lateral)
+    supports, changes = gait_pieces(timing, t, feet, sole, max_reach, min_lateral,
+                                    center=center)
     return distance_outside(xi, capture_region(omega, supports, changes))
 
 
 def gait_bounds(mass: float, omega: float, timing: Timing, t: float, feet: dict[int, Foot],
                 xi0: npt.ArrayLike, direction: npt.ArrayLike, sole: Sole = Sole(),
                 max_reach: float = 0.4, min_lateral: float = 0.16,
-                horizon: float = 8.0) -> Limits:
+                horizon: float = 8.0, center: float = 0.0) -> Limits:
     """Kick bounds [N·s] of a push at time t along ``direction``, from DCM ``xi0``.
 
     The LIP walks the gait of :func:`gait_pieces`; the bounds are :func:`push_bounds`.
     """
-    supports, changes = gait_pieces(timing, t, feet, sole, max_reach, min_lateral, horizon)
+    supports, changes = gait_pieces(timing, t, feet, sole, max_reach, min_lateral, horizon,
+                                    center)
     return push_bounds(mass, omega, xi0, direction, supports, changes)

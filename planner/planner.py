@@ -87,8 +87,12 @@ class Options(NamedTuple):
     subdivisions: int = 2
     freeze: float = 0.05  # [s] landing fixed this close to touch-down
     sole: Sole = Sole()
-    max_reach: float = 0.4
+    max_reach: float = 0.4  # [m] the step region's circumradius (planner/README.md)
     min_lateral: float = 0.16
+    # [m] the step region's centre, this far across from the stance ankle toward the
+    # landing foot's side: 0 the paper's octagon about the ankle; the kinematic region is
+    # centred between the hips (pushsim.sim.robot.reach)
+    reach_center: float = 0.0
     # step timing (planner/README.md, "Step timing"): when the strict QP has no
     # solution on the clock in force, the step in force may be re-timed within these bounds
     timing: bool = False
@@ -108,6 +112,10 @@ class Options(NamedTuple):
     # per solve (DAQP stops a solve on its limit's iteration, solved or not); None: DAQP's
     # own (10000)
     solve_iterations: int | None = SOLVE_ITERATIONS
+
+    def farthest(self) -> float:
+        """The farthest a landing may be from the stance ankle [m] (the step region's edge)."""
+        return self.max_reach + self.reach_center
 
     def keep_out(self) -> tuple[float, float]:
         """The keep-out box of a crossing foot's ankle: half-lengths [m] along and across.
@@ -356,7 +364,7 @@ class Planner:
                 if phase.step == j:
                     landing = Landing(foot.xy, stance.xy, stance.yaw, float(side),
                                       op.max_reach, op.min_lateral, self._region,
-                                      op.keep_out()[0], op.max_crossing)
+                                      op.keep_out()[0], op.max_crossing, op.reach_center)
                 feet[side] = foot
                 coef[side] = 1.0 if phase.step == j else coef[-side]
             if phase.t1 == math.inf:
@@ -746,7 +754,7 @@ def _matrix_key(prob: Problem) -> tuple:
             tuple(np.round(prob.tail_shift, 12)),
             None if land is None else (round(land.stance_yaw, 9), land.side, land.max_reach,
                                        land.min_lateral, land.region, land.clear_x,
-                                       land.max_crossing))
+                                       land.max_crossing, land.center))
 
 
 def _dedupe(pins: list[Pin]) -> list[Pin]:

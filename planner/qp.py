@@ -78,7 +78,8 @@ class Landing(NamedTuple):
         nominal: Planned landing point [m] (world, 2-D).
         stance: Stance-foot point [m] (world, 2-D) and ``stance_yaw`` [rad].
         side: +1 if the landing foot is the left one, -1 for the right.
-        max_reach: Largest distance landing-stance [m] (inscribed octagon).
+        max_reach: Circumradius of the step region's octagon [m], about the stance
+            ankle moved ``center`` across toward the landing foot's side.
         min_lateral: Smallest lateral distance, no crossing [m].
         region: 0 — the paper's step region, on the landing foot's own side at least
             ``min_lateral`` across; +1 / -1 — a crossover step, the landing
@@ -87,6 +88,8 @@ class Landing(NamedTuple):
         clear_x: Smallest distance along the stance foot [m] in a crossover region:
             both soles' lengths plus the clearance between them.
         max_crossing: Farthest a crossover landing goes past the stance ankle [m].
+        center: How far across from the stance ankle the octagon's centre is [m]: 0 the
+            paper's region; the hips' spacing for the kinematic region.
     """
 
     nominal: np.ndarray
@@ -98,6 +101,7 @@ class Landing(NamedTuple):
     region: int = 0
     clear_x: float = 0.25
     max_crossing: float = 0.12
+    center: float = 0.0
 
 
 class Problem(NamedTuple):
@@ -170,10 +174,11 @@ LANDING_ROWS = 14  # octagon 8, across 2 (no crossing, or a crossover's), the sw
 def _landing_rows(landing: Landing | None) -> tuple[np.ndarray, np.ndarray]:
     """Rows G (14, 4) and bounds h with ``G w_f <= h``: reach, region across, swing box.
 
-    The octagon reach (8 rows); no crossing and not too wide (2), or for a crossover
-    region clear of the stance sole along it and not too far across (2); and the rows of
-    the swing's reachable box (4; bounds open here, set per re-plan by :func:`_box_bounds`).
-    Every region has the same rows, so they share the QP's sparsity pattern.
+    The octagon reach (8 rows, about the point ``landing.center`` across from the stance
+    ankle); no crossing and not too wide (2), or for a crossover region clear of the
+    stance sole along it and not too far across (2); and the rows of the swing's
+    reachable box (4; bounds open here, set per re-plan by :func:`_box_bounds`). Every
+    region has the same rows, so they share the QP's sparsity pattern.
     """
     g = np.zeros((LANDING_ROWS, 4))
     h = np.full(LANDING_ROWS, 1e6)
@@ -183,16 +188,17 @@ def _landing_rows(landing: Landing | None) -> tuple[np.ndarray, np.ndarray]:
     rot_t = np.array([[c, s], [-s, c]])  # world -> stance frame
     rel0 = rot_t @ (landing.nominal - landing.stance)
     radius = landing.max_reach * math.cos(math.pi / 8)
+    mid = np.array([0.0, landing.side * landing.center])  # the octagon's centre
     for k in range(8):
         n = np.array([math.cos(k * math.pi / 4), math.sin(k * math.pi / 4)])
         g[k] = n @ rot_t @ S
-        h[k] = radius - n @ rel0
+        h[k] = radius - n @ (rel0 - mid)
     lat = np.array([0.0, -landing.side])  # -side * y_rel <= -min_lateral
     if landing.region == 0:
         g[8] = lat @ rot_t @ S
         h[8] = -landing.min_lateral - lat @ rel0
         g[9] = -g[8]  # and not absurdly wide
-        h[9] = landing.max_reach + lat @ rel0
+        h[9] = landing.max_reach + landing.center + lat @ rel0
     else:  # crossover: ahead of (+1) / behind (-1) the stance sole, at most max_crossing over
         along = np.array([-float(landing.region), 0.0])  # -region * x_rel <= -clear_x
         g[8] = along @ rot_t @ S

@@ -220,6 +220,10 @@ class PlannerOptions(_Frozen):
             "Crossover steps"); off by default. ``--strategy timing+crossover``.
         crossover_clearance: Least gap between the soles along the stance foot [m].
         max_crossing: Farthest past the stance ankle a crossed foot lands [m].
+        step_region: Where a landing may be: ``"paper"``, the octagon of 0.4 m about the
+            stance ankle; ``"kinematic"``, the octagon inscribed in the legs' reach at the
+            gait's height, about the point a hips' spacing across
+            (:mod:`pushsim.sim.robot.step_region`; 0.5 m on this robot).
     """
 
     footstep_optimization: bool = True
@@ -236,6 +240,7 @@ class PlannerOptions(_Frozen):
     crossover: bool = False
     crossover_clearance: Annotated[float, Field(ge=0.01, le=0.1)] = 0.03
     max_crossing: Annotated[float, Field(ge=0.0, le=0.2)] = 0.12
+    step_region: Literal["paper", "kinematic"] = "paper"
 
     @model_validator(mode="after")
     def _check_swing(self) -> Self:

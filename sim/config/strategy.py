@@ -20,6 +20,12 @@
   handing it to the ground at once (:mod:`pushsim.stabilizer.hip`). The two-LIP model
   has no upper body: there it is ``full``.
 
+* ``reach``: beyond the paper, ``full`` with the step region from the robot's legs
+  (``[planner] step_region = "kinematic"``, :mod:`pushsim.sim.robot.step_region`)
+  instead of the paper's 0.4 m octagon.
+* ``all``: every layer beyond the paper that pays: ``timing+crossover`` with the
+  kinematic step region.
+
 The layers beyond the paper stack: ``hip`` < ``timing`` < ``timing+crossover``, each
 with the ones before it (on the robot, step timing and crossover steps with the trunk
 held upright survived less toward the stance side: the lab notebook).
@@ -31,7 +37,8 @@ from typing import Literal, get_args
 
 from pushsim.sim.config.scenario import Scenario
 
-Strategy = Literal["stabilizer", "zmp", "full", "hip", "timing", "timing+crossover"]
+Strategy = Literal["stabilizer", "zmp", "full", "hip", "timing", "timing+crossover", "reach",
+                   "all"]
 STRATEGIES: tuple[str, ...] = get_args(Strategy)
 
 
@@ -46,8 +53,12 @@ def apply(scenario: Scenario, strategy: Strategy) -> tuple[Scenario, bool]:
     if strategy == "zmp":
         planner = scenario.planner.model_copy(update={"footstep_optimization": False})
         scenario = scenario.model_copy(update={"planner": planner})
-    if strategy in ("timing", "timing+crossover"):
-        update = {"timing": True, "crossover": strategy == "timing+crossover"}
+    update: dict[str, object] = {}
+    if strategy in ("timing", "timing+crossover", "all"):
+        update |= {"timing": True, "crossover": strategy != "timing"}
+    if strategy in ("reach", "all"):
+        update["step_region"] = "kinematic"
+    if update:
         planner = scenario.planner.model_copy(update=update)
         scenario = scenario.model_copy(update={"planner": planner})
     return scenario, strategy != "stabilizer"
@@ -55,4 +66,4 @@ def apply(scenario: Scenario, strategy: Strategy) -> tuple[Scenario, bool]:
 
 def upper_body(strategy: Strategy) -> bool:
     """Whether the strategy turns the robot's trunk to store a push's angular momentum."""
-    return strategy in ("hip", "timing", "timing+crossover")
+    return strategy in ("hip", "timing", "timing+crossover", "all")

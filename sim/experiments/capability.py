@@ -156,25 +156,28 @@ def capability(model: Model = "lip", direction=(1.0, 0.0, 0.0), strategy: Strate
 
     lo, hi, probes = bisect(survives, hi=120.0 if model == "lip" else 60.0, tol=tol,
                             progress=progress)
-    return Capability(lo, hi, probes, direction_limits(base, t_push, direction), mass)
+    return Capability(lo, hi, probes, direction_limits(base, t_push, direction, strategy), mass)
 
 
-def direction_limits(scenario: Scenario, t_push: float, direction) -> Limits:
+def direction_limits(scenario: Scenario, t_push: float, direction,
+                     strategy: Strategy = "full") -> Limits:
     """The LIP's kick bounds [N·s] of a push along ``direction`` at ``t_push``.
 
     Forward from the start of single support walking in place these are the closed
     forms of :func:`pushsim.planner.limits.forward_push_limits` with the planner's step
     region; any other direction or phase, :func:`pushsim.planner.limits.gait_bounds`
-    from the state the two-LIP model walks into unpushed.
+    from the state the two-LIP model walks into unpushed, in the strategy's step region.
     """
     from pushsim.planner.limits import gait_bounds
+    from pushsim.sim.config.gait import step_limits
+    from pushsim.sim.config.strategy import apply
     from pushsim.sim.experiments.probe import LipSnapshot
     from pushsim.sim.plants.lip import LipParams
 
     snap = LipSnapshot(scenario.replace(push=[]), "full", t_push)
     xi0, feet, _ = snap.state()
     return gait_bounds(MASS, LipParams().omega, snap.timing, t_push, feet, xi0,
-                       direction[:2])
+                       direction[:2], **step_limits(apply(scenario, strategy)[0]))
 
 
 class Regimes(NamedTuple):

@@ -207,7 +207,8 @@ class LipSnapshot:
                 if capture_distance(omega, self.timing, t, w.feet,
                                     act.dcm(omega) + self._shift(w, act, legs),
                                     self.sole, self.opts.max_reach,
-                                    self.opts.min_lateral) > CAPTURE_MARGIN:
+                                    self.opts.min_lateral,
+                                    self.opts.reach_center) > CAPTURE_MARGIN:
                     return False
             solved = bool(w.replans) and w.replans[-1].status == "solved"
             if settle.update(t, out.virt if solved else np.full(2, np.inf),

@@ -196,6 +196,8 @@ def run_task(scenario: Scenario, model: Model, strategy: Strategy, phase: str,
     :data:`PUSH_DURATION` either way.
     """
     from pushsim.planner.limits import gait_bounds, push_factor
+    from pushsim.sim.config.gait import step_limits
+    from pushsim.sim.config.strategy import apply
     from pushsim.sim.plants.lip import LipParams
     from pushsim.sim.robot.model import MASS
 
@@ -208,6 +210,7 @@ def run_task(scenario: Scenario, model: Model, strategy: Strategy, phase: str,
     snap = snapshot(model, sc, strategy, t_push, lip_at_body, lip_like if model == "lip" else ())
     snap_s = time.perf_counter() - wall0
     xi0, feet, heading = snap.state()
+    region = step_limits(apply(sc, strategy)[0])  # the strategy's step region
     lip = LipParams(at_body=lip_at_body)  # the bounds are the two-LIP model's
     omega = lip.omega
     factor = push_factor(PUSH_DURATION, omega, profile) * lip.push_gain(pushed)
@@ -216,7 +219,8 @@ def run_task(scenario: Scenario, model: Model, strategy: Strategy, phase: str,
         for angle in angles:
             cell0 = time.perf_counter()
             direction = heading_direction(heading, angle)
-            kick = gait_bounds(MASS, omega, snap.timing, t_push, feet, xi0, direction[:2])
+            kick = gait_bounds(MASS, omega, snap.timing, t_push, feet, xi0, direction[:2],
+                               **region)
             bound = {k: round(v / factor, 3) for k, v in kick._asdict().items()}
             known = bound["steps"] > 1.0
             hi = 2.0 * bound["steps"] if known else FIRST_HI

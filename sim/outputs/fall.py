@@ -172,7 +172,7 @@ def events(result, scenario, t0: float, t1: float,
     lim, over = th.swing, 1.0 + th.swing_margin
     with np.errstate(invalid="ignore"):
         bad = (sw[:, 0] > over * lim.max_speed) | (sw[:, 1] > over * lim.max_acc) | \
-            (sw[:, 2] > opts.max_reach + th.reach_margin)
+            (sw[:, 2] > opts.farthest() + th.reach_margin)
     hit = _first(ht, bad)
     if hit is not None:
         i, dur = hit
@@ -182,8 +182,8 @@ def events(result, scenario, t0: float, t1: float,
             why.append(f"peak foot speed along x or y {speed:.1f} m/s > {lim.max_speed:g}")
         if acc > over * lim.max_acc:
             why.append(f"peak foot acceleration along x or y {acc:.1f} m/s² > {lim.max_acc:g}")
-        if reach > opts.max_reach + th.reach_margin:
-            why.append(f"{reach:.2f} m from the stance foot > reach {opts.max_reach:g} m")
+        if reach > opts.farthest() + th.reach_margin:
+            why.append(f"{reach:.2f} m from the stance foot > reach {opts.farthest():.2f} m")
         out.append(_event("landing_unreachable", ht[i], dur,
                           "the planned landing needs more than the leg has: " + ", ".join(why)))
     # the IK

@@ -75,7 +75,7 @@ class HealthRecorder:
         self.share = spool.array((n,), 0.0)
         self.which = spool.array((n,), 0, int)
         self.swing = spool.array((n, 3))
-        self._capture: list[tuple] = []  # (t, timing, feet, DCM, reach, lateral) per check
+        self._capture: list[tuple] = []  # (t, timing, feet, DCM, reach, lateral, centre)
         self._pending: list[tuple] = []  # (k, swing p, v, a, target, time left) per tick
 
     def record(self, k: int, t: float, dt: float, data: mujoco.MjData, ctl, readings,
@@ -108,7 +108,7 @@ class HealthRecorder:
         if k % CAPTURE_EVERY == 0:  # measured in result(): 1.3 ms a check, off the tick
             opts = w.options
             self._capture.append((ctl.omega, ctl.timing, t, dict(w.feet), xi_true.copy(),
-                                  opts.max_reach, opts.min_lateral))
+                                  opts.max_reach, opts.min_lateral, opts.reach_center))
 
     def _demands(self) -> None:
         """The pending ticks' swing demands, a batch at a time.
@@ -128,8 +128,9 @@ class HealthRecorder:
         """The records of the ticks at times ``t`` (the run's first len(t) ticks)."""
         self._demands()
         n = len(t)
-        capture = [(t_c, capture_distance(omega, timing, t_c, feet, xi, Sole(), reach, lateral))
-                   for omega, timing, t_c, feet, xi, reach, lateral in self._capture]
+        capture = [(t_c, capture_distance(omega, timing, t_c, feet, xi, Sole(), reach, lateral,
+                                          centre))
+                   for omega, timing, t_c, feet, xi, reach, lateral, centre in self._capture]
         return Health(t, self.sole[:n], self.tilt[:n], self.yaw[:n], self.fz[:n], self.ik[:n],
                       self.share[:n], self.which[:n], self.swing[:n],
                       np.array(capture, float).reshape(-1, 2), self.names, self.weight)

@@ -21,8 +21,9 @@ stopped robot has to cancel it either way, so this is what a push at that height
 of any controller that ends upright (one that lets go of the moment later does better
 by the DCM's discount, the hip strategy's gain).
 
-Fall criterion: the actual LIP's DCM is further than ``max_reach + sole
-front`` (0.4 + 0.14 m) from the support polygon: no step within the reach can
+Fall criterion: the actual LIP's DCM is further than the farthest landing
+(``Options.farthest``: 0.4 m in the paper's step region) plus the sole's front (0.14 m)
+from the support polygon: no step within the reach can
 put a sole under it, and outside the polygon it only diverges. Checked every
 tick; the run stops there with ``fell``.
 """
@@ -193,9 +194,9 @@ def lip_fall(act: LipState, poly: np.ndarray, opts: Options,
     if not np.all(np.isfinite(act.x)):
         return "state not finite"
     outside = distance_outside(act.dcm(opts.omega) + shift, poly)
-    if outside > opts.max_reach + opts.sole.front:
+    if outside > opts.farthest() + opts.sole.front:
         return (f"DCM {outside:.2f} m outside the support polygon (> max step "
-                f"{opts.max_reach:g} m + sole front {opts.sole.front:g} m): not capturable")
+                f"{opts.farthest():g} m + sole front {opts.sole.front:g} m): not capturable")
     return None
 
 
