@@ -128,7 +128,7 @@ class Options(NamedTuple):
 
 
 # single-support lengths a re-timed step may take [s] (inside the bounds in Options)
-SWING_CANDIDATES = (0.3, 0.35, 0.4, 0.45, 0.5, 0.6, 0.75, 1.0)
+SWING_CANDIDATES = (0.2, 0.25, 0.3, 0.35, 0.4, 0.45, 0.5, 0.6, 0.75, 1.0)
 
 
 class Request(NamedTuple):

@@ -65,7 +65,30 @@ def test_timing_bounds_are_validated():
     with pytest.raises(ValueError, match="min_swing"):
         PlannerOptions(min_swing=0.8, max_swing=0.5)
     with pytest.raises(ValueError):
-        PlannerOptions(min_swing=0.2)
+        PlannerOptions(min_swing=0.15)
+    assert PlannerOptions(min_swing=0.2).min_swing == 0.2  # the strategies fast and all
+
+
+def test_a_push_beyond_0_3_s_swings_is_survived_with_0_2_s_swings():
+    """100 N*s forward at the start of single support of step 4 (two-LIP model): re-timed
+    down to 0.3 s it falls; down to 0.2 s (strategy fast) step 4's swing is cut to 0.2 s
+    and it is survived, every swing of the clock as it ran at least 0.2 s."""
+    base, t_push = base_scenario()
+
+    def run(min_swing: float):
+        sc = base.model_copy(update={"planner": PlannerOptions(timing=True,
+                                                               min_swing=min_swing)})
+        return run_lip(sc, LipParams(), pushes=(make_push(t_push, 100.0),), shadows=False)
+
+    assert run(0.3).fell
+    fast = run(0.2)
+    assert not fast.fell
+    first = fast.timing.retimes[0]
+    assert first.step == 4 and first.single_support == pytest.approx(0.2)
+    for t in fast.trace.t[::5]:
+        ph = fast.timing.phase_at(float(t))
+        if ph.kind == "ss":
+            assert ph.t1 - ph.t0 >= 0.2 - 1e-9
 
 
 def test_summary_says_what_was_retimed(tmp_path):

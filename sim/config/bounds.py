@@ -89,7 +89,9 @@ FIELD_REASONS: dict[str, str] = {
                              "plan has decayed, and the QP grows with each",
     "planner.mu": "a weight: positive",
     "planner.epsilon": "a weight: not negative",
-    "planner.min_swing": "0.3 s is the fastest swing the leg's servos follow; 1 s a slow one",
+    "planner.min_swing": "0.2 s: the swing's 6 cm lift then peaks at 30 m/s², a third of "
+                         "what the leg's hip can give (planner.reach.SwingLimits); 1 s a slow "
+                         "one",
     "planner.max_swing": "as min_swing",
     "planner.min_double_support": "0.1 s to move the weight over, at most 0.5 s",
     "planner.crossover_clearance": "1-10 cm between the soles as a crossed foot passes",

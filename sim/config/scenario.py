@@ -234,8 +234,8 @@ class PlannerOptions(_Frozen):
     epsilon: Annotated[float, Field(ge=0.0)] = 1.0e3
     solver: Solver = "daqp"
     timing: bool = False
-    min_swing: Annotated[float, Field(ge=0.3, le=1.0)] = 0.3
-    max_swing: Annotated[float, Field(ge=0.3, le=1.0)] = 1.0
+    min_swing: Annotated[float, Field(ge=0.2, le=1.0)] = 0.3
+    max_swing: Annotated[float, Field(ge=0.2, le=1.0)] = 1.0
     min_double_support: Annotated[float, Field(ge=0.1, le=0.5)] = 0.1
     crossover: bool = False
     crossover_clearance: Annotated[float, Field(ge=0.01, le=0.1)] = 0.03

@@ -23,8 +23,11 @@
 * ``reach``: beyond the paper, ``full`` with the step region from the robot's legs
   (``[planner] step_region = "kinematic"``, :mod:`pushsim.sim.robot.step_region`)
   instead of the paper's 0.4 m octagon.
+* ``fast``: beyond the paper, ``timing`` with swings re-timed down to 0.2 s instead of
+  0.3 s (``[planner] min_swing = 0.2``; the swing's reachable box still bounds where the
+  foot can land in the time).
 * ``all``: every layer beyond the paper that pays: ``timing+crossover`` with the
-  kinematic step region.
+  kinematic step region and swings down to 0.2 s.
 
 The layers beyond the paper stack: ``hip`` < ``timing`` < ``timing+crossover``, each
 with the ones before it (on the robot, step timing and crossover steps with the trunk
@@ -38,8 +41,9 @@ from typing import Literal, get_args
 from pushsim.sim.config.scenario import Scenario
 
 Strategy = Literal["stabilizer", "zmp", "full", "hip", "timing", "timing+crossover", "reach",
-                   "all"]
+                   "fast", "all"]
 STRATEGIES: tuple[str, ...] = get_args(Strategy)
+FAST_SWING = 0.2  # [s] the shortest re-timed single support of fast and all
 
 
 def apply(scenario: Scenario, strategy: Strategy) -> tuple[Scenario, bool]:
@@ -54,8 +58,10 @@ def apply(scenario: Scenario, strategy: Strategy) -> tuple[Scenario, bool]:
         planner = scenario.planner.model_copy(update={"footstep_optimization": False})
         scenario = scenario.model_copy(update={"planner": planner})
     update: dict[str, object] = {}
-    if strategy in ("timing", "timing+crossover", "all"):
-        update |= {"timing": True, "crossover": strategy != "timing"}
+    if strategy in ("timing", "timing+crossover", "fast", "all"):
+        update |= {"timing": True, "crossover": strategy in ("timing+crossover", "all")}
+    if strategy in ("fast", "all"):
+        update["min_swing"] = FAST_SWING
     if strategy in ("reach", "all"):
         update["step_region"] = "kinematic"
     if update:
@@ -66,4 +72,4 @@ def apply(scenario: Scenario, strategy: Strategy) -> tuple[Scenario, bool]:
 
 def upper_body(strategy: Strategy) -> bool:
     """Whether the strategy turns the robot's trunk to store a push's angular momentum."""
-    return strategy in ("hip", "timing", "timing+crossover", "all")
+    return strategy in ("hip", "timing", "timing+crossover", "fast", "all")

@@ -271,7 +271,8 @@ def figure(series: dict[str, list[dict[str, Any]]], path, title: str):
     names = [r["test"].replace("_", " ") for r in first]
     bars = [*series.items(), ("Atlas (IHMC CI)", [{"dv": r["atlas"]} for r in first]),
             ("Valkyrie (IHMC CI)", [{"dv": r["valkyrie"] or 0.0} for r in first])]
-    colours = ["tab:blue", "tab:cyan", "tab:orange", "tab:red"][:len(series)] + ["0.45", "0.75"]
+    colours = ["tab:blue", "tab:cyan", "tab:purple", "tab:orange", "tab:red", "tab:brown",
+               "tab:green", "tab:olive"][:len(series)] + ["0.45", "0.75"]
     width = 0.8 / len(bars)
     x = np.arange(len(first))
     fig, ax = plt.subplots(figsize=(1.2 * len(first) + 2.5, 3.8))

@@ -108,10 +108,14 @@ def _event(cause: str, t: float, duration: float | None, detail: str) -> dict:
 
 
 def events(result, scenario, t0: float, t1: float,
-           thresholds: FallThresholds = THRESHOLDS) -> list[dict]:
-    """Every cause of the module docstring that shows in [t0, t1], by its first time."""
+           thresholds: FallThresholds = THRESHOLDS, strategy: str = "full") -> list[dict]:
+    """Every cause of the module docstring that shows in [t0, t1], by its first time.
+
+    ``strategy``: the run's, whose planner options (its step region) the run had.
+    """
     from pushsim.planner.gait import LEFT, RIGHT
     from pushsim.sim.config.gait import options_of, timing_of
+    from pushsim.sim.config.strategy import apply
 
     th = thresholds
     tr = result.trace
@@ -165,7 +169,7 @@ def events(result, scenario, t0: float, t1: float,
     ht = health.t[sel]
     if len(ht) == 0:
         return sorted(out, key=lambda e: e["t"])
-    opts = options_of(scenario, 1.0)  # omega does not matter for the step reach
+    opts = options_of(apply(scenario, strategy)[0], 1.0)  # omega does not matter here
     timing = result.timing or timing_of(scenario)  # the clock as it ran
     # the swing
     sw = health.swing[sel]
@@ -289,14 +293,18 @@ def events(result, scenario, t0: float, t1: float,
     return sorted(out, key=lambda e: e["t"])
 
 
-def analyse(result, scenario, thresholds: FallThresholds = THRESHOLDS) -> dict | None:
-    """The fall analysis (module docstring) of a run that fell; None if it did not."""
+def analyse(result, scenario, thresholds: FallThresholds = THRESHOLDS,
+            strategy: str = "full") -> dict | None:
+    """The fall analysis (module docstring) of a run that fell; None if it did not.
+
+    ``strategy``: the run's (:mod:`pushsim.sim.config.strategy`).
+    """
     if not result.fell or result.fall_time is None:
         return None
     tf = float(result.fall_time)
     before = [p for p in scenario.push if p.start <= tf + 1e-9]
     t0 = max((p.start for p in before), default=0.0)
-    found = events(result, scenario, t0, tf, thresholds)
+    found = events(result, scenario, t0, tf, thresholds, strategy)
     return {"window": [round(t0, 4), round(tf, 4)],
             "since": "the last push" if before else "the start",
             "first": found[0]["cause"] if found else None,

@@ -192,7 +192,7 @@ def build_summary(scenario: Scenario, model: Model, result, wall_time: float,
         },
         "pushes": pushes,
         "fall_analysis": fall_analysis if fall_analysis is not None else
-        analyse(result, scenario),
+        analyse(result, scenario, strategy=strategy),
         "machine": {"cpu": cpu_model(), "python": platform.python_version()},
     }
     from pushsim.sim.config.strategy import apply

@@ -51,7 +51,7 @@ def write_run(out: Path, scenario: Scenario, model: Model, strategy: Strategy, r
     files: dict = {"rrd": None}
     wb = result.wholebody
     records = records_of(result)  # on disk for a long run: each stage hands back its pages
-    analysis = analyse(result, scenario)  # into run.rrd and summary.json
+    analysis = analyse(result, scenario, strategy=strategy)  # into run.rrd and summary.json
     release(*records)
     if wb is not None and log:
         from pushsim.sim.outputs.rerun_log import write_rrd
