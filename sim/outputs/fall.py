@@ -48,12 +48,15 @@ are chosen above what unpushed walking shows (a test walks on the spot and at
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 import numpy.typing as npt
 
 from pushsim.sim.robot.swing import SwingLimits
+
+if TYPE_CHECKING:
+    from pushsim.sim.config.strategy import Strategy
 
 
 class FallThresholds(NamedTuple):
@@ -108,7 +111,7 @@ def _event(cause: str, t: float, duration: float | None, detail: str) -> dict:
 
 
 def events(result, scenario, t0: float, t1: float,
-           thresholds: FallThresholds = THRESHOLDS, strategy: str = "full") -> list[dict]:
+           thresholds: FallThresholds = THRESHOLDS, strategy: Strategy = "full") -> list[dict]:
     """Every cause of the module docstring that shows in [t0, t1], by its first time.
 
     ``strategy``: the run's, whose planner options (its step region) the run had.
@@ -294,7 +297,7 @@ def events(result, scenario, t0: float, t1: float,
 
 
 def analyse(result, scenario, thresholds: FallThresholds = THRESHOLDS,
-            strategy: str = "full") -> dict | None:
+            strategy: Strategy = "full") -> dict | None:
     """The fall analysis (module docstring) of a run that fell; None if it did not.
 
     ``strategy``: the run's (:mod:`pushsim.sim.config.strategy`).
