@@ -552,11 +552,15 @@ def t_protocol() -> str:
         for _, _, doc in runs:
             r = doc["tests"][i]
             more = "≥ " if r["failed_dv"] is None else ""
-            row.append(f"{more}{r['dv']:.2f} ({r['of_atlas']:.2f}×)")
+            bound = r.get("lip_bound")
+            row.append(f"{more}{r['dv']:.2f} ({r['of_atlas']:.2f}×)"
+                       + ("" if bound is None else f", bound {bound['dv']:.2f}"))
         rows.append(row)
     return (_md_table(header, rows) + "\n*Each cell: the largest Δv whose every push is "
             "survived, and its share of Atlas's figure; bisected to "
-            f"{runs[0][2]['tol']:g} of Atlas's Δv.*\n"
+            f"{runs[0][2]['tol']:g} of Atlas's Δv. Bound: the two-LIP model's, the largest Δv "
+            "whose every push its strategy's step region and swing lengths can capture "
+            "(\"The LIP's bound\" above).*\n"
             + _made([f"protocol_{m}_{st}.json" for m, st, _ in runs[:1]])
             + "*Each column: the same command with its `--model` and `--strategy`.*\n")
 

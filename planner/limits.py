@@ -298,3 +298,41 @@ def gait_bounds(mass: float, omega: float, timing: Timing, t: float, feet: dict[
     supports, changes = gait_pieces(timing, t, feet, sole, max_reach, min_lateral, horizon,
                                     center)
     return push_bounds(mass, omega, xi0, direction, supports, changes)
+
+
+def timing_bounds(mass: float, omega: float, timing: Timing, t: float, feet: dict[int, Foot],
+                  xi0: npt.ArrayLike, direction: npt.ArrayLike,
+                  swings: Sequence[float], double_supports: Sequence[float],
+                  earliest: float = 0.08, following: int = 3, sole: Sole = Sole(),
+                  max_reach: float = 0.4, min_lateral: float = 0.16, horizon: float = 8.0,
+                  center: float = 0.0) -> Limits:
+    """:func:`gait_bounds` with step timing: the largest over the clocks the planner may take.
+
+    The step in force (the one in single support at t, or whose double support it is) may
+    have its single support any of ``swings`` [s] that ends at least ``earliest`` after t
+    (the planner's ``freeze`` + ``MIN_REMAINING``), and the next double support any of
+    ``double_supports`` (as :meth:`pushsim.planner.planner.Planner._timing_candidates`);
+    the ``following`` steps after it take the same lengths, as the planner may re-time
+    each in its turn. Each bound is the largest over those clocks and the clock in force.
+    The reach of the swing in the time left is not counted, so the bounds can only be
+    higher than what a planner with those limits captures: where a push exceeds them,
+    no timing and no landing in the region catches it.
+    """
+    best = gait_bounds(mass, omega, timing, t, feet, xi0, direction, sole, max_reach,
+                       min_lateral, horizon, center)
+    ph = timing.phase_at(t)
+    if ph.kind not in ("ss", "ds") or ph.stance == 0:
+        return best
+    k = ph.step
+    ss_start = timing.phase(k, "ss").t0
+    for ss in swings:
+        if ss_start + ss < t + earliest:
+            continue
+        for ds in double_supports:
+            clock = timing
+            for j in range(k, k + 1 + following):
+                clock = clock.retimed(j, ss, ds)
+            got = gait_bounds(mass, omega, clock, t, feet, xi0, direction, sole, max_reach,
+                              min_lateral, horizon, center)
+            best = Limits(*(max(a, b) for a, b in zip(best, got, strict=True)))
+    return best

@@ -187,3 +187,31 @@ def test_minkowski_is_the_hull_of_all_vertex_sums():
         got = minkowski(*polys)
         assert max(distance_outside(p, got) for p in want) < 1e-9
         assert max(distance_outside(p, want) for p in got) < 1e-9
+
+
+@pytest.mark.parametrize(("swing", "double_support"), [(0.3, 0.1), (0.35, 0.25)])
+def test_the_timing_bounds_are_the_closed_forms_on_a_faster_clock(swing, double_support):
+    """Forward at the start of single support walking on the spot: with every step from the
+    one in force re-timed to ``swing`` and ``double_support``, the bounds of
+    limits.timing_bounds are forward_push_limits's for that clock, with the step L the
+    region's forward reach at the gait's width; and never below the fixed clock's."""
+    from pushsim.planner.limits import forward_push_limits, gait_bounds, step_region, timing_bounds
+    from pushsim.planner.support import Foot
+    from pushsim.sim.experiments.capability import base_scenario
+    from pushsim.sim.experiments.probe import LipSnapshot
+    from pushsim.sim.plants.lip import LipParams
+
+    omega = LipParams().omega
+    base, t = base_scenario()
+    snap = LipSnapshot(base.replace(push=[]), "full", t)
+    xi0, feet, _ = snap.state()
+    u = np.array([1.0, 0.0])
+    got = timing_bounds(85.0, omega, snap.timing, t, feet, xi0, u, [swing], [double_support],
+                        following=30)
+    reach = float((step_region(Foot(0, 0, 0), 1, Foot(0, 0.18, 0)) + [0, 0.18])[:, 0].max())
+    closed = forward_push_limits(85.0, omega, 0.14, reach, swing, swing + double_support)
+    assert got.one_step == pytest.approx(closed.one_step, rel=1e-3)
+    assert got.steps == pytest.approx(closed.steps, rel=2e-3)
+    fixed = gait_bounds(85.0, omega, snap.timing, t, feet, xi0, u)
+    assert all(a >= b - 1e-9 for a, b in zip(got, fixed, strict=True))
+    assert got.steps > 1.2 * fixed.steps  # the faster clock is what pays

@@ -82,7 +82,7 @@ def test_the_bisection_brackets_the_scale_to_its_tolerance(monkeypatch, edge):
     from pushsim.sim.plants import plant
 
     monkeypatch.setattr(plant, "simulate", fake)
-    r = threshold(TESTS["backward"], tol=0.05)
+    r = threshold(TESTS["backward"], tol=0.05, bound=False)
     assert r["scale"] < edge <= r["failed_scale"] or (edge == 0.0 and r["scale"] == 0.0)
     assert r["failed_scale"] - r["scale"] <= 0.05
     assert r["dv"] == pytest.approx(r["scale"] * 0.8, abs=1e-4)
@@ -96,7 +96,7 @@ def test_a_test_survived_up_to_the_bound_says_so(monkeypatch):
     from pushsim.sim.plants import plant
 
     monkeypatch.setattr(plant, "simulate", lambda *a, **k: Result())
-    r = threshold(TESTS["inward"])
+    r = threshold(TESTS["inward"], bound=False)
     assert r["scale"] == max_scale(TESTS["inward"]) and r["failed_scale"] is None
 
 
@@ -112,6 +112,11 @@ def test_protocol_smoke_on_the_two_lip_model(tmp_path, capsys):
     assert r["test"] == "inward" and r["atlas"] == 0.3 and r["valkyrie"] == 0.25
     assert r["failed_scale"] - r["scale"] <= 0.25 and 0.0 < r["dv"] < r["failed_dv"]
     assert (out / "protocol.png").is_file() and not (out / "protocol.incomplete").exists()
+    # the model survives no more than its own bound allows (to the bracket), and the bound
+    # holds each of the test's pushes
+    bound = r["lip_bound"]
+    assert len(bound["pushes"]) == 3 and bound["scale"] == min(p["scale"] for p in bound["pushes"])
+    assert r["scale"] <= bound["scale"] + 1e-9
     assert "inward" in capsys.readouterr().out
     # each probe at the bracket's ends, as a file pushsim run repeats, outcome checked
     survives, falls = out / "scenarios" / "ihmc_inward_survives.toml", \

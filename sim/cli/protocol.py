@@ -87,12 +87,13 @@ def cmd_protocol(args: argparse.Namespace) -> int:
         raise
     table = Table(title=f"IHMC's push protocol, {what} ({args.strategy}, {args.profile}): the "
                   "largest Δv whose every push is survived")
-    for col in ("test", "Δv survived [m/s]", "falls at [m/s]", "Atlas [m/s]",
-                "Valkyrie [m/s]", "of Atlas"):
+    for col in ("test", "Δv survived [m/s]", "falls at [m/s]", "LIP bound [m/s]",
+                "Atlas [m/s]", "Valkyrie [m/s]", "of Atlas"):
         table.add_column(col)
     for r in results:
         table.add_row(r["test"], f"{r['dv']:.3f}",
                       "none up to the bound" if r["failed_dv"] is None else f"{r['failed_dv']:.3f}",
+                      f"{r['lip_bound']['dv']:.3f}",
                       f"{r['atlas']:g}", "-" if r["valkyrie"] is None else f"{r['valkyrie']:g}",
                       f"{r['of_atlas']:.2f}")
     console.print(table)

@@ -78,7 +78,8 @@ class LipSnapshot:
     """The two-LIP model walking the scenario, stopped at ``t_push`` (no pushes)."""
 
     def __init__(self, scenario: Scenario, strategy: Strategy, t_push: float,
-                 at_body: bool = False, like: tuple[str, ...] = ()):
+                 at_body: bool = False, like: tuple[str, ...] = (),
+                 record: tuple[float, ...] = ()):
         from pushsim.sim.config.gait import options_of, timing_of
         from pushsim.sim.config.strategy import apply
         from pushsim.sim.plants.lip import DT, LegMomentum, LipParams
@@ -115,13 +116,23 @@ class LipSnapshot:
         act = LipState(walker.des.x.copy(), np.zeros(2))
         self.k0 = int(round(t_push / DT))
         self.dt = DT
+        # ``record``: earlier times [s] whose :meth:`state` is kept in ``recorded`` (one
+        # walk for several pushes' bounds); each as a snapshot stopped there would see it
+        at = {int(round(r / DT)): r for r in record}
+        self.recorded: dict[float, tuple[np.ndarray, dict, float]] = {}
         for k in range(self.k0):
+            if k in at:
+                self.walker, self.act = walker, act
+                self.recorded[at[k]] = self.state()
             t = k * DT
             p_ref = self._tick(walker, t, self.legs)
             des = walker.des
             out = stabilize(self.gains, des.x - act.x, des.v - act.v, p_ref, self.polygon(walker))
             act = self._step(walker, act, out, np.zeros(2), self.legs)
         self.walker, self.act = walker, act
+        for r in record:  # a time at or past the stop is the stop's state
+            if int(round(r / DT)) >= self.k0:
+                self.recorded[r] = self.state()
 
     def _tick(self, walker, t: float, legs) -> np.ndarray:
         """The walker's tick (:meth:`pushsim.sim.robot.walker.Walker.tick`): the ZMP reference."""

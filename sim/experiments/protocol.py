@@ -157,14 +157,63 @@ def scenario_toml(table: dict[str, Any], comment: str = "") -> str:
     return "\n".join(lines) + "\n"
 
 
+def lip_bounds(test: Test, strategy: Strategy = "full", profile: Profile = "constant"
+               ) -> dict[str, Any]:
+    """The two-LIP model's bound on each of the test's pushes, and the scale they allow.
+
+    Each push's bound is the largest change of velocity along it that the LIP walking the
+    test's gait unpushed up to it can capture (:func:`pushsim.planner.limits.gait_bounds`,
+    every landing after it changed within the strategy's step region), with step timing
+    when the strategy re-times (:func:`pushsim.planner.limits.timing_bounds`, its swing
+    lengths), for a push of this profile and length. ``scale``: the largest scale (in
+    Atlas's units) whose pushes are each within their bounds; a threshold above it is out
+    of the LIP's reach with this strategy's region and swing limits.
+    """
+    from pushsim.planner.limits import gait_bounds, push_factor, timing_bounds
+    from pushsim.planner.planner import MIN_REMAINING, SWING_CANDIDATES
+    from pushsim.sim.config.gait import options_of, step_limits
+    from pushsim.sim.config.strategy import apply
+    from pushsim.sim.experiments.probe import LipSnapshot
+    from pushsim.sim.plants.lip import LipParams
+    from pushsim.sim.robot.model import MASS
+
+    sc = scenario_of(test, 1.0, profile)
+    planned = apply(sc, strategy)[0]
+    region = step_limits(planned)
+    op = options_of(planned, LipParams().omega)
+    omega = op.omega
+    swings = [x for x in SWING_CANDIDATES if op.min_swing - 1e-9 <= x <= op.max_swing + 1e-9]
+    dss = sorted({planned.gait.double_support_time, op.min_double_support})
+    per_push = []
+    times = tuple(p.start for p in sc.push)
+    snap = LipSnapshot(sc.replace(push=[]), "full", max(times), record=times)  # one walk
+    for push, t, (_, rel) in zip(sc.push, times, test.pushes, strict=True):
+        xi0, feet, _ = snap.recorded[t]
+        u = push.direction[:2]
+        if op.timing:
+            kick = timing_bounds(MASS, omega, snap.timing, t, feet, xi0, u, swings, dss,
+                                 op.freeze + MIN_REMAINING, **region)
+        else:
+            kick = gait_bounds(MASS, omega, snap.timing, t, feet, xi0, u, **region)
+        dv = kick.steps / push_factor(push.duration, omega, push.profile) / MASS
+        per_push.append({"t": t, "dv_bound": round(dv, 4),
+                         "scale": round(dv / (test.atlas * rel), 4)})
+    scale = min(p["scale"] for p in per_push)
+    return {"pushes": per_push, "scale": scale, "dv": round(scale * test.atlas, 4),
+            "region": dict(region), "swings": swings if op.timing else None}
+
+
 def threshold(test: Test, model: Model = "lip", strategy: Strategy = "full",
               tol: float = 0.05, profile: Profile = "constant", robot: Preset = "ideal",
-              progress: Callable[[float, bool], None] | None = None) -> dict[str, Any]:
+              progress: Callable[[float, bool], None] | None = None,
+              bound: bool = True) -> dict[str, Any]:
     """Bisect the test's scale (in Atlas's units) to ``tol``: the largest survived.
 
     A probe is the whole scenario run on ``model``: survived when the robot walks to its
     end without falling. The bracket starts at Atlas's figure (scale 1) and doubles while
-    survived, up to :func:`max_scale`.
+    survived, up to :func:`max_scale`. ``lip_bound``: the two-LIP model's bound on the
+    test with this strategy's step region and swing limits (:func:`lip_bounds`; None
+    with ``bound`` false).
     """
     from pushsim.sim.plants.plant import simulate
 
@@ -198,6 +247,7 @@ def threshold(test: Test, model: Model = "lip", strategy: Strategy = "full",
             "dv": round(lo * test.atlas, 4), "failed_dv": None if failed is None else
             round(failed * test.atlas, 4), "atlas": test.atlas, "valkyrie": test.valkyrie,
             "of_atlas": round(lo, 4), "probes": probes, "test_spec": asdict(test),
+            "lip_bound": lip_bounds(test, strategy, profile) if bound else None,
             "wall_time": round(time.perf_counter() - wall0, 2)}
 
 
