@@ -496,6 +496,10 @@ class Ablation(_Frozen):
         timing_crossover: ``timing`` plus crossover steps; the TOML key is
             ``"timing+crossover"``, the strategy's name.
         hip: ``full`` plus the upper body's angular momentum (beyond the paper).
+        reach: ``full`` in the step region from the robot's legs (beyond the paper).
+        fast: ``timing`` with swings down to 0.2 s (beyond the paper).
+        all: every layer beyond the paper (``timing+crossover``, the legs' region, 0.2 s
+            swings).
     """
 
     stabilizer: _Outcomes = None
@@ -504,6 +508,9 @@ class Ablation(_Frozen):
     timing: _Outcomes = None
     timing_crossover: _Outcomes = Field(None, alias="timing+crossover")
     hip: _Outcomes = None
+    reach: _Outcomes = None
+    fast: _Outcomes = None
+    all: _Outcomes = None
 
     def outcomes(self, strategy: str) -> tuple[str, ...] | None:
         """The expected outcomes of a strategy by its name (None: not given)."""
