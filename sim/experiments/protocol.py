@@ -309,7 +309,8 @@ def figure(series: dict[str, list[dict[str, Any]]], path, title: str):
     """Δv survived per test, for each labelled set of results, beside IHMC's CI figures.
 
     Each set holds the same tests in the same order; a test survived up to the largest
-    push a scenario allows is marked "≥".
+    push a scenario allows is marked "≥"; a dotted tick of the set's colour marks its
+    two-LIP bound (``lip_bound``), where given.
     """
     import matplotlib
 
@@ -332,6 +333,12 @@ def figure(series: dict[str, list[dict[str, Any]]], path, title: str):
         for i, r in enumerate(results):
             if r.get("failed_dv", 0.0) is None:  # survived the largest push allowed
                 ax.annotate("≥", (at[i], r["dv"]), ha="center", va="bottom", fontsize=8)
+            bound = r.get("lip_bound")
+            if bound is not None:  # the LIP's bound with this strategy: a tick over the bar
+                ax.hlines(bound["dv"], at[i] - 0.45 * width, at[i] + 0.45 * width,
+                          colors=colour, linewidth=2.0, linestyles=":")
+    ax.plot([], [], color="0.2", linewidth=2.0, linestyle=":",
+            label="the LIP's bound (each strategy's colour)")
     ax.set_xticks(x, names, rotation=20)
     ax.set_ylabel("Δv survived [m/s]")
     ax.set_title(title, fontsize=10)
