@@ -102,31 +102,46 @@ def test_a_test_survived_up_to_the_bound_says_so(monkeypatch):
 
 @pytest.mark.slow
 def test_protocol_smoke_on_the_two_lip_model(tmp_path, capsys):
-    """One test, a coarse tolerance: the table, protocol.json and its figure."""
+    """One test (the long inward push: the shortest walk), a coarse tolerance: the table,
+    protocol.json, its figure, the LIP's bound, and a probe repeated from its file."""
     out = tmp_path / "p"
-    assert main(["protocol", "ihmc", "--tests", "inward", "--tol", "0.25", "--jobs", "1",
+    assert main(["protocol", "ihmc", "--tests", "long_inward", "--tol", "0.25", "--jobs", "1",
                  "--out", str(out), "--json", str(tmp_path / "p.json")]) == 0
     doc = json.loads((out / "protocol.json").read_text())
     assert json.loads((tmp_path / "p.json").read_text()) == doc
     (r,) = doc["tests"]
-    assert r["test"] == "inward" and r["atlas"] == 0.3 and r["valkyrie"] == 0.25
+    assert r["test"] == "long_inward" and r["atlas"] == 0.45 and r["valkyrie"] is None
     assert r["failed_scale"] - r["scale"] <= 0.25 and 0.0 < r["dv"] < r["failed_dv"]
     assert (out / "protocol.png").is_file() and not (out / "protocol.incomplete").exists()
-    # the model survives no more than its own bound allows (to the bracket), and the bound
-    # holds each of the test's pushes
+    assert "long_inward" in capsys.readouterr().out
+    # the model survives no more than its own bound allows
     bound = r["lip_bound"]
-    assert len(bound["pushes"]) == 3 and bound["scale"] == min(p["scale"] for p in bound["pushes"])
+    assert len(bound["pushes"]) == 1 and bound["scale"] == bound["pushes"][0]["scale"]
     assert r["scale"] <= bound["scale"] + 1e-9
-    assert "inward" in capsys.readouterr().out
     # each probe at the bracket's ends, as a file pushsim run repeats, outcome checked
-    survives, falls = out / "scenarios" / "ihmc_inward_survives.toml", \
-        out / "scenarios" / "ihmc_inward_falls.toml"
-    assert load_scenario(falls).push == scenario_of(TESTS["inward"], r["failed_scale"]).push
-    assert load_scenario(survives).push == scenario_of(TESTS["inward"], r["scale"]).push
+    test = TESTS["long_inward"]
+    survives, falls = out / "scenarios" / "ihmc_long_inward_survives.toml", \
+        out / "scenarios" / "ihmc_long_inward_falls.toml"
+    assert load_scenario(falls).push == scenario_of(test, r["failed_scale"]).push
+    assert load_scenario(survives).push == scenario_of(test, r["scale"]).push
     assert load_scenario(falls).model == "lip"
     assert main(["run", str(falls), "--strategy", "full",
                  "--out", str(tmp_path / "r")]) == 0
     assert json.loads((tmp_path / "r" / "summary.json").read_text())["fell"] is True
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("strategy", ["full", "all"])
+def test_the_bound_of_every_quick_push_is_its_own_and_the_strategys(strategy):
+    """lip_bounds on the three pushes of a quick test: each push's bound from its own
+    instant of one unpushed walk, and the larger region and swings of all raise it."""
+    full = protocol.lip_bounds(TESTS["outward"], "full")
+    b = full if strategy == "full" else protocol.lip_bounds(TESTS["outward"], strategy)
+    assert [p["t"] for p in b["pushes"]] == [p.start for p in scenario_of(TESTS["outward"], 1).push]
+    assert b["scale"] == min(p["scale"] for p in b["pushes"])
+    if strategy == "all":
+        assert all(x["dv_bound"] > y["dv_bound"] for x, y in zip(b["pushes"], full["pushes"],
+                                                                 strict=True))
 
 
 @pytest.mark.parametrize(("args", "says"), [
