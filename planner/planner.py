@@ -91,7 +91,7 @@ class Options(NamedTuple):
     min_lateral: float = 0.16
     # [m] the step region's centre, this far across from the stance ankle toward the
     # landing foot's side: 0 the paper's octagon about the ankle; the kinematic region is
-    # centred between the hips (pushsim.sim.robot.reach)
+    # centred a hips' spacing across (pushsim.sim.robot.step_region)
     reach_center: float = 0.0
     # step timing (planner/README.md, "Step timing"): when the strict QP has no
     # solution on the clock in force, the step in force may be re-timed within these bounds

@@ -24,9 +24,15 @@ def test_the_region_is_the_legs_reach_from_the_model():
     d = math.sqrt(r.thigh ** 2 + r.shin ** 2 + 2 * r.thigh * r.shin * math.cos(KNEE_MIN))
     assert r.reach == pytest.approx(math.sqrt(d * d - r.drop ** 2))
     assert 0.45 < r.max_reach < 0.55 and r.center == r.spacing
-    # the hips roll and pitch a leg needs at the edge are inside the model's ranges
+    # the hip roll and pitch a leg needs at the edge are inside the model's ranges
+    from pushsim.sim.robot.model import load_model
+
+    model = load_model(scene=False)
     lean = math.atan2(r.reach, r.drop)
-    assert lean < 0.4 and lean < 0.8  # hip roll -0.4..0.6, hip pitch -2.0..0.8 [rad]
+    for side in ("left", "right"):
+        for j in ("hip_roll", "hip_pitch"):
+            lo, hi = model.joint(f"{side}_{j}").range
+            assert lo < -lean and lean < hi, (side, j, lean, lo, hi)
 
 
 def _vertices(side: int) -> np.ndarray:

@@ -26,11 +26,12 @@
 * ``fast``: beyond the paper, ``timing`` with swings re-timed down to 0.2 s instead of
   0.3 s (``[planner] min_swing = 0.2``; the swing's reachable box still bounds where the
   foot can land in the time).
-* ``all``: every layer beyond the paper that pays: ``timing+crossover`` with the
-  kinematic step region and swings down to 0.2 s.
+* ``all``: the fullest stack beyond the paper: ``timing+crossover`` with the kinematic
+  step region and swings down to 0.2 s (what each layer gains and costs, on the two-LIP
+  model and on the robot: the lab notebook).
 
-The layers beyond the paper stack: ``hip`` < ``timing`` < ``timing+crossover``, each
-with the ones before it (on the robot, step timing and crossover steps with the trunk
+The layers beyond the paper stack: ``hip`` < ``timing`` < ``timing+crossover`` < ``all``,
+each with the ones before it (on the robot, step timing and crossover steps with the trunk
 held upright survived less toward the stance side: the lab notebook).
 """
 
