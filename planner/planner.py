@@ -41,6 +41,7 @@ import numpy as np
 import numpy.typing as npt
 
 from pushsim.planner.basis import subdivision, subdivision_cached, time_row
+from pushsim.planner.com import com_free
 from pushsim.planner.cyclic import tail_xi
 from pushsim.planner.gait import Phase, Timing, stand_point
 from pushsim.planner.qp import (
@@ -51,6 +52,7 @@ from pushsim.planner.qp import (
     Shift,
     assemble,
     free_index,
+    leg_bounded,
     reduce,
     refresh,
     start_columns,
@@ -93,6 +95,11 @@ class Options(NamedTuple):
     # landing foot's side: 0 the paper's octagon about the ankle; the kinematic region is
     # centred a hips' spacing across (pushsim.sim.robot.step_region)
     reach_center: float = 0.0
+    # [m] one leg's reach from under its hip, and the hip's distance across from the CoM:
+    # a landing is also kept within that reach of the swing hip at touch-down (0: not;
+    # pushsim.planner.qp.Landing.leg; the kinematic region sets both)
+    leg_reach: float = 0.0
+    hip_offset: float = 0.0
     # step timing (planner/README.md, "Step timing"): when the strict QP has no
     # solution on the clock in force, the step in force may be re-timed within these bounds
     timing: bool = False
@@ -154,6 +161,9 @@ class Request(NamedTuple):
             landing with it for a re-timed step as the swing would then move
             (:func:`pushsim.planner.reach.motion_end`,
             :func:`~pushsim.planner.reach.reachable_box`). None: no foot in the air.
+        com: CoM of the desired model now [m], (2,); with ``Options.leg_reach`` the landing
+            is kept within the leg's reach of where the CoM will be at touch-down
+            (:class:`pushsim.planner.qp.Landing`). None: not bounded so.
         crossed: (step, region) of the plan in force's changeable landing when it
             crosses the stance foot (region +1 / -1: in front of / behind it,
             :class:`pushsim.planner.qp.Landing`); a re-plan whose changeable landing is
@@ -172,6 +182,7 @@ class Request(NamedTuple):
     timing: Timing | None = None
     swing_state: tuple | None = None
     crossed: tuple[int, int] | None = None
+    com: np.ndarray | None = None
 
 
 class Footstep(NamedTuple):
@@ -310,9 +321,15 @@ class Planner:
         virt_xi = _virtual_xi(req.virt, req.virt_rate, t_h, self.options.omega)
         in_air = current.kind == "ss" and built.changeable == current.step and \
             prob.landing is not None and req.swing_box is not None
+        land, free = prob.landing, None
+        if land is not None and land.leg > 0.0 and req.com is not None:
+            t_td = sum(pc.duration for pc in pieces[:land.touchdown])
+            free = com_free(req.com, req.xi, t_td, self.options.omega, req.virt,
+                            req.virt_rate)
         return built._replace(problem=prob._replace(
             pieces=pieces, p0=np.asarray(req.p0), xi0=np.asarray(req.xi, float),
-            xi_p_virt=virt_xi, landing_box=req.swing_box if in_air else None))
+            xi_p_virt=virt_xi, landing_box=req.swing_box if in_air else None,
+            com_free=free))
 
     def _current_spans(self, phase: Phase, t: float, n: int) -> list[tuple[float, float]]:
         if phase.kind == "stand" and phase.t1 == math.inf:
@@ -364,7 +381,8 @@ class Planner:
                 if phase.step == j:
                     landing = Landing(foot.xy, stance.xy, stance.yaw, float(side),
                                       op.max_reach, op.min_lateral, self._region,
-                                      op.keep_out()[0], op.max_crossing, op.reach_center)
+                                      op.keep_out()[0], op.max_crossing, op.reach_center,
+                                      op.leg_reach, op.hip_offset, len(pieces))
                 feet[side] = foot
                 coef[side] = 1.0 if phase.step == j else coef[-side]
             if phase.t1 == math.inf:
@@ -754,7 +772,9 @@ def _matrix_key(prob: Problem) -> tuple:
             tuple(np.round(prob.tail_shift, 12)),
             None if land is None else (round(land.stance_yaw, 9), land.side, land.max_reach,
                                        land.min_lateral, land.region, land.clear_x,
-                                       land.max_crossing, land.center))
+                                       land.max_crossing, land.center, land.leg, land.hip,
+                                       land.touchdown),
+            leg_bounded(prob))
 
 
 def _dedupe(pins: list[Pin]) -> list[Pin]:

@@ -35,6 +35,7 @@ import numpy as np
 import numpy.typing as npt
 
 from pushsim.planner.basis import bernstein_to_monomial, h_bar, subdivision, time_row
+from pushsim.planner.com import com_rows
 from pushsim.planner.dcm import a_cyc
 from pushsim.planner.support import HalfPlanes
 
@@ -90,6 +91,14 @@ class Landing(NamedTuple):
         max_crossing: Farthest a crossover landing goes past the stance ankle [m].
         center: How far across from the stance ankle the octagon's centre is [m]: 0 the
             paper's region; the hips' spacing for the kinematic region.
+        leg: One leg's reach from under its hip [m] (0: not bounded). The landing is
+            then also within the octagon of that circumradius about the swing hip at
+            touch-down: the CoM then (:mod:`pushsim.planner.com`, linear in the ZMP's
+            coefficients) moved ``hip`` across toward the landing side. A landing the
+            stance-frame region allows can still be out of the leg's reach when the CoM
+            lags behind at touch-down (after a forward push it is over the stance foot).
+        hip: The swing hip's distance across from the CoM [m] (half the hips' spacing).
+        touchdown: How many of the horizon's pieces come before the touch-down.
     """
 
     nominal: np.ndarray
@@ -102,6 +111,9 @@ class Landing(NamedTuple):
     clear_x: float = 0.25
     max_crossing: float = 0.12
     center: float = 0.0
+    leg: float = 0.0
+    hip: float = 0.0
+    touchdown: int = 0
 
 
 class Problem(NamedTuple):
@@ -128,6 +140,9 @@ class Problem(NamedTuple):
             is where a push needs the ZMP at the sole's edge soon). Later pieces use
             their own control points: measured, subdividing them all doubles OSQP's
             iterations for a small gain.
+        com_free: The CoM at the changeable landing's touch-down that no coefficient
+            moves [m], (2,) (:func:`pushsim.planner.com.com_free`); None: the leg's
+            reach (``Landing.leg``) is not bounded.
     """
 
     omega: float
@@ -144,6 +159,7 @@ class Problem(NamedTuple):
     epsilon: float = 1.0e3
     subdivisions: int = 2
     landing_box: tuple[np.ndarray, np.ndarray] | None = None
+    com_free: np.ndarray | None = None
 
 
 class Matrices(NamedTuple):
@@ -165,7 +181,13 @@ def structure_key(problem: Problem) -> tuple:
     """What fixes the sparsity pattern: degree, subdivisions, pins' places, edges per piece."""
     return (problem.degree, problem.subdivisions,
             tuple((pin.piece, pin.tau) for pin in problem.pins),
-            tuple(len(pc.region.d) for pc in problem.pieces))
+            tuple(len(pc.region.d) for pc in problem.pieces), leg_bounded(problem))
+
+
+def leg_bounded(problem: Problem) -> bool:
+    """Whether the QP has the leg's reach rows (:func:`_leg_rows`)."""
+    land = problem.landing
+    return land is not None and land.leg > 0.0 and problem.com_free is not None
 
 
 LANDING_ROWS = 14  # octagon 8, across 2 (no crossing, or a crossover's), the swing's box 4
@@ -219,6 +241,49 @@ def _box_bounds(problem: Problem, h_land: np.ndarray) -> np.ndarray:
     h[10:14] = [hi[0] - land.nominal[0], land.nominal[0] - lo[0],
                 hi[1] - land.nominal[1], land.nominal[1] - lo[1]]
     return h
+
+
+LEG_ROWS = 8  # the octagon about the swing hip at touch-down
+
+
+def _leg_rows(problem: Problem, nz: int, nc: int) -> tuple[np.ndarray, np.ndarray]:
+    """Rows and bounds ``A z <= h`` of the leg's reach at touch-down (``Landing.leg``).
+
+    With ``c`` the CoM at touch-down (:func:`pushsim.planner.com.com_rows`: ``c = free -
+    omega sum_i R_i . w_i``, ``w_i = M c_i``) and the hip ``c + hip`` across, each of the
+    octagon's 8 normals n (in the stance frame's axes): ``n . (nominal + S w_f - c - hip)
+    <= leg cos(pi/8)``.
+    """
+    land, free = problem.landing, problem.com_free
+    assert land is not None and free is not None  # leg_bounded(problem)
+    n1 = problem.degree + 1
+    durations = [pc.duration for pc in problem.pieces[:land.touchdown]]
+    rows = com_rows(problem.degree, durations, problem.omega) @ _constants(
+        problem.degree, problem.subdivisions).M  # (pieces before touch-down, n1), in c
+    a = np.zeros((LEG_ROWS, nz))
+    for k, n in enumerate(_leg_normals(land.stance_yaw)):
+        for axis in range(2):
+            off = axis * nc
+            for i in range(land.touchdown):
+                a[k, off + i * n1:off + (i + 1) * n1] = problem.omega * n[axis] * rows[i]
+        a[k, 2 * nc:2 * nc + 4] = n @ S
+    return a, _leg_bounds(problem)
+
+
+def _leg_normals(yaw: float) -> np.ndarray:
+    """The octagon's 8 outward normals, in the world, for a stance foot at ``yaw``."""
+    ang = yaw + np.arange(LEG_ROWS) * (math.pi / 4)
+    return np.column_stack([np.cos(ang), np.sin(ang)])
+
+
+def _leg_bounds(problem: Problem) -> np.ndarray:
+    """The right-hand sides of :func:`_leg_rows` (they move with the state, not the rows)."""
+    land, free = problem.landing, problem.com_free
+    assert land is not None and free is not None
+    c, s = math.cos(land.stance_yaw), math.sin(land.stance_yaw)
+    hip = np.array([-s, c]) * (land.side * land.hip)
+    return land.leg * math.cos(math.pi / 8) - _leg_normals(land.stance_yaw) @ (
+        land.nominal - hip - free)
 
 
 class _Blocks(NamedTuple):
@@ -368,10 +433,13 @@ def assemble(problem: Problem, relax: float | None = None, static: dict | None =
     if n_slack:  # the misses appear in no inequality
         a_in, a_land, a_wf = (np.pad(m, ((0, 0), (0, n_slack))) for m in (a_in, a_land, a_wf))
     h_land = _box_bounds(problem, h_land)
+    a_leg, h_leg = _leg_rows(problem, nz, nc) if leg_bounded(problem) else \
+        (np.zeros((0, nz)), np.zeros(0))
 
-    a = np.vstack([a_eq, a_in, a_land, a_wf])
-    lower = np.concatenate([b_eq, np.full(len(u_in) + len(h_land), -np.inf), np.zeros(4)])
-    upper = np.concatenate([b_eq, u_in, h_land, np.full(4, wf_max)])
+    a = np.vstack([a_eq, a_in, a_land, a_wf, a_leg])
+    lower = np.concatenate([b_eq, np.full(len(u_in) + len(h_land), -np.inf), np.zeros(4),
+                            np.full(len(h_leg), -np.inf)])
+    upper = np.concatenate([b_eq, u_in, h_land, np.full(4, wf_max), h_leg])
 
     p = np.zeros((nz, nz))
     for axis in range(2):
@@ -582,10 +650,18 @@ def structural_pattern(problem: Problem, relax: float | None = None, misses: boo
                      for pc in problem.pieces),
         pins=tuple(pin._replace(shift=1.0) for pin in problem.pins),
         tail_shift=np.ones(2),
-        landing=Landing(np.array([0.0, 0.2]), np.zeros(2), 0.1, 1.0),
+        landing=_probe_landing(problem.landing),
     )
     mats = reduce(assemble(probe, relax, misses=misses), probe)
     return np.triu(mats.P) != 0, mats.A != 0
+
+
+def _probe_landing(landing: Landing | None) -> Landing:
+    """A landing for :func:`structural_pattern`'s probe, with ``landing``'s leg rows."""
+    probe = Landing(np.array([0.0, 0.2]), np.zeros(2), 0.1, 1.0)
+    if landing is None:
+        return probe
+    return probe._replace(leg=landing.leg, hip=landing.hip, touchdown=landing.touchdown)
 
 
 class StartColumns(NamedTuple):
@@ -639,13 +715,17 @@ def refresh(problem: Problem, full: StartColumns, red: Matrices, static: dict,
         if "rows" not in static:
             static["rows"] = _static_rows(problem, 2 * nc + 4, nc)
         _, u_in, _, h_land, _, wf_max = static["rows"]
+        n_leg = LEG_ROWS if leg_bounded(problem) else 0
         static["bounds"] = (
-            np.concatenate([b_eq, np.full(len(u_in) + len(h_land), -np.inf), np.zeros(4)]),
-            np.concatenate([b_eq, u_in, h_land, np.full(4, wf_max)]))
+            np.concatenate([b_eq, np.full(len(u_in) + len(h_land), -np.inf), np.zeros(4),
+                            np.full(n_leg, -np.inf)]),
+            np.concatenate([b_eq, u_in, h_land, np.full(4, wf_max), np.zeros(n_leg)]))
     lower, upper = (b.copy() for b in static["bounds"])
     u_in, h_land = static["rows"][1], static["rows"][3]
     first_land = 2 * full.n_eq_axis + len(u_in)
     upper[first_land:first_land + len(h_land)] = _box_bounds(problem, h_land)
+    if leg_bounded(problem):  # the CoM's free part moves with the state: the bounds
+        upper[-LEG_ROWS:] = _leg_bounds(problem)
     for axis in range(2):  # the cyclic criterion's right-hand side (31), (38)
         row = axis * full.n_eq_axis + len(problem.pins)
         lower[row] = upper[row] = -problem.xi0[axis] + decay * problem.xi_target[axis] \

@@ -34,7 +34,8 @@ def options_of(scenario: Scenario, omega: float, **overrides) -> Options:
         from pushsim.sim.robot.step_region import step_reach
 
         reach = step_reach()
-        overrides = {"max_reach": reach.max_reach, "reach_center": reach.center, **overrides}
+        overrides = {"max_reach": reach.max_reach, "reach_center": reach.center,
+                     "leg_reach": reach.reach, "hip_offset": 0.5 * reach.spacing, **overrides}
     return Options(omega=omega, footstep_optimization=p.footstep_optimization,
                    degree=p.degree, pieces_per_step=p.pieces_per_step,
                    horizon_steps=p.horizon_steps, mu=p.mu, epsilon=p.epsilon,

@@ -222,8 +222,9 @@ class PlannerOptions(_Frozen):
         max_crossing: Farthest past the stance ankle a crossed foot lands [m].
         step_region: Where a landing may be: ``"paper"``, the octagon of 0.4 m about the
             stance ankle; ``"kinematic"``, the octagon inscribed in the legs' reach at the
-            gait's height, about the point a hips' spacing across
-            (:mod:`pushsim.sim.robot.step_region`; 0.5 m on this robot).
+            gait's height, about the point a hips' spacing across, and within one leg's
+            reach of the swing hip at touch-down (:mod:`pushsim.sim.robot.step_region`;
+            0.5 m and 0.25 m on this robot).
     """
 
     footstep_optimization: bool = True

@@ -14,7 +14,11 @@ is the legs' reach at the gait's height, from the model:
   the point ``hip spacing`` across from the stance ankle (the swing hip's place when the
   stance hip is over the stance ankle): a disc; the planner's region is the octagon
   inscribed in it (:class:`pushsim.planner.qp.Landing`, ``max_reach = 2 r`` and
-  ``center = spacing``), so every landing in it is within the disc.
+  ``center = spacing``), so every landing in it is within the disc;
+* the pelvis is not midway at touch-down (after a forward push the CoM lags over the
+  stance foot), so the landing is also kept within ``r`` of the swing hip where the CoM
+  will be at touch-down (``Options.leg_reach = r``, ``hip_offset = spacing / 2``;
+  :class:`pushsim.planner.qp.Landing`, ``leg``).
 
 The hip roll and pitch the region's edge needs stay inside their ranges (a test), and
 the IK reaches landings on its edge at the gait's CoM height (tests/test_step_region.py).

@@ -178,7 +178,8 @@ class Walker:
             plan.crossover and plan.changed_step is not None else None
         return Request(t, self.des.dcm(self.omega) + self.dcm_offset, p0, self.feet[LEFT],
                        self.feet[RIGHT], swing, self.virt + self.dcm_offset, self.virt_rate,
-                       box, self.timing if self.timing.retimes else None, state, crossed)
+                       box, self.timing if self.timing.retimes else None, state, crossed,
+                       self.des.x.copy())
 
     def retime(self, t: float, single_support: float, next_double_support: float) -> None:
         """Re-time the step in force at t.
