@@ -22,8 +22,9 @@ so that its stabilizer has room), no strict QP had a solution inside ``sole``, a
 the same QP on the fuller soles has one; "relaxed" — the QP was infeasible or
 unsolved, so the cyclic criterion became a heavy penalty (rho = 1e6 per m² of DCM
 error at the horizon end): the best recovery the support regions and step limits
-allow (on the fuller soles if it has none on ``sole``); "failed" — that too failed:
-the caller keeps the plan in force. Each QP solve stops after
+allow (on the fuller soles if it has none on ``sole``; then on those without the leg's
+reach at touch-down, ``Options.leg_reach``, when the state lets no ZMP meet it);
+"failed" — that too failed: the caller keeps the plan in force. Each QP solve stops after
 ``Options.solve_iterations`` (DAQP): a solve stopped there counts as unsolved, the
 fallbacks go on, and ``Plan.capped`` counts it.
 """
@@ -531,6 +532,16 @@ class Planner:
             self._region, self._sole = in_force, op.fallback_sole
             try:
                 built = self.build(req)
+            finally:
+                self._region, self._sole = 0, None
+            prob = built.problem
+            key = structure_key(prob)
+            sol, mats = self._solve(prob, key, RELAX_RHO, built.static_key)
+        if not sol.found and leg_bounded(prob):  # 6. relaxed, the leg's reach dropped
+            status, region, retimed = "relaxed", in_force, None
+            self._region, self._sole = in_force, op.fallback_sole  # the fuller soles if any
+            try:
+                built = self.build(req._replace(com=None))
             finally:
                 self._region, self._sole = 0, None
             prob = built.problem

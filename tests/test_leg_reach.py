@@ -86,3 +86,20 @@ def test_refreshed_qp_with_the_legs_rows_equals_a_fresh_one():
     for name in ("P", "A", "q", "l", "u"):
         np.testing.assert_allclose(getattr(fast, name), getattr(fresh, name), atol=1e-12,
                                    err_msg=name)
+
+
+def test_a_reach_no_zmp_can_meet_falls_back_to_the_relaxed_plan_without_it():
+    """The swing can only land 0.45 m ahead, the CoM at rest over the stance foot 0.1 s
+    before: no ZMP brings the hip within the leg's 0.25 m. The relaxed QP drops the rows
+    instead of failing, and still lands where the swing can."""
+    com = np.array([0.0, -0.05])
+    box = (np.array([0.45, 0.05]), np.array([0.47, 0.15]))
+    req = Request(1.65, com.copy(), np.array([[0.0, -0.06], [0, 0], [0, 0]]), LEFT, RIGHT,
+                  swing_box=box, com=com)
+    planner = Planner(Timing(), Options(OMEGA, **KINEMATIC, leg_reach=LEG, hip_offset=HIP))
+    assert planner.build(req).problem.com_free is not None
+    plan = planner.plan(req)
+    assert plan.status == "relaxed"
+    land = plan.footsteps[0].foot
+    assert 0.45 - 1e-6 <= land.x <= 0.47 + 1e-6
+    assert _hip_gap(plan, req) > 0.1  # the rows are what was dropped
