@@ -1,7 +1,7 @@
 """The LIP's CoM at a future time for a piecewise-polynomial ZMP: linear in the coefficients.
 
 The planner bounds where a landing may be by where the swing leg's hip will be when the
-foot touches down (:class:`pushsim.planner.qp.Landing`, ``leg``), and the hip is over the
+foot touches down (:class:`pushsim.planner.qp.Legs`), and the hip is over the
 CoM. With ``x'' = omega² (x - p)``, the CoM from ``x(0) = x0`` and the DCM
 ``xi(0) = xi0 = x0 + x'(0) / omega`` is
 

@@ -47,6 +47,8 @@ from pushsim.planner.cyclic import tail_xi
 from pushsim.planner.gait import Phase, Timing, stand_point
 from pushsim.planner.qp import (
     Landing,
+    LegCheck,
+    Legs,
     Piece,
     Pin,
     Problem,
@@ -96,9 +98,9 @@ class Options(NamedTuple):
     # landing foot's side: 0 the paper's octagon about the ankle; the kinematic region is
     # centred a hips' spacing across (pushsim.sim.robot.step_region)
     reach_center: float = 0.0
-    # [m] one leg's reach from under its hip, and the hip's distance across from the CoM:
-    # a landing is also kept within that reach of the swing hip at touch-down (0: not;
-    # pushsim.planner.qp.Landing.leg; the kinematic region sets both)
+    # [m] one leg's reach from under its hip, and a hip's distance across from the CoM:
+    # the changeable landing is kept within that reach of its hip at touch-down (0: not;
+    # pushsim.planner.qp.Legs; the kinematic region sets both)
     leg_reach: float = 0.0
     hip_offset: float = 0.0
     # step timing (planner/README.md, "Step timing"): when the strict QP has no
@@ -164,7 +166,7 @@ class Request(NamedTuple):
             :func:`~pushsim.planner.reach.reachable_box`). None: no foot in the air.
         com: CoM of the desired model now [m], (2,); with ``Options.leg_reach`` the landing
             is kept within the leg's reach of where the CoM will be at touch-down
-            (:class:`pushsim.planner.qp.Landing`). None: not bounded so.
+            (:class:`pushsim.planner.qp.Legs`). None: not bounded so.
         crossed: (step, region) of the plan in force's changeable landing when it
             crosses the stance foot (region +1 / -1: in front of / behind it,
             :class:`pushsim.planner.qp.Landing`); a re-plan whose changeable landing is
@@ -322,11 +324,11 @@ class Planner:
         virt_xi = _virtual_xi(req.virt, req.virt_rate, t_h, self.options.omega)
         in_air = current.kind == "ss" and built.changeable == current.step and \
             prob.landing is not None and req.swing_box is not None
-        land, free = prob.landing, None
-        if land is not None and land.leg > 0.0 and req.com is not None:
-            t_td = sum(pc.duration for pc in pieces[:land.touchdown])
-            free = com_free(req.com, req.xi, t_td, self.options.omega, req.virt,
-                            req.virt_rate)
+        free = None
+        if prob.legs is not None and req.com is not None:
+            ends = np.cumsum([0.0] + [pc.duration for pc in pieces])
+            free = tuple(com_free(req.com, req.xi, float(ends[chk.pieces]), self.options.omega,
+                                  req.virt, req.virt_rate) for chk in prob.legs.checks)
         return built._replace(problem=prob._replace(
             pieces=pieces, p0=np.asarray(req.p0), xi0=np.asarray(req.xi, float),
             xi_p_virt=virt_xi, landing_box=req.swing_box if in_air else None,
@@ -354,6 +356,7 @@ class Planner:
         n_current = 1
         last_point = np.zeros(2)
         last_shift = 0.0
+        checks: list[LegCheck] = []  # the legs' reach (Options.leg_reach): at touch-down
         while phase is not None and count <= 2 * op.horizon_steps:
             if phase.kind == "stand" and phase.t1 == math.inf:
                 spans = [(max(req.t, phase.t0), max(req.t, phase.t0) + tm.step_time)]
@@ -382,8 +385,8 @@ class Planner:
                 if phase.step == j:
                     landing = Landing(foot.xy, stance.xy, stance.yaw, float(side),
                                       op.max_reach, op.min_lateral, self._region,
-                                      op.keep_out()[0], op.max_crossing, op.reach_center,
-                                      op.leg_reach, op.hip_offset, len(pieces))
+                                      op.keep_out()[0], op.max_crossing, op.reach_center)
+                    checks.append(LegCheck(foot.xy, stance.yaw, float(side), len(pieces), True))
                 feet[side] = foot
                 coef[side] = 1.0 if phase.step == j else coef[-side]
             if phase.t1 == math.inf:
@@ -396,10 +399,12 @@ class Planner:
         xi_target, tail_shift = self._tail(phase, feet, coef, last_point, last_shift)
         t_h = sum(pc.duration for pc in pieces)
         virt_xi = _virtual_xi(req.virt, req.virt_rate, t_h, op.omega)
+        legs = Legs(op.leg_reach, op.hip_offset, tuple(checks)) \
+            if op.leg_reach > 0.0 and checks and op.footstep_optimization else None
         problem = Problem(op.omega, op.degree, tuple(pieces), tuple(pins), np.asarray(req.p0),
                           np.asarray(req.xi, float), xi_target, tail_shift, virt_xi,
                           landing if op.footstep_optimization else None, op.mu, op.epsilon,
-                          op.subdivisions)
+                          op.subdivisions, legs=legs)
         static_key = (current, req.left, req.right, req.swing_landing, j, tm.retimes,
                       self._region, self._sole)
         return _Built(problem, tuple(steps), j if problem.landing is not None else None,
@@ -783,8 +788,9 @@ def _matrix_key(prob: Problem) -> tuple:
             tuple(np.round(prob.tail_shift, 12)),
             None if land is None else (round(land.stance_yaw, 9), land.side, land.max_reach,
                                        land.min_lateral, land.region, land.clear_x,
-                                       land.max_crossing, land.center, land.leg, land.hip,
-                                       land.touchdown),
+                                       land.max_crossing, land.center),
+            None if prob.legs is None else (prob.legs.reach, prob.legs.hip, tuple(
+                (round(c.yaw, 9), c.side, c.pieces, c.moves) for c in prob.legs.checks)),
             leg_bounded(prob))
 
 

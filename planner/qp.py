@@ -91,14 +91,6 @@ class Landing(NamedTuple):
         max_crossing: Farthest a crossover landing goes past the stance ankle [m].
         center: How far across from the stance ankle the octagon's centre is [m]: 0 the
             paper's region; the hips' spacing for the kinematic region.
-        leg: One leg's reach from under its hip [m] (0: not bounded). The landing is
-            then also within the octagon of that circumradius about the swing hip at
-            touch-down: the CoM then (:mod:`pushsim.planner.com`, linear in the ZMP's
-            coefficients) moved ``hip`` across toward the landing side. A landing the
-            stance-frame region allows can still be out of the leg's reach when the CoM
-            lags behind at touch-down (after a forward push it is over the stance foot).
-        hip: The swing hip's distance across from the CoM [m] (half the hips' spacing).
-        touchdown: How many of the horizon's pieces come before the touch-down.
     """
 
     nominal: np.ndarray
@@ -111,9 +103,47 @@ class Landing(NamedTuple):
     clear_x: float = 0.25
     max_crossing: float = 0.12
     center: float = 0.0
-    leg: float = 0.0
-    hip: float = 0.0
-    touchdown: int = 0
+
+
+class LegCheck(NamedTuple):
+    """A foot kept within one leg's reach of its hip at one instant of the horizon.
+
+    Attributes:
+        point: The foot [m] (world, 2-D); the changeable landing's nominal point when
+            ``moves``.
+        yaw: The foot's heading [rad]: the octagon's axes.
+        side: +1 the left foot, -1 the right: its hip is ``Legs.hip`` across from the CoM
+            on that side.
+        pieces: The instant is the end of the horizon's first ``pieces`` pieces.
+        moves: The changeable landing: the point moves with Delta.
+    """
+
+    point: np.ndarray
+    yaw: float
+    side: float
+    pieces: int
+    moves: bool = False
+
+
+class Legs(NamedTuple):
+    """The legs' reach (beyond the paper; :mod:`pushsim.planner.com`).
+
+    Each check keeps its foot within the octagon of circumradius ``reach`` about its hip at
+    its instant, the hip over the CoM then and ``hip`` across. The planner checks the
+    changeable landing at its touch-down: after a forward push the CoM still lags over the
+    stance foot then, which a stance-frame step region cannot see; where the CoM is then
+    is linear in the ZMP's coefficients, so the check is 8 rows of the QP. (The foot about
+    to swing at its lift-off was tried as a second check and not kept: planner/README.md.)
+
+    Attributes:
+        reach: One leg's reach from under its hip [m].
+        hip: A hip's distance across from the CoM [m].
+        checks: The feet and instants.
+    """
+
+    reach: float
+    hip: float
+    checks: tuple[LegCheck, ...]
 
 
 class Problem(NamedTuple):
@@ -140,9 +170,10 @@ class Problem(NamedTuple):
             is where a push needs the ZMP at the sole's edge soon). Later pieces use
             their own control points: measured, subdividing them all doubles OSQP's
             iterations for a small gain.
-        com_free: The CoM at the changeable landing's touch-down that no coefficient
-            moves [m], (2,) (:func:`pushsim.planner.com.com_free`); None: the leg's
-            reach (``Landing.leg``) is not bounded.
+        legs: The legs' reach (:class:`Legs`); None: not bounded.
+        com_free: Per check of ``legs``, the CoM at its instant that no coefficient moves
+            [m], (2,) (:func:`pushsim.planner.com.com_free`); None: no CoM was given, the
+            reach is not bounded.
     """
 
     omega: float
@@ -159,7 +190,8 @@ class Problem(NamedTuple):
     epsilon: float = 1.0e3
     subdivisions: int = 2
     landing_box: tuple[np.ndarray, np.ndarray] | None = None
-    com_free: np.ndarray | None = None
+    legs: Legs | None = None
+    com_free: tuple[np.ndarray, ...] | None = None
 
 
 class Matrices(NamedTuple):
@@ -185,9 +217,9 @@ def structure_key(problem: Problem) -> tuple:
 
 
 def leg_bounded(problem: Problem) -> bool:
-    """Whether the QP has the leg's reach rows (:func:`_leg_rows`)."""
-    land = problem.landing
-    return land is not None and land.leg > 0.0 and problem.com_free is not None
+    """Whether the QP has the legs' reach rows (:func:`_leg_rows`)."""
+    return problem.legs is not None and problem.com_free is not None and \
+        len(problem.legs.checks) > 0
 
 
 LANDING_ROWS = 14  # octagon 8, across 2 (no crossing, or a crossover's), the swing's box 4
@@ -243,47 +275,52 @@ def _box_bounds(problem: Problem, h_land: np.ndarray) -> np.ndarray:
     return h
 
 
-LEG_ROWS = 8  # the octagon about the swing hip at touch-down
+LEG_ROWS = 8  # per check: the octagon about the hip
 
 
 def _leg_rows(problem: Problem, nz: int, nc: int) -> tuple[np.ndarray, np.ndarray]:
-    """Rows and bounds ``A z <= h`` of the leg's reach at touch-down (``Landing.leg``).
+    """Rows and bounds ``A z <= h`` of the legs' reach (:class:`Legs`), 8 per check.
 
-    With ``c`` the CoM at touch-down (:func:`pushsim.planner.com.com_rows`: ``c = free -
-    omega sum_i R_i . w_i``, ``w_i = M c_i``) and the hip ``c + hip`` across, each of the
-    octagon's 8 normals n (in the stance frame's axes): ``n . (nominal + S w_f - c - hip)
-    <= leg cos(pi/8)``.
+    With ``c`` the CoM at the check's instant (:func:`pushsim.planner.com.com_rows`:
+    ``c = free - omega sum_i R_i . w_i``, ``w_i = M c_i``) and the hip ``c + hip`` across,
+    each of the octagon's 8 normals n (in the foot's axes): ``n . (point + [S w_f] - c -
+    hip) <= reach cos(pi/8)``, ``S w_f`` for the changeable landing only.
     """
-    land, free = problem.landing, problem.com_free
-    assert land is not None and free is not None  # leg_bounded(problem)
+    legs = problem.legs
+    assert legs is not None  # leg_bounded(problem)
     n1 = problem.degree + 1
-    durations = [pc.duration for pc in problem.pieces[:land.touchdown]]
-    rows = com_rows(problem.degree, durations, problem.omega) @ _constants(
-        problem.degree, problem.subdivisions).M  # (pieces before touch-down, n1), in c
-    a = np.zeros((LEG_ROWS, nz))
-    for k, n in enumerate(_leg_normals(land.stance_yaw)):
-        for axis in range(2):
-            off = axis * nc
-            for i in range(land.touchdown):
-                a[k, off + i * n1:off + (i + 1) * n1] = problem.omega * n[axis] * rows[i]
-        a[k, 2 * nc:2 * nc + 4] = n @ S
+    m_b = _constants(problem.degree, problem.subdivisions).M
+    a = np.zeros((LEG_ROWS * len(legs.checks), nz))
+    for j, chk in enumerate(legs.checks):
+        durations = [pc.duration for pc in problem.pieces[:chk.pieces]]
+        rows = com_rows(problem.degree, durations, problem.omega) @ m_b  # in c
+        for k, n in enumerate(_leg_normals(chk.yaw)):
+            r = j * LEG_ROWS + k
+            for axis in range(2):
+                off = axis * nc
+                for i in range(chk.pieces):
+                    a[r, off + i * n1:off + (i + 1) * n1] = problem.omega * n[axis] * rows[i]
+            if chk.moves:
+                a[r, 2 * nc:2 * nc + 4] = n @ S
     return a, _leg_bounds(problem)
 
 
 def _leg_normals(yaw: float) -> np.ndarray:
-    """The octagon's 8 outward normals, in the world, for a stance foot at ``yaw``."""
+    """The octagon's 8 outward normals, in the world, for a foot at ``yaw``."""
     ang = yaw + np.arange(LEG_ROWS) * (math.pi / 4)
     return np.column_stack([np.cos(ang), np.sin(ang)])
 
 
 def _leg_bounds(problem: Problem) -> np.ndarray:
     """The right-hand sides of :func:`_leg_rows` (they move with the state, not the rows)."""
-    land, free = problem.landing, problem.com_free
-    assert land is not None and free is not None
-    c, s = math.cos(land.stance_yaw), math.sin(land.stance_yaw)
-    hip = np.array([-s, c]) * (land.side * land.hip)
-    return land.leg * math.cos(math.pi / 8) - _leg_normals(land.stance_yaw) @ (
-        land.nominal - hip - free)
+    legs, free = problem.legs, problem.com_free
+    assert legs is not None and free is not None
+    out = []
+    for chk, c_free in zip(legs.checks, free, strict=True):
+        hip = np.array([-math.sin(chk.yaw), math.cos(chk.yaw)]) * (chk.side * legs.hip)
+        out.append(legs.reach * math.cos(math.pi / 8) - _leg_normals(chk.yaw) @ (
+            chk.point - hip - c_free))
+    return np.concatenate(out)
 
 
 class _Blocks(NamedTuple):
@@ -650,18 +687,10 @@ def structural_pattern(problem: Problem, relax: float | None = None, misses: boo
                      for pc in problem.pieces),
         pins=tuple(pin._replace(shift=1.0) for pin in problem.pins),
         tail_shift=np.ones(2),
-        landing=_probe_landing(problem.landing),
+        landing=Landing(np.array([0.0, 0.2]), np.zeros(2), 0.1, 1.0),
     )
     mats = reduce(assemble(probe, relax, misses=misses), probe)
     return np.triu(mats.P) != 0, mats.A != 0
-
-
-def _probe_landing(landing: Landing | None) -> Landing:
-    """A landing for :func:`structural_pattern`'s probe, with ``landing``'s leg rows."""
-    probe = Landing(np.array([0.0, 0.2]), np.zeros(2), 0.1, 1.0)
-    if landing is None:
-        return probe
-    return probe._replace(leg=landing.leg, hip=landing.hip, touchdown=landing.touchdown)
 
 
 class StartColumns(NamedTuple):
@@ -715,7 +744,7 @@ def refresh(problem: Problem, full: StartColumns, red: Matrices, static: dict,
         if "rows" not in static:
             static["rows"] = _static_rows(problem, 2 * nc + 4, nc)
         _, u_in, _, h_land, _, wf_max = static["rows"]
-        n_leg = LEG_ROWS if leg_bounded(problem) else 0
+        n_leg = len(_leg_bounds(problem)) if leg_bounded(problem) else 0
         static["bounds"] = (
             np.concatenate([b_eq, np.full(len(u_in) + len(h_land), -np.inf), np.zeros(4),
                             np.full(n_leg, -np.inf)]),
@@ -725,7 +754,8 @@ def refresh(problem: Problem, full: StartColumns, red: Matrices, static: dict,
     first_land = 2 * full.n_eq_axis + len(u_in)
     upper[first_land:first_land + len(h_land)] = _box_bounds(problem, h_land)
     if leg_bounded(problem):  # the CoM's free part moves with the state: the bounds
-        upper[-LEG_ROWS:] = _leg_bounds(problem)
+        h_leg = _leg_bounds(problem)
+        upper[len(upper) - len(h_leg):] = h_leg
     for axis in range(2):  # the cyclic criterion's right-hand side (31), (38)
         row = axis * full.n_eq_axis + len(problem.pins)
         lower[row] = upper[row] = -problem.xi0[axis] + decay * problem.xi_target[axis] \

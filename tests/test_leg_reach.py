@@ -40,13 +40,18 @@ def _com_at(plan, req: Request, t1: float, dt: float = 1e-4) -> np.ndarray:
     return state.x
 
 
-def _hip_gap(plan, req: Request) -> float:
-    """How far past the leg's octagon about the swing hip at touch-down the landing is [m]."""
-    step = plan.footsteps[0]
-    hip = _com_at(plan, req, step.t_land) + np.array([0.0, HIP])  # left swings, stance yaw 0
-    rel = step.foot.xy - hip
+def _gap(plan, req: Request, foot: np.ndarray, side: float, t: float) -> float:
+    """How far past the leg's octagon about its hip at t the foot is [m] (stance yaw 0)."""
+    hip = _com_at(plan, req, t) + np.array([0.0, side * HIP])
+    rel = np.asarray(foot) - hip
     normals = [(math.cos(k * math.pi / 4), math.sin(k * math.pi / 4)) for k in range(8)]
     return max(float(np.dot(n, rel)) for n in normals) - LEG * math.cos(math.pi / 8)
+
+
+def _hip_gap(plan, req: Request) -> float:
+    """The swing foot (left) at its touch-down."""
+    step = plan.footsteps[0]
+    return _gap(plan, req, step.foot.xy, 1.0, step.t_land)
 
 
 def test_a_forward_push_lands_within_the_legs_reach_of_the_hip():
@@ -70,6 +75,7 @@ def test_no_com_no_rows():
     without = planner.build(_pushed(0.5)._replace(com=None)).problem
     assert with_com.com_free is not None and without.com_free is None
     assert structure_key(with_com) != structure_key(without)
+    assert [c.moves for c in with_com.legs.checks] == [True]  # the landing at touch-down
     assert len(assemble(with_com).l) == len(assemble(without).l) + 8
 
 
@@ -77,7 +83,8 @@ def test_refreshed_qp_with_the_legs_rows_equals_a_fresh_one():
     """The cached-matrices path recomputes the rows' bounds as the state moves."""
     planner = Planner(Timing(), Options(OMEGA, **KINEMATIC, leg_reach=LEG, hip_offset=HIP))
     a = planner.build(_pushed(0.5)).problem
-    b = a._replace(xi0=a.xi0 + np.array([0.03, -0.01]), com_free=a.com_free + 0.02)
+    b = a._replace(xi0=a.xi0 + np.array([0.03, -0.01]),
+                   com_free=tuple(f + 0.02 for f in a.com_free))
     assert _matrix_key(a) == _matrix_key(b)
     full_a = assemble(a, chain=False)
     red_a = reduce(full_a, a)

@@ -18,7 +18,7 @@ is the legs' reach at the gait's height, from the model:
 * the pelvis is not midway at touch-down (after a forward push the CoM lags over the
   stance foot), so the landing is also kept within ``r`` of the swing hip where the CoM
   will be at touch-down (``Options.leg_reach = r``, ``hip_offset = spacing / 2``;
-  :class:`pushsim.planner.qp.Landing`, ``leg``).
+  :class:`pushsim.planner.qp.Legs`).
 
 The hip roll and pitch the region's edge needs stay inside their ranges (a test), and
 the IK reaches landings on its edge at the gait's CoM height (tests/test_step_region.py).
