@@ -109,6 +109,9 @@ class Options(NamedTuple):
     min_swing: float = 0.3  # [s] single support
     max_swing: float = 1.0  # [s]
     min_double_support: float = 0.1  # [s]
+    # re-timing only ever shortens the step in force's single support (IHMC's swing
+    # speed-up); off, a longer one is a candidate too, nearest to the clock in force first
+    speed_up_only: bool = False
     swing_limits: SwingLimits = SwingLimits()
     # crossover steps (planner/README.md, "Crossover steps"): when no clock
     # (re-timed, if timing is on) has a solution, the landing may cross the stance foot
@@ -576,7 +579,8 @@ class Planner:
         """Clocks with the step in force re-timed, nearest to the clock in force first.
 
         The step in force (in its double or single support) whose landing may still
-        change: its single support one of SWING_CANDIDATES within [min_swing, max_swing],
+        change: its single support one of SWING_CANDIDATES within [min_swing, max_swing]
+        (with ``speed_up_only``, no longer than the clock in force's),
         ending at least ``freeze`` + MIN_REMAINING from now; the next double support
         nominal or ``min_double_support``.
         """
@@ -594,6 +598,8 @@ class Planner:
             if not op.min_swing - 1e-9 <= ss <= op.max_swing + 1e-9:
                 continue
             if ss_start + ss - req.t < op.freeze + MIN_REMAINING:
+                continue
+            if op.speed_up_only and ss > ss0 + 1e-9:
                 continue
             for ds in sorted({tm.double_support_time, op.min_double_support}):
                 if abs(ss - ss0) < 1e-9 and abs(ds - ds0) < 1e-9:

@@ -251,3 +251,18 @@ def test_both_solvers_relax_the_same_push_to_the_same_zmp():
     assert np.abs(zmp[0][:, 0] - zmp[1][:, 0]).max() <= 2e-3
     both = region((req.left, req.right), Sole(margin=0.03))
     assert np.all(both.violation(zmp[0]) <= 1e-6) and np.all(both.violation(zmp[1]) <= 1e-4)
+
+
+def test_speed_up_only_never_offers_a_longer_swing():
+    """Re-timing candidates in a swing (0.5 s in force): any length nearest first, or with
+    ``speed_up_only`` (IHMC's swing speed-up) only shorter ones."""
+    req = Request(1.3, np.zeros(2), np.array([RIGHT.xy, [0, 0], [0, 0]]), LEFT, RIGHT)
+    ss0 = Timing().single_support(0)
+
+    def swings(**kw):
+        planner = Planner(Timing(), Options(OMEGA, timing=True, **kw))
+        return {tm.single_support(0) for tm in planner._timing_candidates(req)}
+
+    assert any(ss > ss0 for ss in swings())
+    shorter = swings(speed_up_only=True)  # the one in force may stay, with a shorter DS after
+    assert shorter and max(shorter) == ss0 and min(shorter) < ss0

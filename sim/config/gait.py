@@ -41,7 +41,8 @@ def options_of(scenario: Scenario, omega: float, **overrides) -> Options:
                    horizon_steps=p.horizon_steps, mu=p.mu, epsilon=p.epsilon,
                    solver=p.solver, timing=p.timing,
                    min_swing=p.min_swing, max_swing=p.max_swing,
-                   min_double_support=p.min_double_support, crossover=p.crossover,
+                   min_double_support=p.min_double_support,
+                   speed_up_only=p.speed_up_only, crossover=p.crossover,
                    crossover_clearance=p.crossover_clearance,
                    max_crossing=p.max_crossing)._replace(**overrides)
 

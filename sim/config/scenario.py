@@ -215,6 +215,9 @@ class PlannerOptions(_Frozen):
             timing"); off by default, the paper's fixed clock. ``--strategy timing``.
         min_swing, max_swing: Bounds of a re-timed single support [s].
         min_double_support: Least length of a re-timed double support [s].
+        speed_up_only: Re-timing only ever shortens the single support in force (IHMC's
+            swing speed-up); off, a longer one is tried too, nearest first. On in the
+            strategies ``fast`` and ``all``.
         crossover: Crossover steps: when no clock has a solution, the
             landing may cross in front of or behind the stance foot (planner/README.md,
             "Crossover steps"); off by default. ``--strategy timing+crossover``.
@@ -238,6 +241,7 @@ class PlannerOptions(_Frozen):
     min_swing: Annotated[float, Field(ge=0.2, le=1.0)] = 0.3
     max_swing: Annotated[float, Field(ge=0.2, le=1.0)] = 1.0
     min_double_support: Annotated[float, Field(ge=0.1, le=0.5)] = 0.1
+    speed_up_only: bool = False
     crossover: bool = False
     crossover_clearance: Annotated[float, Field(ge=0.01, le=0.1)] = 0.03
     max_crossing: Annotated[float, Field(ge=0.0, le=0.2)] = 0.12

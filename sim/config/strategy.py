@@ -25,7 +25,9 @@
   instead of the paper's 0.4 m octagon.
 * ``fast``: beyond the paper, ``timing`` with swings re-timed down to 0.2 s instead of
   0.3 s (``[planner] min_swing = 0.2``; the swing's reachable box still bounds where the
-  foot can land in the time).
+  foot can land in the time), and only ever shortened (``speed_up_only``: IHMC's swing
+  speed-up; on the robot a lengthened swing with a cut double support left the DCM
+  inside the new stance foot, the lab notebook).
 * ``all``: the fullest stack beyond the paper: ``timing+crossover`` with the kinematic
   step region and swings down to 0.2 s (what each layer gains and costs, on the two-LIP
   model and on the robot: the lab notebook).
@@ -62,7 +64,7 @@ def apply(scenario: Scenario, strategy: Strategy) -> tuple[Scenario, bool]:
     if strategy in ("timing", "timing+crossover", "fast", "all"):
         update |= {"timing": True, "crossover": strategy in ("timing+crossover", "all")}
     if strategy in ("fast", "all"):
-        update["min_swing"] = FAST_SWING
+        update |= {"min_swing": FAST_SWING, "speed_up_only": True}
     if strategy in ("reach", "all"):
         update["step_region"] = "kinematic"
     if update:
