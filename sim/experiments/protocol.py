@@ -165,7 +165,8 @@ def lip_bounds(test: Test, strategy: Strategy = "full", profile: Profile = "cons
     test's gait unpushed up to it can capture (:func:`pushsim.planner.limits.gait_bounds`,
     every landing after it changed within the strategy's step region), with step timing
     when the strategy re-times (:func:`pushsim.planner.limits.timing_bounds`, its swing
-    lengths), for a push of this profile and length. ``scale``: the largest scale (in
+    lengths: none longer than the gait's with ``speed_up_only``), for a push of this
+    profile and length. ``scale``: the largest scale (in
     Atlas's units) whose pushes are each within their bounds; a threshold above it is out
     of the LIP's reach with this strategy's region and swing limits.
     """
@@ -182,7 +183,9 @@ def lip_bounds(test: Test, strategy: Strategy = "full", profile: Profile = "cons
     region = step_limits(planned)
     op = options_of(planned, LipParams().omega)
     omega = op.omega
-    swings = [x for x in SWING_CANDIDATES if op.min_swing - 1e-9 <= x <= op.max_swing + 1e-9]
+    longest = planned.gait.step_time - planned.gait.double_support_time if op.speed_up_only \
+        else op.max_swing  # speed-up only: no swing longer than the gait's
+    swings = [x for x in SWING_CANDIDATES if op.min_swing - 1e-9 <= x <= longest + 1e-9]
     dss = sorted({planned.gait.double_support_time, op.min_double_support})
     per_push = []
     times = tuple(p.start for p in sc.push)
