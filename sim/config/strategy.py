@@ -29,8 +29,9 @@
   speed-up; on the robot a lengthened swing with a cut double support left the DCM
   inside the new stance foot, the lab notebook).
 * ``all``: the fullest stack beyond the paper: ``timing+crossover`` with the kinematic
-  step region and swings down to 0.2 s (what each layer gains and costs, on the two-LIP
-  model and on the robot: the lab notebook).
+  step region (with the leg's reach at touch-down) and swings down to 0.2 s, only ever
+  sped up (what each layer gains and costs, on the two-LIP model and on the robot: the
+  lab notebook).
 
 The layers beyond the paper stack: ``hip`` < ``timing`` < ``timing+crossover`` < ``all``,
 each with the ones before it (on the robot, step timing and crossover steps with the trunk
