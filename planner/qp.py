@@ -294,12 +294,11 @@ def _leg_rows(problem: Problem, nz: int, nc: int) -> tuple[np.ndarray, np.ndarra
     for j, chk in enumerate(legs.checks):
         durations = [pc.duration for pc in problem.pieces[:chk.pieces]]
         rows = com_rows(problem.degree, durations, problem.omega) @ m_b  # in c
+        span = chk.pieces * n1  # the pieces before the instant, in order, per axis
         for k, n in enumerate(_leg_normals(chk.yaw)):
             r = j * LEG_ROWS + k
             for axis in range(2):
-                off = axis * nc
-                for i in range(chk.pieces):
-                    a[r, off + i * n1:off + (i + 1) * n1] = problem.omega * n[axis] * rows[i]
+                a[r, axis * nc:axis * nc + span] = problem.omega * n[axis] * rows.ravel()
             if chk.moves:
                 a[r, 2 * nc:2 * nc + 4] = n @ S
     return a, _leg_bounds(problem)
@@ -744,7 +743,8 @@ def refresh(problem: Problem, full: StartColumns, red: Matrices, static: dict,
         if "rows" not in static:
             static["rows"] = _static_rows(problem, 2 * nc + 4, nc)
         _, u_in, _, h_land, _, wf_max = static["rows"]
-        n_leg = len(_leg_bounds(problem)) if leg_bounded(problem) else 0
+        legs = problem.legs if leg_bounded(problem) else None
+        n_leg = 0 if legs is None else LEG_ROWS * len(legs.checks)
         static["bounds"] = (
             np.concatenate([b_eq, np.full(len(u_in) + len(h_land), -np.inf), np.zeros(4),
                             np.full(n_leg, -np.inf)]),

@@ -7,7 +7,7 @@ import math
 import numpy as np
 
 from pushsim.planner.basis import evaluate
-from pushsim.planner.qp import Problem, _shift_pair
+from pushsim.planner.qp import Problem, _shift_pair, assemble, reduce, refresh, start_columns
 
 
 def dense_check(problem: Problem, w, delta, n=200):
@@ -45,3 +45,18 @@ def xi_end_of(problem, w):
     return xi
 
 
+
+
+def refreshed_and_fresh(a: Problem, b: Problem):
+    """``b``'s reduced QP by the cached-matrices path from ``a``'s assembly, and assembled anew.
+
+    Checks every matrix and vector of the two agree (1e-12) and returns them.
+    """
+    full_a = assemble(a, chain=False)
+    red_a = reduce(full_a, a)
+    fresh = reduce(assemble(b, chain=False), b)
+    fast = refresh(b, start_columns(full_a, a), red_a, {}, ~np.any(red_a.A, axis=1))
+    for name in ("P", "A", "q", "l", "u"):
+        np.testing.assert_allclose(getattr(fast, name), getattr(fresh, name), atol=1e-12,
+                                   err_msg=name)
+    return fast, fresh

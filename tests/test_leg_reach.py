@@ -1,4 +1,4 @@
-"""The leg's reach at touch-down (pushsim.planner.qp.Landing.leg): the landing within one
+"""The leg's reach at touch-down (pushsim.planner.qp.Legs): the landing within one
 leg's reach of the swing hip where the CoM will be when the foot lands."""
 
 from __future__ import annotations
@@ -6,10 +6,11 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from qp_checks import refreshed_and_fresh
 
 from pushsim.planner.gait import Timing
 from pushsim.planner.planner import Options, Planner, Request, _matrix_key
-from pushsim.planner.qp import assemble, reduce, refresh, start_columns, structure_key
+from pushsim.planner.qp import assemble, structure_key
 from pushsim.planner.support import Foot
 from pushsim.stabilizer.laws import LipState, lip_step
 
@@ -40,18 +41,14 @@ def _com_at(plan, req: Request, t1: float, dt: float = 1e-4) -> np.ndarray:
     return state.x
 
 
-def _gap(plan, req: Request, foot: np.ndarray, side: float, t: float) -> float:
-    """How far past the leg's octagon about its hip at t the foot is [m] (stance yaw 0)."""
-    hip = _com_at(plan, req, t) + np.array([0.0, side * HIP])
-    rel = np.asarray(foot) - hip
+def _hip_gap(plan, req: Request) -> float:
+    """How far past the leg's octagon about its hip the swing foot (left) is at touch-down
+    [m] (stance yaw 0)."""
+    step = plan.footsteps[0]
+    hip = _com_at(plan, req, step.t_land) + np.array([0.0, HIP])
+    rel = step.foot.xy - hip
     normals = [(math.cos(k * math.pi / 4), math.sin(k * math.pi / 4)) for k in range(8)]
     return max(float(np.dot(n, rel)) for n in normals) - LEG * math.cos(math.pi / 8)
-
-
-def _hip_gap(plan, req: Request) -> float:
-    """The swing foot (left) at its touch-down."""
-    step = plan.footsteps[0]
-    return _gap(plan, req, step.foot.xy, 1.0, step.t_land)
 
 
 def test_a_forward_push_lands_within_the_legs_reach_of_the_hip():
@@ -86,13 +83,7 @@ def test_refreshed_qp_with_the_legs_rows_equals_a_fresh_one():
     b = a._replace(xi0=a.xi0 + np.array([0.03, -0.01]),
                    com_free=tuple(f + 0.02 for f in a.com_free))
     assert _matrix_key(a) == _matrix_key(b)
-    full_a = assemble(a, chain=False)
-    red_a = reduce(full_a, a)
-    fresh = reduce(assemble(b, chain=False), b)
-    fast = refresh(b, start_columns(full_a, a), red_a, {}, ~np.any(red_a.A, axis=1))
-    for name in ("P", "A", "q", "l", "u"):
-        np.testing.assert_allclose(getattr(fast, name), getattr(fresh, name), atol=1e-12,
-                                   err_msg=name)
+    refreshed_and_fresh(a, b)
 
 
 def test_a_reach_no_zmp_can_meet_falls_back_to_the_relaxed_plan_without_it():

@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 import pytest
-from qp_checks import dense_check, xi_end_of
+from qp_checks import dense_check, refreshed_and_fresh, xi_end_of
 
 from pushsim.planner.basis import evaluate
 from pushsim.planner.gait import Command, Timing
@@ -105,7 +105,6 @@ def test_walking_and_turning_horizons_solve_with_zero_change():
 def test_refreshed_qp_equals_a_fresh_one(walked):
     """The cached-matrices path (vectors only) builds exactly the QP a full assembly builds."""
     from pushsim.planner.planner import _matrix_key
-    from pushsim.planner.qp import refresh, start_columns
 
     planner = Planner(Timing(steps=6), Options(OMEGA))
     req = walked[1.3]
@@ -116,13 +115,7 @@ def test_refreshed_qp_equals_a_fresh_one(walked):
                    pieces=tuple(pc._replace(region=pc.region._replace(d=pc.region.d + 0.05))
                                 for pc in a.pieces))
     assert _matrix_key(a) == _matrix_key(b)
-    full_a = assemble(a, chain=False)
-    red_a = reduce(full_a, a)
-    fresh = reduce(assemble(b, chain=False), b)
-    fast = refresh(b, start_columns(full_a, a), red_a, {}, ~np.any(red_a.A, axis=1))
-    for name in ("P", "A", "q", "l", "u"):
-        np.testing.assert_allclose(getattr(fast, name), getattr(fresh, name), atol=1e-12,
-                                   err_msg=name)
+    fast, fresh = refreshed_and_fresh(a, b)
     np.testing.assert_allclose(fast.expand[1], fresh.expand[1], atol=1e-12)
 
 
