@@ -82,7 +82,8 @@ for _d in ("forward", "backward", "left", "right"):
             ["capability", "--model", "lip", "--strategy", _s, "--direction", _d, "--json",
              "out.json"], "out.json")
 
-PROTOCOL_RUNS = [(m, s) for m in ("lip", "mujoco") for s in ("full", "timing+crossover", "all")]
+PROTOCOL_RUNS = [(m, s) for m in ("lip", "mujoco")
+                 for s in ("full", "timing+crossover", "all", "capture")]
 for _m, _s in PROTOCOL_RUNS:
     MEASUREMENTS[f"protocol_{_m}_{_s}.json"] = (
         ["protocol", "ihmc", "--model", _m, "--strategy", _s, "--out", "out"],

@@ -56,12 +56,14 @@ from pushsim.planner.qp import (
     assemble,
     free_index,
     leg_bounded,
+    n_wf,
     reduce,
     refresh,
     start_columns,
     structural_pattern,
     structure_key,
     unpack,
+    unpack_second,
 )
 from pushsim.planner.reach import SwingLimits, motion_end, reachable_box, warp
 from pushsim.planner.solvers import ITERATION_LIMIT, Backend, Solution, make_backend
@@ -112,6 +114,10 @@ class Options(NamedTuple):
     # re-timing only ever shortens the step in force's single support (IHMC's swing
     # speed-up); off, a longer one is a candidate too, nearest to the clock in force first
     speed_up_only: bool = False
+    # multi-step capture (beyond the paper): 2 makes the landing after the changeable one
+    # changeable too, on top of it (pushsim.planner.qp.Problem.second); 1 the paper's
+    capture_steps: int = 1
+    capture_price: float = 1.0  # the second landing's mu and epsilon over the first's
     swing_limits: SwingLimits = SwingLimits()
     # crossover steps (planner/README.md, "Crossover steps"): when no clock
     # (re-timed, if timing is on) has a solution, the landing may cross the stance foot
@@ -208,7 +214,7 @@ class Plan(NamedTuple):
     w: np.ndarray  # (2, pieces, degree + 1), monomial coefficients of (13)
     footsteps: tuple[Footstep, ...]
     delta: np.ndarray  # (2,) footstep change of the changeable landing [m]
-    changed_step: int | None
+    changed_step: int | None  # (with capture_steps 2, the next landing moves by delta + delta2)
     status: str  # "solved" | "full_sole" | "relaxed" | "failed"
     solver_status: str
     solve_ms: float
@@ -220,6 +226,7 @@ class Plan(NamedTuple):
     crossover: int = 0  # step region of the changeable landing (Landing.region)
     ends: tuple[float, ...] = ()  # np.cumsum(durations) as floats (zmp; () from older code)
     capped: int = 0  # the re-plan's solves stopped at Options.solve_iterations (unsolved)
+    delta2: np.ndarray = np.zeros(2)  # (2,) the second changeable landing's own change [m]
 
     def zmp(self, t: float, order: int = 0) -> np.ndarray:
         """ZMP reference (or its derivative) at time t [m, m/s, m/s²]; held after the horizon."""
@@ -279,6 +286,7 @@ class Planner:
         self._prev: tuple | None = None  # the last solution: warm-start source (see _guess)
         self._region = 0  # step region of the changeable landing being built (Landing.region)
         self._sole: Sole | None = None  # the soles being built with, if not options.sole
+        self._single = False  # True: built with one changeable landing (the relaxed plans)
 
     @property
     def solver_name(self) -> str:
@@ -312,7 +320,7 @@ class Planner:
         current = self.timing.phase_at(req.t)
         j = self._changeable(current, req.t)
         key = (current, req.left, req.right, req.swing_landing, j, self.timing.retimes,
-               self._region, self._sole)
+               self._region, self._sole, self._single)
         hit = self._built.get(key)
         if hit is None:
             hit = self._built[key] = self._build(req)
@@ -347,18 +355,21 @@ class Planner:
         tm, op = self.timing, self.options
         feet = {1: req.left, -1: req.right}
         coef = {1: 0.0, -1: 0.0}  # how much each foot moves with Delta
+        coef2 = {1: 0.0, -1: 0.0}  # and with Delta2 (multi-step capture)
         current = tm.phase_at(req.t)
         j = self._changeable(current, req.t)
+        j2 = self._second(j)
         n_ds, n_ss = op.pieces_per_step // 2, op.pieces_per_step - op.pieces_per_step // 2
         pieces: list[Piece] = []
         pins: list[Pin] = []
         steps: list[Footstep] = []
         landing: Landing | None = None
+        second: Landing | None = None
         phase: Phase | None = current
         count = 0
         n_current = 1
         last_point = np.zeros(2)
-        last_shift = 0.0
+        last_shift = last_shift2 = 0.0
         checks: list[LegCheck] = []  # the legs' reach (Options.leg_reach): at touch-down
         while phase is not None and count <= 2 * op.horizon_steps:
             if phase.kind == "stand" and phase.t1 == math.inf:
@@ -366,18 +377,15 @@ class Planner:
             else:
                 spans = _split(phase, req.t, n_ss if phase.kind == "ss" else n_ds)
             reg, shift, point, pshift = self._support(phase, feet, coef)
+            _, shift2, _, pshift2 = self._support(phase, feet, coef2)
             for k, (a, b) in enumerate(spans):
-                if phase.kind == "ds" and isinstance(shift, tuple):
-                    g0, g1 = shift
-                    sub = (g0 + (g1 - g0) * k / len(spans), g0 + (g1 - g0) * (k + 1) / len(spans))
-                    pieces.append(Piece(b - a, reg, sub))
-                else:
-                    pieces.append(Piece(b - a, reg, shift))
+                pieces.append(Piece(b - a, reg, _piece_shift(phase, shift, k, len(spans)),
+                                    _piece_shift(phase, shift2, k, len(spans))))
             if count == 0:
                 n_current = len(pieces)
             if phase.kind in ("ss", "stand") and phase.t0 > req.t + 1e-9:
-                pins.append(Pin(len(pieces) - len(spans), 0.0, point, pshift))
-            last_point, last_shift = point, pshift
+                pins.append(Pin(len(pieces) - len(spans), 0.0, point, pshift, pshift2))
+            last_point, last_shift, last_shift2 = point, pshift, pshift2
             if phase.kind == "ss":  # the swing foot lands at the end of this phase
                 side = tm.swing(phase.step)
                 stance = feet[-side]
@@ -390,28 +398,46 @@ class Planner:
                                       op.max_reach, op.min_lateral, self._region,
                                       op.keep_out()[0], op.max_crossing, op.reach_center)
                     checks.append(LegCheck(foot.xy, stance.yaw, float(side), len(pieces), True))
+                if phase.step == j2:  # its limits about the first landing, unmoved
+                    second = Landing(foot.xy, stance.xy, stance.yaw, float(side),
+                                     op.max_reach, op.min_lateral, 0, op.keep_out()[0],
+                                     op.max_crossing, op.reach_center)
                 feet[side] = foot
                 coef[side] = 1.0 if phase.step == j else coef[-side]
+                coef2[side] = 1.0 if phase.step == j2 else coef2[-side]
             if phase.t1 == math.inf:
                 phase = None
                 break
             phase = tm.next_phase(phase)
             count += 1
-        pins.append(Pin(len(pieces) - 1, 1.0, last_point, last_shift))
+        pins.append(Pin(len(pieces) - 1, 1.0, last_point, last_shift, last_shift2))
         pins = _dedupe(pins)
         xi_target, tail_shift = self._tail(phase, feet, coef, last_point, last_shift)
+        optimized = op.footstep_optimization
+        if second is not None and optimized:
+            tail_shift2 = self._tail(phase, feet, coef2, last_point, last_shift2)[1]
+        else:
+            second, tail_shift2 = None, None
         t_h = sum(pc.duration for pc in pieces)
         virt_xi = _virtual_xi(req.virt, req.virt_rate, t_h, op.omega)
         legs = Legs(op.leg_reach, op.hip_offset, tuple(checks)) \
             if op.leg_reach > 0.0 and checks and op.footstep_optimization else None
         problem = Problem(op.omega, op.degree, tuple(pieces), tuple(pins), np.asarray(req.p0),
                           np.asarray(req.xi, float), xi_target, tail_shift, virt_xi,
-                          landing if op.footstep_optimization else None, op.mu, op.epsilon,
-                          op.subdivisions, legs=legs)
+                          landing if optimized else None, op.mu, op.epsilon,
+                          op.subdivisions, legs=legs, second=second, tail_shift2=tail_shift2,
+                          price2=op.capture_price)
         static_key = (current, req.left, req.right, req.swing_landing, j, tm.retimes,
-                      self._region, self._sole)
+                      self._region, self._sole, self._single)
         return _Built(problem, tuple(steps), j if problem.landing is not None else None,
                       static_key), n_current
+
+    def _second(self, j: int | None) -> int | None:
+        """The second changeable landing's step (multi-step capture), or None."""
+        if j is None or self.options.capture_steps < 2 or self._single:
+            return None
+        tm = self.timing
+        return None if tm.steps is not None and j + 1 >= tm.steps else j + 1
 
     def _changeable(self, current: Phase, t: float) -> int | None:
         if not self.options.footstep_optimization:
@@ -534,24 +560,19 @@ class Planner:
                 status = "full_sole"
         if not sol.found:  # 4. the relaxed QP on the clock and region in force
             status, region, retimed = "relaxed", in_force, None
+            if prob.second is not None:  # one changeable landing (Multi-step capture)
+                built = self._build_single(req, in_force, None)
+                prob, key, relaxed = built.problem, structure_key(built.problem), None
             sol, mats = relaxed if relaxed is not None else \
                 self._solve(prob, key, RELAX_RHO, built.static_key)
         if not sol.found and op.fallback_sole is not None:  # 5. relaxed, the fuller soles
-            self._region, self._sole = in_force, op.fallback_sole
-            try:
-                built = self.build(req)
-            finally:
-                self._region, self._sole = 0, None
+            built = self._build_single(req, in_force, op.fallback_sole)
             prob = built.problem
             key = structure_key(prob)
             sol, mats = self._solve(prob, key, RELAX_RHO, built.static_key)
         if not sol.found and leg_bounded(prob):  # 6. relaxed, the leg's reach dropped
             status, region, retimed = "relaxed", in_force, None
-            self._region, self._sole = in_force, op.fallback_sole  # the fuller soles if any
-            try:
-                built = self.build(req._replace(com=None))
-            finally:
-                self._region, self._sole = 0, None
+            built = self._build_single(req._replace(com=None), in_force, op.fallback_sole)
             prob = built.problem
             key = structure_key(prob)
             sol, mats = self._solve(prob, key, RELAX_RHO, built.static_key)
@@ -560,18 +581,31 @@ class Planner:
         if not sol.found:
             status = "failed"
             w = np.zeros((2, len(prob.pieces), prob.degree + 1))
-            delta = np.zeros(2)
+            delta = delta2 = np.zeros(2)
         else:
             w, delta = unpack(sol.z, prob, mats)
+            delta2 = unpack_second(sol.z, prob, mats)
         j = built.changeable
-        steps = tuple(f._replace(foot=Foot(f.foot.x + delta[0], f.foot.y + delta[1], f.foot.yaw))
-                      if j is not None and f.step >= j else f for f in built.footsteps)
+        steps = tuple(_moved(f, delta, delta2, j) for f in built.footsteps)
         durations = np.array([pc.duration for pc in prob.pieces])
         cycle_ms = 1e3 * (time.perf_counter() - t_start)
         return Plan(req.t, durations, w, steps, delta, j, status, sol.status, solve_ms,
                     iters, cycle_ms, sol.polished, retimed, tried,
                     region if j is not None else 0, tuple(np.cumsum(durations).tolist()),
-                    self._capped)
+                    self._capped, delta2)
+
+    def _build_single(self, req: Request, region: int, sole: Sole | None) -> _Built:
+        """A relaxed fallback's build: ``region``, ``sole`` (None: the plan's), one landing.
+
+        One changeable landing, whatever ``capture_steps``: a relaxed plan's second
+        landing swung by up to 0.5 m between re-plans on the robot (planner/README.md,
+        "Multi-step capture").
+        """
+        self._region, self._sole, self._single = region, sole, True
+        try:
+            return self.build(req)
+        finally:
+            self._region, self._sole, self._single = 0, None, False
 
     # --- step timing -------------------------------------------------------------------
 
@@ -762,8 +796,10 @@ class Planner:
         ends_old = t_old + np.cumsum(dur_old)
         dur = [pc.duration for pc in prob.pieces]
         nc = len(dur) * n1
-        full = np.empty(2 * nc + 4)
-        full[2 * nc:] = full_old[2 * nc_old:]
+        full = np.zeros(2 * nc + n_wf(prob))
+        tail_old = full_old[2 * nc_old:]
+        n_tail = min(len(tail_old), len(full) - 2 * nc)  # w_f (and w_f2) kept
+        full[2 * nc:2 * nc + n_tail] = tail_old[:n_tail]
         start = self._t
         for i, T in enumerate(dur):
             k = int(np.searchsorted(ends_old, start + 1e-9))
@@ -792,12 +828,38 @@ def _matrix_key(prob: Problem) -> tuple:
             tuple(str(pc.shift) for pc in prob.pieces),
             tuple((pin.piece, pin.tau, pin.shift) for pin in prob.pins),
             tuple(np.round(prob.tail_shift, 12)),
+            None if prob.second is None else (
+                tuple(str(pc.shift2) for pc in prob.pieces),
+                tuple(pin.shift2 for pin in prob.pins),
+                tuple(np.round(np.zeros(2) if prob.tail_shift2 is None else prob.tail_shift2,
+                               12)),
+                round(prob.second.stance_yaw, 9), prob.second.side, prob.price2),
             None if land is None else (round(land.stance_yaw, 9), land.side, land.max_reach,
                                        land.min_lateral, land.region, land.clear_x,
                                        land.max_crossing, land.center),
             None if prob.legs is None else (prob.legs.reach, prob.legs.hip, tuple(
                 (round(c.yaw, 9), c.side, c.pieces, c.moves) for c in prob.legs.checks)),
             leg_bounded(prob))
+
+
+def _piece_shift(phase: Phase, shift, k: int, n: int):
+    """Piece k of n of a phase: a double support's shift pair (g0, g1) split evenly."""
+    if phase.kind == "ds" and isinstance(shift, tuple):
+        g0, g1 = shift
+        return (g0 + (g1 - g0) * k / n, g0 + (g1 - g0) * (k + 1) / n)
+    return shift
+
+
+def _moved(f: Footstep, delta: np.ndarray, delta2: np.ndarray, j: int | None) -> Footstep:
+    """A nominal footstep after the change.
+
+    From the changeable landing on by delta, from the one after it on by delta2 as well
+    (zero without multi-step capture).
+    """
+    if j is None or f.step < j:
+        return f
+    d = delta + delta2 if f.step > j and delta2.any() else delta
+    return f._replace(foot=Foot(f.foot.x + d[0], f.foot.y + d[1], f.foot.yaw))
 
 
 def _dedupe(pins: list[Pin]) -> list[Pin]:

@@ -56,20 +56,27 @@ class Piece(NamedTuple):
             1 rigidly (32), "ramp" by t' * Delta over the piece (33); a pair
             (g0, g1) moves it by (g0 + (g1 - g0) t') Delta (the final DS/stand
             after a moved last step: (0, 0.5) and 0.5, the same approximation).
+        shift2: The same for the second changeable landing's change Delta2 (multi-step
+            capture, :attr:`Problem.second`).
     """
 
     duration: float
     region: HalfPlanes
     shift: Shift = 0.0
+    shift2: Shift = 0.0
 
 
 class Pin(NamedTuple):
-    """Desired ZMP position (24), moved by ``shift * Delta`` (34) (1: on the moved foot)."""
+    """Desired ZMP position (24), moved by ``shift * Delta + shift2 * Delta2`` (34).
+
+    (1: on the moved foot; ``shift2`` for the second changeable landing, if any.)
+    """
 
     piece: int
     tau: float
     point: np.ndarray
     shift: float = 0.0
+    shift2: float = 0.0
 
 
 class Landing(NamedTuple):
@@ -174,6 +181,13 @@ class Problem(NamedTuple):
         com_free: Per check of ``legs``, the CoM at its instant that no coefficient moves
             [m], (2,) (:func:`pushsim.planner.com.com_free`); None: no CoM was given, the
             reach is not bounded.
+        second: The landing after ``landing``, changeable too (multi-step capture, beyond
+            the paper): its own ``w_f2`` (4 more variables, priced by the same mu and
+            epsilon), ``Delta2 = S w_f2`` on top of ``Delta``. Its step limits are
+            relative to ``landing`` (its ``stance`` is that landing's nominal point, which
+            ``Delta`` moves with it), so they act on ``w_f2`` alone. None: one landing.
+        tail_shift2: d xi_target / d Delta2 per axis (with ``second``).
+        price2: The second landing's mu and epsilon over the first's [-].
     """
 
     omega: float
@@ -192,10 +206,28 @@ class Problem(NamedTuple):
     landing_box: tuple[np.ndarray, np.ndarray] | None = None
     legs: Legs | None = None
     com_free: tuple[np.ndarray, ...] | None = None
+    second: Landing | None = None
+    tail_shift2: np.ndarray | None = None
+    price2: float = 1.0
+
+
+def _prices(problem: Problem) -> np.ndarray:
+    """Each footstep-change variable's factor on mu and epsilon (35): 1, the second's price2."""
+    if problem.second is None:
+        return np.ones(4)
+    return np.concatenate([np.ones(4), np.full(4, problem.price2)])
+
+
+def n_wf(problem: Problem) -> int:
+    """The QP's footstep-change variables: 4 per changeable landing (28)."""
+    return 4 if problem.second is None else 8
 
 
 class Matrices(NamedTuple):
-    """QP ``min 1/2 z'Pz + q'z  s.t.  l <= A z <= u`` in solver variables z = [c_x, c_y, w_f]."""
+    """QP ``min 1/2 z'Pz + q'z  s.t.  l <= A z <= u`` in solver variables z = [c_x, c_y, w_f].
+
+    (``w_f`` is 8 variables with a second changeable landing: ``[w_f, w_f2]``.)
+    """
 
     P: np.ndarray
     q: np.ndarray
@@ -213,7 +245,8 @@ def structure_key(problem: Problem) -> tuple:
     """What fixes the sparsity pattern: degree, subdivisions, pins' places, edges per piece."""
     return (problem.degree, problem.subdivisions,
             tuple((pin.piece, pin.tau) for pin in problem.pins),
-            tuple(len(pc.region.d) for pc in problem.pieces), leg_bounded(problem))
+            tuple(len(pc.region.d) for pc in problem.pieces), leg_bounded(problem),
+            n_wf(problem))
 
 
 def leg_bounded(problem: Problem) -> bool:
@@ -371,16 +404,26 @@ def _static_rows(problem: Problem, nz: int, nc: int) -> tuple:
         blk = np.zeros((m, n_ctrl, nz))
         blk[:, :, i * n1:(i + 1) * n1] = a_reg[:, 0, None, None] * kc.sub[None]
         blk[:, :, nc + i * n1:nc + (i + 1) * n1] = a_reg[:, 1, None, None] * kc.sub[None]
-        blk[:, :, 2 * nc:] = -g[None, :, None] * (a_reg @ S)[:, None, :]
+        blk[:, :, 2 * nc:2 * nc + 4] = -g[None, :, None] * (a_reg @ S)[:, None, :]
+        if problem.second is not None:
+            g0, g1 = _shift_pair(pc.shift2)
+            g = g0 + (g1 - g0) * t_ctrl
+            blk[:, :, 2 * nc + 4:2 * nc + 8] = -g[None, :, None] * (a_reg @ S)[:, None, :]
         blocks.append(blk.reshape(m * n_ctrl, nz))
         bounds.append(np.repeat(d_reg, n_ctrl))
     a_in = np.vstack(blocks)
     u_in = np.concatenate(bounds)
+    nw = n_wf(problem)
     g_land, h_land = _landing_rows(problem.landing)
     a_land = np.zeros((len(h_land), nz))
-    a_land[:, 2 * nc:] = g_land
-    a_wf = np.zeros((4, nz))
-    a_wf[:, 2 * nc:] = np.eye(4)
+    a_land[:, 2 * nc:2 * nc + 4] = g_land
+    if problem.second is not None:  # relative to the first landing: on w_f2 alone
+        g2, h2 = _landing_rows(problem.second)
+        a2 = np.zeros((len(h2), nz))
+        a2[:, 2 * nc + 4:2 * nc + 8] = g2
+        a_land, h_land = np.vstack([a_land, a2]), np.concatenate([h_land, h2])
+    a_wf = np.zeros((nw, nz))
+    a_wf[:, 2 * nc:2 * nc + nw] = np.eye(nw)
     wf_max = 1e6 if problem.landing is not None else 0.0  # footsteps fixed: w_f = 0
     return a_in, u_in, a_land, h_land, a_wf, wf_max
 
@@ -415,7 +458,8 @@ def assemble(problem: Problem, relax: float | None = None, static: dict | None =
     nc = n_p * n1
     folded = relax is not None and not misses  # the penalty in P, no miss variables
     n_slack = 0 if relax is None or folded else 2
-    nz = 2 * nc + 4 + n_slack
+    nw = n_wf(problem)
+    nz = 2 * nc + nw + n_slack
     k = _constants(deg, problem.subdivisions)
     m_b = k.M
     durations = np.array([pc.duration for pc in problem.pieces])
@@ -445,22 +489,27 @@ def assemble(problem: Problem, relax: float | None = None, static: dict | None =
             a_eq[row, c0:c0 + n1] = (k.ends[pin.tau, 0] if pin.tau in (0.0, 1.0)
                                      else time_row(deg, pin.tau) @ m_b)
             a_eq[row, 2 * nc:2 * nc + 4] = -pin.shift * S[axis]
+            if problem.second is not None:
+                a_eq[row, 2 * nc + 4:2 * nc + 8] = -pin.shift2 * S[axis]
             b_eq[row] = pin.point[axis]
             row += 1
         # cyclic criterion (31) with (29) and (38); relaxed, less decay times the miss
         cyc_row = np.zeros(nz)
         cyc_row[off:off + nc] = cyc.ravel()
         cyc_row[2 * nc:2 * nc + 4] = -decay * problem.tail_shift[axis] * S[axis]
+        if problem.second is not None:
+            assert problem.tail_shift2 is not None  # set with second
+            cyc_row[2 * nc + 4:2 * nc + 8] = -decay * problem.tail_shift2[axis] * S[axis]
         cyc_rhs = -problem.xi0[axis] + decay * problem.xi_target[axis] - problem.xi_p_virt[axis]
         if folded:
             penalty.append((cyc_row, cyc_rhs))
             continue
         if relax is not None:
-            cyc_row[2 * nc + 4 + axis] = -decay
+            cyc_row[2 * nc + nw + axis] = -decay
         a_eq[row], b_eq[row] = cyc_row, cyc_rhs
 
     if static is None or "rows" not in static:
-        rows = _static_rows(problem, 2 * nc + 4, nc)
+        rows = _static_rows(problem, 2 * nc + nw, nc)
         if static is not None:
             static["rows"] = rows
     else:
@@ -473,20 +522,20 @@ def assemble(problem: Problem, relax: float | None = None, static: dict | None =
         (np.zeros((0, nz)), np.zeros(0))
 
     a = np.vstack([a_eq, a_in, a_land, a_wf, a_leg])
-    lower = np.concatenate([b_eq, np.full(len(u_in) + len(h_land), -np.inf), np.zeros(4),
+    lower = np.concatenate([b_eq, np.full(len(u_in) + len(h_land), -np.inf), np.zeros(nw),
                             np.full(len(h_leg), -np.inf)])
-    upper = np.concatenate([b_eq, u_in, h_land, np.full(4, wf_max), h_leg])
+    upper = np.concatenate([b_eq, u_in, h_land, np.full(nw, wf_max), h_leg])
 
     p = np.zeros((nz, nz))
     for axis in range(2):
         for i, T in enumerate(durations):
             c0 = axis * nc + i * n1
             p[c0:c0 + n1, c0:c0 + n1] = k.H / T**3
-    p[2 * nc:2 * nc + 4, 2 * nc:2 * nc + 4] = problem.mu * np.eye(4)
+    p[2 * nc:2 * nc + nw, 2 * nc:2 * nc + nw] = problem.mu * np.diag(_prices(problem))
     q = np.zeros(nz)
-    q[2 * nc:2 * nc + 4] = problem.epsilon
+    q[2 * nc:2 * nc + nw] = problem.epsilon * _prices(problem)
     if relax is not None and not folded:  # rho |s|², s in metres of DCM at the horizon's end
-        p[2 * nc + 4:, 2 * nc + 4:] = 2.0 * relax * np.eye(2)
+        p[2 * nc + nw:, 2 * nc + nw:] = 2.0 * relax * np.eye(2)
     weight = 2.0 * relax / decay**2 if relax is not None else 0.0
     for a_row, rhs in penalty:  # rho |(a z - b) / decay|², the same in P
         p += weight * np.outer(a_row, a_row)
@@ -496,16 +545,16 @@ def assemble(problem: Problem, relax: float | None = None, static: dict | None =
 
 def free_index(problem: Problem) -> np.ndarray:
     """Indices of the variables :func:`reduce` keeps: all but 3 control points per piece."""
-    return _free_index(problem.degree, len(problem.pieces))
+    return _free_index(problem.degree, len(problem.pieces), n_wf(problem))
 
 
 @cache
-def _free_index(degree: int, n_pieces: int) -> np.ndarray:
+def _free_index(degree: int, n_pieces: int, nw: int = 4) -> np.ndarray:
     n1 = degree + 1
     nc = n_pieces * n1
     dep = [axis * nc + i * n1 + j for axis in range(2) for i in range(n_pieces)
            for j in range(3)]
-    out = np.setdiff1d(np.arange(2 * nc + 4), dep)
+    out = np.setdiff1d(np.arange(2 * nc + nw), dep)
     out.setflags(write=False)
     return out
 
@@ -636,8 +685,8 @@ def reduce(mats: Matrices, problem: Problem) -> Matrices:
     lower[empty] = np.minimum(lower[empty], 0.0)
     upper[empty] = np.maximum(upper[empty], 0.0)
     first = problem.pieces[0]
-    consistent = _shift_pair(first.shift)[0] != 0.0 or \
-        float(first.region.violation(problem.p0[0])[0]) <= P0_TOLERANCE
+    consistent = _shift_pair(first.shift)[0] != 0.0 or _shift_pair(first.shift2)[0] != 0.0 \
+        or float(first.region.violation(problem.p0[0])[0]) <= P0_TOLERANCE
     if np.any(mats.P[:nc, nc:]):  # a penalty folded into P couples everything
         p_red = e_mat.T @ mats.P @ e_mat
     else:  # block diagonal
@@ -669,6 +718,23 @@ def unpack(z: npt.ArrayLike, problem: Problem, mats: Matrices | None = None
     return w, S @ w_f
 
 
+def unpack_second(z: npt.ArrayLike, problem: Problem, mats: Matrices | None = None
+                  ) -> np.ndarray:
+    """Solver vector -> Delta2 (2,), the second changeable landing's own change.
+
+    Zeros without one; that landing moves by Delta + Delta2.
+    """
+    if problem.second is None:
+        return np.zeros(2)
+    z = np.asarray(z)
+    if mats is not None and mats.expand is not None:
+        z = mats.expand[0] @ z + mats.expand[1]
+    start = 2 * len(problem.pieces) * (problem.degree + 1) + 4
+    w_f = z[start:start + 4].copy()
+    w_f[w_f < W_F_ZERO] = 0.0
+    return S @ w_f
+
+
 def structural_pattern(problem: Problem, relax: float | None = None, misses: bool = True
                        ) -> tuple[np.ndarray, np.ndarray]:
     """Masks of every entry of P (upper triangle) and A that can be non-zero for this structure.
@@ -682,11 +748,17 @@ def structural_pattern(problem: Problem, relax: float | None = None, misses: boo
         pieces=tuple(pc._replace(duration=rng.uniform(0.2, 0.6),
                                  region=HalfPlanes(rng.uniform(0.5, 1.0, pc.region.A.shape),
                                                    np.ones(len(pc.region.d))),
-                                 shift=(rng.uniform(0.1, 0.4), rng.uniform(0.6, 0.9)))
+                                 shift=(rng.uniform(0.1, 0.4), rng.uniform(0.6, 0.9)),
+                                 shift2=(rng.uniform(0.1, 0.4), rng.uniform(0.6, 0.9))
+                                 if problem.second is not None else 0.0)
                      for pc in problem.pieces),
-        pins=tuple(pin._replace(shift=1.0) for pin in problem.pins),
+        pins=tuple(pin._replace(shift=1.0, shift2=1.0 if problem.second is not None else 0.0)
+                   for pin in problem.pins),
         tail_shift=np.ones(2),
+        tail_shift2=np.ones(2) if problem.second is not None else None,
         landing=Landing(np.array([0.0, 0.2]), np.zeros(2), 0.1, 1.0),
+        second=None if problem.second is None else
+        Landing(np.array([0.3, 0.0]), np.array([0.0, 0.2]), 0.1, -1.0),
     )
     mats = reduce(assemble(probe, relax, misses=misses), probe)
     return np.triu(mats.P) != 0, mats.A != 0
@@ -733,6 +805,7 @@ def refresh(problem: Problem, full: StartColumns, red: Matrices, static: dict,
     n1 = n + 1
     n_p = len(problem.pieces)
     nc = n_p * n1
+    nw = n_wf(problem)
     durations = [pc.duration for pc in problem.pieces]
     decay = math.exp(-problem.omega * float(sum(durations)))
     if "bounds" not in static:  # pins and region offsets: fixed within a phase
@@ -741,14 +814,14 @@ def refresh(problem: Problem, full: StartColumns, red: Matrices, static: dict,
             for i, pin in enumerate(problem.pins):
                 b_eq[axis * full.n_eq_axis + i] = pin.point[axis]
         if "rows" not in static:
-            static["rows"] = _static_rows(problem, 2 * nc + 4, nc)
+            static["rows"] = _static_rows(problem, 2 * nc + nw, nc)
         _, u_in, _, h_land, _, wf_max = static["rows"]
         legs = problem.legs if leg_bounded(problem) else None
         n_leg = 0 if legs is None else LEG_ROWS * len(legs.checks)
         static["bounds"] = (
-            np.concatenate([b_eq, np.full(len(u_in) + len(h_land), -np.inf), np.zeros(4),
+            np.concatenate([b_eq, np.full(len(u_in) + len(h_land), -np.inf), np.zeros(nw),
                             np.full(n_leg, -np.inf)]),
-            np.concatenate([b_eq, u_in, h_land, np.full(4, wf_max), np.zeros(n_leg)]))
+            np.concatenate([b_eq, u_in, h_land, np.full(nw, wf_max), np.zeros(n_leg)]))
     lower, upper = (b.copy() for b in static["bounds"])
     u_in, h_land = static["rows"][1], static["rows"][3]
     first_land = 2 * full.n_eq_axis + len(u_in)
@@ -760,7 +833,7 @@ def refresh(problem: Problem, full: StartColumns, red: Matrices, static: dict,
         row = axis * full.n_eq_axis + len(problem.pins)
         lower[row] = upper[row] = -problem.xi0[axis] + decay * problem.xi_target[axis] \
             - problem.xi_p_virt[axis]
-    e_vec = np.zeros(2 * nc + 4)
+    e_vec = np.zeros(2 * nc + nw)
     T = durations[0]
     p, v, acc = problem.p0
     c1 = p + v * (T / n)
@@ -772,13 +845,13 @@ def refresh(problem: Problem, full: StartColumns, red: Matrices, static: dict,
     lo, up = lower - shift, upper - shift
     lo[empty] = np.minimum(lo[empty], 0.0)
     up[empty] = np.maximum(up[empty], 0.0)
-    q = np.zeros(2 * nc + 4)
-    q[2 * nc:] = problem.epsilon
+    q = np.zeros(2 * nc + nw)
+    q[2 * nc:] = problem.epsilon * _prices(problem)
     assert red.expand is not None  # reduce() always sets it
     e_mat = red.expand[0]
     first = problem.pieces[0]
-    consistent = _shift_pair(first.shift)[0] != 0.0 or \
-        float(first.region.violation(problem.p0[0])[0]) <= P0_TOLERANCE
+    consistent = _shift_pair(first.shift)[0] != 0.0 or _shift_pair(first.shift2)[0] != 0.0 \
+        or float(first.region.violation(problem.p0[0])[0]) <= P0_TOLERANCE
     return red._replace(q=e_mat.T @ (q + full.P @ vals), l=lo, u=up,
                         expand=(e_mat, e_vec),
                         consistent=consistent)

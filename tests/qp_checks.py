@@ -10,15 +10,21 @@ from pushsim.planner.basis import evaluate
 from pushsim.planner.qp import Problem, _shift_pair, assemble, reduce, refresh, start_columns
 
 
-def dense_check(problem: Problem, w, delta, n=200):
-    """Every constraint at n samples per piece (not only where the QP placed its rows)."""
+def dense_check(problem: Problem, w, delta, n=200, delta2=None):
+    """Every constraint at n samples per piece (not only where the QP placed its rows).
+
+    ``delta2``: the second changeable landing's change (multi-step capture), if any.
+    """
     tau = np.linspace(0, 1, n)
     worst = -np.inf
+    d2 = np.zeros(2) if delta2 is None else np.asarray(delta2)
     for i, pc in enumerate(problem.pieces):
         p = np.stack([evaluate(w[a, i], tau) for a in range(2)], axis=1)
         g0, g1 = _shift_pair(pc.shift)
         g = (g0 + (g1 - g0) * tau)[:, None]
-        shifted = p - g * delta
+        h0, h1 = _shift_pair(pc.shift2)
+        h = (h0 + (h1 - h0) * tau)[:, None]
+        shifted = p - g * delta - h * d2
         worst = max(worst, float(np.max(pc.region.violation(shifted))))
         if i:  # continuity of position, velocity, acceleration
             for order in range(3):
@@ -28,7 +34,8 @@ def dense_check(problem: Problem, w, delta, n=200):
                 np.testing.assert_allclose(prev, cur, atol=1e-6 * 10**order)
     for pin in problem.pins:
         p = [evaluate(w[a, pin.piece], pin.tau)[0] for a in range(2)]
-        np.testing.assert_allclose(p, pin.point + pin.shift * delta, atol=1e-6)
+        np.testing.assert_allclose(p, pin.point + pin.shift * delta + pin.shift2 * d2,
+                                   atol=1e-6)
     return worst
 
 

@@ -136,7 +136,8 @@ def test_only_crossover_survives_crossover_lateral(tmp_path):
     assert {r["strategy"]: r["survived"] for r in runs} == {
         "stabilizer": False, "zmp": False, "full": False, "timing": False,
         "timing+crossover": True, "hip": False,  # hip: full on the two-LIP model
-        "reach": False, "fast": False, "all": True}  # all: with crossover steps
+        "reach": False, "fast": False, "all": True,  # all: with crossover steps
+        "capture": True}
 
 
 def test_the_robot_crossing_and_retiming_is_deterministic_in_lockstep():

@@ -161,7 +161,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="full (the paper; default), zmp (footstep optimization off) or "
                    "stabilizer (no re-planning): ablations; hip: full plus the upper body's "
                    "angular momentum, timing: hip plus step timing, timing+crossover: "
-                   "timing plus crossover steps (beyond the paper); "
+                   "timing plus crossover steps; reach (the legs' step region), fast "
+                   "(0.2 s swings, only sped up), all (every layer), capture (all plus "
+                   "multi-step capture) (beyond the paper); "
                    "[expect] is then not checked")
     p.add_argument("--planner", choices=("lockstep", "realtime", "inprocess"),
                    default="lockstep", help="planner process mode (mujoco model; default "

@@ -44,7 +44,8 @@ def options_of(scenario: Scenario, omega: float, **overrides) -> Options:
                    min_double_support=p.min_double_support,
                    speed_up_only=p.speed_up_only, crossover=p.crossover,
                    crossover_clearance=p.crossover_clearance,
-                   max_crossing=p.max_crossing)._replace(**overrides)
+                   max_crossing=p.max_crossing,
+                   capture_steps=p.capture_steps)._replace(**overrides)
 
 
 class StepLimits(TypedDict):

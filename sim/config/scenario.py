@@ -228,6 +228,9 @@ class PlannerOptions(_Frozen):
             gait's height, about the point a hips' spacing across, and within one leg's
             reach of the swing hip at touch-down (:mod:`pushsim.sim.robot.step_region`;
             0.5 m and 0.25 m on this robot).
+        capture_steps: Landings the QP may change: 1, the paper's (the next one); 2,
+            the one after it as well, on top of it (multi-step capture, beyond the paper;
+            planner/README.md, "Multi-step capture"). On in the strategy ``capture``.
     """
 
     footstep_optimization: bool = True
@@ -246,6 +249,7 @@ class PlannerOptions(_Frozen):
     crossover_clearance: Annotated[float, Field(ge=0.01, le=0.1)] = 0.03
     max_crossing: Annotated[float, Field(ge=0.0, le=0.2)] = 0.12
     step_region: Literal["paper", "kinematic"] = "paper"
+    capture_steps: Annotated[int, Field(ge=1, le=2)] = 1
 
     @model_validator(mode="after")
     def _check_swing(self) -> Self:
@@ -505,6 +509,7 @@ class Ablation(_Frozen):
         fast: ``timing`` with swings down to 0.2 s (beyond the paper).
         all: every layer beyond the paper (``timing+crossover``, the legs' region, 0.2 s
             swings).
+        capture: ``all`` with multi-step capture (beyond the paper).
     """
 
     stabilizer: _Outcomes = None
@@ -516,6 +521,7 @@ class Ablation(_Frozen):
     reach: _Outcomes = None
     fast: _Outcomes = None
     all: _Outcomes = None
+    capture: _Outcomes = None
 
     def outcomes(self, strategy: str) -> tuple[str, ...] | None:
         """The expected outcomes of a strategy by its name (None: not given)."""

@@ -32,8 +32,14 @@
   step region (with the leg's reach at touch-down) and swings down to 0.2 s, only ever
   sped up (what each layer gains and costs, on the two-LIP model and on the robot: the
   lab notebook).
+* ``capture``: beyond the paper, ``all`` with multi-step capture (``[planner]
+  capture_steps = 2``): the landing after the next one changes too, on top of it
+  (planner/README.md, "Multi-step capture"). It is not in ``all``: the two-LIP model
+  gains with it in every quick test of IHMC's protocol, the robot loses outward (the lab
+  notebook).
 
-The layers beyond the paper stack: ``hip`` < ``timing`` < ``timing+crossover`` < ``all``,
+The layers beyond the paper stack: ``hip`` < ``timing`` < ``timing+crossover`` < ``all`` <
+``capture``,
 each with the ones before it (on the robot, step timing and crossover steps with the trunk
 held upright survived less toward the stance side: the lab notebook).
 """
@@ -45,7 +51,7 @@ from typing import Literal, get_args
 from pushsim.sim.config.scenario import Scenario
 
 Strategy = Literal["stabilizer", "zmp", "full", "hip", "timing", "timing+crossover", "reach",
-                   "fast", "all"]
+                   "fast", "all", "capture"]
 STRATEGIES: tuple[str, ...] = get_args(Strategy)
 FAST_SWING = 0.2  # [s] the shortest re-timed single support of fast and all
 
@@ -62,12 +68,15 @@ def apply(scenario: Scenario, strategy: Strategy) -> tuple[Scenario, bool]:
         planner = scenario.planner.model_copy(update={"footstep_optimization": False})
         scenario = scenario.model_copy(update={"planner": planner})
     update: dict[str, object] = {}
-    if strategy in ("timing", "timing+crossover", "fast", "all"):
-        update |= {"timing": True, "crossover": strategy in ("timing+crossover", "all")}
-    if strategy in ("fast", "all"):
+    stack = ("all", "capture")  # every layer
+    if strategy in ("timing", "timing+crossover", "fast", *stack):
+        update |= {"timing": True, "crossover": strategy in ("timing+crossover", *stack)}
+    if strategy in ("fast", *stack):
         update |= {"min_swing": FAST_SWING, "speed_up_only": True}
-    if strategy in ("reach", "all"):
+    if strategy in ("reach", *stack):
         update["step_region"] = "kinematic"
+    if strategy == "capture":
+        update["capture_steps"] = 2
     if update:
         planner = scenario.planner.model_copy(update=update)
         scenario = scenario.model_copy(update={"planner": planner})
@@ -76,4 +85,4 @@ def apply(scenario: Scenario, strategy: Strategy) -> tuple[Scenario, bool]:
 
 def upper_body(strategy: Strategy) -> bool:
     """Whether the strategy turns the robot's trunk to store a push's angular momentum."""
-    return strategy in ("hip", "timing", "timing+crossover", "fast", "all")
+    return strategy in ("hip", "timing", "timing+crossover", "fast", "all", "capture")

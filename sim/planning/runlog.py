@@ -57,6 +57,7 @@ class PlanRecord(NamedTuple):
     polished: bool
     timing: Timing | None
     crossover: int
+    delta2: np.ndarray = np.zeros(2)  # (2,) [m]: the next landing's own change (capture_steps 2)
 
     @classmethod
     def of(cls, plan: Plan, previous: PlanRecord | None = None) -> PlanRecord:
@@ -69,8 +70,14 @@ class PlanRecord(NamedTuple):
         else:
             delta = np.array(plan.delta, float)
             delta.flags.writeable = False
+        delta2 = plan.delta2
+        if previous is not None and np.array_equal(delta2, previous.delta2):
+            delta2 = previous.delta2
+        elif delta2.any():
+            delta2 = np.array(delta2, float)
+            delta2.flags.writeable = False
         return cls(plan.t0, steps, delta, plan.changed_step, plan.status, plan.polished,
-                   plan.timing, plan.crossover)
+                   plan.timing, plan.crossover, delta2)
 
     def landing(self, step: int) -> Foot | None:
         """Planned landing of ``step`` (after the change), or None if outside the horizon."""
