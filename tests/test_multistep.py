@@ -137,3 +137,17 @@ def test_a_relaxed_plan_changes_one_landing():
     assert plan.delta[1] < 0.0 and not plan.delta2.any()
     one = _planner(1).plan(_inward(-0.4))
     np.testing.assert_array_equal(plan.w, one.w)
+
+
+def test_the_capture_strategy_is_all_with_two_changeable_landings():
+    """``capture`` plans as ``all`` does, with capture_steps 2; ``all`` keeps one."""
+    from pushsim.sim.config.resources import builtin_scenarios
+    from pushsim.sim.config.scenario import load_scenario
+    from pushsim.sim.config.strategy import apply, upper_body
+
+    sc = load_scenario(builtin_scenarios()["walk_in_place"])
+    every, _ = apply(sc, "all")
+    capture, on = apply(sc, "capture")
+    assert on and upper_body("capture")
+    assert every.planner.capture_steps == 1 and capture.planner.capture_steps == 2
+    assert capture.planner.model_copy(update={"capture_steps": 1}) == every.planner
