@@ -96,6 +96,8 @@ FIELD_REASONS: dict[str, str] = {
     "planner.min_double_support": "0.1 s to move the weight over, at most 0.5 s",
     "planner.crossover_clearance": "1-10 cm between the soles as a crossed foot passes",
     "planner.max_crossing": "at most 20 cm past the stance ankle, inside the legs' reach",
+    "planner.capture_steps": "1 the paper's next landing; 2 the one after it too (the QP "
+                             "takes at most two changeable landings)",
     "push[].t": "a time in the run",
     "push[].impulse": "600 N·s is 7 m/s for the 85 kg robot, ten times what any map cell "
                       "survives",
