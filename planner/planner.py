@@ -23,7 +23,8 @@ the same QP on the fuller soles has one; "relaxed" — the QP was infeasible or
 unsolved, so the cyclic criterion became a heavy penalty (rho = 1e6 per m² of DCM
 error at the horizon end): the best recovery the support regions and step limits
 allow (on the fuller soles if it has none on ``sole``; then on those without the leg's
-reach at touch-down, ``Options.leg_reach``, when the state lets no ZMP meet it);
+reach at touch-down, ``Options.leg_reach``, when the state lets no ZMP meet it; with
+``Options.capture_steps`` 2, every relaxed plan changes one landing, the paper's);
 "failed" — that too failed: the caller keeps the plan in force. Each QP solve stops after
 ``Options.solve_iterations`` (DAQP): a solve stopped there counts as unsolved, the
 fallbacks go on, and ``Plan.capped`` counts it.

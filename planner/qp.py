@@ -405,10 +405,10 @@ def _static_rows(problem: Problem, nz: int, nc: int) -> tuple:
         blk[:, :, i * n1:(i + 1) * n1] = a_reg[:, 0, None, None] * kc.sub[None]
         blk[:, :, nc + i * n1:nc + (i + 1) * n1] = a_reg[:, 1, None, None] * kc.sub[None]
         blk[:, :, 2 * nc:2 * nc + 4] = -g[None, :, None] * (a_reg @ S)[:, None, :]
-        if problem.second is not None:
-            g0, g1 = _shift_pair(pc.shift2)
-            g = g0 + (g1 - g0) * t_ctrl
-            blk[:, :, 2 * nc + 4:2 * nc + 8] = -g[None, :, None] * (a_reg @ S)[:, None, :]
+        if problem.second is not None:  # the same rows' shift by Delta2, on w_f2
+            h0, h1 = _shift_pair(pc.shift2)
+            h = h0 + (h1 - h0) * t_ctrl
+            blk[:, :, 2 * nc + 4:2 * nc + 8] = -h[None, :, None] * (a_reg @ S)[:, None, :]
         blocks.append(blk.reshape(m * n_ctrl, nz))
         bounds.append(np.repeat(d_reg, n_ctrl))
     a_in = np.vstack(blocks)
@@ -706,16 +706,12 @@ def unpack(z: npt.ArrayLike, problem: Problem, mats: Matrices | None = None
 
     Pass the (reduced) ``mats`` the solver saw to map its variables back first.
     """
-    z = np.asarray(z)
-    if mats is not None and mats.expand is not None:
-        z = mats.expand[0] @ z + mats.expand[1]
+    z = _expanded(z, mats)
     n1 = problem.degree + 1
     n_p = len(problem.pieces)
     c = z[: 2 * n_p * n1].reshape(2, n_p, n1)
     w = c @ bernstein_to_monomial(problem.degree).T
-    w_f = z[2 * n_p * n1:2 * n_p * n1 + 4].copy()  # (a relaxed QP's misses follow)
-    w_f[w_f < W_F_ZERO] = 0.0  # bound w_f >= 0 active to solver precision: exactly zero
-    return w, S @ w_f
+    return w, _change(z, 2 * n_p * n1)  # (a relaxed QP's misses follow w_f)
 
 
 def unpack_second(z: npt.ArrayLike, problem: Problem, mats: Matrices | None = None
@@ -726,12 +722,21 @@ def unpack_second(z: npt.ArrayLike, problem: Problem, mats: Matrices | None = No
     """
     if problem.second is None:
         return np.zeros(2)
+    return _change(_expanded(z, mats), 2 * len(problem.pieces) * (problem.degree + 1) + 4)
+
+
+def _expanded(z: npt.ArrayLike, mats: Matrices | None) -> np.ndarray:
+    """The solver's vector in the full variables (``mats.expand``, :func:`reduce`)."""
     z = np.asarray(z)
     if mats is not None and mats.expand is not None:
         z = mats.expand[0] @ z + mats.expand[1]
-    start = 2 * len(problem.pieces) * (problem.degree + 1) + 4
+    return z
+
+
+def _change(z: np.ndarray, start: int) -> np.ndarray:
+    """A landing's change ``S w_f`` (28) from the 4 variables at ``start``."""
     w_f = z[start:start + 4].copy()
-    w_f[w_f < W_F_ZERO] = 0.0
+    w_f[w_f < W_F_ZERO] = 0.0  # bound w_f >= 0 active to solver precision: exactly zero
     return S @ w_f
 
 

@@ -151,3 +151,18 @@ def test_the_capture_strategy_is_all_with_two_changeable_landings():
     assert on and upper_body("capture")
     assert every.planner.capture_steps == 1 and capture.planner.capture_steps == 2
     assert capture.planner.model_copy(update={"capture_steps": 1}) == every.planner
+
+
+def test_a_runs_record_gives_back_both_changes_and_the_nominal_footsteps():
+    """The plan log keeps Delta2, and the Rerun log's nominal footsteps take both off."""
+    from pushsim.sim.outputs.records import plan_footsteps
+    from pushsim.sim.planning.runlog import PlanRecord
+
+    req = _inward(-0.2)
+    plan = _planner(2).plan(req)
+    rec = PlanRecord.of(plan)
+    np.testing.assert_array_equal(rec.delta2, plan.delta2)
+    _, nominal = plan_footsteps(rec)
+    gait = _planner(2).build(req).footsteps  # the gait's landings in the horizon
+    for n, g in zip(nominal, gait, strict=True):
+        np.testing.assert_allclose(n.xy, g.foot.xy, atol=1e-12)

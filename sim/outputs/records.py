@@ -27,13 +27,12 @@ TRACE_FIELDS = ("t", "force", "p_ref", "p_mod", "virt", "dx", "xi_act", "xi_des"
 def plan_footsteps(plan) -> tuple[list[Foot], list[Foot]]:
     """A plan's footsteps after and before its footstep change (nominal: the gait's)."""
     moved, nominal = [], []
-    delta2 = getattr(plan, "delta2", None)  # the next landing's own change, on top
     for fs in plan.footsteps:
         moved.append(fs.foot)
         changed = plan.changed_step is not None and fs.step >= plan.changed_step
         d = plan.delta
-        if changed and delta2 is not None and fs.step > plan.changed_step and delta2.any():
-            d = d + delta2
+        if changed and fs.step > plan.changed_step and plan.delta2.any():
+            d = d + plan.delta2  # the next landing's own change, on top
         nominal.append(Foot(fs.foot.x - d[0], fs.foot.y - d[1], fs.foot.yaw)
                        if changed else fs.foot)
     return moved, nominal
