@@ -193,8 +193,9 @@ def run(scenario: ScenarioLike, model: Model | None = None, strategy: Strategy =
         if model == "mujoco":
             options["planner_mode"] = planner
         result = simulate(sc, model, strategy, progress=progress, **options)
-        from pushsim.sim.outputs.write import write_run
+        from pushsim.sim.outputs.write import as_run, write_run
 
+        sc = as_run(sc, result)  # robot-clock pushes at the starts the run gave them
         summary, files = write_run(folder, sc, model, strategy, result, wall0, log=log)
         owned.finish()  # the run is whole; a video is an addition to it
     finally:

@@ -148,3 +148,92 @@ def test_gait_term_pushes_run_and_are_reported_as_given(tmp_path):
     assert entry["step"] == 4 and entry["at"] == 0.45 and entry["profile"] == "constant"
     assert entry["t"] == pytest.approx(1.0 + 4 * 0.75 + 0.25 + 0.45 * 0.5)
     assert entry["delta_v"] == pytest.approx(0.1)
+
+
+# ------------------------------------------------- the robot's clock (clock = "robot")
+
+
+def test_a_robot_clock_push_needs_step_and_at():
+    with pytest.raises(ScenarioError, match='clock = "robot": give step and at'):
+        _scenario({"t": 2.0, "impulse": 5.0, "clock": "robot"})
+
+
+def test_the_push_clock_starts_a_push_its_fraction_of_the_nominal_phase_after_it_begins():
+    """:class:`PushClock` on a hand-made phase sequence: a swing that began 0.3 s early,
+    a double support; no start before ``earliest``; one never reached given back as given."""
+    from pushsim.planner.gait import Phase
+    from pushsim.sim.plants.pushes import PushClock
+
+    sc = parse_scenario({**BASE, "push": [
+        {"step": 6, "at": 0.45, "impulse": 5.0, "clock": "robot"},
+        {"step": 8, "at": 0.0, "in": "double_support", "impulse": 5.0, "clock": "robot"},
+        {"step": 9, "at": 0.5, "impulse": 5.0},
+        {"step": 13, "at": 0.5, "impulse": 5.0, "clock": "robot"}]}, "clock.toml")
+    clock = PushClock(list(sc.push), sc.gait)
+    assert [math.isinf(p.t) for p in clock.pushes] == [True, True, False, True]
+    g = sc.gait
+    early = g.time_in(6, 0.0) - 0.3  # the robot's step-6 swing, 0.3 s ahead of the gait's
+    clock.tick(early - 0.004, Phase("ds", 6, early - 0.25, early, 1), early)
+    assert math.isinf(clock.pushes[0].t)  # not its phase yet
+    clock.tick(early, Phase("ss", 6, early, early + 0.5, 1), early + 0.004)
+    assert clock.pushes[0].t == pytest.approx(early + 0.45 * g.single_support_time)
+    assert clock.pushes[0].t == pytest.approx(sc.push[0].t - 0.3)
+    ds = g.time_in(8, 0.0) + 0.1  # a double support that began late; at = 0: the next tick
+    clock.tick(ds, Phase("ds", 8, ds, ds + 0.25, -1), ds + 0.004)
+    assert clock.pushes[1].t == pytest.approx(ds + 0.004)
+    assert clock.pushes[2] == sc.push[2]  # on the gait's clock: untouched
+    assert clock.due([0, 1, 2, 3], ds + 0.004) == [0, 1]  # by start; 2 at 5.975 s, not yet
+    applied = clock.applied()
+    assert applied[3] == sc.push[3]  # step 13 never came: given back as given
+    assert [p.t for p in applied[:2]] == [clock.pushes[0].t, clock.pushes[1].t]
+
+
+def test_on_the_robots_clock_a_push_meets_the_swing_a_re_timed_gait_moved():
+    """The two-LIP model with the timing layer (``all``) after IHMC's forward push: its
+    steps run ahead of the gait's clock. A robot-clock push starts 0.1 of the nominal swing
+    after the walker's own step-12 swing begins; on the gait's clock the same push would
+    fall in another step."""
+    from pushsim.sim.experiments.protocol import TESTS, scenario_of
+    from pushsim.sim.plants.lip import DT, run_lip
+
+    full = scenario_of(TESTS["forward"], 1.0)
+    assert all(p.clock == "robot" for p in full.push)
+    sc = full.replace(push=[p.model_dump(exclude_none=True, by_alias=True)
+                            for p in full.push[:2]], duration=full.push[1].t + 1.0)
+    r = run_lip(sc, strategy="all", shadows=False)
+    assert not r.fell
+    late = r.pushes[1]
+    swing = r.timing.phase(12, "ss")
+    assert late.t == pytest.approx(swing.t0 + 0.1 * sc.gait.single_support_time, abs=DT)
+    assert sc.push[1].t - late.t > 0.3  # the gait's clock is far behind the robot's
+    assert r.timing.phase_at(sc.push[1].t).step != 12  # there, another step
+    pushed = np.flatnonzero(r.trace.force[:, 0] > 0.0)
+    k = int(pushed[round(sc.push[0].duration / DT)])  # the second push's first tick
+    assert r.trace.t[k] == pytest.approx(late.t, abs=DT)
+
+
+@pytest.mark.slow
+def test_a_run_writes_its_robot_clock_pushes_as_they_started_and_reads_them_back(tmp_path):
+    """``pushsim run``: summary.json and scenario.json give a robot-clock push's start as
+    run; the written scenario validates again and runs to the same starts."""
+    import json
+
+    from pushsim.sim.cli import main
+    from pushsim.sim.experiments.protocol import TESTS, scenario_table, scenario_toml
+
+    path = tmp_path / "fwd.toml"
+    table = scenario_table(TESTS["forward"], 1.0) | {"model": "lip", "duration": 12.0}
+    table["push"] = table["push"][:2]
+    path.write_text(scenario_toml(table), encoding="utf-8")
+    out = tmp_path / "run"
+    assert main(["run", str(path), "--strategy", "all", "--out", str(out)]) == 0
+    pushes = json.loads((out / "summary.json").read_text())["pushes"]
+    assert [p["clock"] for p in pushes] == ["robot"] * 2
+    nominal = load_scenario(path).push
+    assert nominal[1].t - pushes[1]["t"] > 0.3
+    as_run = parse_scenario(json.loads((out / "scenario.json").read_text()), "scenario.json")
+    assert [p.t for p in as_run.push] == [p["t"] for p in pushes]
+    from pushsim.sim.plants.lip import run_lip
+
+    assert [p.t for p in run_lip(as_run, strategy="all", shadows=False).pushes] == \
+        [p.t for p in as_run.push]

@@ -267,7 +267,12 @@ class Push(_Frozen):
     ``impulse``, ``peak_force`` and ``duration`` (default 0.05 s), with ``impulse = 2 *
     peak_force * duration / pi`` for a half sine and ``peak_force * duration`` for a
     constant force; or ``dv``, a change of velocity, whose impulse is ``dv`` times the
-    robot's mass (85 kg; a payload is not counted). Which way: ``direction`` in the world
+    robot's mass (85 kg; a payload is not counted). Which clock: the gait's (the default:
+    the nominal schedule, ``t`` fixed before the run), or the robot's (``clock = "robot"``,
+    with ``step`` and ``at``): the push starts ``at`` times the gait's nominal phase
+    duration after the robot's walker begins that step's phase, wherever re-timed steps
+    have moved it, as IHMC's push tests start a push a delay after the swing foot lifts.
+    Which way: ``direction`` in the world
     frame, or in the gait's nominal heading at the push (``frame = "heading"``,
     :meth:`Gait.heading_at`). Impulse and peak force together describe a stiff, short push
     like the paper's rigid bar.
@@ -290,6 +295,10 @@ class Push(_Frozen):
         direction: Direction, normalised by the loader.
         frame: "world", or "heading": ``direction`` is in the robot's nominal heading.
         body: Robot body the force acts on.
+        clock: "gait" (``t`` from the nominal schedule), or "robot": from the start of
+            the step's phase as the robot's walker runs it
+            (:class:`pushsim.sim.plants.pushes.PushClock`); ``t`` is
+            then the gait clock's time until the run, and the push's start as run after it.
     """
 
     model_config = ConfigDict(**_Frozen.model_config, populate_by_name=True)
@@ -307,6 +316,7 @@ class Push(_Frozen):
     direction: Vec3 = (1.0, 0.0, 0.0)
     frame: Literal["world", "heading"] = "world"
     body: str = "torso"
+    clock: Literal["gait", "robot"] = "gait"
 
     @field_validator("direction")
     @classmethod
@@ -341,6 +351,9 @@ class Push(_Frozen):
             raise ValueError("give t [s], or step and at (got neither)")
         if "step" in given and "at" not in given:
             raise ValueError("give at (0 to 1) with step")
+        if data.get("clock") == "robot" and "step" not in given:
+            raise ValueError('clock = "robot": give step and at (the robot\'s own phase of '
+                             "that step starts the push)")
         for key in ("at", "in", "phase"):
             if key in given and "step" not in given:
                 raise ValueError(f"{key}: only with step (a push given by t is placed by t)")
@@ -623,6 +636,8 @@ class Scenario(_Frozen):
         if p.step is not None:
             assert p.at is not None  # Push's own validator
             t = self.gait.time_in(p.step, p.at, p.phase or "single_support")
+            if p.clock == "robot" and p.t is not None:
+                t = p.t  # its start as run (a run's scenario.json), the robot's phase's
             if p.t is not None and abs(p.t - t) > 1e-9:
                 raise ValueError(f"@push[{i}].t: {p.t:.6g} s is not step {p.step} at {p.at:g} "
                                  f"of its {(p.phase or 'single_support').replace('_', ' ')} "

@@ -9,10 +9,13 @@ swings, the robot walking 4 more steps after each. The long-push test
 (``AvatarLongPushRecoveryWalkingTest``) holds one push for 0.8 of a right swing, from 10 %
 into it, and walks 8 more steps.
 
-Here each test is a scenario on this robot's gait clock (:func:`scenario_of`): walking at
-0.4 m/s (0.3 m steps of 0.75 s), the pushes in gait terms (``step``, ``at``, ``dv``,
-``profile = "constant"``, ``frame = "heading"``) in left-swing steps 6, 12 and 18 (the
-long push in right-swing step 7). A test's pushes keep IHMC's relative sizes (the late
+Here each test is a scenario (:func:`scenario_of`): walking at 0.4 m/s (0.3 m steps of
+0.75 s), the pushes in gait terms (``step``, ``at``, ``dv``, ``profile = "constant"``,
+``frame = "heading"``) in left-swing steps 6, 12 and 18 (the long push in right-swing
+step 7), on the robot's clock (``clock = "robot"``): as in IHMC's tests, a push starts
+its fraction of the nominal swing after the robot's own swing of that step begins,
+however far a re-timed step (the timing layer's shorter swings) has moved the robot
+off the nominal schedule. A test's pushes keep IHMC's relative sizes (the late
 push of the outward and forward tests is 0.6 of the others); :func:`threshold` bisects
 one scale on all of them, in units of Atlas's CI figure, and reports the largest change
 of velocity whose every push is survived.
@@ -109,7 +112,8 @@ def scenario_table(test: Test, scale: float, profile: Profile = "constant",
     duration = LONG_SHARE * single if test.long else QUICK_DURATION
     pushes = [{"step": k, "at": at, "dv": min(bounds.MAX_DV, scale * test.atlas * rel),
                "duration": duration,
-               "profile": profile, "direction": list(test.direction), "frame": "heading"}
+               "profile": profile, "direction": list(test.direction), "frame": "heading",
+               "clock": "robot"}
               for k, (at, rel) in zip(steps, test.pushes, strict=True)]
     end = 1.0 + (steps[-1] + 1 + test.steps_after) * STEP_TIME + 1.0
     return {"name": f"ihmc_{test.name}", "description": f"IHMC's {test.source} at "

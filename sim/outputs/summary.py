@@ -163,6 +163,8 @@ def build_summary(scenario: Scenario, model: Model, result, wall_time: float,
             entry["profile"] = p.profile
         if p.step is not None:  # given in gait terms: as given, beside the t it resolved to
             entry.update(step=p.step, at=p.at, **({"in": p.phase} if p.phase else {}))
+        if p.clock != "gait":  # t: where the robot's own phase started it
+            entry["clock"] = p.clock
         if result.fell and result.fall_time is not None and result.fall_time < p.start:
             entry.update(response=None, survived=False, note="fell before this push")
         else:

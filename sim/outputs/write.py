@@ -34,19 +34,28 @@ def records_of(result: RunResult) -> list:
     return out
 
 
+def as_run(scenario: Scenario, result: RunResult) -> Scenario:
+    """``scenario`` with its pushes as ``result`` ran them (robot-clock pushes' starts)."""
+    if result.pushes is None or list(result.pushes) == list(scenario.push):
+        return scenario
+    return scenario.model_copy(update={"push": type(scenario.push)(result.pushes)})
+
+
 def write_run(out: Path, scenario: Scenario, model: Model, strategy: Strategy, result: RunResult,
               wall0: float, log: bool = True) -> tuple[dict, dict]:
     """Write the folder; returns (the summary, the written files by kind).
 
     Args:
         out: The folder (created).
-        scenario: The scenario as run.
+        scenario: The scenario run (its robot-clock pushes are written as the run
+            started them, ``RunResult.pushes``).
         model: "mujoco" or "lip".
         strategy: The run's strategy.
         result: The run.
         wall0: ``time.perf_counter()`` at the run's start (for ``wall_time``).
         log: Write run.rrd (whole-body runs only).
     """
+    scenario = as_run(scenario, result)
     out.mkdir(parents=True, exist_ok=True)
     files: dict = {"rrd": None}
     wb = result.wholebody

@@ -47,6 +47,7 @@ from pushsim.sim.config.scenario import Scenario
 from pushsim.sim.config.strategy import Strategy
 from pushsim.sim.config.strategy import apply as apply_strategy
 from pushsim.sim.plants.plant import RunResult, Trace
+from pushsim.sim.plants.pushes import PushClock
 from pushsim.sim.plants.spool import Spool
 from pushsim.sim.robot.conventions import yaw_between
 from pushsim.sim.robot.model import MASS
@@ -219,8 +220,9 @@ def run_lip(scenario: Scenario, params: LipParams = LipParams(),
     opts = options_of(scenario, omega, **(options or {}))
     gains = Gains.from_poles(omega)
     walker = Walker(timing, opts, gains.alpha, model_zmp=model_zmp)
-    pushes = scenario.push if pushes is None else pushes
-    pending = sorted(range(len(pushes)), key=lambda i: pushes[i].start) if shadows else []
+    clock = PushClock(scenario.push if pushes is None else pushes, scenario.gait)
+    pushes = clock.pushes  # a robot-clock push's start set when its phase begins
+    pending = list(range(len(pushes))) if shadows else []
     shadow_runs: dict[int, tuple] = {}
     act = LipState(walker.des.x.copy(), np.zeros(2))
     n = int(round(scenario.duration / DT))
@@ -234,10 +236,11 @@ def run_lip(scenario: Scenario, params: LipParams = LipParams(),
     for k in range(n):
         t = k * DT
         records.advance(k)
-        while pending and pushes[pending[0]].t <= t + 1e-9:  # fork before the push acts
-            i = pending.pop(0)
+        for i in clock.due(pending, t):  # fork before the push acts
+            pending.remove(i)
             shadow_runs[i] = shadow(walker, t, 2.0 * timing.step_time, DT)
         p_ref = walker.tick(t)
+        clock.tick(t, walker.phase, t + DT)
         des = walker.des
         poly = walker.polygon()
         out = stabilize(gains, des.x - act.x, des.v - act.v, p_ref, poly)
@@ -264,4 +267,5 @@ def run_lip(scenario: Scenario, params: LipParams = LipParams(),
                   shadows=shadow_runs)
     return RunResult(trace=trace, fell=fell, fall_time=fall_time, fall_reason=fall_reason,
                      steps_taken=walker.steps_taken, wall_time=time.perf_counter() - wall0,
-                     solver=walker.planner.solver_name, mass=params.mass, timing=walker.timing)
+                     solver=walker.planner.solver_name, mass=params.mass, timing=walker.timing,
+                     pushes=clock.applied())

@@ -59,6 +59,7 @@ class RunResult(NamedTuple):
     wholebody: Any = None  # pushsim.sim.plants.wholebody.WholeBodyTrace on the robot, else None
     timing: Timing | None = None  # the gait clock as it ran, re-times included (None: scenario)
     controller: dict | None = None  # the robot's controller constants in force (as_dict)
+    pushes: list | None = None  # the pushes as run (robot-clock starts; None: the scenario's)
 
 
 def simulate(scenario: Scenario, model: Model = "mujoco", strategy: Strategy = "full",

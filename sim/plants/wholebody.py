@@ -39,6 +39,7 @@ from pushsim.sim.planning.planner_process import Mode, PlannerClient
 from pushsim.sim.planning.runlog import PlanLog, ReplanLog
 from pushsim.sim.plants.health import Health, HealthRecorder, empty
 from pushsim.sim.plants.plant import RunResult, Trace
+from pushsim.sim.plants.pushes import PushClock
 from pushsim.sim.plants.spool import Spool
 from pushsim.sim.robot.controller import Controller
 from pushsim.sim.robot.model import home_data
@@ -288,7 +289,8 @@ def run_mujoco(scenario: Scenario, progress: Callable[[float], None] | None = No
     walker, omega = ctl.walker, ctl.omega
     dt_c = CONTROL_EVERY * model.opt.timestep
     n = int(round(scenario.duration / dt_c))
-    pushes = scenario.push
+    clock = PushClock(scenario.push, scenario.gait)
+    pushes = clock.pushes  # a robot-clock push's start set when its phase begins
     push_bodies = [model.body(p.body).id for p in pushes]
     pending = list(range(len(pushes))) if shadows else []
     shadow_runs: dict[int, tuple] = {}
@@ -324,8 +326,8 @@ def run_mujoco(scenario: Scenario, progress: Callable[[float], None] | None = No
                                 poses.prepare(k // QPOS_EVERY))
                 else:  # started after its due time: how late (summary.json control_tick_ms)
                     behind_ms[k] = 1e3 * behind
-            while pending and pushes[pending[0]].t <= t + 1e-9:  # fork before the push acts
-                i = pending.pop(0)
+            for i in clock.due(pending, t):  # fork before the push acts
+                pending.remove(i)
                 if beside:
                     jobs[i] = ShadowJob(ctl, model, data, t, 2.0 * ctl.timing.step_time, dt_c)
                     continue
@@ -336,6 +338,7 @@ def run_mujoco(scenario: Scenario, progress: Callable[[float], None] | None = No
                 wall_start += time.perf_counter() - shadow0
             steps_before = walker.steps_taken
             out = ctl.step(t, data, dt_c)
+            clock.tick(t, walker.phase, t + dt_c)
             tick_ms[k] = ctl.tick_ms
             if k == 0:  # the first tick started the planner process and waited for its first
                 wall_start = time.perf_counter() - dt_c  # plan: the wall clock starts now
@@ -402,4 +405,5 @@ def run_mujoco(scenario: Scenario, progress: Callable[[float], None] | None = No
     return RunResult(trace=trace, fell=fell, fall_time=fall_time, fall_reason=fall_reason,
                      steps_taken=walker.steps_taken, wall_time=time.perf_counter() - wall0,
                      solver=ctl.client.solver_name, mass=float(np.sum(model.body_mass)),
-                     wholebody=extra, timing=ctl.timing, controller=as_dict(params))
+                     wholebody=extra, timing=ctl.timing, controller=as_dict(params),
+                     pushes=clock.applied())
