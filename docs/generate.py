@@ -562,8 +562,8 @@ def t_protocol() -> str:
             f"{runs[0][2]['tol']:g} of Atlas's Δv. Bound: the two-LIP model's, the largest Δv "
             "whose every push its strategy's step region and swing lengths can capture "
             "(\"The LIP's bound\" above). The robot's survival need not be monotone in the "
-            "push: a bisection that passes Atlas's figure never probes below it (the robot "
-            "with `all` falls backward at 0.75 of it; the lab notebook).*\n"
+            "push: a bisection that passes Atlas's figure never probes below it (the lab "
+            "notebook has a case).*\n"
             + _made([f"protocol_{m}_{st}.json" for m, st, _ in runs[:1]])
             + "*Each column: the same command with its `--model` and `--strategy`.*\n")
 
