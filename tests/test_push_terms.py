@@ -188,52 +188,40 @@ def test_the_push_clock_starts_a_push_its_fraction_of_the_nominal_phase_after_it
     assert [p.t for p in applied[:2]] == [clock.pushes[0].t, clock.pushes[1].t]
 
 
-def test_on_the_robots_clock_a_push_meets_the_swing_a_re_timed_gait_moved():
+def test_on_the_robots_clock_a_push_meets_the_swing_a_re_timed_gait_moved(tmp_path):
     """The two-LIP model with the timing layer (``all``) after IHMC's forward push: its
     steps run ahead of the gait's clock. A robot-clock push starts 0.1 of the nominal swing
-    after the walker's own step-12 swing begins; on the gait's clock the same push would
-    fall in another step."""
-    from pushsim.sim.experiments.protocol import TESTS, scenario_of
-    from pushsim.sim.plants.lip import DT, run_lip
-
-    full = scenario_of(TESTS["forward"], 1.0)
-    assert all(p.clock == "robot" for p in full.push)
-    sc = full.replace(push=[p.model_dump(exclude_none=True, by_alias=True)
-                            for p in full.push[:2]], duration=full.push[1].t + 1.0)
-    r = run_lip(sc, strategy="all", shadows=False)
-    assert not r.fell
-    late = r.pushes[1]
-    swing = r.timing.phase(12, "ss")
-    assert late.t == pytest.approx(swing.t0 + 0.1 * sc.gait.single_support_time, abs=DT)
-    assert sc.push[1].t - late.t > 0.3  # the gait's clock is far behind the robot's
-    assert r.timing.phase_at(sc.push[1].t).step != 12  # there, another step
-    pushed = np.flatnonzero(r.trace.force[:, 0] > 0.0)
-    k = int(pushed[round(sc.push[0].duration / DT)])  # the second push's first tick
-    assert r.trace.t[k] == pytest.approx(late.t, abs=DT)
-
-
-@pytest.mark.slow
-def test_a_run_writes_its_robot_clock_pushes_as_they_started_and_reads_them_back(tmp_path):
-    """``pushsim run``: summary.json and scenario.json give a robot-clock push's start as
-    run; the written scenario validates again and runs to the same starts."""
+    after the walker's own step-12 swing begins, where the gait's clock is in another
+    step; the run's folder gives that start (summary.json, scenario.json), and the written
+    scenario validates again with it, still started by the robot's phase."""
     import json
 
-    from pushsim.sim.cli import main
-    from pushsim.sim.experiments.protocol import TESTS, scenario_table, scenario_toml
+    import pushsim
+    from pushsim.sim.experiments.protocol import TESTS, scenario_table
+    from pushsim.sim.plants.lip import DT
+    from pushsim.sim.plants.pushes import PushClock
 
-    path = tmp_path / "fwd.toml"
-    table = scenario_table(TESTS["forward"], 1.0) | {"model": "lip", "duration": 12.0}
+    table = scenario_table(TESTS["forward"], 1.0) | {"model": "lip", "duration": 10.5}
     table["push"] = table["push"][:2]
-    path.write_text(scenario_toml(table), encoding="utf-8")
-    out = tmp_path / "run"
-    assert main(["run", str(path), "--strategy", "all", "--out", str(out)]) == 0
-    pushes = json.loads((out / "summary.json").read_text())["pushes"]
-    assert [p["clock"] for p in pushes] == ["robot"] * 2
-    nominal = load_scenario(path).push
-    assert nominal[1].t - pushes[1]["t"] > 0.3
-    as_run = parse_scenario(json.loads((out / "scenario.json").read_text()), "scenario.json")
-    assert [p.t for p in as_run.push] == [p["t"] for p in pushes]
-    from pushsim.sim.plants.lip import run_lip
-
-    assert [p.t for p in run_lip(as_run, strategy="all", shadows=False).pushes] == \
-        [p.t for p in as_run.push]
+    nominal = parse_scenario(table, "fwd.toml")
+    assert all(p.clock == "robot" for p in nominal.push)
+    res = pushsim.run(nominal, strategy="all", out=tmp_path / "run", log=False)
+    assert not res.fell
+    r = res.run_result
+    late = r.pushes[1]
+    swing = r.timing.phase(12, "ss")
+    assert late.t == pytest.approx(swing.t0 + 0.1 * nominal.gait.single_support_time, abs=DT)
+    assert nominal.push[1].t - late.t > 0.3  # the gait's clock is far behind the robot's
+    assert r.timing.phase_at(nominal.push[1].t).step != 12  # there, another step
+    pushed = np.flatnonzero(r.trace.force[:, 0] > 0.0)
+    k = int(pushed[round(nominal.push[0].duration / DT)])  # the second push's first tick
+    assert r.trace.t[k] == pytest.approx(late.t, abs=DT)
+    entries = json.loads((tmp_path / "run" / "summary.json").read_text())["pushes"]
+    assert [e["clock"] for e in entries] == ["robot"] * 2
+    assert [e["t"] for e in entries] == [p.t for p in r.pushes]
+    as_run = parse_scenario(json.loads((tmp_path / "run" / "scenario.json").read_text()),
+                            "scenario.json")
+    assert [p.t for p in as_run.push] == [p.t for p in r.pushes] == \
+        [p.t for p in res.scenario.push]
+    again = PushClock(as_run.push, as_run.gait)  # its t kept, yet it waits for the phase
+    assert all(math.isinf(p.t) for p in again.pushes)
