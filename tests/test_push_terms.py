@@ -225,3 +225,18 @@ def test_on_the_robots_clock_a_push_meets_the_swing_a_re_timed_gait_moved(tmp_pa
         [p.t for p in res.scenario.push]
     again = PushClock(as_run.push, as_run.gait)  # its t kept, yet it waits for the phase
     assert all(math.isinf(p.t) for p in again.pushes)
+
+
+def test_two_robot_clock_pushes_in_one_phase_both_start_once():
+    from pushsim.planner.gait import Phase
+    from pushsim.sim.plants.pushes import PushClock
+
+    sc = parse_scenario({**BASE, "push": [
+        {"step": 6, "at": 0.2, "impulse": 5.0, "clock": "robot"},
+        {"step": 6, "at": 0.6, "impulse": 5.0, "clock": "robot"}]}, "two.toml")
+    clock = PushClock(list(sc.push), sc.gait)
+    t0 = 5.0
+    clock.tick(t0, Phase("ss", 6, t0, t0 + 0.5, 1), t0 + 0.004)
+    first = [p.t for p in clock.pushes]
+    clock.tick(t0 + 0.004, Phase("ss", 6, t0, t0 + 0.5, 1), t0 + 0.008)  # the next tick
+    assert [p.t for p in clock.pushes] == first == pytest.approx([t0 + 0.1, t0 + 0.3])

@@ -20,7 +20,7 @@ from typing import Any, NamedTuple, get_args
 import numpy as np
 
 from pushsim.planner.gait import Timing
-from pushsim.sim.config.scenario import Model, Scenario
+from pushsim.sim.config.scenario import Model, Push, Scenario
 from pushsim.sim.config.strategy import Strategy
 from pushsim.sim.planning.runlog import PlanLog, ReplanLog
 
@@ -59,7 +59,7 @@ class RunResult(NamedTuple):
     wholebody: Any = None  # pushsim.sim.plants.wholebody.WholeBodyTrace on the robot, else None
     timing: Timing | None = None  # the gait clock as it ran, re-times included (None: scenario)
     controller: dict | None = None  # the robot's controller constants in force (as_dict)
-    pushes: list | None = None  # the pushes as run (robot-clock starts; None: the scenario's)
+    pushes: list[Push] | None = None  # the pushes as run (robot-clock starts; None: the scenario's)
 
 
 def simulate(scenario: Scenario, model: Model = "mujoco", strategy: Strategy = "full",

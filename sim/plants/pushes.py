@@ -33,32 +33,38 @@ class PushClock:
 
     def __init__(self, pushes: Sequence[Push], gait: Gait):
         self.given = list(pushes)
-        self._single, self._double = gait.single_support_time, gait.double_support_time
         self.pushes = [p if p.clock == "gait" else p.model_copy(update={"t": math.inf})
                        for p in pushes]
-        self._waiting = [i for i, p in enumerate(pushes) if p.clock == "robot"]
+        # per robot-clock push: (index, step, phase kind, delay after the phase begins [s])
+        self._waiting = [(i, p.step, _KIND[p.phase or "single_support"],
+                          _at(p) * (gait.double_support_time if p.phase == "double_support"
+                                    else gait.single_support_time))
+                         for i, p in enumerate(pushes) if p.clock == "robot"]
 
     def tick(self, t: float, phase: Phase, earliest: float) -> None:
         """The walker's phase at time ``t`` [s]: start the robot-clock pushes it begins.
 
         A push starts no sooner than ``earliest`` [s] (the next tick: the plant forks a
-        push's shadow on the tick before it acts).
+        push's shadow on the tick before it acts). Called every control tick: no work
+        once no push waits, and no allocation while one does until its phase begins.
         """
-        if not self._waiting:
-            return
-        for i in list(self._waiting):
-            p = self.given[i]
-            kind = _KIND[p.phase or "single_support"]
-            if phase.kind != kind or phase.step != p.step:
-                continue
-            assert p.at is not None  # a robot-clock push has step and at (Push's validator)
-            span = self._single if kind == "ss" else self._double
-            start = max(earliest, phase.t0 + p.at * span)
-            self.pushes[i] = p.model_copy(update={"t": start})
-            self._waiting.remove(i)
+        started: list | None = None
+        for entry in self._waiting:
+            i, step, kind, delay = entry
+            if phase.step == step and phase.kind == kind:
+                start = max(earliest, phase.t0 + delay)
+                self.pushes[i] = self.given[i].model_copy(update={"t": start})
+                started = [entry] if started is None else [*started, entry]
+        for entry in started or ():
+            self._waiting.remove(entry)
 
-    def due(self, pending: list[int], t: float) -> list[int]:
+    def due(self, pending: list[int], t: float) -> Sequence[int]:
         """Those of ``pending`` (indices) whose push starts by ``t``, in order of start."""
+        for i in pending:  # the common tick: none due, nothing built
+            if self.pushes[i].start <= t + 1e-9:
+                break
+        else:
+            return ()
         return sorted((i for i in pending if self.pushes[i].start <= t + 1e-9),
                       key=lambda i: (self.pushes[i].start, i))
 
@@ -68,4 +74,11 @@ class PushClock:
         One whose phase the robot never reached (it fell, or the run ended first) never
         acted; it is given back as given, at its gait-clock time.
         """
-        return [self.given[i] if i in self._waiting else p for i, p in enumerate(self.pushes)]
+        never = {i for i, *_ in self._waiting}
+        return [self.given[i] if i in never else p for i, p in enumerate(self.pushes)]
+
+
+def _at(p: Push) -> float:
+    """A robot-clock push's ``at`` (Push's validator: a robot-clock push has step and at)."""
+    assert p.at is not None and p.step is not None
+    return p.at
