@@ -100,6 +100,58 @@ def test_a_test_survived_up_to_the_bound_says_so(monkeypatch):
     assert r["scale"] == max_scale(TESTS["inward"]) and r["failed_scale"] is None
 
 
+def test_a_spread_variant_moves_each_push_start_within_the_jitter_reproducibly():
+    for test in IHMC:
+        given = [at for at, _ in test.pushes]
+        assert list(protocol.starts(test, 0)) == given
+        seen = set()
+        for v in range(1, 8):
+            moved = protocol.starts(test, v)
+            assert moved == protocol.starts(test, v)  # the variant's number decides
+            assert all(abs(m - g) <= protocol.JITTER + 1e-9 for m, g in zip(moved, given,
+                                                                           strict=True))
+            assert moved != tuple(given)
+            seen.add(moved)
+            sc = scenario_of(test, 0.5, variant=v)
+            assert [p.at for p in sc.push] == pytest.approx(list(moved))
+            assert [p.dv for p in sc.push] == [p.dv for p in scenario_of(test, 0.5).push]
+        assert len(seen) == 7  # every variant its own
+
+
+def test_a_spread_reports_each_variants_threshold_and_their_median(monkeypatch):
+    """A stand-in plant whose edge depends on the first push's start: the spread holds
+    each variant's own bisection, variant 0 is the record, median and range from them."""
+    test = TESTS["forward"]
+
+    class Result:
+        def __init__(self, fell):
+            self.fell = fell
+
+    def edge(sc):  # survives below 1 + 10 x (how far the first push moved)
+        return 1.0 + 10.0 * (sc.push[0].at - test.pushes[0][0])
+
+    def fake(sc, model, strategy, shadows):
+        return Result(max(p.dv for p in sc.push) / test.atlas >= edge(sc))
+
+    from pushsim.sim.plants import plant
+
+    monkeypatch.setattr(plant, "simulate", fake)
+    (r,) = protocol.run_protocol(("forward",), spread=5, tol=0.01)
+    assert r["variant"] == 0 and r["starts"] == [at for at, _ in test.pushes]
+    sp = r["spread"]
+    assert sp["variants"] == 5 and len(sp["scales"]) == 5 and sp["scales"][0] == r["scale"]
+    for scale, starts in zip(sp["scales"], sp["starts"], strict=True):
+        assert scale < 1.0 + 10.0 * (starts[0] - test.pushes[0][0]) <= scale + 0.01
+    assert sp["min"] <= sp["median"] <= sp["max"] and sp["min"] < sp["max"]
+    assert sp["median"] == pytest.approx(sorted(sp["scales"])[2])
+
+
+def test_spread_out_of_range_is_a_clear_error(tmp_path, capsys):
+    assert main(["protocol", "ihmc", "--spread", "0", "--out", str(tmp_path / "p")]) == 2
+    assert "--spread" in capsys.readouterr().err
+    assert not (tmp_path / "p").exists()
+
+
 @pytest.mark.slow
 def test_protocol_smoke_on_the_two_lip_model(tmp_path, capsys):
     """One test (the long inward push: the shortest walk), a coarse tolerance: the table,

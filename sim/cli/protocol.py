@@ -45,6 +45,9 @@ def cmd_protocol(args: argparse.Namespace) -> int:
                 "percent to half of Atlas's figure")
     except BadInput as exc:
         problems += exc.messages
+    if not 1 <= args.spread <= 50:
+        problems.append(f"--spread: from 1 (IHMC's timing only) to 50 variants (got "
+                        f"{args.spread})")
     names = tuple(t.name for t in IHMC) if args.tests is None else \
         tuple(dict.fromkeys(x.strip() for x in args.tests.split(",") if x.strip()))
     problems += [f"--tests: unknown test {n!r}; any of {', '.join(TESTS)}"
@@ -59,27 +62,32 @@ def cmd_protocol(args: argparse.Namespace) -> int:
     robot: Preset = args.robot or "ideal"
     out = Path(args.out) if args.out else Path("runs") / "protocol" / \
         f"ihmc_{args.model}_{args.strategy}{'' if robot == 'ideal' else '_' + robot}" \
-        f"{'' if args.profile == 'constant' else '_' + args.profile}"
+        f"{'' if args.profile == 'constant' else '_' + args.profile}" \
+        f"{'' if args.spread == 1 else f'_spread{args.spread}'}"
     folder = own_folder(out, PROTOCOL_MARKER, PROTOCOL_OUTPUTS, "pushsim protocol")
     what = "the two-LIP model" if args.model == "lip" else "the whole-body robot"
+    tasks = len(names) * args.spread
+    each = "" if args.spread == 1 else f" in {args.spread} variants of the pushes' starts " \
+        "(IHMC's and moved within ±0.03 of the swing)"
     err.print(f"IHMC's push protocol on {what}, strategy {args.strategy}, {args.profile} "
-              f"pushes: {len(names)} tests, each a bisection to {args.tol:g} of Atlas's Δv, "
-              f"{min(jobs, len(names))} at a time")
+              f"pushes: {len(names)} tests{each}, each a bisection to {args.tol:g} of "
+              f"Atlas's Δv, {min(jobs, tasks)} at a time")
     finished: list[str] = []
 
     def done(r: dict) -> None:
         finished.append(r["test"])
-        err.print(f"  [{len(finished)}/{len(names)}] {r['test']:13s} Δv {r['dv']:.3f} m/s "
+        which = "" if args.spread == 1 else f" variant {r['variant']:2d}"
+        err.print(f"  [{len(finished)}/{tasks}] {r['test']:13s}{which} Δv {r['dv']:.3f} m/s "
                   f"({r['of_atlas']:.2f} of Atlas's {r['atlas']:g}; {len(r['probes'])} runs, "
                   f"{r['wall_time']:.0f} s)")
 
     wall0 = time.perf_counter()
     try:
         results = run_protocol(names, args.model, args.strategy, args.tol, args.profile, robot,
-                               jobs, args.backend, args.address, done)
+                               jobs, args.backend, args.address, done, args.spread)
     except (KeyboardInterrupt, Terminated) as exc:
         folder.release()
-        err.print(f"interrupted after {len(finished)} of {len(names)} tests; nothing kept "
+        err.print(f"interrupted after {len(finished)} of {tasks} bisections; nothing kept "
                   f"({out} is marked incomplete: {PROTOCOL_MARKER})")
         return EXIT_TERMINATED if isinstance(exc, Terminated) else EXIT_INTERRUPTED
     except BaseException:
@@ -87,20 +95,25 @@ def cmd_protocol(args: argparse.Namespace) -> int:
         raise
     table = Table(title=f"IHMC's push protocol, {what} ({args.strategy}, {args.profile}): the "
                   "largest Δv whose every push is survived")
+    spread_cols = ("median", "range") if args.spread > 1 else ()
     for col in ("test", "Δv survived [m/s]", "falls at [m/s]", "LIP bound [m/s]",
-                "Atlas [m/s]", "Valkyrie [m/s]", "of Atlas"):
+                "Atlas [m/s]", "Valkyrie [m/s]", "of Atlas", *spread_cols):
         table.add_column(col)
     for r in results:
+        sp = r.get("spread")
         table.add_row(r["test"], f"{r['dv']:.3f}",
                       "none up to the bound" if r["failed_dv"] is None else f"{r['failed_dv']:.3f}",
                       f"{r['lip_bound']['dv']:.3f}",
                       f"{r['atlas']:g}", "-" if r["valkyrie"] is None else f"{r['valkyrie']:g}",
-                      f"{r['of_atlas']:.2f}")
+                      f"{r['of_atlas']:.2f}",
+                      *((f"{sp['median']:.2f}", f"{sp['min']:.2f}-{sp['max']:.2f}") if sp
+                        else ()))
     console.print(table)
     lip = LipParams()
     doc = {"protocol": "ihmc", "model": args.model, "strategy": args.strategy,
            "profile": args.profile, "robot": robot, "tol": args.tol, "backend": args.backend,
-           "jobs": min(jobs, len(names)), "wall_time": round(time.perf_counter() - wall0, 2),
+           "spread": args.spread, "jobs": min(jobs, tasks),
+           "wall_time": round(time.perf_counter() - wall0, 2),
            "robot_size": {"mass": MASS, "com_height": lip.height},
            "source": "ihmc-open-robotics-software: AvatarQuickPushRecoveryWalkingTest, "
                      "AvatarLongPushRecoveryWalkingTest and the Atlas and Valkyrie subclasses",
@@ -177,5 +190,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", metavar="DIR",
                    help="output folder (default runs/protocol/ihmc_<model>_<strategy>/)")
     p.add_argument("--json", metavar="PATH", help="also write protocol.json here")
+    p.add_argument("--spread", type=int, default=1, metavar="N",
+                   help="bisect each test in N variants of its pushes' starts: IHMC's, and "
+                        "N-1 each moved within ±0.03 of the swing; reports the thresholds' "
+                        "median and range (default 1: IHMC's timing only)")
     robot_option(p)
     p.set_defaults(func=cmd_protocol)

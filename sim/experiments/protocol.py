@@ -20,6 +20,12 @@ push of the outward and forward tests is 0.6 of the others); :func:`threshold` b
 one scale on all of them, in units of Atlas's CI figure, and reports the largest change
 of velocity whose every push is survived.
 
+One threshold of the whole-body robot is a sensitive measurement: a change far smaller
+than a push (a few millimetres of swing height) can move it by several bisection steps.
+:func:`run_protocol` with ``spread`` > 1 measures each test again with every push's start
+moved within ``JITTER`` of the swing (uniform, from the variant's number; variant 0 is
+IHMC's timing), and reports the thresholds' median and range (:func:`spread_of`).
+
 Directions are IHMC's, in the walking heading: inward is toward the stance foot (right,
 while the left swings), outward toward the swing foot.
 """
@@ -42,6 +48,9 @@ QUICK_STEPS = (6, 12, 18)  # the left swings pushed (left swings in even steps)
 LONG_STEP = 7  # the right swing pushed by the long push
 QUICK_DURATION = 0.05  # [s] IHMC's pushDuration
 LONG_SHARE = 0.8  # the long push lasts this share of the swing
+# a spread variant moves each push's start by up to this share of the nominal swing
+# (15 ms of this gait's 0.5 s swing): IHMC's own tests push at "different times"
+JITTER = 0.03
 
 
 @dataclass(frozen=True)
@@ -99,12 +108,29 @@ def max_scale(test: Test) -> float:
     return bounds.MAX_DV / (test.atlas * max(rel for _, rel in test.pushes))
 
 
+def starts(test: Test, variant: int = 0) -> tuple[float, ...]:
+    """Each push's start as a share of its swing: IHMC's (variant 0), or moved.
+
+    Variant k > 0 moves each start by a uniform draw within ±``JITTER`` (a generator
+    seeded by the variant and the test's place in ``IHMC``, so each is reproducible),
+    kept within [0, 0.9] of the swing.
+    """
+    given = tuple(at for at, _ in test.pushes)
+    if variant == 0:
+        return given
+    import numpy as np
+
+    rng = np.random.default_rng([variant, IHMC.index(test)])
+    moved = np.clip(np.array(given) + rng.uniform(-JITTER, JITTER, len(given)), 0.0, 0.9)
+    return tuple(round(float(x), 4) for x in moved)
+
+
 def scenario_table(test: Test, scale: float, profile: Profile = "constant",
-                   robot: Preset = "ideal") -> dict[str, Any]:
+                   robot: Preset = "ideal", variant: int = 0) -> dict[str, Any]:
     """The test as a scenario file's table, its pushes ``scale`` times Atlas's change of velocity.
 
     ``profile``: IHMC's constant force, or the half sine of the same impulse and length;
-    ``robot``: the robot's realism preset.
+    ``robot``: the robot's realism preset; ``variant``: the pushes' starts (:func:`starts`).
     """
     gait = {"step_time": STEP_TIME, "commands": [{"t": 0.0, "vx": VX}]}
     single = STEP_TIME - 0.25  # the default double support
@@ -114,17 +140,20 @@ def scenario_table(test: Test, scale: float, profile: Profile = "constant",
                "duration": duration,
                "profile": profile, "direction": list(test.direction), "frame": "heading",
                "clock": "robot"}
-              for k, (at, rel) in zip(steps, test.pushes, strict=True)]
+              for k, at, (_, rel) in zip(steps, starts(test, variant), test.pushes,
+                                         strict=True)]
     end = 1.0 + (steps[-1] + 1 + test.steps_after) * STEP_TIME + 1.0
+    varied = "" if variant == 0 else f", its pushes' starts moved (spread variant {variant})"
     return {"name": f"ihmc_{test.name}", "description": f"IHMC's {test.source} at "
-            f"{scale:g} x Atlas's {test.atlas:g} m/s", "duration": end, "gait": gait,
+            f"{scale:g} x Atlas's {test.atlas:g} m/s{varied}", "duration": end, "gait": gait,
             "robot": {"preset": robot}, "push": pushes}
 
 
 def scenario_of(test: Test, scale: float, profile: Profile = "constant",
-                robot: Preset = "ideal") -> Scenario:
+                robot: Preset = "ideal", variant: int = 0) -> Scenario:
     """The test as a scenario (:func:`scenario_table`, parsed and validated)."""
-    return parse_scenario(scenario_table(test, scale, profile, robot), f"ihmc {test.name}")
+    return parse_scenario(scenario_table(test, scale, profile, robot, variant),
+                          f"ihmc {test.name}")
 
 
 def _toml_value(v: Any) -> str:
@@ -213,14 +242,14 @@ def lip_bounds(test: Test, strategy: Strategy = "full", profile: Profile = "cons
 def threshold(test: Test, model: Model = "lip", strategy: Strategy = "full",
               tol: float = 0.05, profile: Profile = "constant", robot: Preset = "ideal",
               progress: Callable[[float, bool], None] | None = None,
-              bound: bool = True) -> dict[str, Any]:
+              bound: bool = True, variant: int = 0) -> dict[str, Any]:
     """Bisect the test's scale (in Atlas's units) to ``tol``: the largest survived.
 
     A probe is the whole scenario run on ``model``: survived when the robot walks to its
     end without falling. The bracket starts at Atlas's figure (scale 1) and doubles while
     survived, up to :func:`max_scale`. ``lip_bound``: the two-LIP model's bound on the
     test with this strategy's step region and swing limits (:func:`lip_bounds`; None
-    with ``bound`` false).
+    with ``bound`` false). ``variant``: the pushes' starts (:func:`starts`).
     """
     from pushsim.sim.plants.plant import simulate
 
@@ -229,8 +258,8 @@ def threshold(test: Test, model: Model = "lip", strategy: Strategy = "full",
     probes: list[tuple[float, bool]] = []
 
     def probe(scale: float) -> bool:
-        ok = not simulate(scenario_of(test, scale, profile, robot), model, strategy,
-                          shadows=False).fell
+        ok = not simulate(scenario_of(test, scale, profile, robot, variant), model,
+                          strategy, shadows=False).fell
         probes.append((scale, ok))
         if progress is not None:
             progress(scale, ok)
@@ -254,30 +283,46 @@ def threshold(test: Test, model: Model = "lip", strategy: Strategy = "full",
             "dv": round(lo * test.atlas, 4), "failed_dv": None if failed is None else
             round(failed * test.atlas, 4), "atlas": test.atlas, "valkyrie": test.valkyrie,
             "of_atlas": round(lo, 4), "probes": probes, "test_spec": asdict(test),
+            "variant": variant, "starts": list(starts(test, variant)),
             "lip_bound": lip_bounds(test, strategy, profile) if bound else None,
             "wall_time": round(time.perf_counter() - wall0, 2)}
 
 
 def _one(args: tuple) -> dict[str, Any]:
-    """A worker's task: one test's threshold."""
-    name, model, strategy, tol, profile, robot = args
-    return threshold(TESTS[name], model, strategy, tol, profile, robot)
+    """A worker's task: one test's threshold, in one variant of its pushes' starts."""
+    name, model, strategy, tol, profile, robot, variant = args
+    return threshold(TESTS[name], model, strategy, tol, profile, robot,
+                     bound=variant == 0, variant=variant)
+
+
+def spread_of(scales: list[float]) -> dict[str, Any]:
+    """The thresholds of one test's variants (in Atlas's units): median, range, each."""
+    from statistics import median
+
+    return {"variants": len(scales), "jitter": JITTER, "scales": scales,
+            "median": median(scales), "min": min(scales),
+            "max": max(scales)}
 
 
 def run_protocol(names: tuple[str, ...], model: Model = "lip", strategy: Strategy = "full",
                  tol: float = 0.05, profile: Profile = "constant", robot: Preset = "ideal",
                  jobs: int = 1, backend: str = "local", address: str | None = None,
-                 done: Callable[[dict[str, Any]], None] | None = None) -> list[dict[str, Any]]:
+                 done: Callable[[dict[str, Any]], None] | None = None,
+                 spread: int = 1) -> list[dict[str, Any]]:
     """Every test's threshold, in ``names``' order; tests run in parallel on ``jobs``.
 
     Each test is deterministic and independent of the others, so the backends and the
-    number of workers give the same thresholds (``done`` is called as each finishes).
+    number of workers give the same thresholds (``done`` is called as each bisection
+    finishes). With ``spread`` > 1 each test is bisected in ``spread`` variants of its
+    pushes' starts (:func:`starts`); its record is variant 0's (IHMC's timing) with
+    ``"spread"`` (:func:`spread_of`) added.
     """
-    tasks = [(n, model, strategy, tol, profile, robot) for n in names]
-    results: dict[str, dict[str, Any]] = {}
+    tasks = [(n, model, strategy, tol, profile, robot, v) for n in names
+             for v in range(spread)]
+    runs: dict[tuple[str, int], dict[str, Any]] = {}
 
     def finished(r: dict[str, Any]) -> None:
-        results[r["test"]] = r
+        runs[r["test"], r["variant"]] = r
         if done is not None:
             done(r)
 
@@ -309,7 +354,15 @@ def run_protocol(names: tuple[str, ...], model: Model = "lip", strategy: Strateg
         with worker_pool(min(jobs, len(tasks))) as pool:
             for f in as_completed([pool.submit(_one, t) for t in tasks]):
                 finished(f.result())
-    return [results[n] for n in names]
+    results = []
+    for n in names:
+        r = runs[n, 0]
+        if spread > 1:
+            variants = [runs[n, v] for v in range(spread)]
+            r = {**r, "spread": {**spread_of([x["scale"] for x in variants]),
+                                 "starts": [x["starts"] for x in variants]}}
+        results.append(r)
+    return results
 
 
 def figure(series: dict[str, list[dict[str, Any]]], path, title: str):
