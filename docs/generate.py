@@ -88,6 +88,10 @@ for _m, _s in PROTOCOL_RUNS:
     MEASUREMENTS[f"protocol_{_m}_{_s}.json"] = (
         ["protocol", "ihmc", "--model", _m, "--strategy", _s, "--out", "out"],
         "out/protocol.json")
+# the robot's quick tests in five variants of the pushes' starts: how far one threshold moves
+MEASUREMENTS["protocol_mujoco_all_spread.json"] = (
+    ["protocol", "ihmc", "--model", "mujoco", "--strategy", "all", "--tests",
+     "inward,outward,backward,forward", "--spread", "5", "--out", "out"], "out/protocol.json")
 
 
 # ---------------------------------------------------------------------------- helpers
@@ -568,6 +572,27 @@ def t_protocol() -> str:
             + "*Each column: the same command with its `--model` and `--strategy`.*\n")
 
 
+def t_protocol_spread() -> str:
+    """The robot's quick tests in variants of the pushes' starts: each threshold, the median."""
+    name = "protocol_mujoco_all_spread.json"
+    if not (DATA / name).is_file():
+        return "*Not measured yet.*\n"
+    doc = _data(name)
+    sp0 = doc["tests"][0]["spread"]
+    header = ["test", "Atlas [m/s]", *(f"variant {v}" if v else "IHMC's timing"
+                                       for v in range(sp0["variants"])), "median", "range"]
+    rows = []
+    for t in doc["tests"]:
+        sp = t["spread"]
+        rows.append([t["test"].replace("_", " "), f"{t['atlas']:g}",
+                     *(f"{x:.2f}" for x in sp["scales"]), f"**{sp['median']:.2f}**",
+                     f"{sp['min']:.2f}–{sp['max']:.2f}"])
+    return (_md_table(header, rows) + f"\n*The robot with `{doc['strategy']}`, constant "
+            "pushes: each cell the largest scale of Atlas's figure whose every push is "
+            f"survived, bisected to {doc['tol']:g}; variant k > 0 moves each push's start "
+            f"by a uniform draw within ±{sp0['jitter']:g} of the swing.*\n" + _made([name]))
+
+
 def t_falls() -> str:
     """push_beyond_capability's fall analysis: what failed first, in time order."""
     s = _data("push_beyond_capability.json")
@@ -653,6 +678,7 @@ TABLES: dict[str, Callable[[], str]] = {
     "map_walk_in_place": t_map_walk_in_place, "map_walk_forward": t_map_walk_forward,
     "ablation": t_ablation, "capability_lip": t_capability_lip, "falls": t_falls,
     "protocol": t_protocol,
+    "protocol_spread": t_protocol_spread,
     "performance": t_performance, "readme_results": t_readme_results,
     "results_overview": t_results_overview,
 }
