@@ -52,6 +52,27 @@ def test_a_controller_table_sets_the_constants_in_force(tmp_path):
     assert params_of(load_scenario("stand").controller, hip_on=False) == WholeBodyParams()
 
 
+def test_a_strategy_sets_its_own_constants_and_a_scenario_overrides_them(tmp_path):
+    """all and capture hold the CoM's height in the IK (1000); the paper stack keeps 20;
+    a scenario's [controller] entry wins over the strategy's."""
+    from pushsim.sim.config.strategy import HELD_HEIGHT_COST, STRATEGIES, controller_layers
+
+    plain = load_scenario("stand").controller
+    for strategy in STRATEGIES:
+        p = params_of(plain, False, controller_layers(strategy))
+        held = strategy in ("all", "capture")
+        assert p.com_height_cost == (HELD_HEIGHT_COST if held else 20.0), strategy
+        assert p._replace(com_height_cost=20.0) == WholeBodyParams()  # nothing else
+    given = load_scenario(_write(tmp_path, "[controller]\ncom_height_cost = 20\n")).controller
+    assert params_of(given, False, controller_layers("all")).com_height_cost == 20.0
+    # the map's cache key follows the constants the strategy sets
+    sc = load_scenario("walk_in_place")
+    cell = Cell("ss_mid", 0.0)
+    assert cell_key("v", sc, "mujoco", "all", cell, 1.0) != \
+        cell_key("v", sc.replace(controller={"com_height_cost": 20.0}), "mujoco", "all", cell,
+                 1.0)
+
+
 @pytest.mark.parametrize("extra, field, words", [
     ("[controller]\ndampin = 120\n", "controller.dampin", "unknown key"),
     ("[controller]\ndamping = 1e6\n", "controller.damping", "<= 2000"),

@@ -500,3 +500,37 @@ def test_the_ik_keeps_the_references_yaw_momentum_small_when_asked():
     assert free_miss < 5e-3 and held_miss < 5e-3
     with pytest.raises(ValueError, match="yaw_momentum"):  # not silently dropped
         WholeBodyIK(solver="osqp", yaw_momentum=1.0)
+
+
+def test_a_held_com_height_lets_a_swing_too_fast_for_the_leg_lag_instead_of_lifting_the_body():
+    """``WholeBodyIK(com_height_cost=...)``: the rear sole, its leg near straight, sent
+    0.6 m forward and 6 cm up in 0.2 s (a re-timed swing after a forward push) is faster
+    than the leg's joints (8 rad/s). At the paper stack's cost of 20 the IK lifts the
+    whole body to follow it (the CoM leaves its height); at all's 1000 the height holds
+    and the sole lags its target instead."""
+    from pushsim.sim.config.strategy import HELD_HEIGHT_COST
+
+    def swing(cost: float) -> tuple[float, float]:
+        ik = WholeBodyIK(com_height_cost=cost)
+        stance = (np.array([0.0, 0.09, 0.0]), 0.0, 0.0, 0.0)
+        start, end = np.array([-0.28, -0.09, 0.0]), np.array([0.32, -0.09, 0.06])
+        for _ in range(300):  # settle with the rear foot far behind
+            ik.solve(np.array([0.0, 0.05]), {"left": stance, "right": (start, 0.0, 0.0, 0.0)},
+                     0.0)
+        z0, rise, lag = ik.com_position()[2], 0.0, 0.0
+        for k in range(100):  # 0.2 s, a quintic from rest to rest
+            s = (k + 1) / 100
+            pos = start + (end - start) * (10 * s**3 - 15 * s**4 + 6 * s**5)
+            ik.solve(np.array([0.0, 0.05]), {"left": stance, "right": (pos, 0.0, 0.0, 0.0)},
+                     0.0)
+            rise = max(rise, ik.com_position()[2] - z0)
+            site = ik.cfg.data.site_xpos[ik.model.site("right_sole_site").id]
+            lag = max(lag, float(np.linalg.norm(site - pos)))
+        return rise, lag
+
+    free_rise, free_lag = swing(WholeBodyParams().com_height_cost)
+    held_rise, held_lag = swing(HELD_HEIGHT_COST)
+    assert free_rise > 0.02  # m: the body lifted after the sole (measured 34 mm -> 0.2 mm,
+    # the sole's lag 0.2 -> 5 mm)
+    assert held_rise < 0.3 * free_rise
+    assert held_lag > free_lag  # the sole lags instead

@@ -162,7 +162,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    "stabilizer (no re-planning): ablations; hip: full plus the upper body's "
                    "angular momentum, timing: hip plus step timing, timing+crossover: "
                    "timing plus crossover steps; reach (the legs' step region), fast "
-                   "(0.2 s swings, only sped up), all (every layer), capture (all plus "
+                   "(0.2 s swings, only sped up), all (every layer, and the CoM's height held "
+                   "before the swing sole in the IK), capture (all plus "
                    "multi-step capture) (beyond the paper); "
                    "[expect] is then not checked")
     p.add_argument("--planner", choices=("lockstep", "realtime", "inprocess"),

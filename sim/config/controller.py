@@ -98,6 +98,11 @@ PARAMS: dict[str, Param] = {
     "yaw_momentum": Param(
         "-", "cost of the IK reference's centroidal yaw momentum against the unit-weight "
         "tasks", 0.0, 100.0, "past 100 it overrules the feet's and the CoM's tasks"),
+    "com_height_cost": Param(
+        "-", "cost of the IK's CoM-height task, against the soles' position cost of 200 "
+        "and the CoM's horizontal 100 (all and capture: 1000, the height before the swing "
+        "sole)", 1.0, 1.0e4, "below 1 the posture task holds the height; past 1e4 the "
+        "height overrules every other task fifty times over"),
     "hip": Param(
         "-", "the hip strategy's constants, [controller.hip] (pushsim.stabilizer.hip): "
         "inertia [kg·m²], deadband [N·m·s], follow [s], release [s], max_angle [rad], "
@@ -143,6 +148,9 @@ class WholeBodyParams(NamedTuple):
         push_momentum: [-] gain of :func:`pushsim.stabilizer.momentum.push_velocity`.
         push_deadband: [N·m·s] its deadband.
         yaw_momentum: [-] the IK's yaw-momentum cost (:class:`pushsim.sim.robot.ik.WholeBodyIK`).
+        com_height_cost: [-] the IK's CoM-height cost; the strategies ``all`` and
+            ``capture`` default it to
+            :data:`pushsim.sim.config.strategy.HELD_HEIGHT_COST`.
     """
 
     plan_margin: float = 0.03
@@ -163,6 +171,7 @@ class WholeBodyParams(NamedTuple):
     push_momentum: float = 1.0
     push_deadband: float = 1.5
     yaw_momentum: float = 3.0
+    com_height_cost: float = 20.0
 
     def soles(self) -> tuple[Sole, Sole | None, Sole]:
         """The soles the margins make: planned in, the planner's fallback, stabilized in."""
@@ -218,12 +227,15 @@ def settings_models(base: type, module: str) -> tuple[type, type]:
     return ctl, hip
 
 
-def params_of(settings: Any, hip_on: bool) -> WholeBodyParams:
+def params_of(settings: Any, hip_on: bool, layers: dict[str, Any] | None = None
+              ) -> WholeBodyParams:
     """The constants in force: the defaults with a scenario's ``[controller]`` entries.
 
     ``hip_on``: whether the strategy turns the hip strategy on (then ``hip`` is
     :class:`~pushsim.stabilizer.hip.HipParams` with ``[controller.hip]``'s entries; else
-    None).
+    None). ``layers``: the strategy's own defaults
+    (:func:`pushsim.sim.config.strategy.controller_layers`), which the scenario's entries
+    override.
     """
     given: dict[str, Any] = {} if settings is None else {
         k: v for k, v in settings if v is not None and k != "hip"}
@@ -237,7 +249,7 @@ def params_of(settings: Any, hip_on: bool) -> WholeBodyParams:
         hip_given = {} if settings is None or settings.hip is None else {
             k: v for k, v in settings.hip if v is not None}
         hip = HipParams()._replace(**hip_given)
-    return WholeBodyParams()._replace(**given, hip=hip)
+    return WholeBodyParams()._replace(**(layers or {}))._replace(**given, hip=hip)
 
 
 def as_dict(params: WholeBodyParams) -> dict[str, Any]:

@@ -30,8 +30,11 @@
   inside the new stance foot, the lab notebook).
 * ``all``: the fullest stack beyond the paper: ``timing+crossover`` with the kinematic
   step region (with the leg's reach at touch-down) and swings down to 0.2 s, only ever
-  sped up (what each layer gains and costs, on the two-LIP model and on the robot: the
-  lab notebook).
+  sped up, and on the robot the CoM's height held before the swing sole in the IK
+  (``[controller] com_height_cost``, :func:`controller_layers`): a re-timed swing too
+  fast for the leg lags its target instead of the IK lifting the body to follow it, a
+  vault the stance leg then makes real (what each layer gains and costs, on the two-LIP
+  model and on the robot: the lab notebook).
 * ``capture``: beyond the paper, ``all`` with multi-step capture (``[planner]
   capture_steps = 2``): the landing after the next one changes too, on top of it
   (planner/README.md, "Multi-step capture"). It is not in ``all``: the two-LIP model
@@ -54,6 +57,9 @@ Strategy = Literal["stabilizer", "zmp", "full", "hip", "timing", "timing+crossov
                    "fast", "all", "capture"]
 STRATEGIES: tuple[str, ...] = get_args(Strategy)
 FAST_SWING = 0.2  # [s] the shortest re-timed single support of fast and all
+# the IK's CoM-height cost of all and capture: 5 x the soles' position cost (200), against
+# the paper stack's 20 (pushsim.sim.robot.ik.WholeBodyIK)
+HELD_HEIGHT_COST = 1000.0
 
 
 def apply(scenario: Scenario, strategy: Strategy) -> tuple[Scenario, bool]:
@@ -81,6 +87,15 @@ def apply(scenario: Scenario, strategy: Strategy) -> tuple[Scenario, bool]:
         planner = scenario.planner.model_copy(update=update)
         scenario = scenario.model_copy(update={"planner": planner})
     return scenario, strategy != "stabilizer"
+
+
+def controller_layers(strategy: Strategy) -> dict[str, float]:
+    """The whole-body controller's constants the strategy sets.
+
+    A scenario's ``[controller]`` entries override them
+    (:func:`pushsim.sim.config.controller.params_of`).
+    """
+    return {"com_height_cost": HELD_HEIGHT_COST} if strategy in ("all", "capture") else {}
 
 
 def upper_body(strategy: Strategy) -> bool:

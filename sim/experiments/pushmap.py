@@ -139,9 +139,10 @@ def cell_key(version: str, scenario: Scenario, model: Model, strategy: Strategy,
     with the scenario's ``[controller]`` entries).
     """
     from pushsim.sim.config.controller import as_dict, params_of
-    from pushsim.sim.config.strategy import upper_body
+    from pushsim.sim.config.strategy import controller_layers, upper_body
 
-    constants = as_dict(params_of(scenario.controller, upper_body(strategy))) \
+    constants = as_dict(params_of(scenario.controller, upper_body(strategy),
+                                  controller_layers(strategy))) \
         if model == "mujoco" else None
     text = json.dumps([version, scenario.model_dump(mode="json"), model, strategy,
                        cell.phase, round(cell.angle, 9), tol] + (["regimes"] if regimes else [])

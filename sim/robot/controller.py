@@ -94,7 +94,8 @@ class Controller:
         self.sensing = Sensing(model, real, scenario.seed, CONTROL_TICK)
         self.sensors = SensorMap(model)
         self.ik = WholeBodyIK(knees_apart=scenario.planner.crossover, mass_factors=factors,
-                              yaw_momentum=params.yaw_momentum)
+                              yaw_momentum=params.yaw_momentum,
+                              com_height_cost=params.com_height_cost)
         self.omega = math.sqrt(G / self.ik.com_height)
         timing = timing_of(scenario)
         plan_sole, fallback, self.sole = params.soles()

@@ -9,7 +9,10 @@ Tasks and what their weights trade (mink costs are per unit of task error):
 
 * feet, position 200 /m and orientation 50 /rad: the feet are where the plan and
   the foot controller put them, to the millimetre;
-* CoM 100 /m in x and y (the desired LIP), 20 /m in z (constant height);
+* CoM 100 /m in x and y (the desired LIP), ``com_height_cost`` /m in z (constant
+  height; 20, and 1000 with the strategies ``all`` and ``capture``: at 20 the IK lifts
+  the whole body to follow a swing sole faster than the leg, a vault the stance leg then
+  makes real; at 1000 the sole lags instead);
 * pelvis and torso orientation 10 /rad: upright, yaw between the feet;
 * posture 0.1 /rad (arms, head, grippers and, weakly, everything else at home);
 * with ``yaw_momentum`` (the controller's ``WholeBodyParams.yaw_momentum``, 3), the
@@ -124,7 +127,8 @@ class WholeBodyIK:
     """mink IK on the robot model (no floor), one solve per control tick."""
 
     def __init__(self, solver: str = "daqp", knees_apart: bool = False,
-                 mass_factors: dict[str, float] | None = None, yaw_momentum: float = 0.0):
+                 mass_factors: dict[str, float] | None = None, yaw_momentum: float = 0.0,
+                 com_height_cost: float = 20.0):
         if yaw_momentum > 0.0 and (solver != "daqp" or _lie is None):  # mink has no such task
             raise ValueError(f"yaw_momentum is a row of the lean DAQP path's objective; solver "
                              f"{solver!r} goes through mink.solve_ik, without it")
@@ -137,7 +141,7 @@ class WholeBodyIK:
         self.feet = {s: mink.FrameTask(f"{s}_sole_site", "site", position_cost=200.0,
                                        orientation_cost=50.0, lm_damping=1.0)
                      for s in ("left", "right")}
-        self.com = mink.ComTask(cost=np.array([100.0, 100.0, 20.0]))
+        self.com = mink.ComTask(cost=np.array([100.0, 100.0, com_height_cost]))
         self.pelvis = mink.FrameTask("pelvis", "body", position_cost=0.0, orientation_cost=10.0)
         self.torso = mink.FrameTask("torso", "body", position_cost=0.0, orientation_cost=10.0)
         self.posture = mink.PostureTask(self.model, cost=0.1)
