@@ -29,6 +29,7 @@ from pushsim.sim.cli.common import (
 )
 from pushsim.sim.config.scenario import Preset
 from pushsim.sim.config.strategy import STRATEGIES
+from pushsim.sim.experiments.protocol import JITTER
 
 
 def cmd_protocol(args: argparse.Namespace) -> int:
@@ -68,7 +69,7 @@ def cmd_protocol(args: argparse.Namespace) -> int:
     what = "the two-LIP model" if args.model == "lip" else "the whole-body robot"
     tasks = len(names) * args.spread
     each = "" if args.spread == 1 else f" in {args.spread} variants of the pushes' starts " \
-        "(IHMC's and moved within ±0.03 of the swing)"
+        f"(IHMC's and moved within ±{JITTER:g} of the swing)"
     err.print(f"IHMC's push protocol on {what}, strategy {args.strategy}, {args.profile} "
               f"pushes: {len(names)} tests{each}, each a bisection to {args.tol:g} of "
               f"Atlas's Δv, {min(jobs, tasks)} at a time")
@@ -192,7 +193,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--json", metavar="PATH", help="also write protocol.json here")
     p.add_argument("--spread", type=int, default=1, metavar="N",
                    help="bisect each test in N variants of its pushes' starts: IHMC's, and "
-                        "N-1 each moved within ±0.03 of the swing; reports the thresholds' "
+                        f"N-1 each moved within ±{JITTER:g} of the swing; reports the thresholds' "
                         "median and range (default 1: IHMC's timing only)")
     robot_option(p)
     p.set_defaults(func=cmd_protocol)

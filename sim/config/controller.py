@@ -99,7 +99,7 @@ PARAMS: dict[str, Param] = {
         "-", "cost of the IK reference's centroidal yaw momentum against the unit-weight "
         "tasks", 0.0, 100.0, "past 100 it overrules the feet's and the CoM's tasks"),
     "com_height_cost": Param(
-        "-", "cost of the IK's CoM-height task, against the soles' position cost of 200 "
+        "1/m", "cost of the IK's CoM-height task, against the soles' position cost of 200 "
         "and the CoM's horizontal 100 (all and capture: 1000, the height before the swing "
         "sole)", 1.0, 1.0e4, "below 1 the posture task holds the height; past 1e4 the "
         "height overrules every other task fifty times over"),

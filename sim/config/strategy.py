@@ -49,8 +49,9 @@ held upright survived less toward the stance side: the lab notebook).
 
 from __future__ import annotations
 
-from typing import Literal, get_args
+from typing import Any, Literal, get_args
 
+from pushsim.sim.config.controller import WholeBodyParams, params_of
 from pushsim.sim.config.scenario import Scenario
 
 Strategy = Literal["stabilizer", "zmp", "full", "hip", "timing", "timing+crossover", "reach",
@@ -96,6 +97,15 @@ def controller_layers(strategy: Strategy) -> dict[str, float]:
     (:func:`pushsim.sim.config.controller.params_of`).
     """
     return {"com_height_cost": HELD_HEIGHT_COST} if strategy in ("all", "capture") else {}
+
+
+def params_for(settings: Any, strategy: Strategy) -> WholeBodyParams:
+    """The robot's constants in force under ``strategy``.
+
+    The defaults, the strategy's own (:func:`controller_layers`, its hip strategy), and a
+    scenario's ``[controller]`` entries (``settings``) over them.
+    """
+    return params_of(settings, upper_body(strategy), controller_layers(strategy))
 
 
 def upper_body(strategy: Strategy) -> bool:

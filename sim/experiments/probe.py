@@ -265,8 +265,7 @@ class RobotSnapshot:
     def __init__(self, scenario: Scenario, strategy: Strategy, t_push: float):
         import mujoco
 
-        from pushsim.sim.config.controller import params_of
-        from pushsim.sim.config.strategy import apply, controller_layers, upper_body
+        from pushsim.sim.config.strategy import apply, params_for
         from pushsim.sim.plants.wholebody import CONTROL_EVERY, physics
         from pushsim.sim.robot.controller import Controller
         from pushsim.sim.robot.model import home_data
@@ -276,8 +275,7 @@ class RobotSnapshot:
         self.model = plant_model(scenario)
         self.data = home_data(self.model)
         mujoco.mj_forward(self.model, self.data)
-        params = params_of(scenario.controller, upper_body(strategy),
-                           controller_layers(strategy))
+        params = params_for(scenario.controller, strategy)
         self.ctl = Controller(self.model, self.data, scenario, params, "lockstep",
                               True, True, model_zmp)
         self.dt = CONTROL_EVERY * self.model.opt.timestep

@@ -138,11 +138,10 @@ def cell_key(version: str, scenario: Scenario, model: Model, strategy: Strategy,
     the bisection; for the robot also its controller constants in force (the defaults
     with the scenario's ``[controller]`` entries).
     """
-    from pushsim.sim.config.controller import as_dict, params_of
-    from pushsim.sim.config.strategy import controller_layers, upper_body
+    from pushsim.sim.config.controller import as_dict
+    from pushsim.sim.config.strategy import params_for
 
-    constants = as_dict(params_of(scenario.controller, upper_body(strategy),
-                                  controller_layers(strategy))) \
+    constants = as_dict(params_for(scenario.controller, strategy)) \
         if model == "mujoco" else None
     text = json.dumps([version, scenario.model_dump(mode="json"), model, strategy,
                        cell.phase, round(cell.angle, 9), tol] + (["regimes"] if regimes else [])

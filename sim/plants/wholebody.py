@@ -31,9 +31,9 @@ import mujoco
 import numpy as np
 
 from pushsim.planner.gait import LEFT, RIGHT
-from pushsim.sim.config.controller import WholeBodyParams, as_dict, params_of
+from pushsim.sim.config.controller import WholeBodyParams, as_dict
 from pushsim.sim.config.scenario import Scenario
-from pushsim.sim.config.strategy import Strategy, controller_layers, upper_body
+from pushsim.sim.config.strategy import Strategy, params_for, upper_body
 from pushsim.sim.config.strategy import apply as apply_strategy
 from pushsim.sim.planning.planner_process import Mode, PlannerClient
 from pushsim.sim.planning.runlog import PlanLog, ReplanLog
@@ -278,8 +278,7 @@ def run_mujoco(scenario: Scenario, progress: Callable[[float], None] | None = No
     wall0 = time.perf_counter()
     scenario, model_zmp = apply_strategy(scenario, strategy)
     if params is None:  # the defaults with the scenario's [controller] entries
-        params = params_of(scenario.controller, upper_body(strategy),
-                           controller_layers(strategy))
+        params = params_for(scenario.controller, strategy)
     elif upper_body(strategy) and params.hip is None:
         params = params._replace(hip=HipParams())
     model = plant_model(scenario)  # the payload and the floor's friction, unknown to the controller
